@@ -72,12 +72,14 @@ class Listener:
     def _on_input(self, msg: Any, info: Any) -> None:
         with self.lock:
             self.n_in += 1
-            self.inputs[self._key(msg)] = int(info["source_timestamp"])
+            # first message per stamp: an IMU and a barometer sample on one stamp are published IMU
+            # first and processed IMU first, so the first estimate of a stamp is the IMU's
+            self.inputs.setdefault(self._key(msg), int(info["source_timestamp"]))
 
     def _on_output(self, msg: Any, info: Any) -> None:
         with self.lock:
             self.n_out += 1
-            self.outputs[self._key(msg)] = int(info["source_timestamp"])
+            self.outputs.setdefault(self._key(msg), int(info["source_timestamp"]))
 
     def _on_diag(self, msg: Any) -> None:
         for st in msg.status:
@@ -154,6 +156,10 @@ def main() -> int:
           f"{' under cProfile' if args.profile else ''}")
     print(f"inputs seen by the listener {n_in}, estimates {n_out} ({len(paired)} paired by stamp),"
           f" inputs without an estimate {len(missing)}")
+    print(f"node diagnostics: late barometer samples fused at the filter time"
+          f" {diag.get('late_baro.fused', '?')} (worst {diag.get('late_baro.worst_lateness_ms', '?')} ms;"
+          " their estimate carries the filter time's stamp, so they count as inputs without an"
+          " estimate here); ordering " + diag.get("ordering", "?"))
     print(f"node diagnostics: refused/shed {refused or 'none'}; latency receipt->publication"
           f" mean {diag.get('latency mean (ms)', '?')} ms, max {diag.get('latency max (ms)', '?')}"
           f" ms")

@@ -11,6 +11,8 @@ descent_estimator:
       world_frame: world            # Odometry header.frame_id: ENU, z = altitude above MSL
       child_frame: model_origin     # Odometry child_frame_id: model origin O, store-frame axes (FLU)
       output_rate_hz: 0.0           # 0: publish every estimate (one per accepted IMU or baro sample)
+      scalar_rate_hz: 50.0          # estimate/* Vector3Stamped at most this often (0: with every odometry)
+      executor: single              # single | events (EventsExecutor: no loss/backlog checks) (read-only)
       diagnostics_period_s: 1.0     # /diagnostics period, wall clock
       imu_timeout_s: 0.5            # ERROR after this much silence on imu/data (wall clock)
       baro_timeout_s: 1.0           # ERROR after this much silence on baro (wall clock)
@@ -23,6 +25,8 @@ descent_estimator:
       rejection_warn_fraction: 0.25 # WARN when more of a sensor's samples were rejected in a period
       reset_report_s: 10.0          # a reset keeps the filter status at WARN this long
       input_queue_depth: 500        # best-effort input queue depth (read-only)
+      ordering: arrival             # arrival: IMU at once, late baro fused at filter time | stamp (read-only)
+      late_baro_tolerance_s: 0.05   # arrival: baro at most this late is fused at the filter time
       ordering_silence_s: 0.25      # an input silent this long stops holding the other's samples
       max_future_s: 1.0             # refuse samples stamped this far ahead of the clock (0: off)
       time_jump_threshold_s: 0.5    # backwards clock jump that resets the filter (read-only)

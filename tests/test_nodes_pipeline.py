@@ -132,9 +132,14 @@ def test_an_estimate_for_every_sample_stamped_with_its_measurement(replay: dict[
         assert received[kind][0] - min(ns) * 1e-9 < 0.3 and max(ns) * 1e-9 - received[kind][1] < 0.3
     assert {n * 1e-9 for n in live_ns} == set(expected)
     assert len(odo) >= 0.95 * len(inputs)
-    # every scalar topic carries the same stamps
+    # the scalar topics: the stamps of odometry messages, 50 Hz (node.scalar_rate_hz) in measurement
+    # time: the first estimate at least 0.9 * 20 ms after the last (IMU every 10 ms: every second)
+    scalar_ns = [stamp_ns(m) for m in replay["msgs"]["/estimate/altitude"]]
+    assert set(scalar_ns) <= set(live_ns) and scalar_ns == sorted(scalar_ns)
+    gaps = np.diff(scalar_ns) * 1e-9
+    assert gaps.min() >= 0.018 and gaps.max() < 0.03 and abs(np.median(gaps) - 0.02) < 1e-3
     for topic in SCALAR_TOPICS:
-        assert [stamp_ns(m) for m in replay["msgs"][f"/{topic}"]] == live_ns, topic
+        assert [stamp_ns(m) for m in replay["msgs"][f"/{topic}"]] == scalar_ns, topic
 
 
 def test_live_estimates_equal_the_offline_estimator(replay: dict[str, Any], expected: dict[float, Any]) -> None:
@@ -169,9 +174,16 @@ def test_live_estimates_equal_the_estimate_cli(replay: dict[str, Any], tmp_path:
         ns, values = got
         live = [m for m in replay["msgs"][f"/{topic}"] if stamp_ns(m) * 1e-9 <= last]
         offline_rows = [(n, v) for n, v in zip(ns.tolist(), values.tolist(), strict=True) if n * 1e-9 <= last + 1e-6]
-        assert len(live) == len(offline_rows) > 1000, topic
-        for m, (n, v) in zip(live, offline_rows, strict=True):
-            assert abs(stamp_ns(m) - n) < 1000  # the CLI rounds float seconds back to ns
+        assert len(offline_rows) > 1000 and len(live) > 400, topic  # the live scalars: at most 50 Hz
+        # the CLI writes every estimate and rounds float seconds back to ns (< 1 us); on a stamp
+        # shared by an IMU and a barometer sample the node publishes the scalars of the first (IMU)
+        by_us: dict[int, Any] = {}
+        for n, v in offline_rows:
+            by_us.setdefault(round(n * 1e-3), v)
+        for m in live:
+            v = by_us.get(round(stamp_ns(m) * 1e-3))
+            if v is None:
+                v = by_us.get(round(stamp_ns(m) * 1e-3) + 1, by_us.get(round(stamp_ns(m) * 1e-3) - 1))
             assert [m.vector.x, m.vector.y, m.vector.z] == v, topic
 
 

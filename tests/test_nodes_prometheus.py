@@ -53,8 +53,10 @@ def test_prometheus_descent_rate_live_equals_offline(tmp_path: Path) -> None:
     lis = Listener()
     lis.subscribe("/estimate/descent_rate", Vector3Stamped)
     lis.subscribe("/diagnostics", DiagnosticArray)
+    # the scalars with every estimate (node.scalar_rate_hz 0): the logger's stamps are irregular,
+    # some closer than the 20 ms of the default 50 Hz; compared per sample below
     node = estimator(tmp_path / "estimator.log", "-p", f"system_overrides:={SYSTEM_SET!r}",
-                     estimator_yaml=cfg_path)
+                     "-p", "node.scalar_rate_hz:=0.0", estimator_yaml=cfg_path)
     try:
         lis.wait_for_publishers(["/estimate/descent_rate"])
         play(bag, "--rate", "6", "--start", repr(START_S), "--duration", repr(DURATION_S), topics=("/baro",))

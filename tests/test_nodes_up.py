@@ -50,11 +50,12 @@ def test_demo_runs_the_live_pipeline_and_scores_it(tmp_path: Path) -> None:
     assert res.returncode == 0, res.stdout + res.stderr
     assert "RMS error against the truth" in res.stdout and "stability at current altitude" in res.stdout
     summary = json.loads((out / "summary.json").read_text())
-    # 10 s of 100 Hz IMU + 25 Hz baro: one estimate per sample once the first baro sample initialised
-    # it; the demo runs the shipped parameters, which shed IMU samples when a loaded machine makes the
+    # 10 s of 100 Hz IMU + 25 Hz baro; the demo records the estimate/* scalars, which the shipped
+    # parameters publish at 50 Hz in measurement time (node.scalar_rate_hz): every second IMU sample,
+    # 501 over 10 s; the shipped parameters also shed IMU samples when a loaded machine makes the
     # filter lag by more than 1 s (the exact count is test_nodes_pipeline's business)
     samples = len(read_samples(out / "drop"))
-    assert samples == 1001 + 251 and 0.8 * samples <= summary["estimates"] <= samples, summary["diagnostics"]
+    assert samples == 1001 + 251 and 0.8 * 501 <= summary["estimates"] <= 501, summary["diagnostics"]
     rms = summary["rms_errors"]
     assert rms["descent_rate"] < 1.0 and math.degrees(rms["theta"]) < 6.0 and rms["altitude"] < 30.0
     current = summary["stability_current"]

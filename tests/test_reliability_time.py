@@ -105,8 +105,9 @@ def test_gaps_and_timeouts_degrade_warn_and_recover(tmp_path: Path) -> None:
         feeder.subscribe(topic, Vector3Stamped)
     feeder.subscribe("/estimate/odometry", Odometry)
     feeder.subscribe("/diagnostics", DiagnosticArray)
+    # the pitch scalar with every estimate (node.scalar_rate_hz 0): the counts below are per sample
     node = estimator(tmp_path / "estimator.log", "-p", "node.diagnostics_period_s:=0.2", "-p",
-                     "node.reset_report_s:=1.0", estimator_yaml=_cfg(tmp_path))
+                     "node.reset_report_s:=1.0", "-p", "node.scalar_rate_hz:=0.0", estimator_yaml=_cfg(tmp_path))
     marks: list[tuple[float, float]] = []
     try:
         feeder.wait_for_node()

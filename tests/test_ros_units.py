@@ -144,7 +144,8 @@ def test_every_estimator_parameter_is_declared_with_its_range() -> None:
             r = d.floating_point_range[0]
             assert (r.from_value, r.to_value) == tuple(float(v) for v in spec.constraint)
         if spec.kind == "str" and spec.constraint:
-            assert d.additional_constraints == "one of: " + ", ".join(spec.constraint)
+            read_only = "; read-only: set it at start (params file or -p)" if spec.read_only else ""
+            assert d.additional_constraints == "one of: " + ", ".join(spec.constraint) + read_only
     assert len({s.name for s in ALL_SPECS}) == len(ALL_SPECS)
 
 

@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
@@ -102,23 +103,42 @@ def baro_sample(msg: object) -> BaroSample:
 
 
 def estimate_is_finite(e: Estimate) -> bool:
-    values = [e.t, *e.row().values(), *e.covariance]
-    return all(math.isfinite(v) for v in values)
+    """Every value, standard deviation and covariance entry finite (a sum propagates inf and NaN;
+    a finite sum beyond the float range, an absurd estimate, is refused as well)."""
+    total = e.t + sum(e.row().values()) + sum(e.covariance)
+    return math.isfinite(total)
 
 
-def _covariance(e: Estimate, mapping: dict[int, tuple[int, float]]) -> list[float]:
-    cov = [0.0] * 36
-    for i in range(6):
-        cov[i * 6 + i] = UNOBSERVED_VARIANCE
+def _covariance_index(mapping: dict[int, tuple[int, float]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(entries of the 6x6 row-major message covariance, entries of the 5x5 estimate covariance,
+    signs) of ``mapping``."""
+    rows, sources, signs = [], [], []
     for row, (si, sign_i) in mapping.items():
         for col, (sj, sign_j) in mapping.items():
-            cov[row * 6 + col] = sign_i * sign_j * float(e.covariance[si * 5 + sj])
+            rows.append(row * 6 + col)
+            sources.append(si * 5 + sj)
+            signs.append(sign_i * sign_j)
+    return np.array(rows), np.array(sources), np.array(signs, dtype=float)
+
+
+_POSE_INDEX = _covariance_index(POSE_MAP)
+_TWIST_INDEX = _covariance_index(TWIST_MAP)
+_UNOBSERVED = np.diag(np.full(6, UNOBSERVED_VARIANCE)).ravel()
+
+
+def _covariance(e: Estimate, mapping: dict[int, tuple[int, float]]) -> np.ndarray:
+    rows, sources, signs = _POSE_INDEX if mapping is POSE_MAP else _TWIST_INDEX if mapping is TWIST_MAP \
+        else _covariance_index(mapping)
+    cov = _UNOBSERVED.copy()
+    cov[rows] = signs * np.asarray(e.covariance, dtype=float)[sources]
     return cov
 
 
-def odometry(e: Estimate, stamp: Time, *, world_frame: str, child_frame: str) -> Odometry:
-    """``nav_msgs/Odometry`` of an estimate (layout in the module docstring)."""
-    msg = Odometry()
+def odometry(e: Estimate, stamp: Time, *, world_frame: str, child_frame: str,
+             msg: Odometry | None = None) -> Odometry:
+    """``nav_msgs/Odometry`` of an estimate (layout in the module docstring). ``msg``: a message
+    to fill in place of a new one (the node reuses one: publishing copies it)."""
+    msg = Odometry() if msg is None else msg
     msg.header.stamp = stamp
     msg.header.frame_id = world_frame
     msg.child_frame_id = child_frame

@@ -4,10 +4,14 @@ Run: ``descent_estimator --ros-args --params-file config/estimator.yaml --params
 config/estimator_node.yaml [-p use_sim_time:=true]`` (or ``python -m
 parachute_ros.ros.descent_estimator``, or ``ros2 run parachute_ros descent_estimator``).
 
-Callback = convert the message (:mod:`.conversions`) -> restore stamp order across the two inputs
-(:mod:`.ordering`) -> ``DescentEstimator.process_imu/process_baro`` -> publish the estimate stamped
-with the measurement's own header stamp. Nothing escapes a callback: a failure is logged, counted
-by reason and shown in ``/diagnostics``. Topics, services and parameters: msg_docs/topics.md.
+Callback = convert the message (:mod:`.conversions`) -> order the two inputs (``node.ordering``:
+``arrival``, :mod:`.arrival`, IMU at once and a late barometer sample fused at the filter time; or
+``stamp``, :mod:`.ordering`) -> ``DescentEstimator.process_imu/process_baro`` -> publish the
+estimate stamped with the measurement's own header stamp (a late barometer sample fused at the
+filter time: the stamp of the sample that set the filter time). Odometry with every estimate (or
+at most ``node.output_rate_hz``), the ``estimate/*`` scalars at most ``node.scalar_rate_hz``.
+Nothing escapes a callback: a failure is logged, counted by reason and shown in ``/diagnostics``.
+Topics, services and parameters: msg_docs/topics.md.
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ import sys
 import time
 from collections import Counter
 from collections.abc import Mapping
+from dataclasses import replace
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: F401  (documented output type)
@@ -34,6 +39,7 @@ from parachute_ros.core.measurements import ImuSample
 from parachute_ros.core.system import load_system
 
 from . import conversions as cv
+from .arrival import ArrivalOrder, LateBaro
 from .diagnostics import DiagnosticsPublisher, TopicMonitor
 from .estimator_params import ALL_SPECS, CORE_NAMES
 from .estimator_status import HealthTotals, filter_status, topic_status
@@ -43,6 +49,10 @@ from .params import Guard, ParameterError, Value, Values, declare
 from .runtime import log, qos, reliable, run_node, steady_clock
 
 OUTPUT_QOS = reliable(10)
+FLUSH_PERIOD_S = 0.02  # wall s between releases of samples a silent input was holding
+# the scalars go out once 0.9 / node.scalar_rate_hz of measurement time has passed since the last
+# ones (0.9: IMU stamp jitter would otherwise skip to the next sample: 50 Hz from a 100 Hz IMU)
+SCALAR_SPACING = 0.9
 
 
 class DescentEstimatorNode(Node):
@@ -68,15 +78,27 @@ class DescentEstimatorNode(Node):
         self.last_reset: tuple[float, str] | None = None  # (wall s, human-readable text)
         self.latency = {"count": 0, "sum": 0.0, "max": 0.0}
         self.jumps = 0
+        self.late_baro = LateBaro(values.number("node.late_baro_tolerance_s"))
+        self._filter_stamp: Any = None  # header stamp of the sample that set the filter time
+        self.last_scalar_t: float | None = None
+        self.executor_kind = values.text("node.executor")  # read by runtime.run_node
         self._guard = Guard(self, ALL_SPECS, self._validate, self._apply)
 
         depth = values.integer("node.input_queue_depth")
         sensor_qos = qos(depth=depth, reliability=qos_profile_sensor_data.reliability,
                          history=qos_profile_sensor_data.history, durability=qos_profile_sensor_data.durability)
-        self.sub_imu = self.create_subscription(Imu, "imu/data", self._on_imu, sensor_qos)  # type: ignore[arg-type]
-        self.sub_baro = self.create_subscription(FluidPressure, "baro", self._on_baro, sensor_qos)  # type: ignore[arg-type]
+        # rclpy's EventsExecutor (Jazzy) fails on callbacks taking the message info: one-argument
+        # callbacks there, without the intake guard's loss and backlog checks (guards.py)
+        events = self.executor_kind == "events"
+        on_imu, on_baro = (self._on_imu_only, self._on_baro_only) if events else (self._on_imu, self._on_baro)
+        # barometer first: with both queues backed up the executor takes one message of each in
+        # creation order, and a barometer message taken before the IMU message of the same turn
+        # is never late (arrival ordering holds it until the IMU stream passes its stamp)
+        self.sub_baro = self.create_subscription(FluidPressure, "baro", on_baro, sensor_qos)  # type: ignore[arg-type]
+        self.sub_imu = self.create_subscription(Imu, "imu/data", on_imu, sensor_qos)  # type: ignore[arg-type]
         self.intake = IntakeGuard(self)  # loss, overload and frame checks (guards.py)
         self.pub_odom = self.create_publisher(Odometry, cv.ODOMETRY_TOPIC, OUTPUT_QOS)
+        self._odom_msg = Odometry()  # filled and published for every estimate (publish copies it)
         self.pub_scalar = {topic: self.create_publisher(Vector3Stamped, topic, OUTPUT_QOS)
                            for topic in cv.SCALAR_TOPICS}
         self.create_service(Trigger, "~/reset", self._on_reset)
@@ -85,7 +107,7 @@ class DescentEstimatorNode(Node):
                          "baro": TopicMonitor(self.sub_baro.topic_name),
                          "output": TopicMonitor(self.pub_odom.topic_name)}
         self.merger = self._new_merger()
-        self.create_timer(0.02, self._flush, clock=steady_clock())
+        self.create_timer(FLUSH_PERIOD_S, self._flush, clock=steady_clock())
         name = self.get_name()
         self.diagnostics = DiagnosticsPublisher(self, [
             (f"{name}: Filter diagnostic updater", lambda: filter_status(self)),
@@ -111,9 +133,12 @@ class DescentEstimatorNode(Node):
         mode = self.cfg.text("mode")
         return {"imu": mode in ("imu_baro", "imu_only"), "baro": mode in ("imu_baro", "baro_only")}
 
-    def _new_merger(self) -> StampMerger:
+    def _new_merger(self) -> StampMerger | ArrivalOrder:
+        silent = self.p.number("node.ordering_silence_s")
+        if self.p.text("node.ordering") == "arrival":
+            return ArrivalOrder(use_imu=self.expected["imu"], silent_s=silent, flush_period_s=FLUSH_PERIOD_S)
         streams = [s for s in ("imu", "baro") if self.expected[s]]
-        return StampMerger(streams, silent_s=self.p.number("node.ordering_silence_s"))
+        return StampMerger(streams, silent_s=silent)
 
     def _note_reset(self, reason: str, text: str) -> None:
         self.last_reset = (time.monotonic(), text)
@@ -123,7 +148,8 @@ class DescentEstimatorNode(Node):
         """Reset in place, drop held samples (their order is no longer meaningful)."""
         self.estimator.reset(reason)
         self.merger.clear()
-        self.last_output_t = None
+        self.late_baro.clear()
+        self.last_output_t = self.last_scalar_t = None
         for m in self.monitors.values():
             m.clear_window()
         self._note_reset(reason, text)
@@ -134,6 +160,12 @@ class DescentEstimatorNode(Node):
 
     def _on_baro(self, msg: FluidPressure, info: Any) -> None:
         self._on_message("baro", msg, info)
+
+    def _on_imu_only(self, msg: Imu) -> None:
+        self._on_message("imu", msg, None)
+
+    def _on_baro_only(self, msg: FluidPressure) -> None:
+        self._on_message("baro", msg, None)
 
     def _on_message(self, stream: str, msg: Any, info: Any = None) -> None:
         recv = time.monotonic()
@@ -154,7 +186,11 @@ class DescentEstimatorNode(Node):
             if not self.expected[stream]:  # counted by the estimator as rejected ("mode")
                 self._process([(stream, sample, msg.header.stamp, recv)])
                 return
-            ready = self.merger.push(stream, sample.t, (stream, sample, msg.header.stamp, recv), recv)
+            item = (stream, sample, msg.header.stamp, recv)
+            if isinstance(self.merger, ArrivalOrder):  # how long the message waited in its queue
+                ready = self.merger.push(stream, sample.t, item, recv, self.intake.streams[stream].backlog_s)
+            else:
+                ready = self.merger.push(stream, sample.t, item, recv)
             self._process(ready)
         except cv.MessageRejectedError as r:
             self._count(stream, r.reason)
@@ -175,12 +211,20 @@ class DescentEstimatorNode(Node):
                                     throttle_duration_sec=5.0)
 
     def _process(self, ready: list[tuple[str, Any, Any, float]]) -> None:
+        est_ = self.estimator
+        arrival = isinstance(self.merger, ArrivalOrder)
         for stream, sample, stamp, recv in ready:
             try:
                 if isinstance(sample, ImuSample):
-                    est = self.estimator.process_imu(sample)
+                    est = est_.process_imu(sample)
                 else:
-                    est = self.estimator.process_baro(sample)
+                    if arrival:
+                        t = self.late_baro.stamp_for(sample.t, est_.t, est_.initialized)
+                        if t != sample.t:  # late: fused at the filter time, published with its stamp
+                            sample, stamp = replace(sample, t=t), self._filter_stamp
+                    est = est_.process_baro(sample)
+                if est_.t == sample.t:
+                    self._filter_stamp = stamp
                 if est is not None:
                     self._publish(est, stamp, recv)
             except Exception as err:
@@ -193,17 +237,22 @@ class DescentEstimatorNode(Node):
             self.withheld_non_finite += 1
             return
         rate = self.p.number("node.output_rate_hz")
-        if rate > 0.0 and self.last_output_t is not None and est.t - self.last_output_t < 1.0 / rate - 1e-9:
+        if (rate > 0.0 and self.last_output_t is not None
+                and 0.0 <= est.t - self.last_output_t < 1.0 / rate - 1e-9):  # (stamps that went back: publish)
             return
         self.last_output_t = est.t
         self.last_estimate = est
         child = self.p.text("node.child_frame")
         self.pub_odom.publish(cv.odometry(est, stamp, world_frame=self.p.text("node.world_frame"),
-                                          child_frame=child))
-        for topic, name in cv.SCALAR_TOPICS.items():
-            self.pub_scalar[topic].publish(cv.scalar(stamp, child, getattr(est, name),
-                                                     getattr(est, f"{name}_std")))
+                                          child_frame=child, msg=self._odom_msg))
         self.published += 1
+        scalar_rate = self.p.number("node.scalar_rate_hz")
+        if (scalar_rate <= 0.0 or self.last_scalar_t is None
+                or est.t - self.last_scalar_t >= SCALAR_SPACING / scalar_rate or est.t < self.last_scalar_t):
+            self.last_scalar_t = est.t
+            for topic, name in cv.SCALAR_TOPICS.items():
+                self.pub_scalar[topic].publish(cv.scalar(stamp, child, getattr(est, name),
+                                                         getattr(est, f"{name}_std")))
         self.monitors["output"].tick(est.t)
         dt = time.monotonic() - recv
         lat = self.latency
@@ -264,7 +313,8 @@ class DescentEstimatorNode(Node):
             self.cfg = self.cfg.with_updates(core)
             self.estimator = DescentEstimator(self.system, self.cfg)
             self.merger = self._new_merger()
-            self.last_output_t = None
+            self.late_baro.clear()
+            self.last_output_t = self.last_scalar_t = None
             self.totals.note_reset("parameters_changed")
             self._note_reset("parameters_changed", "estimator restarted with " + ", ".join(
                 f"{k}={v!r}" for k, v in core.items()))
@@ -272,6 +322,8 @@ class DescentEstimatorNode(Node):
             self.diagnostics.set_period(self.p.number("node.diagnostics_period_s"))
         if "node.ordering_silence_s" in changes:
             self.merger.silent_s = self.p.number("node.ordering_silence_s")
+        if "node.late_baro_tolerance_s" in changes:
+            self.late_baro.tolerance_s = self.p.number("node.late_baro_tolerance_s")
 
 
 def main(args: list[str] | None = None) -> int:

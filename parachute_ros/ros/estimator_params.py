@@ -29,6 +29,14 @@ NODE_SPECS: tuple[Spec, ...] = (
          "the axes of the store frame S (FLU)"),
     Spec("node.output_rate_hz", 0.0, "publish at most this often in measurement time, Hz (0: every "
          "estimate, one per accepted IMU or baro sample)", (0.0, 10000.0)),
+    Spec("node.scalar_rate_hz", 50.0, "the estimate/* Vector3Stamped topics (not the odometry) "
+         "about this often in measurement time: with the first odometry at least 0.9 / rate after "
+         "the last ones, Hz (0: with every published odometry)", (0.0, 10000.0)),
+    Spec("node.executor", "single", "single: rclpy SingleThreadedExecutor; events: "
+         "rclpy.experimental.EventsExecutor (callbacks in arrival order; its callbacks cannot take "
+         "the message info, so input loss and backlog are not detected: no lost_before_node, no "
+         "overload_shed; the single-threaded executor if this rclpy lacks it)", ("single", "events"),
+         read_only=True),
     Spec("node.diagnostics_period_s", 1.0, "period of /diagnostics (wall clock), s", (0.05, 60.0)),
     Spec("node.imu_timeout_s", 0.5, "ERROR when imu/data has been silent this long (wall clock), s",
          (0.01, 3600.0)),
@@ -52,9 +60,17 @@ NODE_SPECS: tuple[Spec, ...] = (
     Spec("node.input_queue_depth", 500, "depth of the best-effort input subscriptions (sensor-data "
          "QoS with a deeper queue so that no sample is lost while the filter catches up)",
          (1.0, 100000.0), read_only=True),
-    Spec("node.ordering_silence_s", 0.25, "samples are released in stamp order across the two "
-         "inputs; an input silent this long (wall clock) no longer holds the other's samples, s",
-         (0.0, 10.0)),
+    Spec("node.ordering", "arrival", "arrival: IMU samples processed at once, a barometer sample "
+         "waits until the IMU stream reaches its stamp, a late one is fused at the filter time "
+         "(node.late_baro_tolerance_s); stamp: every sample waits until the other input cannot "
+         "deliver an earlier stamp (adds up to half a barometer period of latency)",
+         ("arrival", "stamp"), read_only=True),
+    Spec("node.late_baro_tolerance_s", 0.05, "ordering arrival: a barometer sample stamped at most "
+         "this much before the filter time is fused at the filter time (counted: late_baro.fused); "
+         "older ones are refused (out_of_order), s; 0: never", (0.0, 1.0)),
+    Spec("node.ordering_silence_s", 0.25, "an input silent this long (wall clock) no longer holds "
+         "the other's samples (ordering stamp: either input; arrival: the IMU holding barometer "
+         "samples), s", (0.0, 10.0)),
     Spec("node.max_future_s", 1.0, "a sample stamped further than this ahead of the node's clock is "
          "refused (stamp_in_future; after a bag loop it is a sample of the previous pass still in the "
          "queue), s; 0: no check; not applied while the clock is 0 (no /clock yet)", (0.0, 1e6)),

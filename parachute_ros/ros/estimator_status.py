@@ -126,6 +126,10 @@ def filter_status(node: Any) -> Status:
     if lat["count"]:
         st.add("latency mean (ms)", 1e3 * lat["sum"] / lat["count"])
         st.add("latency max (ms)", 1e3 * lat["max"])
+    st.add("ordering", node.p.text("node.ordering"))
+    st.add("late_baro.fused", node.late_baro.fused)
+    st.add("late_baro.worst_lateness_ms", 1e3 * node.late_baro.worst_s)
+    st.add("ordering: IMU held while catching up", getattr(node.merger, "caught_up", 0))
     st.add("ordering: max held samples", node.merger.held_max)
     st.add("ordering: forced out (too many held)", node.merger.forced)
     st.add("ordering: passed on late", node.merger.passed_late)

@@ -1,0 +1,184 @@
+"""Arrival ordering of the live node (ros/arrival.py): IMU never held, late barometer fused.
+
+Without DDS: :class:`ArrivalOrder` and :class:`LateBaro` directly, and a ``DescentEstimatorNode``
+created in this process and driven through its own callback with a barometer message delivered
+behind later IMU messages.
+"""
+
+from __future__ import annotations
+
+import random
+from collections.abc import Iterator
+from functools import lru_cache
+from typing import Any
+
+import pytest
+from estimator_data import make_drop
+from hypothesis import given
+from hypothesis import strategies as st
+from nodes_harness import use_test_domain
+from reliability_harness import EPOCH_S, baro_msg, imu_msg
+
+from parachute_ros.core.measurements import BaroSample, ImuSample
+from parachute_ros.ros.arrival import ArrivalOrder, LateBaro
+
+
+@given(st.integers(100, 400), st.integers(10, 50), st.integers(0, 10**6))
+def test_no_imu_sample_is_released_after_a_later_barometer_sample(imu_hz: int, baro_hz: int, seed: int) -> None:
+    """Any interleaving of the two (each in stamp order): the filter never sees an IMU stamp
+    before a barometer stamp it has already processed, so no IMU sample is refused."""
+    rng = random.Random(seed)
+    streams = ([("imu", round(100.0 + i / imu_hz, 6)) for i in range(80)],
+               [("baro", round(100.0 + 0.0007 + i / baro_hz, 6)) for i in range(12)])
+    arrivals, idx = [], [0, 0]
+    while idx[0] < len(streams[0]) or idx[1] < len(streams[1]):
+        k = rng.choice([i for i in (0, 1) if idx[i] < len(streams[i])])
+        arrivals.append(streams[k][idx[k]])
+        idx[k] += 1
+    m = ArrivalOrder(use_imu=True, silent_s=1e9, startup_wait_s=1e9)
+    out: list[tuple[str, float]] = []
+    for i, (name, t) in enumerate(arrivals):
+        out += m.push(name, t, (name, t), now=i * 1e-4)
+    out += m.drain()
+    assert sorted(out) == sorted(arrivals)
+    filter_t = -1.0
+    late = 0
+    for name, t in out:
+        if name == "imu":
+            assert t >= filter_t
+        elif t < filter_t:
+            late += 1  # a barometer sample behind the filter: fused at the filter time by the node
+        filter_t = max(filter_t, t)
+    assert late == m.passed_late
+
+
+def test_imu_goes_at_once_and_barometer_waits_for_the_imu_stream() -> None:
+    m = ArrivalOrder(use_imu=True, silent_s=0.25, startup_wait_s=0.5, flush_period_s=0.02)
+    assert m.push("imu", 1.000, "i1", now=0.0) == ["i1"]
+    assert m.push("baro", 1.004, "b1", now=0.001) == []  # the IMU may still deliver 1.0025
+    assert m.push("imu", 1.0025, "i2", now=0.002) == ["i2"]
+    assert m.push("imu", 1.005, "i3", now=0.003) == ["b1", "i3"]  # stamp order
+    assert m.push("baro", 1.0075, "b2", now=0.004) == []
+    assert m.push("imu", 1.0075, "i4", now=0.005) == ["i4", "b2"]  # IMU first on equal stamps
+    assert m.push("baro", 1.006, "late", now=0.006) == ["late"] and m.passed_late == 1
+    assert len(m) == 0 and m.caught_up == 0
+
+
+def test_while_catching_up_an_imu_sample_waits_for_earlier_barometer_samples() -> None:
+    """After a stall the executor takes one message per queue in turn: with a 50 Hz barometer and
+    a 40 Hz IMU the barometer queue falls behind; IMU messages that waited are held in stamp order."""
+    m = ArrivalOrder(use_imu=True, silent_s=1e9, startup_wait_s=1e9, catch_up_s=0.02)
+    assert m.push("imu", 1.000, "i1", now=0.0) == ["i1"]
+    assert m.push("baro", 1.000, "b1", now=0.001) == ["b1"]
+    assert m.push("imu", 1.025, "i2", now=0.4, waited_s=0.35) == []  # a barometer 1.02 may come
+    assert m.push("baro", 1.020, "b2", now=0.401, waited_s=0.37) == ["b2", "i2"]  # next baro >= 1.03
+    assert m.push("imu", 1.050, "i3", now=0.402, waited_s=0.33) == []
+    assert m.push("baro", 1.040, "b3", now=0.403, waited_s=0.35) == ["b3"]  # 1.04 + 0.01 = 1.05: i3 waits
+    assert m.push("baro", 1.060, "b4", now=0.404, waited_s=0.33) == ["i3", "b4"]  # next IMU >= 1.0625
+    assert m.push("imu", 1.075, "i4", now=0.405) == []  # fresh, but the barometer queue is still behind
+    assert m.push("baro", 1.080, "b5", now=0.406) == ["i4", "b5"]  # both fresh again; next IMU >= 1.0875
+    assert m.push("baro", 1.100, "b6", now=0.407) == []
+    assert m.push("imu", 1.100, "i5", now=0.408) == ["i5", "b6"]  # at once
+    assert m.caught_up == 3 and m.passed_late == 0
+
+
+def test_a_silent_imu_stops_holding_but_a_busy_executor_is_not_silence() -> None:
+    m = ArrivalOrder(use_imu=True, silent_s=0.25, startup_wait_s=0.5, flush_period_s=0.02)
+    m.push("imu", 1.0, "i1", now=0.0)
+    assert m.push("baro", 1.02, "b1", now=0.01) == []
+    assert m.flush(now=0.02) == []  # IMU quiet for 20 ms: not silent yet
+    assert m.push("baro", 1.04, "b2", now=0.30) == ["b1", "b2"]  # 0.3 s and two baro samples
+    m2 = ArrivalOrder(use_imu=True, silent_s=0.25, startup_wait_s=0.5, flush_period_s=0.02)
+    m2.push("imu", 1.0, "i1", now=0.0)
+    m2.push("baro", 1.02, "b1", now=0.01)
+    assert m2.flush(now=0.02) == []
+    assert m2.flush(now=0.50) == []  # the flush itself ran 0.48 s late: the executor was busy
+    assert m2.flush(now=0.52) == ["b1"]  # on time, nothing arrived for 0.51 s: silence
+
+
+def test_barometer_before_any_imu_waits_for_the_start_up_window() -> None:
+    m = ArrivalOrder(use_imu=True, silent_s=0.25, startup_wait_s=0.5, flush_period_s=0.02)
+    assert m.push("baro", 1.0, "b1", now=0.0) == []
+    assert m.flush(now=0.02) == []
+    assert m.push("imu", 0.999, "i1", now=0.03) == ["i1", ] and len(m) == 1  # b1 is later than i1
+    assert m.push("imu", 1.001, "i2", now=0.04) == ["b1", "i2"]
+    only_baro = ArrivalOrder(use_imu=False)
+    assert only_baro.push("baro", 1.0, "b", now=0.0) == ["b"]
+
+
+def test_imu_stamps_jumping_back_release_the_old_time_base_first() -> None:
+    m = ArrivalOrder(use_imu=True, silent_s=1e9, startup_wait_s=1e9, jump_s=2.0)
+    m.push("imu", 100.0, "i1", now=0.0)
+    m.push("baro", 100.01, "b1", now=0.001)
+    assert m.push("imu", 1.0, "new", now=0.002) == ["b1", "new"] and m.restarts == 1
+    assert m.push("baro", 1.01, "b2", now=0.003) == []  # ordered on the new time base
+    assert m.push("imu", 1.0125, "i2", now=0.004) == ["b2", "i2"]
+
+
+def test_late_barometer_within_tolerance_is_fused_at_the_filter_time_and_counted() -> None:
+    lb = LateBaro(tolerance_s=0.05)
+    assert lb.stamp_for(1.000, 0.990, True) == 1.000  # not late
+    assert lb.stamp_for(1.020, 1.045, True) == 1.045 and (lb.fused, lb.worst_s) == (1, pytest.approx(0.025))
+    assert lb.stamp_for(1.040, 1.045, True) == 1.040  # a second one at the same filter time: not fused
+    assert lb.stamp_for(1.060, 1.200, True) == 1.060 and lb.fused == 1  # 0.14 s late: refused by the filter
+    assert lb.stamp_for(1.080, 1.090, False) == 1.080  # filter not initialised
+    lb2 = LateBaro(tolerance_s=0.05)
+    lb2.stamp_for(2.0, 2.01, True)
+    assert lb2.stamp_for(2.0, 2.02, True) == 2.01  # a duplicate stays a duplicate (same filter time)
+    assert lb2.stamp_for(1.99, 2.02, True) == 1.99  # older than the previous one: out of order
+
+
+# ---- the node, in this process -------------------------------------------------------------
+@lru_cache(maxsize=1)
+def _drop() -> Any:
+    return make_drop("default", duration_s=3.0, imu_rate_hz=100.0, seed=3)
+
+
+@pytest.fixture(name="node")
+def _node() -> Iterator[Any]:
+    import rclpy
+
+    from parachute_ros.ros.descent_estimator import DescentEstimatorNode
+
+    use_test_domain()
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, args=[])
+    n = DescentEstimatorNode(context=ctx)
+    yield n
+    n.destroy_node()
+    rclpy.shutdown(context=ctx)
+
+
+def test_node_fuses_a_barometer_message_delivered_behind_later_imu_messages(node: Any) -> None:
+    from parachute_ros.ros.estimator_status import filter_status
+
+    samples = list(_drop().samples)
+    # every barometer message after 1 s is delivered behind the first IMU message stamped after it
+    order: list[ImuSample | BaroSample] = []
+    held: list[BaroSample] = []
+    lateness: list[float] = []  # s, IMU stamp minus barometer stamp
+    for s in samples:
+        if isinstance(s, BaroSample) and s.t >= 1.0:
+            held.append(s)
+            continue
+        order.append(s)
+        if isinstance(s, ImuSample):
+            lateness += [s.t - b.t for b in held if b.t < s.t]
+            order += [b for b in held if b.t < s.t]
+            held = [b for b in held if b.t >= s.t]
+    late = [b for b in samples if isinstance(b, BaroSample) and b.t >= 1.0 and b not in held]
+    for s in order:
+        msg = imu_msg(s) if isinstance(s, ImuSample) else baro_msg(s)
+        node._on_message("imu" if isinstance(s, ImuSample) else "baro", msg, {})
+    node._process(node.merger.drain())
+    h = node.estimator.health()
+    n_late = len(late)
+    assert n_late >= 15
+    assert node.late_baro.fused == n_late  # each one late by less than an IMU period (10 ms)
+    assert node.late_baro.worst_s == pytest.approx(max(lateness), abs=1e-6)
+    assert h["sensors"]["baro"].get("rejected", {}).get("out_of_order", 0) == 0
+    assert h["sample_rejections"].get("imu", {}) == {}  # no IMU sample lost to the ordering
+    assert h["sensors"]["baro"]["accepted"] >= n_late
+    values = dict(filter_status(node).values)
+    assert values["late_baro.fused"] == str(n_late) and values["ordering"] == "arrival"
+    assert node.last_estimate.t == pytest.approx(samples[-1].t + EPOCH_S, abs=0.011)
