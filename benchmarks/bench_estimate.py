@@ -9,8 +9,9 @@ process (interpreter start, imports, numba cache load, reading and decoding the 
 the baseline filter over every sample, CSV + summary; with and without the MCAP output; plots
 off) and reads its peak RSS from the kernel (``wait4`` rusage). Printed as x real time
 (target >= 100x). Then, in process: the split between reading the bag and the filter loop, the
-peak Python allocation (tracemalloc) of each, the per-sample cost of the compiled and the numpy
-backends, and a cProfile of the filter loop (where the time goes).
+peak Python allocation (tracemalloc) of each, the per-sample cost of the compiled (runs of
+samples in one compiled call, core/estimator/stream.py) and the numpy backends, and a cProfile
+of the filter loop (where the time goes).
 """
 
 from __future__ import annotations
@@ -46,52 +47,53 @@ def timed_child(cmd: list[str]) -> tuple[float, float]:
 
 
 def in_process(bag: Path, duration: float) -> None:
-    from parachute_ros.bag.reader import read_samples
+    from parachute_ros.bag.reader import read_series, read_truth
     from parachute_ros.core.estimator.config import EstimatorConfig
-    from parachute_ros.core.estimator.offline import run_offline
+    from parachute_ros.core.estimator.offline import run_offline, summarize
     from parachute_ros.core.system import load_system
 
     system = load_system("default")
     tracemalloc.start()
     t0 = time.perf_counter()
-    samples = read_samples(bag)
+    series = read_series(bag)
     t_read = time.perf_counter() - t0
     _, peak_read = tracemalloc.get_traced_memory()
     tracemalloc.stop()
-    print(f"\nin process: read_samples {t_read:.2f} s for {len(samples)} samples"
-          f" ({t_read / len(samples) * 1e6:.1f} us/sample), peak Python allocation"
-          f" {peak_read / 2**20:.0f} MiB")
-    for backend, part in (("compiled", 1.0), ("fast", 0.05)):
+    k = len(series)
+    print(f"\nin process: read_series {t_read:.2f} s for {k} samples"
+          f" ({t_read / k * 1e6:.1f} us/sample), peak Python allocation {peak_read / 2**20:.0f} MiB")
+    for backend, part in (("compiled", 1.0), ("fast", 0.02)):
         cfg = EstimatorConfig.defaults().with_updates({"backend": backend})
-        sub = samples[:int(len(samples) * part)]
-        run_offline(samples[:200], system, cfg)  # load the compiled code
+        sub = series.part(0, int(k * part))
+        run_offline(series.part(0, 200), system, cfg)  # load the compiled code
         t0 = time.perf_counter()
-        run_offline(sub, system, cfg)
+        res = run_offline(sub, system, cfg)
         dt = time.perf_counter() - t0
         print(f"  run_offline backend={backend:8s} {dt:7.2f} s for {len(sub)} samples"
               f" ({dt / len(sub) * 1e6:6.1f} us/sample, UKF + baseline) ="
               f" {duration * part / dt:6.1f} x real time")
+    t0 = time.perf_counter()
+    truth = read_truth(bag)
+    summarize(res, truth)
+    print(f"  read_truth + summarize: {time.perf_counter() - t0:.2f} s")
     cfg = EstimatorConfig.defaults()
-    sub = samples[:len(samples) // 10]
     tracemalloc.start()
-    run_offline(sub, system, cfg)
+    run_offline(series, system, cfg)
     _, peak_run = tracemalloc.get_traced_memory()
     tracemalloc.stop()
-    print(f"  peak Python allocation of run_offline over {len(sub)} samples:"
-          f" {peak_run / 2**20:.0f} MiB (the estimates are kept in memory: grows with the bag);"
+    print(f"  peak Python allocation of run_offline over {k} samples: {peak_run / 2**20:.0f} MiB;"
           f" peak RSS of this process {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f}"
           " MiB")
     prof = cProfile.Profile()
-    sub = samples[:len(samples) // 10]
     prof.enable()
-    run_offline(sub, system, cfg)
+    run_offline(series, system, cfg)
     prof.disable()
     out = io.StringIO()
-    pstats.Stats(prof, stream=out).sort_stats("tottime").print_stats(16)
+    pstats.Stats(prof, stream=out).sort_stats("tottime").print_stats(12)
     lines = [ln for ln in out.getvalue().splitlines() if ln.strip()]
     start = next(i for i, ln in enumerate(lines) if "ncalls" in ln)
-    print(f"cProfile of run_offline over {len(sub)} samples (tottime order):")
-    for ln in lines[start - 1:start + 17]:
+    print(f"cProfile of run_offline over {k} samples (tottime order):")
+    for ln in lines[start - 1:start + 13]:
         print("  " + ln.replace(str(ROOT) + "/", ""))
 
 

@@ -7,8 +7,9 @@ Same model and inputs for every backend: a default-configuration filter (hemisph
 warmed up on 1 s of a seeded synthetic 400 Hz drop; its state (x, P), the next IMU sample's
 measurements and the process noise Q are then fed to each backend again and again:
 ``predict(1/400 s, Q)``, accelerometer ``innovate`` + ``commit``, gyro ``innovate`` + ``commit``
-(x and P restored before each repetition). Printed: median and p90 per sample for each backend,
-the ratio reference/compiled (target >= 40) and the compiled median (target <= 50 us);
+(x and P restored before each repetition); the compiled backend does all of it (with the gate
+and the P conditioning) in its one-call ``step``, as the estimator uses it. Printed: median and
+p90 per sample for each backend, the ratio reference/compiled (target >= 40) and the compiled median (target <= 50 us);
 then the scaling against the state dimension (bias, parameter and lag states switched on one
 after the other) and against the IMU rate, the end-to-end ``DescentEstimator.process_imu``
 cost, a split of the compiled step into its calls, a cProfile summary of process_imu, and the
@@ -38,8 +39,10 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from estimator_data import make_drop  # noqa: E402
 
+from parachute_ros.core.estimator.compiled import CompiledUKF  # noqa: E402
 from parachute_ros.core.estimator.config import EstimatorConfig  # noqa: E402
 from parachute_ros.core.estimator.estimator import DescentEstimator  # noqa: E402
+from parachute_ros.core.estimator.kernel import SENSOR_CODES  # noqa: E402
 from parachute_ros.core.estimator.process import process_noise  # noqa: E402
 from parachute_ros.core.estimator.sensors import imu_measurements  # noqa: E402
 from parachute_ros.core.measurements import ImuSample  # noqa: E402
@@ -84,6 +87,15 @@ class Case:
         self.meas = imu_measurements(nxt, warm.frames, self.cfg)
         self.n = warm.layout.n
         self.samples = drop.samples
+        # inputs of the compiled backend's one-call step (what DescentEstimator uses)
+        k = len(self.meas)
+        self.z, self.R = np.zeros((k, 2)), np.zeros((k, 2, 2))
+        for i, m in enumerate(self.meas):
+            self.z[i, :m.z.size], self.R[i, :m.z.size, :m.z.size] = m.z, m.R
+        self.codes = np.array([SENSOR_CODES[m.sensor] for m in self.meas], dtype=np.int64)
+        self.qdiag, self.gates, self.limits = warm._qdiag(), warm._gates, warm._limits
+        self.consecutive = np.zeros(4, dtype=np.int64)
+        self.max_consecutive = self.cfg.integer("gating.max_consecutive_rejections")
 
     def backend(self, name: str) -> Any:
         est = DescentEstimator(self.system, self.cfg.with_updates({"backend": name}))
@@ -91,6 +103,10 @@ class Case:
 
     def step(self, b: Any) -> None:
         b.x, b.P = self.x.copy(), self.P.copy()
+        if isinstance(b, CompiledUKF) and b.fused:  # one compiled call per sample
+            b.step(self.dt, self.qdiag, self.codes, self.z, self.R, np.zeros(len(self.meas)),
+                   self.gates, self.consecutive, self.max_consecutive, self.limits)
+            return
         b.predict(self.dt, self.Q)
         for m in self.meas:
             b.commit(b.innovate(m))
@@ -145,7 +161,8 @@ def split(case: Case, reps: int) -> None:
             b.commit(p)
             parts[f"innovate {m.sensor}"].append(t1 - t0)
             parts[f"commit {m.sensor}"].append(time.perf_counter() - t1)
-    print("compiled step split (median us): " + ", ".join(
+    print("compiled backend as separate calls (predict, innovate, commit from Python; median us): "
+          + ", ".join(
         f"{k} {statistics.median(v) * 1e6:.1f}" for k, v in parts.items() if v))
 
 

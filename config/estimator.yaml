@@ -28,8 +28,12 @@ descent_estimator:
     # Polpitye time lag of the system file: ignore (filter uses tau = 0) or pade (first-order Pade
     # states for the lagged canopy velocity; only when the system has tau > 0) [ignore | pade]
     model.time_lag: ignore
-    # largest RK4 substep of the prediction, s [0.0001 .. 0.2]
+    # largest substep of the prediction, s [0.0001 .. 0.2]
     model.max_step_s: 0.01
+    # integrator of the prediction: rk4 (classical, 4 model evaluations per substep) or heun (2nd
+    # order, 2 evaluations: half the prediction cost; see docs/performance.md for the difference
+    # it makes) [rk4 | heun]
+    model.integrator: rk4
     # estimate a multiplicative scale on the canopy force (state log_drag_scale) to absorb a wrong
     # drag area
     model.estimate_drag_scale: true

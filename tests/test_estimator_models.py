@@ -132,7 +132,14 @@ def test_state_layouts_by_mode() -> None:
     baro_only = StateLayout.build(imu=False, baro=True, drag_scale=True, lag=False)
     assert not baro_only.has("gyro_bias") and baro_only.has("baro_bias")
     lag = StateLayout.build(imu=True, baro=False, drag_scale=False, lag=True)
-    assert lag.names[-2:] == ("lag_uc", "lag_w") and not lag.has("baro_bias")
+    assert lag.names[-5:] == ("lag_uc", "lag_w", "gyro_bias", "accel_bias_x", "accel_bias_z")
+    assert not lag.has("baro_bias")
+    # the sensor biases come last: the dynamics read only the first `dynamic` states
+    assert full.dynamic == 11 and full.names[11:] == ("gyro_bias", "accel_bias_x",
+                                                      "accel_bias_z", "baro_bias")
+    assert baro_only.dynamic == 6 and lag.dynamic == 7
+    with pytest.raises(ValueError, match="sensor biases must come last"):
+        _ = StateLayout(("altitude", "theta", "u", "w", "q", "gyro_bias", "log_drag_scale")).dynamic
 
 
 def test_pade_lag_states_track_the_canopy_velocity_and_delay_the_force() -> None:

@@ -74,8 +74,24 @@ def test_compiled_equals_fast_with_the_variable_apparent_mass_tables() -> None:
     assert _worst(a, b) < 1e-6
 
 
+def test_heun_prediction_equals_across_backends_and_stays_within_rk4_truncation() -> None:
+    """model.integrator = heun: compiled == filterpy reference; against RK4 at 400 Hz the
+    estimates move by far less than their errors (2nd against 4th order at h = 2.5 ms)."""
+    drop = make_drop("hemispherical", duration_s=2.0, seed=11, imu_rate_hz=400.0)
+    heun = CFG.with_updates({"model.integrator": "heun"})
+    comp, _ = _run(drop, "compiled", heun)
+    ref, _ = _run(drop, "reference", heun.with_updates({"backend": "reference"}))
+    rk4, _ = _run(drop, "compiled")
+    assert _worst(comp, ref) < 1e-6
+    pairs = [(a, b) for a, b in zip(comp, rk4, strict=True) if a is not None and b is not None]
+    assert len(pairs) > 700
+    assert 0.0 < max(abs(a.theta - b.theta) for a, b in pairs) < np.radians(0.01)
+    assert max(abs(a.descent_rate - b.descent_rate) for a, b in pairs) < 1e-3
+    assert max(abs(a.theta_std - b.theta_std) for a, b in pairs) < np.radians(0.01)
+
+
 @pytest.mark.parametrize("options", [
-    {}, {"model.apparent_mass": "system"}, {"model.time_lag": "pade"},
+    {}, {"model.apparent_mass": "system"}, {"model.time_lag": "pade"}, {"model.integrator": "heun"},
     {"model.disturbance_states": False, "model.estimate_apparent_mass": False,
      "model.estimate_drag_scale": False}])
 def test_compiled_process_and_measurement_models_equal_the_numpy_ones(options: dict[str, Any]

@@ -37,7 +37,7 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager, suppress
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -51,6 +51,9 @@ from .cdr import TAIL_DOUBLES, decode_series
 from .errors import BagError
 from .fastmcap import raw_messages
 from .messages import FLUID_PRESSURE, IMU, ODOMETRY, VECTOR3_STAMPED, deserialize
+
+if TYPE_CHECKING:
+    from parachute_ros.core.estimator.series import SampleSeries
 
 Array = NDArray[np.float64]
 _CORRUPT = (ReaderError, struct.error, EOFError, sqlite3.DatabaseError, ValueError, KeyError, IndexError,
@@ -250,6 +253,46 @@ def _baro_samples(b: BaroArrays) -> list[BaroSample]:
     return [BaroSample(t=t, pressure_pa=p, variance_pa2=v if v > 0.0 else None, frame_id=f)
             for t, p, v, f in zip(b.t.tolist(), b.pressure_pa.tolist(), b.variance_pa2.tolist(), b.frame_ids,
                                   strict=True)]
+
+
+def read_series(path: str | Path, *, imu_topic: str | None = topics.IMU_TOPIC,
+                baro_topic: str | None = topics.BARO_TOPIC,
+                missing: Literal["error", "skip"] = "error") -> SampleSeries:
+    """IMU and barometer samples as columns (core.estimator.series), merged in header-stamp
+    order, IMU first on equal stamps: what :func:`read_samples` returns, without one Python
+    object per message (the offline estimator's input)."""
+    from parachute_ros.core.estimator.series import (  # the estimator package, only when used
+        BaroColumns,
+        ImuColumns,
+        SampleSeries,
+        empty_baro,
+        empty_imu,
+    )
+
+    wanted: dict[str, str | None] = {}
+    if imu_topic:
+        wanted[imu_topic] = IMU
+    if baro_topic:
+        wanted[baro_topic] = FLUID_PRESSURE
+    if not wanted:
+        raise BagError("read_series: both imu_topic and baro_topic are None; nothing to read")
+    raw = read_raw(path, wanted)
+    absent = [t for t in wanted if t not in raw]
+    if absent and (missing == "error" or len(absent) == len(wanted)):
+        raise _missing(path, absent[0])
+    imu, baro = empty_imu(), empty_baro()
+    ns_imu = ns_baro = np.zeros(0, dtype=np.int64)
+    if imu_topic and imu_topic in raw:
+        ns_imu, tail, _ = _decode(raw[imu_topic][1], IMU)
+        imu = ImuColumns(t=_sec(ns_imu), orientation=tail[:, 0:4], orientation_cov=tail[:, 4:13],
+                         gyro=tail[:, 13:16], gyro_cov=tail[:, 16:25], accel=tail[:, 25:28],
+                         accel_cov=tail[:, 28:37])
+    if baro_topic and baro_topic in raw:
+        ns_baro, tail, _ = _decode(raw[baro_topic][1], FLUID_PRESSURE)
+        var = np.where(np.isnan(tail[:, 1]), np.inf, tail[:, 1])  # a NaN variance is refused
+        baro = BaroColumns(_sec(ns_baro), np.ascontiguousarray(tail[:, 0]), var)
+    return SampleSeries.in_stamp_order(imu, baro, keys=(np.asarray(ns_imu, dtype=np.int64),
+                                                        np.asarray(ns_baro, dtype=np.int64)))
 
 
 def read_samples(path: str | Path, *, imu_topic: str | None = topics.IMU_TOPIC,

@@ -19,12 +19,14 @@ import math
 from pathlib import Path
 from typing import Any
 
-from parachute_ros.bag.reader import read_reference, read_samples, read_truth
+import numpy as np
+
+from parachute_ros.bag.reader import read_reference, read_series, read_truth
 from parachute_ros.core.analysis import format_table
 from parachute_ros.core.errors import ConfigError
 from parachute_ros.core.estimator import load_estimator_config
 from parachute_ros.core.estimator.offline import compare_reference, run_offline, summarize
-from parachute_ros.core.measurements import BaroSample, ImuSample
+from parachute_ros.core.estimator.series import BAROMETER, IMU, SampleSeries
 from parachute_ros.core.system import load_system
 
 from .common import add_system_arguments, output_path
@@ -59,7 +61,7 @@ def _parse_value(text: str) -> Any:
     return yaml.safe_load(text)
 
 
-def _config(args: argparse.Namespace, samples: list[ImuSample | BaroSample]) -> Any:
+def _config(args: argparse.Namespace, series: SampleSeries) -> Any:
     cfg = load_estimator_config(args.config)
     updates: dict[str, Any] = {}
     for item in args.param:
@@ -69,8 +71,8 @@ def _config(args: argparse.Namespace, samples: list[ImuSample | BaroSample]) -> 
         updates[name.strip()] = _parse_value(value)
     mode = args.mode
     if mode == "auto":
-        has_imu = any(isinstance(s, ImuSample) for s in samples)
-        has_baro = any(isinstance(s, BaroSample) for s in samples)
+        has_imu = bool(np.any(series.kind == IMU))
+        has_baro = bool(np.any(series.kind == BAROMETER))
         mode = "imu_baro" if has_imu and has_baro else "imu_only" if has_imu else "baro_only"
     updates.setdefault("mode", mode)
     return cfg.with_updates(updates)
@@ -105,14 +107,15 @@ def run(args: argparse.Namespace) -> int:
     for p in targets + extra:  # refuse before anything is written
         output_path(p, force=args.force, what="output")
     system = load_system(args.system, overrides=list(args.overrides))
-    samples = read_samples(bag, missing="skip")
-    if not samples:
+    series = read_series(bag, missing="skip")
+    if not len(series):
         raise ConfigError(f"bag {str(bag)!r}: no /imu/data or /baro samples")
-    t0 = samples[0].t
+    stamps = series.t
+    t0 = float(stamps[0])
     lo = -math.inf if args.start is None else t0 + args.start
     hi = math.inf if args.end is None else t0 + args.end
-    samples = [s for s in samples if lo <= s.t <= hi]
-    cfg = _config(args, samples)
+    series = series.select((stamps >= lo) & (stamps <= hi))
+    cfg = _config(args, series)
     switches = []
     for item in args.switch_system:
         t_text, path = _split(item, 2, "--switch-system")
@@ -121,8 +124,8 @@ def run(args: argparse.Namespace) -> int:
     for item in args.window:
         name, a, b = _split(item, 3, "--window")
         windows[name] = (t0 + _seconds(a, "--window"), t0 + _seconds(b, "--window"))
-    with tqdm(total=len(samples), unit="sample", desc="estimate", leave=False) as bar:
-        res = run_offline(samples, system, cfg, switches=switches, progress=bar.update)
+    with tqdm(total=len(series), unit="sample", desc="estimate", leave=False) as bar:
+        res = run_offline(series, system, cfg, switches=switches, progress=bar.update)
     truth = read_truth(bag)
     reference = read_reference(bag)
     summary = summarize(res, truth, convergence_time_s=args.convergence_time,

@@ -52,8 +52,11 @@ def write_columns(path: Path, columns: dict[str, Array], t0: float, header: list
             fh.write(f"# {line}\n")
         fh.write(f"# t = header stamp - t0, t0 = {t0:.9f} s\n")
         fh.write(",".join(names) + "\n")
-        for row in data:
-            fh.write(",".join("nan" if not math.isfinite(v) else f"{v:.10g}" for v in row) + "\n")
+        data = np.where(np.isfinite(data), data, np.nan)  # inf is written as nan too
+        fmt = ",".join(["%.10g"] * len(names)) + "\n"
+        for start in range(0, data.shape[0], 10000):  # one formatting call per block of rows
+            block = data[start:start + 10000]
+            fh.write((fmt * block.shape[0]) % tuple(block.ravel().tolist()))
 
 
 def _ns(t: Array) -> NDArray[np.int64]:

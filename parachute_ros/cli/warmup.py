@@ -1,7 +1,8 @@
 """``parachute-ros warmup``: compile and cache the numba kernels once.
 
-The simulator engine and the compiled UKF backend are compiled by numba on their first call and
-cached on disk (30-60 s on this kind of machine). A node that met that first call on its first
+The simulator engine, the compiled UKF step (live) and the compiled run of samples (offline) are
+compiled by numba on their first call and cached on disk (30-90 s each on this kind of
+machine). A node that met that first call on its first
 sample would stall and shed samples meanwhile, so ``make`` runs this right after installing.
 Without numba it only checks that the NumPy paths run.
 """
@@ -41,5 +42,12 @@ def run(args: argparse.Namespace) -> int:
         elif isinstance(s, BaroSample):
             est.process_baro(s)
         n += 1
-    print(f"estimator ready in {time.perf_counter() - t1:.1f} s ({n} samples of {bag})")
+    t2 = time.perf_counter()
+    print(f"live estimator ready in {t2 - t1:.1f} s ({n} samples of {bag})", flush=True)
+    from parachute_ros.bag.reader import read_series
+    from parachute_ros.core.estimator.offline import run_offline
+
+    series = read_series(bag)
+    run_offline(series.part(0, 800), system, EstimatorConfig.defaults())
+    print(f"offline estimator ready in {time.perf_counter() - t2:.1f} s")
     return 0

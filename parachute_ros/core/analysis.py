@@ -15,7 +15,6 @@ from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.signal import find_peaks
 
 from .system import Derived, System
 
@@ -70,6 +69,8 @@ def oscillation(t: Array, theta: Array, *, start_s: float = 2.0) -> Oscillation:
     scale = float(np.max(np.abs(x))) if x.size else 0.0
     if scale < 1e-9:
         return Oscillation(nan, nan, nan, 0, 0.0)
+    from scipy.signal import find_peaks  # here: scipy.signal takes ~1 s to import
+
     idx, _ = find_peaks(x, prominence=1e-3 * scale)
     idx = idx[x[idx] > 0]
     if idx.size < 2:

@@ -126,7 +126,15 @@ def density(atm_h: Array, atm_lr: Array, h: float) -> float:
     outside the table."""
     if not (atm_h[0] <= h <= atm_h[-1]):
         return math.nan
-    j = int(np.searchsorted(atm_h, h, side="right")) - 1
+    # the table is on a uniform grid (atmosphere._grid): index from the spacing, checked, with
+    # the binary search (np.searchsorted's answer) when the check fails
+    j = min(int((h - atm_h[0]) / (atm_h[1] - atm_h[0])), atm_h.size - 1)
+    if j > 0 and atm_h[j] > h:
+        j -= 1
+    elif j < atm_h.size - 1 and atm_h[j + 1] <= h:
+        j += 1
+    if atm_h[j] > h or (j < atm_h.size - 1 and atm_h[j + 1] <= h):
+        j = int(np.searchsorted(atm_h, h, side="right")) - 1
     if j >= atm_h.size - 1:
         return math.exp(atm_lr[-1])
     if atm_h[j] == h:

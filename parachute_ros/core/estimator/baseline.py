@@ -104,6 +104,9 @@ class BaselineEstimator:
                   float(atmosphere.pressure(atmosphere.H_MIN_M)))
         if not lo <= s.pressure_pa <= hi:
             return None
+        if s.variance_pa2 is not None and not (math.isfinite(s.variance_pa2)
+                                               and s.variance_pa2 >= 0.0):
+            return None  # a broken variance: the sample is not used (as by the UKF)
         h = float(atmosphere.altitude_from_pressure(s.pressure_pa))
         var_p = s.variance_pa2 if s.variance_pa2 else self.baro_var
         rho_g = float(atmosphere.density_clamped(h)) * self.g

@@ -6,12 +6,14 @@ uses :class:`.ukf.FastUKF` instead (:func:`make_backend`), since the scalar loop
 as plain Python.
 
 ``fx`` stays a replaceable attribute (states (k, n), dt -> states), as in :class:`FastUKF`; while
-it is the compiled propagation, a prediction is one compiled call.
+it is the compiled propagation, a prediction is one compiled call, and :meth:`CompiledUKF.step`
+runs a whole sample (prediction and gated updates) in one call (:func:`.steps.sample_step`).
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -19,7 +21,8 @@ from ..errors import ConvergenceError
 from ..fastpath import failure_message
 from ..jit import AVAILABLE
 from ..kernel import MAXIT, OK, TOL, ZC
-from . import kernel
+from . import kernel, steps
+from .kernel import IntArray
 from .measurement import MeasurementModel
 from .process import ProcessModel
 from .sensors import Measurement
@@ -43,7 +46,7 @@ class CompiledUKF:
         self.fx: Fx = self.propagate
 
     def _raise(self, status: int, state: Array) -> None:
-        if status == kernel.NOT_PD:
+        if status == steps.NOT_PD:
             raise np.linalg.LinAlgError("Matrix is not positive definite")
         prm = self.data.model.prm
         raise ConvergenceError(failure_message(
@@ -64,21 +67,21 @@ class CompiledUKF:
         P = np.ascontiguousarray(self.P, dtype=float)
         Qc = np.ascontiguousarray(Q, dtype=float)
         if self.fx == self.propagate:
-            xn, Pn, status, bad = kernel.predict(*self.t_idx_cst, self.wm, self.wc, self.lam, x, P, Qc,
+            xn, Pn, status, bad = steps.predict(*self.t_idx_cst, self.wm, self.wc, self.lam, x, P, Qc,
                                                  dt, self.process.substeps(dt), self.scratch)
             if status != OK:
                 self._raise(status, bad)
             self.x, self.P = xn, Pn
             return
-        sig, status = kernel.sigma_points(x, P, self.lam)  # fx replaced (tests inject faults)
+        sig, status = steps.sigma_points(x, P, self.lam)  # fx replaced (tests inject faults)
         if status != OK:
             self._raise(status, x)
-        self.x, self.P = kernel.unscented_transform(
+        self.x, self.P = steps.unscented_transform(
             np.ascontiguousarray(self.fx(sig, dt), dtype=float), self.wm, self.wc, Qc)
 
     def innovate(self, meas: Measurement) -> Pending:
         x = np.ascontiguousarray(self.x, dtype=float)
-        y, S, SI, Pxz, nis, status = kernel.innovate(
+        y, S, SI, Pxz, nis, status = steps.innovate(
             *self.args, self.wm, self.wc, self.lam, x, np.ascontiguousarray(self.P, dtype=float),
             kernel.SENSOR_CODES[meas.sensor], np.ascontiguousarray(meas.z, dtype=float),
             np.ascontiguousarray(meas.R, dtype=float), float(meas.theta_measured), self.scratch)
@@ -88,8 +91,36 @@ class CompiledUKF:
 
     def commit(self, pending: Pending) -> None:
         assert pending.Pxz is not None
-        self.x, self.P = kernel.commit(self.x, self.P, pending.y, pending.S, pending.SI,
+        self.x, self.P = steps.commit(self.x, self.P, pending.y, pending.S, pending.SI,
                                        pending.Pxz)
+
+
+    @property
+    def fused(self) -> bool:
+        """Whether :meth:`step` may be used: the compiled propagation is in place and no step
+        function was replaced on the instance (tests inject faults so)."""
+        return self.fx == self.propagate and not {"predict", "innovate", "commit"} & set(
+            vars(self))
+
+    def step(self, dt: float, qdiag: Array, sensors: IntArray, z: Array, R: Array,
+             thetas: Array, gates: Array, consecutive: IntArray, max_consecutive: int,
+             limits: Array) -> StepResult:
+        """Prediction over dt and the gated updates of one sample in one compiled call
+        (:func:`.steps.sample_step`); x and P become the result as far as the step got."""
+        xn, Pn, nis, outcome, status, stage, repairs = steps.sample_step(
+            *self.args, self.wm, self.wc, self.lam, self.x, self.P, dt, self.process.substeps(dt),
+            qdiag, sensors, z, R, thetas, gates, consecutive, max_consecutive, limits,
+            self.scratch)
+        self.x, self.P = xn, Pn
+        return StepResult(nis, outcome, int(status), int(stage), int(repairs))
+
+
+class StepResult(NamedTuple):
+    nis: Array  # per measurement, NaN if not computed or not finite
+    outcome: IntArray  # per measurement: steps.NOT_REACHED | ACCEPTED | GATED | NON_FINITE_INNOVATION
+    status: int  # kernel.OK or a failure code (steps.NOT_PD, NON_FINITE, OUT_OF_RANGE, LOCKOUT, model)
+    stage: int  # -1: prediction, else the measurement at which status happened
+    repairs: int  # covariance repairs (eigenvalue clipping) during the step
 
 
 def make_backend(name: str, n: int, process: ProcessModel, model: MeasurementModel, fx: Fx,

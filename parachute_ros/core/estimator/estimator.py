@@ -16,20 +16,24 @@ from dataclasses import replace
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .. import atmosphere
 from ..apparent_mass import CONSTANT_PRESETS, ConstantApparentMass
 from ..dynamics import ModelParams
 from ..errors import ParachuteError
+from ..kernel import OK
 from ..kinematics import R_S_FROM_B, imu_point_body, sensor_from_body
 from ..measurements import BaroSample, ImuSample
 from ..system import System
-from .compiled import make_backend
+from . import steps
+from .compiled import CompiledUKF, make_backend
 from .config import EstimatorConfig
 from .consistency import chi2_gate
 from .guards import StampGuard
 from .health import DIMENSIONS, Health
 from .initialize import InitialData, initial_state
+from .kernel import SENSOR_CODES
 from .measurement import MeasurementModel
 from .outputs import Estimate, is_finite, make_estimate
 from .process import ProcessModel, process_noise
@@ -42,6 +46,10 @@ NOISE_NAMES = {"altitude": "altitude", "theta": "theta", "u": "u", "w": "w", "q"
                "accel_bias_z": "accel_bias", "baro_bias": "baro_bias",
                "log_drag_scale": "drag_scale", "lag_uc": "lag", "lag_w": "lag",
                "log_k11": "apparent_mass", "log_k33": "apparent_mass"}
+
+# reset reason of a failed compiled step (others: numerical_failure, as the exceptions)
+_FAILURES = {steps.NON_FINITE: "non_finite_state", steps.OUT_OF_RANGE: "state_out_of_range",
+             steps.LOCKOUT: "gating_lockout_{sensor}"}
 
 
 def filter_system(system: System, cfg: EstimatorConfig) -> System:
@@ -75,7 +83,7 @@ class DescentEstimator:
         params = ModelParams.from_system(self.system)
         tau_d = cfg.number("disturbance.tau_s")
         self.process = ProcessModel(params, self.layout, cfg.number("model.max_step_s"), tau,
-                                    tau_d)
+                                    tau_d, cfg.text("model.integrator"))
         self.imu_point = imu_point_body(system)
         self.model = MeasurementModel(self.process, self.imu_point)
         r_sb = sensor_from_body(system)
@@ -95,6 +103,12 @@ class DescentEstimator:
         self._latest_imu: tuple[float, list[Measurement]] | None = None
         self._latest_baro: tuple[float, Measurement] | None = None
         self._stamps = StampGuard()  # wild stamps refused, backwards jumps reset (guards.py)
+        gating = cfg.flag("gating.enabled")
+        self._gates = np.array([chi2_gate(DIMENSIONS[s], cfg.number("gating.probability"))
+                                if gating else math.inf for s in SENSOR_CODES])  # by code
+        self._limits = np.array([cfg.number("limits.max_speed_mps"), atmosphere.H_MIN_M,
+                                 atmosphere.H_MAX_M, 1e-12])
+        self._qdiag_cache: Array | None = None
 
     # ---- public API ----------------------------------------------------------------------
     def process_imu(self, sample: ImuSample) -> Estimate | None:
@@ -189,6 +203,8 @@ class DescentEstimator:
                 return None
 
     def _step(self, kind: str, t: float, meas: list[Measurement]) -> Estimate | None:
+        if isinstance(self.backend, CompiledUKF) and self.backend.fused:
+            return self._fused_step(self.backend, kind, t, meas)
         dt = t - self.t
         if dt > 0.0:
             self.backend.predict(dt, process_noise(self.layout, self._densities(), dt))
@@ -218,6 +234,59 @@ class DescentEstimator:
                     self.reset(f"gating_lockout_{m.sensor}")
                     return None
         return self._output(t, nis, accepted, kind)
+
+    def _fused_step(self, backend: CompiledUKF, kind: str, t: float,
+                    meas: list[Measurement]) -> Estimate | None:
+        """:meth:`_step` as one compiled call (same operations, see :mod:`.steps`)."""
+        dt = t - self.t
+        k = len(meas)
+        z, R = np.zeros((k, 2)), np.zeros((k, 2, 2))
+        for i, m in enumerate(meas):
+            d = m.z.size
+            z[i, :d] = m.z
+            R[i, :d, :d] = m.R
+        sensors = np.array([SENSOR_CODES[m.sensor] for m in meas], dtype=np.int64)
+        health = [self._health.sensors[m.sensor] for m in meas]
+        thetas = np.array([m.theta_measured for m in meas])
+        res = backend.step(dt, self._qdiag(), sensors, z, R, thetas, self._gates,
+                           self.consecutive_gated(),
+                           self.cfg.integer("gating.max_consecutive_rejections"), self._limits)
+        self.t = t  # (a failed step resets the filter: t matters no more)
+        self._health.repairs += res.repairs
+        nis: dict[str, float] = {}
+        accepted = True
+        for i, m in enumerate(meas):
+            outcome = int(res.outcome[i])
+            if outcome == steps.NOT_REACHED:
+                continue
+            value = float(res.nis[i])
+            if outcome == steps.NON_FINITE_INNOVATION:
+                health[i].record(None, accepted=False, reason="non_finite_innovation")
+            else:
+                nis[m.sensor] = value
+                health[i].record(value, accepted=outcome == steps.ACCEPTED)
+            accepted = accepted and outcome == steps.ACCEPTED
+        if res.status != OK:
+            stage = meas[res.stage].sensor if res.stage >= 0 else ""
+            self.reset(_FAILURES.get(res.status, "numerical_failure").format(sensor=stage))
+            return None
+        return self._output(t, nis, accepted, kind)
+
+    def consecutive_gated(self) -> NDArray[np.int64]:
+        """Gated measurements in a row, by sensor code (kernel.SENSOR_CODES)."""
+        return np.array([self._health.sensors[s].consecutive_gated for s in SENSOR_CODES],
+                        dtype=np.int64)
+
+    def _qdiag(self) -> Array:
+        """Diagonal of Q per second of prediction (process_noise with dt = 1)."""
+        if self._qdiag_cache is not None:
+            return self._qdiag_cache
+        dens = self._densities()
+        q = np.array([dens.get(name, 0.0) ** 2 for name in self.layout.names])
+        if not (self.layout.has("dist_u")
+                and self.cfg.number("disturbance.apparent_mass_variation") > 0.0):
+            self._qdiag_cache = q  # constant densities
+        return q
 
     def _densities(self) -> dict[str, float]:
         """Process-noise densities; the disturbance part depends on the current estimate."""

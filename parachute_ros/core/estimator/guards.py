@@ -68,6 +68,12 @@ class StampGuard:
         self._ahead.pop(kind, None)
         return None
 
+    def saw_ordinary(self, kind: str) -> None:
+        """A run of samples of ``kind`` within ``limits.max_gap_s`` of the filter time was taken
+        (the offline loop): what :meth:`verdict` does for each of them."""
+        self._behind.pop(kind, None)
+        self._ahead.pop(kind, None)
+
     def intercept(self, est: _Filter, kind: str, t: float, max_gap_s: float) -> str | None:
         """Apply the verdict to an initialised filter: resets it on a confirmed backwards jump;
         returns the refusal reason for a sample that must not be used, else None."""

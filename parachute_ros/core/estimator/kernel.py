@@ -1,24 +1,22 @@
-"""Compiled UKF kernel: sigma points, process model, RK4, unscented transform, updates.
+"""Compiled model of the UKF: process model, RK4 and measurement models per sigma point.
 
-The same operations as :class:`.ukf.FastUKF` (and hence the filterpy reference path), written as
-scalar loops over the sigma points and compiled with numba (:func:`..jit.jit`, cached on disk):
+The operations of :mod:`.process` and :mod:`.measurement`, written as scalar loops over the
+rows of a sigma-point array and compiled with numba (:func:`..jit.jit`, cached on disk); the
+filter algebra around them is in :mod:`.steps`:
 
-* sigma points of Van der Merwe (filterpy ``MerweScaledSigmaPoints``): X_0 = x,
-  X_k = x + U_k, X_(n+k) = x - U_k, U the Cholesky factor of (lambda + n) P;
-* process model of :mod:`.process` per state: density at the canopy point (clamped, as
+* process model per state: density at the canopy point (clamped, as
   ``atmosphere.density_clamped``), aerodynamic velocity with Pade lag and drag scale, forces and
   the linear solve of :mod:`..kernel` with the per-point apparent-mass coefficients (constant
   model), or the delta loop of :func:`..fastpath.accel` (variable tables), disturbance states,
-  classical RK4 with equal substeps;
-* unscented transform (x = sum Wm X, P = sum Wc (X - x)(X - x)^T + Q);
-* measurement models of :mod:`.measurement` (accelerometer, gyro, barometer, orientation),
-  innovation, S, S^-1, cross covariance against the prior mean, NIS; commit x += K y,
-  P -= K S K^T with K = Pxz S^-1.
+  classical RK4 with equal substeps; sin and cos of the pitch once per model evaluation;
+* measurement models (accelerometer, gyro, barometer, orientation);
+* rows equal to row 0 where a model reads them (the sigma points of the sensor-bias columns,
+  ``StateLayout.dynamic``) reuse row 0's model evaluation: exactly the same numbers.
 
 Layout and constants travel as :class:`FilterData` (arrays, see :func:`pack_filter`); the
 compiled entry points take its parts as plain tuples and arrays (:meth:`FilterData.args`), which
-numba unboxes faster than nested named tuples. Failures
-come back as status codes; :mod:`.compiled` raises the exceptions of the NumPy path.
+numba unboxes faster than nested named tuples. Failures come back as status codes;
+:mod:`.compiled` raises the exceptions of the NumPy path.
 """
 
 from __future__ import annotations
@@ -79,14 +77,16 @@ def _inline_core(func: Any) -> Any:
 
 
 def _drop_stale_cache() -> None:
-    """Drop this module's numba cache when a core module it inlines changed.
+    """Drop the numba cache of this module, :mod:`.steps` and :mod:`.blocks` when a module they
+    inline changed.
 
-    numba checks only this file's own stamp; the inlined code of :mod:`..kernel` and
-    :mod:`..fastpath` would otherwise stay stale in the cache (as in :mod:`..jit`)."""
+    numba checks only a function's own file; the inlined code of :mod:`..kernel`,
+    :mod:`..fastpath` and of this module (inside :mod:`.steps`) would otherwise stay stale in the
+    cache (as in :mod:`..jit`)."""
     here = Path(__file__).resolve()
     digest = hashlib.sha256()
-    for f in (here, here.parents[1] / "kernel.py", here.parents[1] / "fastpath.py",
-              here.parents[1] / "jit.py"):
+    for f in (here, here.parent / "steps.py", here.parent / "blocks.py", here.parents[1] / "kernel.py",
+              here.parents[1] / "fastpath.py", here.parents[1] / "jit.py"):
         digest.update(f.read_bytes())
     cache = here.parent / "__pycache__"
     marker = cache / "estimator_kernel.sha256"
@@ -96,8 +96,9 @@ def _drop_stale_cache() -> None:
     except OSError:
         pass
     try:
-        for f in [*cache.glob("kernel.*.nbi"), *cache.glob("kernel.*.nbc")]:
-            f.unlink(missing_ok=True)
+        for name in ("kernel", "steps", "blocks"):
+            for f in [*cache.glob(f"{name}.*.nbi"), *cache.glob(f"{name}.*.nbc")]:
+                f.unlink(missing_ok=True)
         if cache.is_dir():
             marker.write_text(digest.hexdigest())
     except OSError:
@@ -111,11 +112,10 @@ pchip = _inline_core(core_kernel.pchip)
 solve_linear = _inline_core(core_kernel.solve_linear)
 density = _inline_core(core_kernel.density)
 
-NOT_PD = 10  # Cholesky factorisation of (lambda + n) P failed (LinAlgError in the NumPy path)
 # indices into FilterData.idx (-1: state absent)
-I_N, I_DIST, I_LOGK, I_GYRO, I_ACCEL, I_BARO, I_DRAG, I_LAG, I_GSCALE = range(9)
+I_N, I_DIST, I_LOGK, I_GYRO, I_ACCEL, I_BARO, I_DRAG, I_LAG, I_DYN = range(9)
 # indices into FilterData.cst
-C_TAU_LAG, C_TAU_D, C_XP, C_ZP, C_HMIN, C_HMAX = range(6)
+C_TAU_LAG, C_TAU_D, C_XP, C_ZP, C_HMIN, C_HMAX, C_HEUN = range(7)
 ACCEL, GYRO, BARO, ORIENTATION = range(4)  # sensor codes of innovate()
 SENSOR_CODES = {"accel": ACCEL, "gyro": GYRO, "baro": BARO, "orientation": ORIENTATION}
 
@@ -145,10 +145,11 @@ def pack_filter(process: ProcessModel, imu_point: Array) -> FilterData:
         return -1 if i is None else i
 
     idx = np.array([lo.n, opt("dist_u"), opt("log_k11"), opt("gyro_bias"), opt("accel_bias_x"),
-                    opt("baro_bias"), opt("log_drag_scale"), opt("lag_uc"), opt("gyro_scale")],
+                    opt("baro_bias"), opt("log_drag_scale"), opt("lag_uc"), lo.dynamic],
                    dtype=np.int64)
     cst = np.array([process.tau_s, process.disturbance_tau_s, float(imu_point[0]),
-                    float(imu_point[2]), atmosphere.H_MIN_M, atmosphere.H_MAX_M])
+                    float(imu_point[2]), atmosphere.H_MIN_M, atmosphere.H_MAX_M,
+                    1.0 if process.integrator == "heun" else 0.0])
     _, _, atm_lp = atmosphere._grid()
     return FilterData(pack(process.params), idx, cst, np.ascontiguousarray(atm_lp))
 
@@ -176,16 +177,17 @@ def _clamped_altitude(cst: Array, h: float) -> float:
 
 @inline
 def _forces(prm: Array, cn_x: Array, cn_c: Array, ct_x: Array, ct_c: Array, rho: float,
-            th: float, u: float, w: float, q: float, uc: float, wc: float
+            sn: float, cs: float, u: float, w: float, q: float, uc: float, wc: float
             ) -> tuple[float, float, float]:
     """:func:`..kernel.forces` with the table arrays passed one by one (taking them out of the
-    data tuple inside the RK4 loop costs more than the whole force evaluation)."""
+    data tuple inside the RK4 loop costs more than the whole force evaluation) and the pitch
+    angle as (sin, cos), computed once per model evaluation."""
     fx, fz, mo = 0.0, 0.0, 0.0
     if prm[GRAVITY] != 0.0:
         mg = prm[M] * prm[GRAV]
-        fx = fx - mg * math.sin(th)
-        fz = fz + mg * math.cos(th)
-        mo = mo - mg * prm[ZS] * math.sin(th)
+        fx = fx - mg * sn
+        fz = fz + mg * cs
+        mo = mo - mg * prm[ZS] * sn
     if prm[AERO] != 0.0:
         alpha = math.atan2(uc, wc)
         qa = 0.5 * rho * (uc * uc + wc * wc) * prm[AREA]
@@ -217,15 +219,16 @@ def parameters(prm: Array, idx: IntArray, x: Array) -> tuple[float, float, float
 
 
 @inline
-def body_accelerations(t: Tables, idx: IntArray, cst: Array, x: Array, k11: float, k33: float,
-                       root: float, scratch: Array | None) -> tuple[float, float, float, int]:
+def body_accelerations(t: Tables, idx: IntArray, cst: Array, x: Array, sn: float, cs: float,
+                       k11: float, k33: float, root: float, scratch: Array | None
+                       ) -> tuple[float, float, float, int]:
     """(u', w', q', status) of one state: model accelerations plus disturbance states.
-    (k11, k33, root) from :func:`parameters`. ``scratch``: None for a constant apparent mass
-    (numba then compiles the constant path alone, which is much faster), else an array of
-    N_OUT for the delta loop of the variable tables."""
+    (sn, cs) = (sin, cos) of its pitch x[1]; (k11, k33, root) from :func:`parameters`.
+    ``scratch``: None for a constant apparent mass (numba then compiles the constant path alone,
+    which is much faster), else an array of N_OUT for the delta loop of the variable tables."""
     prm, cn_x, cn_c, ct_x, ct_c, atm_h, atm_lr = t[0], t[1], t[2], t[3], t[4], t[9], t[10]
     th, u, w, q = x[1], x[2], x[3], x[4]
-    rho = density(atm_h, atm_lr, _clamped_altitude(cst, x[0] - prm[ZC] * math.cos(th)))
+    rho = density(atm_h, atm_lr, _clamped_altitude(cst, x[0] - prm[ZC] * cs))
     lag = idx[I_LAG] >= 0 or idx[I_DRAG] >= 0
     uc, wc = u + q * prm[ZC], w
     if idx[I_LAG] >= 0:
@@ -234,7 +237,7 @@ def body_accelerations(t: Tables, idx: IntArray, cst: Array, x: Array, k11: floa
     if idx[I_DRAG] >= 0:
         uc, wc = root * uc, root * wc
     if scratch is None:  # constant apparent mass (a compile-time branch)
-        fx, fz, mo = _forces(prm, cn_x, cn_c, ct_x, ct_c, rho, th, u, w, q, uc, wc)
+        fx, fz, mo = _forces(prm, cn_x, cn_c, ct_x, ct_c, rho, sn, cs, u, w, q, uc, wc)
         ud, wd, qd = solve_linear(prm, rho, k11, k33, u, w, q, fx, fz, mo)
     else:
         d = KernelData(prm, cn_x, cn_c, ct_x, ct_c, t[5], t[6], t[7], t[8], atm_h, atm_lr)
@@ -253,12 +256,13 @@ def derivative(t: Tables, idx: IntArray, cst: Array, x: Array, k11: float, k33: 
                root: float, out: Array, scratch: Array | None) -> int:
     """Time derivative of one state into ``out`` (process.ProcessModel.derivative)."""
     prm = t[0]
-    ud, wd, qd, status = body_accelerations(t, idx, cst, x, k11, k33, root, scratch)
+    sn, cs = math.sin(x[1]), math.cos(x[1])
+    ud, wd, qd, status = body_accelerations(t, idx, cst, x, sn, cs, k11, k33, root, scratch)
     if status != OK:
         return status
-    th, u, w, q = x[1], x[2], x[3], x[4]
+    u, w, q = x[2], x[3], x[4]
     out[:] = 0.0
-    out[0] = -(-u * math.sin(th) + w * math.cos(th))
+    out[0] = -(-u * sn + w * cs)
     out[1] = q
     out[2], out[3], out[4] = ud, wd, qd
     if idx[I_DIST] >= 0:
@@ -272,121 +276,144 @@ def derivative(t: Tables, idx: IntArray, cst: Array, x: Array, k11: float, k33: 
     return OK
 
 
+@inline
+def rk4(t: Tables, idx: IntArray, cst: Array, y: Array, dt: float, substeps: int, yt: Array,
+        k1: Array, k2: Array, k3: Array, k4: Array, scratch: Array | None) -> int:
+    """Classical RK4 (or Heun's method when cst[C_HEUN] is set) of one state ``y`` (in place)
+    over dt in ``substeps`` equal steps."""
+    prm = t[0]
+    n = y.size
+    h = dt / substeps
+    k11, k33, root = parameters(prm, idx, y)
+    heun = cst[C_HEUN] != 0.0
+    for _ in range(substeps):
+        s = derivative(t, idx, cst, y, k11, k33, root, k1, scratch)
+        if heun:
+            for i in range(n):
+                yt[i] = y[i] + h * k1[i]
+            s = max(s, derivative(t, idx, cst, yt, k11, k33, root, k2, scratch))
+            if s != OK:
+                return s
+            for i in range(n):
+                y[i] = y[i] + (0.5 * h) * (k1[i] + k2[i])
+            continue
+        for i in range(n):
+            yt[i] = y[i] + 0.5 * h * k1[i]
+        s = max(s, derivative(t, idx, cst, yt, k11, k33, root, k2, scratch))
+        for i in range(n):
+            yt[i] = y[i] + 0.5 * h * k2[i]
+        s = max(s, derivative(t, idx, cst, yt, k11, k33, root, k3, scratch))
+        for i in range(n):
+            yt[i] = y[i] + h * k3[i]
+        s = max(s, derivative(t, idx, cst, yt, k11, k33, root, k4, scratch))
+        if s != OK:
+            return s
+        for i in range(n):
+            y[i] = y[i] + (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    return OK
+
+
+@inline
+def same_leading(xs: Array, r: int, ref: int, count: int) -> bool:
+    """Whether row r of ``xs`` equals row ``ref`` in its first ``count`` entries (exactly)."""
+    for i in range(count):  # noqa: SIM110 (a loop numba compiles; no generator)
+        if xs[r, i] != xs[ref, i]:
+            return False
+    return True
+
+
+@inline
+def propagate_rows(t: Tables, idx: IntArray, cst: Array, xs: Array, dt: float, substeps: int,
+                   out: Array, scratch: Array | None) -> tuple[int, int]:
+    """RK4 of every row of ``xs`` into ``out``: (status, failing row).
+
+    A row whose dynamic states (the first ``idx[I_DYN]``, see ``StateLayout.dynamic``) equal
+    row 0's gets row 0's result for them and keeps its sensor biases (whose derivative is
+    zero, so RK4 leaves them unchanged): the same numbers as integrating it, without the work.
+    """
+    rows, n = xs.shape
+    d = idx[I_DYN]
+    y, yt = np.empty(n), np.empty(n)
+    k1, k2, k3, k4 = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    for r in range(rows):
+        if r > 0 and same_leading(xs, r, 0, d):
+            for i in range(d):
+                out[r, i] = out[0, i]
+            for i in range(d, n):
+                out[r, i] = xs[r, i]
+            continue
+        for i in range(n):
+            y[i] = xs[r, i]
+        status = rk4(t, idx, cst, y, dt, substeps, yt, k1, k2, k3, k4, scratch)
+        if status != OK:
+            return status, r
+        for i in range(n):
+            out[r, i] = y[i]
+    return OK, -1
+
+
 @jit
 def propagate_many(t: Tables, idx: IntArray, cst: Array, xs: Array, dt: float, substeps: int,
                    scratch: Array | None) -> tuple[Array, int, int]:
     """RK4 of every row of ``xs`` over dt in ``substeps`` equal steps: (rows, status, row).
     ``scratch``: see :func:`body_accelerations` (:func:`scratch_for`)."""
-    prm = t[0]
-    rows, n = xs.shape
     out = np.empty_like(xs)
-    y, yt = np.empty(n), np.empty(n)
-    k1, k2, k3, k4 = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    h = dt / substeps
-    for r in range(rows):
-        y[:] = xs[r]
-        k11, k33, root = parameters(prm, idx, y)
-        for _ in range(substeps):
-            s = derivative(t, idx, cst, y, k11, k33, root, k1, scratch)
-            for i in range(n):
-                yt[i] = y[i] + 0.5 * h * k1[i]
-            s = max(s, derivative(t, idx, cst, yt, k11, k33, root, k2, scratch))
-            for i in range(n):
-                yt[i] = y[i] + 0.5 * h * k2[i]
-            s = max(s, derivative(t, idx, cst, yt, k11, k33, root, k3, scratch))
-            for i in range(n):
-                yt[i] = y[i] + h * k3[i]
-            s = max(s, derivative(t, idx, cst, yt, k11, k33, root, k4, scratch))
-            if s != OK:
-                return out, s, r
-            for i in range(n):
-                y[i] = y[i] + (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        out[r] = y
-    return out, OK, -1
-
-
-@inline
-def _sigma_points(x: Array, P: Array, lam: float) -> tuple[Array, int]:
-    """(2n+1, n) Merwe sigma points; status NOT_PD when (lambda + n) P has no Cholesky factor."""
-    n = x.size
-    c = lam + n
-    L = np.zeros((n, n))
-    sig = np.empty((2 * n + 1, n))
-    for j in range(n):
-        s = c * P[j, j]
-        for k in range(j):
-            s -= L[j, k] * L[j, k]
-        if not s > 0.0:
-            return sig, NOT_PD
-        L[j, j] = math.sqrt(s)
-        for i in range(j + 1, n):
-            t = c * P[i, j]
-            for k in range(j):
-                t -= L[i, k] * L[j, k]
-            L[i, j] = t / L[j, j]
-    sig[0] = x
-    for k in range(n):  # row k of the upper factor U = L^T is column k of L
-        for i in range(n):
-            sig[k + 1, i] = x[i] + L[i, k]
-            sig[n + k + 1, i] = x[i] - L[i, k]
-    return sig, OK
-
-
-@inline
-def _unscented_transform(sig: Array, wm: Array, wc: Array, noise: Array) -> tuple[Array, Array]:
-    """Weighted mean and covariance of the rows of ``sig`` plus ``noise``."""
-    rows, n = sig.shape
-    mean = np.zeros(n)
-    for r in range(rows):
-        for i in range(n):
-            mean[i] += wm[r] * sig[r, i]
-    cov = noise.copy()
-    dev = np.empty(n)
-    for r in range(rows):
-        for i in range(n):
-            dev[i] = sig[r, i] - mean[i]
-        for i in range(n):
-            a = wc[r] * dev[i]
-            for j in range(n):
-                cov[i, j] += a * dev[j]
-    return mean, cov
+    status, row = propagate_rows(t, idx, cst, xs, dt, substeps, out, scratch)
+    return out, status, row
 
 
 @inline
 def measure_rows(t: Tables, idx: IntArray, cst: Array, atm_lp: Array, sensor: int, xs: Array,
                  theta_measured: float, zs: Array, scratch: Array | None) -> int:
     """Predicted measurement of every row of ``xs`` into the rows of ``zs``
-    (measurement.MeasurementModel); one loop per sensor, rows indexed in place (no views)."""
+    (measurement.MeasurementModel); one loop per sensor, rows indexed in place (no views).
+
+    The model part of a row that equals row 0 where the model reads it (accelerometer: the
+    dynamic states; barometer: altitude and pitch) is row 0's; its own bias is added."""
     rows, n = xs.shape
     if sensor == ACCEL:
         y = np.empty(n)
         prm = t[0]
         xp, zp, g = cst[C_XP], cst[C_ZP], prm[GRAV]
-        ia = idx[I_ACCEL]
+        ia, d = idx[I_ACCEL], idx[I_DYN]
+        fx0, fz0 = 0.0, 0.0
         for r in range(rows):
-            for i in range(n):
-                y[i] = xs[r, i]
-            k11, k33, root = parameters(prm, idx, y)
-            ud, wd, qd, status = body_accelerations(t, idx, cst, y, k11, k33, root, scratch)
-            if status != OK:
-                return status
-            th, u, w, q = y[1], y[2], y[3], y[4]
-            ax = ud + q * w + qd * zp - q * q * xp
-            az = wd - q * u - qd * xp - q * q * zp
-            zs[r, 0] = ax + g * math.sin(th) + y[ia]
-            zs[r, 1] = az - g * math.cos(th) + y[ia + 1]
+            if r > 0 and same_leading(xs, r, 0, d):
+                fx, fz = fx0, fz0
+            else:
+                for i in range(n):
+                    y[i] = xs[r, i]
+                k11, k33, root = parameters(prm, idx, y)
+                sn, cs = math.sin(y[1]), math.cos(y[1])
+                ud, wd, qd, status = body_accelerations(t, idx, cst, y, sn, cs, k11, k33, root,
+                                                        scratch)
+                if status != OK:
+                    return status
+                u, w, q = y[2], y[3], y[4]
+                fx = ud + q * w + qd * zp - q * q * xp + g * sn
+                fz = wd - q * u - qd * xp - q * q * zp - g * cs
+                if r == 0:
+                    fx0, fz0 = fx, fz
+            zs[r, 0] = fx + xs[r, ia]
+            zs[r, 1] = fz + xs[r, ia + 1]
     elif sensor == GYRO:
-        ig, js = idx[I_GYRO], idx[I_GSCALE]
+        ig = idx[I_GYRO]
         for r in range(rows):
-            scale = 1.0 if js < 0 else 1.0 + xs[r, js]
-            zs[r, 0] = scale * xs[r, 4] + xs[r, ig]
+            zs[r, 0] = xs[r, 4] + xs[r, ig]
     elif sensor == BARO:
         atm_h, ib = t[9], idx[I_BARO]
+        p0 = 0.0
         for r in range(rows):
-            th = xs[r, 1]
-            hb = _clamped_altitude(cst, xs[r, 0] + cst[C_XP] * math.sin(th)
-                                   - cst[C_ZP] * math.cos(th))
-            zs[r, 0] = density(atm_h, atm_lp, hb) + xs[r, ib]
+            if r > 0 and same_leading(xs, r, 0, 2):
+                p = p0
+            else:
+                th = xs[r, 1]
+                hb = _clamped_altitude(cst, xs[r, 0] + cst[C_XP] * math.sin(th)
+                                       - cst[C_ZP] * math.cos(th))
+                p = density(atm_h, atm_lp, hb)
+                if r == 0:
+                    p0 = p
+            zs[r, 0] = p + xs[r, ib]
     else:
         for r in range(rows):
             zs[r, 0] = (xs[r, 1] - theta_measured + math.pi) % (2.0 * math.pi) - math.pi
@@ -400,93 +427,3 @@ def measure_many(t: Tables, idx: IntArray, cst: Array, atm_lp: Array, sensor: in
     zs = np.empty((xs.shape[0], 2 if sensor == ACCEL else 1))
     status = measure_rows(t, idx, cst, atm_lp, sensor, xs, theta_measured, zs, scratch)
     return zs, status
-
-
-@jit
-def innovate(t: Tables, idx: IntArray, cst: Array, atm_lp: Array, wm: Array, wc: Array, lam: float,
-             x: Array, P: Array, sensor: int,
-             z: Array, R: Array, theta_measured: float, scratch: Array | None
-             ) -> tuple[Array, Array, Array, Array, float, int]:
-    """(y, S, S^-1, Pxz, NIS, status) of one measurement from fresh sigma points of (x, P)."""
-    sig, status = _sigma_points(x, P, lam)
-    m, n = z.size, x.size
-    y, S, SI, Pxz = np.empty(m), np.empty((m, m)), np.empty((m, m)), np.zeros((n, m))
-    if status != OK:
-        return y, S, SI, Pxz, math.nan, status
-    rows = sig.shape[0]
-    zs = np.empty((rows, m))
-    status = measure_rows(t, idx, cst, atm_lp, sensor, sig, theta_measured, zs, scratch)
-    if status != OK:
-        return y, S, SI, Pxz, math.nan, status
-    zp, S = _unscented_transform(zs, wm, wc, R)
-    if m == 1:
-        SI[0, 0] = 1.0 / S[0, 0]
-    else:
-        SI[:, :] = np.linalg.inv(S)
-    for r in range(rows):
-        for i in range(n):
-            a = wc[r] * (sig[r, i] - x[i])
-            for j in range(m):
-                Pxz[i, j] += a * (zs[r, j] - zp[j])
-    for j in range(m):
-        y[j] = z[j] - zp[j]
-    nis = 0.0
-    for i in range(m):
-        for j in range(m):
-            nis += y[i] * SI[i, j] * y[j]
-    return y, S, SI, Pxz, nis, OK
-
-
-@jit
-def commit(x: Array, P: Array, y: Array, S: Array, SI: Array, Pxz: Array) -> tuple[Array, Array]:
-    """x + K y and P - K S K^T with K = Pxz S^-1 (loops: m is 1 or 2, BLAS calls cost more)."""
-    n, m = Pxz.shape
-    K = np.zeros((n, m))
-    for i in range(n):
-        for j in range(m):
-            for k in range(m):
-                K[i, j] += Pxz[i, k] * SI[k, j]
-    KS = np.zeros((n, m))
-    for i in range(n):
-        for j in range(m):
-            for k in range(m):
-                KS[i, j] += K[i, k] * S[k, j]
-    xn = x.copy()
-    Pn = P.copy()
-    for i in range(n):
-        for k in range(m):
-            xn[i] += K[i, k] * y[k]
-        for j in range(n):
-            acc = 0.0
-            for k in range(m):
-                acc += KS[i, k] * K[j, k]
-            Pn[i, j] -= acc
-    return xn, Pn
-
-
-@jit
-def predict(t: Tables, idx: IntArray, cst: Array, wm: Array, wc: Array, lam: float, x: Array,
-            P: Array, Q: Array,
-            dt: float, substeps: int, scratch: Array | None
-            ) -> tuple[Array, Array, int, Array]:
-    """Sigma points, RK4 of each, unscented transform: (x, P, status, failing state)."""
-    sig, status = _sigma_points(x, P, lam)
-    if status != OK:
-        return x, P, status, x
-    moved, status, row = propagate_many(t, idx, cst, sig, dt, substeps, scratch)
-    if status != OK:
-        return x, P, status, sig[row]
-    mean, cov = _unscented_transform(moved, wm, wc, Q)
-    return mean, cov, OK, x
-
-
-@jit
-def sigma_points(x: Array, P: Array, lam: float) -> tuple[Array, int]:
-    """Merwe sigma points (2n+1, n) and a status."""
-    return _sigma_points(x, P, lam)
-
-
-@jit
-def unscented_transform(sig: Array, wm: Array, wc: Array, noise: Array) -> tuple[Array, Array]:
-    """Weighted mean and covariance of the rows of ``sig`` plus ``noise``."""
-    return _unscented_transform(sig, wm, wc, noise)

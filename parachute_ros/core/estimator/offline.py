@@ -28,12 +28,17 @@ from numpy.typing import NDArray
 
 from ..measurements import BaroSample, ImuSample
 from ..system import System
-from .baseline import BaselineEstimate, BaselineEstimator
+from .baseline_series import NAMES as BASELINE_NAMES
+from .baseline_series import baseline_columns
 from .config import EstimatorConfig
 from .consistency import fraction_in_band, nees
 from .estimator import DescentEstimator
 from .health import DIMENSIONS, SENSORS
-from .outputs import FIELDS, PARAMETERS, Estimate
+from .kernel import SENSOR_CODES
+from .outputs import state_columns
+from .series import IMU, SampleSeries
+from .state import StateLayout
+from .stream import SeriesOutput, run_series
 
 Array = NDArray[np.float64]
 KIN = ("altitude", "theta", "u", "w", "q")
@@ -52,27 +57,20 @@ class OfflineResult:
         return self.columns["t"]
 
 
-def _collect(estimates: list[Estimate]) -> tuple[dict[str, Array], Array]:
-    cols: dict[str, list[float]] = {"t": []}
-    for name in FIELDS:
-        cols[name], cols[f"{name}_std"] = [], []
-    names = [n for n in PARAMETERS if estimates and n in estimates[-1].parameters]
-    for name in names:
-        cols[name], cols[f"{name}_std"] = [], []
+def _collect(parts: list[tuple[SampleSeries, SeriesOutput]], layout: StateLayout, z_c: float
+             ) -> tuple[dict[str, Array], Array]:
+    """Estimate columns (one row per estimate) of the parts' outputs."""
+    sel = [(series.t[o.produced], o, o.produced) for series, o in parts]
+    x = np.concatenate([o.x[m] for _, o, m in sel])
+    pk = np.concatenate([o.pk[m] for _, o, m in sel])
+    pd = np.concatenate([o.pd[m] for _, o, m in sel])
+    nis = np.concatenate([o.nis[m] for _, o, m in sel])
+    cols = {"t": np.concatenate([t for t, _, _ in sel])}
+    cols.update(state_columns(x, pk, pd, layout, z_c))
     for s in SENSORS:
-        cols[f"nis_{s}"] = []
-    cols["accepted"] = []
-    for e in estimates:
-        for k, v in e.row().items():
-            cols[k].append(v)
-        for name in names:
-            cols[name].append(e.parameters.get(name, math.nan))
-            cols[f"{name}_std"].append(e.parameters.get(f"{name}_std", math.nan))
-        for s in SENSORS:
-            cols[f"nis_{s}"].append(e.nis.get(s, math.nan))
-        cols["accepted"].append(1.0 if e.accepted else 0.0)
-    cov = np.array([np.asarray(e.covariance).reshape(5, 5) for e in estimates])
-    return {k: np.asarray(v, dtype=float) for k, v in cols.items()}, cov.reshape(-1, 5, 5)
+        cols[f"nis_{s}"] = nis[:, SENSOR_CODES[s]]
+    cols["accepted"] = np.concatenate([o.accepted[m] for _, o, m in sel]).astype(float)
+    return cols, pk.reshape(-1, 5, 5)
 
 
 def merge_health(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
@@ -92,46 +90,44 @@ def merge_health(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def run_offline(samples: Iterable[ImuSample | BaroSample], system: System,
+def run_offline(samples: Iterable[ImuSample | BaroSample] | SampleSeries, system: System,
                 cfg: EstimatorConfig, *, switches: Sequence[tuple[float, System]] = (),
                 progress: Callable[[int], None] | None = None) -> OfflineResult:
-    """Run the filter and the baseline over ``samples`` (in stamp order).
+    """Run the filter and the baseline over ``samples`` (in the given order, normally stamp
+    order; columns from a bag, see :mod:`.series`, or sample objects).
 
-    ``switches``: (stamp s, system) pairs; from that stamp on a fresh filter and baseline run
-    with the new system (a canopy change, e.g. drogue to main); counts are summed.
+    ``switches``: (stamp s, system) pairs; from the first sample at or after that stamp on a
+    fresh filter and baseline run with the new system (a canopy change, e.g. drogue to main);
+    counts are summed.
     """
-    est = DescentEstimator(system, cfg)
-    base = BaselineEstimator(system, cfg)
-    pending = sorted(switches, key=lambda sw: sw[0])
+    series = samples if isinstance(samples, SampleSeries) else SampleSeries.from_samples(samples)
+    t = series.t
+    bounds, systems = [0], [system]
+    for when, new in sorted(switches, key=lambda sw: sw[0]):
+        later = np.flatnonzero(t[bounds[-1]:] >= when)
+        bounds.append(bounds[-1] + int(later[0]) if later.size else len(series))
+        systems.append(new)
+    bounds.append(len(series))
     done: dict[str, Any] | None = None
-    out: list[Estimate] = []
-    bout: list[BaselineEstimate] = []
-    counts = dict.fromkeys(SENSORS, 0)
-    for s in samples:
-        while pending and s.t >= pending[0][0]:
+    parts: list[tuple[SampleSeries, SeriesOutput]] = []
+    base: list[dict[str, Array]] = []
+    est = DescentEstimator(system, cfg)
+    for k, sys_k in enumerate(systems):
+        if k > 0:
             h = est.health()
             done = h if done is None else merge_health(done, h)
-            est = DescentEstimator(pending[0][1], cfg)
-            base = BaselineEstimator(pending[0][1], cfg)
-            pending.pop(0)
-        if isinstance(s, ImuSample):
-            e, b = est.process_imu(s), base.process_imu(s)
-            counts["accel"] += 1
-            counts["gyro"] += 1
-            counts["orientation"] += s.orientation is not None
-        else:
-            e, b = est.process_baro(s), base.process_baro(s)
-            counts["baro"] += 1
-        if e is not None:
-            out.append(e)
-        if b is not None:
-            bout.append(b)
-        if progress is not None:
-            progress(1)
-    cols, cov = _collect(out)
-    bnames = ("t", "theta", "theta_std", "altitude", "altitude_std", "descent_rate",
-              "descent_rate_std")
-    bcols = {n: np.array([getattr(b, n) for b in bout], dtype=float) for n in bnames}
+            est = DescentEstimator(sys_k, cfg)
+        part = series.part(bounds[k], bounds[k + 1])
+        parts.append((part, run_series(est, part, progress=progress)))
+        base.append(baseline_columns(part, sys_k, cfg))
+    counts = dict.fromkeys(SENSORS, 0)
+    imu = series.kind == IMU
+    counts["accel"] = counts["gyro"] = int(np.count_nonzero(imu))
+    counts["baro"] = int(np.count_nonzero(~imu))
+    counts["orientation"] = int(np.count_nonzero(
+        series.imu.orientation_cov[series.index[imu], 0] != -1.0))
+    cols, cov = _collect(parts, est.layout, est.process.params.z_c)
+    bcols = {n: np.concatenate([b[n] for b in base]) for n in BASELINE_NAMES}
     health = est.health() if done is None else merge_health(done, est.health())
     return OfflineResult(cols, cov, bcols, health, counts)
 

@@ -72,38 +72,67 @@ def make_estimate(t: float, x: Array, P: Array, layout: StateLayout, z_c: float,
     speed = math.hypot(u, w)
     vs = max(speed, 1e-9)
     s, c = math.sin(th), math.cos(th)
-    # Jacobians over (altitude, theta, u, w, q)
-    jac = {
-        "alpha": [0.0, 0.0, w / v2c, -uc / v2c, z_c * w / v2c],
-        "speed": [0.0, 0.0, u / vs, w / vs, 0.0],
-        "descent_rate": [0.0, -u * c - w * s, -s, c, 0.0],
-        "lateral_velocity": [0.0, -u * s + w * c, c, s, 0.0],
-    }
-    kin = np.ix_(range(5), range(5))
-    pk = P[kin]
-    values = {"altitude": float(x[lo.altitude]), "theta": th, "u": u, "w": w, "q": q,
-              "alpha": math.atan2(uc, w), "speed": speed, "descent_rate": -u * s + w * c,
-              "lateral_velocity": u * c + w * s}
-    stds = {name: math.sqrt(max(float(pk[i, i]), 0.0))
-            for i, name in enumerate(("altitude", "theta", "u", "w", "q"))}
-    for name, row in jac.items():
-        j = np.asarray(row)
-        stds[name] = math.sqrt(max(float(j @ pk @ j), 0.0))
+    # Jacobians over (altitude, theta, u, w, q) of alpha, speed, descent_rate, lateral_velocity
+    jac = np.array([[0.0, 0.0, w / v2c, -uc / v2c, z_c * w / v2c],
+                    [0.0, 0.0, u / vs, w / vs, 0.0],
+                    [0.0, -u * c - w * s, -s, c, 0.0],
+                    [0.0, -u * s + w * c, c, s, 0.0]])
+    pk = P[:5, :5]
+    var = np.concatenate([np.diagonal(pk), np.einsum("ij,jk,ik->i", jac, pk, jac)])
+    sd = np.sqrt(np.maximum(var, 0.0)).tolist()
     params: dict[str, float] = {}
     for name in PARAMETERS:
         i = lo.optional(name)
         if i is not None:
             params[name] = float(x[i])
             params[f"{name}_std"] = math.sqrt(max(float(P[i, i]), 0.0))
-    kwargs: dict[str, float] = {}
-    for name in FIELDS:
-        kwargs[name] = values[name]
-        kwargs[f"{name}_std"] = stds[name]
-    return Estimate(t=t, nis=dict(nis), accepted=accepted, source=source,
-                    covariance=tuple(float(v) for v in pk.ravel()), parameters=params,
-                    **kwargs)
+    return Estimate(t=t, altitude=float(x[lo.altitude]), altitude_std=sd[0], theta=th,
+                    theta_std=sd[1], alpha=math.atan2(uc, w), alpha_std=sd[5], u=u, u_std=sd[2],
+                    w=w, w_std=sd[3], q=q, q_std=sd[4], speed=speed, speed_std=sd[6],
+                    descent_rate=-u * s + w * c, descent_rate_std=sd[7],
+                    lateral_velocity=u * c + w * s, lateral_velocity_std=sd[8], nis=dict(nis),
+                    accepted=accepted, source=source, covariance=tuple(pk.ravel().tolist()),
+                    parameters=params)
 
 
 def is_finite(e: Estimate) -> bool:
-    values = [e.t, *e.row().values(), *e.nis.values(), *e.covariance, *e.parameters.values()]
-    return all(math.isfinite(v) for v in values)
+    values = [e.t, *(getattr(e, f) for f in FIELDS), *(getattr(e, f"{f}_std") for f in FIELDS)]
+    return (all(map(math.isfinite, values)) and all(map(math.isfinite, e.nis.values()))
+            and all(map(math.isfinite, e.covariance))
+            and all(map(math.isfinite, e.parameters.values())))
+
+
+def state_columns(x: Array, pk: Array, pd: Array, layout: StateLayout, z_c: float
+                  ) -> dict[str, Array]:
+    """:func:`make_estimate`'s values, standard deviations and parameters for many states at
+    once: x (N, n), pk (N, 25) = P[:5, :5] row-major, pd (N, n) = diag(P); same formulas."""
+    lo = layout
+    th, u, w, q = (x[:, i] for i in (lo.theta, lo.u, lo.w, lo.q))
+    uc = u + q * z_c
+    v2c = np.maximum(uc * uc + w * w, 1e-12)
+    speed = np.hypot(u, w)
+    vs = np.maximum(speed, 1e-9)
+    s, c = np.sin(th), np.cos(th)
+    zero = np.zeros_like(th)
+    jac = {
+        "alpha": (zero, zero, w / v2c, -uc / v2c, z_c * w / v2c),
+        "speed": (zero, zero, u / vs, w / vs, zero),
+        "descent_rate": (zero, -u * c - w * s, -s, c, zero),
+        "lateral_velocity": (zero, -u * s + w * c, c, s, zero),
+    }
+    p5 = pk.reshape(-1, 5, 5)
+    cols: dict[str, Array] = {
+        "altitude": x[:, lo.altitude], "theta": th, "u": u, "w": w, "q": q,
+        "alpha": np.arctan2(uc, w), "speed": speed, "descent_rate": -u * s + w * c,
+        "lateral_velocity": u * c + w * s}
+    for i, name in enumerate(("altitude", "theta", "u", "w", "q")):
+        cols[f"{name}_std"] = np.sqrt(np.maximum(p5[:, i, i], 0.0))
+    for name, rows in jac.items():
+        j = np.stack(rows, axis=1)
+        cols[f"{name}_std"] = np.sqrt(np.maximum(np.einsum("ki,kij,kj->k", j, p5, j), 0.0))
+    for name in PARAMETERS:
+        k = lo.optional(name)
+        if k is not None:
+            cols[name] = x[:, k]
+            cols[f"{name}_std"] = np.sqrt(np.maximum(pd[:, k], 0.0))
+    return cols

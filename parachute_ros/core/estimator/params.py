@@ -26,6 +26,7 @@ MODES = ("imu_baro", "baro_only", "imu_only")
 BACKENDS = ("compiled", "fast", "reference")
 APPARENT_MASS = ("paper", "potential_flow", "constant", "system")
 TIME_LAG = ("ignore", "pade")
+INTEGRATORS = ("rk4", "heun")
 
 _B = (0.0, 1.0)  # booleans carry a dummy numeric range
 
@@ -46,8 +47,12 @@ SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec("model.time_lag", "ignore", "Polpitye time lag of the system file: ignore "
                   "(filter uses tau = 0) or pade (first-order Pade states for the lagged canopy "
                   "velocity; only when the system has tau > 0)", TIME_LAG),
-    ParameterSpec("model.max_step_s", 0.01, "largest RK4 substep of the prediction, s",
+    ParameterSpec("model.max_step_s", 0.01, "largest substep of the prediction, s",
                   (1e-4, 0.2)),
+    ParameterSpec("model.integrator", "rk4", "integrator of the prediction: rk4 (classical, 4 "
+                  "model evaluations per substep) or heun (2nd order, 2 evaluations: half the "
+                  "prediction cost; see docs/performance.md for the difference it makes)",
+                  INTEGRATORS),
     ParameterSpec("model.estimate_drag_scale", True, "estimate a multiplicative scale on the "
                   "canopy force (state log_drag_scale) to absorb a wrong drag area", _B),
     ParameterSpec("model.disturbance_states", True, "model-error accelerations dist_u, dist_w, "

@@ -12,7 +12,9 @@ sqrt(s) (u + q z_c, w): the dynamic pressure scales by s, the angle of attack is
 The parameter states are constant (random walks through the process noise); the Pade lag states
 obey lag' = (2 / tau) (v - lag) for v in (u_c, w).
 
-Integration: classical RK4 with ceil(dt / model.max_step_s) equal substeps.
+Integration (``model.integrator``): classical RK4 or Heun's second-order method (explicit
+trapezoid: k1 = f(y), k2 = f(y + h k1), y + h (k1 + k2) / 2), with ceil(dt / model.max_step_s)
+equal substeps.
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ class ProcessModel:
     max_step_s: float  # s, largest RK4 substep
     tau_s: float = 0.0  # s, Pade time lag (0: not modelled)
     disturbance_tau_s: float = 1.0  # s, correlation time of the model-error accelerations
+    integrator: str = "rk4"  # rk4 | heun
 
     def density(self, x: Array) -> Array:
         """kg/m^3 at the canopy reference point: altitude of O minus z_c cos(theta)."""
@@ -131,12 +134,16 @@ class ProcessModel:
         return max(1, math.ceil(dt / self.max_step_s - 1e-9))
 
     def propagate(self, x: Array, dt: float) -> Array:
-        """State(s) after ``dt`` seconds (RK4)."""
+        """State(s) after ``dt`` seconds (RK4 or Heun)."""
         n = self.substeps(dt)
         h = dt / n
         y = np.array(x, dtype=float, copy=True)
         for _ in range(n):
             k1 = self.derivative(y)
+            if self.integrator == "heun":
+                k2 = self.derivative(y + h * k1)
+                y = y + (0.5 * h) * (k1 + k2)
+                continue
             k2 = self.derivative(y + 0.5 * h * k1)
             k3 = self.derivative(y + 0.5 * h * k2)
             k4 = self.derivative(y + h * k3)

@@ -9,6 +9,7 @@ orientation quaternion far from unit norm). Covariances come from the sample whe
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -49,9 +50,29 @@ def _vector(values: Sequence[float], n: int) -> Array:
 
 
 def _covariance(values: Sequence[float] | None) -> Array | None:
-    """3x3 covariance or None when not given (None or all zeros)."""
+    """3x3 covariance or None when not given (None or all zeros).
+
+    Drivers send the same covariance with every message: the check (an eigenvalue
+    decomposition) is done once per distinct tuple (:func:`_checked_covariance`)."""
     if values is None:
         return None
+    if isinstance(values, tuple):
+        try:
+            return _checked_covariance(values)
+        except TypeError:  # unhashable entries: checked below (and refused)
+            pass
+    return _check_covariance(values)
+
+
+@functools.lru_cache(maxsize=64)
+def _checked_covariance(values: tuple[float, ...]) -> Array | None:
+    out = _check_covariance(values)
+    if out is not None:
+        out.setflags(write=False)  # shared between samples
+    return out
+
+
+def _check_covariance(values: Sequence[float]) -> Array | None:
     if len(values) != 9 or not _finite(values):
         raise SampleRejectedError("bad_covariance")
     c = np.asarray(values, dtype=float).reshape(3, 3)

@@ -35,6 +35,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 KINEMATIC = ("altitude", "theta", "u", "w", "q")
+SENSOR_BIASES = ("gyro_bias", "accel_bias_x", "accel_bias_z", "baro_bias")
 
 
 @dataclass(frozen=True)
@@ -49,15 +50,32 @@ class StateLayout:
             names += ["dist_u", "dist_w", "dist_q"]
         if apparent_mass:
             names += ["log_k11", "log_k33"]
-        if imu:
-            names += ["gyro_bias", "accel_bias_x", "accel_bias_z"]
-        if baro:
-            names.append("baro_bias")
         if drag_scale:
             names.append("log_drag_scale")
         if lag:
             names += ["lag_uc", "lag_w"]
+        # sensor biases last: see ``dynamic``
+        if imu:
+            names += ["gyro_bias", "accel_bias_x", "accel_bias_z"]
+        if baro:
+            names.append("baro_bias")
         return cls(tuple(names))
+
+    @property
+    def dynamic(self) -> int:
+        """Number of leading states the equations of motion depend on (all but the sensor
+        biases, which come last and are random walks the dynamics never read).
+
+        With the sigma points of a lower Cholesky factor L (X = x +- L[:, k]), column k changes
+        only the states k..n-1, so the points of the bias columns k >= ``dynamic`` have the
+        mean's dynamic states: the compiled kernel propagates (and evaluates the accelerometer
+        model at) them once, exactly as it would each of them."""
+        for i, name in enumerate(self.names):
+            if name in SENSOR_BIASES:
+                if any(other not in SENSOR_BIASES for other in self.names[i:]):
+                    raise ValueError(f"state layout {self.names}: sensor biases must come last")
+                return i
+        return self.n
 
     @property
     def n(self) -> int:

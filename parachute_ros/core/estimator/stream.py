@@ -1,0 +1,142 @@
+"""A whole series of samples through a :class:`.estimator.DescentEstimator`, fast.
+
+:func:`run_series` gives the samples to the estimator in the series' order and returns one row
+per sample (state, kinematic covariance, variances, NIS by sensor, flags). Ordinary samples go
+through the compiled loop :func:`.blocks.run_block` in long runs, and the estimator's health
+is brought up to date after each run exactly as the per-sample path would have counted them;
+every other sample (before initialisation, refused, stamp trouble, failures, orientation) goes
+through ``process_imu``/``process_baro``. Both give the same numbers (tests/test_stream.py);
+without the compiled backend every sample takes the per-sample path.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..measurements import ImuSample
+from . import blocks, steps
+from .compiled import CompiledUKF
+from .estimator import DescentEstimator
+from .kernel import SENSOR_CODES
+from .outputs import Estimate
+from .series import BAROMETER, IMU, MeasurementColumns, SampleSeries, measurements
+
+Array = NDArray[np.float64]
+SOURCES = {"imu": 0, "baro": 1, "init": 2}
+
+
+@dataclass
+class SeriesOutput:
+    produced: NDArray[np.bool_]  # (K,) an estimate came out of sample k
+    x: Array  # (K, n) state after sample k
+    pk: Array  # (K, 25) P[:5, :5] row-major (altitude, theta, u, w, q)
+    pd: Array  # (K, n) diagonal of P
+    nis: Array  # (K, 4) NIS by sensor code (kernel.SENSOR_CODES), NaN if none
+    accepted: NDArray[np.bool_]  # (K,) every measurement of the sample passed the gate
+    source: NDArray[np.int8]  # (K,) SOURCES
+
+
+def _empty(k: int, n: int) -> SeriesOutput:
+    return SeriesOutput(np.zeros(k, dtype=bool), np.full((k, n), np.nan), np.full((k, 25), np.nan),
+                        np.full((k, n), np.nan), np.full((k, 4), np.nan), np.zeros(k, dtype=bool),
+                        np.zeros(k, dtype=np.int8))
+
+
+def run_series(est: DescentEstimator, series: SampleSeries, *,
+               progress: Callable[[int], None] | None = None) -> SeriesOutput:
+    k_total, n = len(series), est.layout.n
+    out = _empty(k_total, n)
+    if k_total == 0:
+        return out
+    mc = measurements(series, est.frames, est.cfg)
+    slow = mc.slow | ((series.kind == IMU) & (not est.use_imu))
+    slow |= (series.kind == BAROMETER) & (not est.use_baro or not est.cfg.flag("baro.enabled"))
+    stamps = np.ascontiguousarray(series.t)
+    backend = est.backend
+    fused = isinstance(backend, CompiledUKF) and backend.fused
+    outcome = np.zeros((k_total, 4), dtype=np.int64)
+    i = 0
+    while i < k_total:
+        if fused and est.initialized and not slow[i]:
+            assert isinstance(backend, CompiledUKF)
+            j = _block(est, backend, series, mc, slow, stamps, i, out, outcome)
+            if j > i:
+                if progress is not None:
+                    progress(j - i)
+                i = j
+                continue
+        sample = series.sample(i)
+        e = est.process_imu(sample) if isinstance(sample, ImuSample) else est.process_baro(sample)
+        if e is not None:
+            _record(out, i, est, e)
+        if progress is not None:
+            progress(1)
+        i += 1
+    return out
+
+
+def _record(out: SeriesOutput, k: int, est: DescentEstimator, e: Estimate) -> None:
+    x, P = est.backend.x, est.backend.P
+    out.produced[k] = True
+    out.x[k] = x
+    out.pk[k] = P[:5, :5].ravel()
+    out.pd[k] = np.diag(P)
+    for name, v in e.nis.items():
+        out.nis[k, SENSOR_CODES[name]] = v
+    out.accepted[k] = e.accepted
+    out.source[k] = SOURCES[e.source]
+
+
+def _block(est: DescentEstimator, backend: CompiledUKF, series: SampleSeries,
+           mc: MeasurementColumns, slow: NDArray[np.bool_], stamps: Array, start: int,
+           out: SeriesOutput, outcome: NDArray[np.int64]) -> int:
+    """One compiled run from ``start``; the estimator's bookkeeping brought up to date."""
+    cfg = est.cfg
+    state = np.array([est.t, est._last["imu"], est._last["baro"], 0.0])
+    consecutive = est.consecutive_gated()
+    x, P, stop = blocks.run_block(
+        *backend.args, backend.wm, backend.wc, backend.lam, backend.x, backend.P, start,
+        len(series), series.kind, stamps, slow, mc.count, mc.sensors, mc.z, mc.R, est._qdiag(),
+        est.process.max_step_s, cfg.number("limits.max_gap_s"), est._gates, consecutive,
+        cfg.integer("gating.max_consecutive_rejections"), est._limits, state, out.x, out.pk,
+        out.pd, out.nis, outcome, backend.scratch)
+    if stop == start:
+        return start
+    backend.x, backend.P = x, P
+    est.t = float(state[blocks.S_T])
+    est._last["imu"], est._last["baro"] = float(state[blocks.S_LAST_IMU]), float(
+        state[blocks.S_LAST_BARO])
+    h = est._health
+    h.repairs += int(state[blocks.S_REPAIRS])
+    h.last_stamp = float(stamps[stop - 1])
+    kinds = series.kind[start:stop]
+    for name, code in (("imu", IMU), ("baro", BAROMETER)):
+        seen = int(np.count_nonzero(kinds == code))
+        if seen:
+            h.samples[name] += seen
+            est._stamps.saw_ordinary(name)
+    block_outcome = outcome[start:stop]
+    for name, code in SENSOR_CODES.items():
+        col = block_outcome[:, code]
+        sh = h.sensors[name]
+        accepted = int(np.count_nonzero(col == steps.ACCEPTED))
+        gated = int(np.count_nonzero(col == steps.GATED))
+        bad = int(np.count_nonzero(col == steps.NON_FINITE_INNOVATION))
+        sh.accepted += accepted
+        if gated:
+            sh.rejected["gated"] += gated
+        if bad:
+            sh.rejected["non_finite_innovation"] += bad
+        if accepted or gated:
+            values = out.nis[start:stop, code]
+            sh.nis.extend(values[(col == steps.ACCEPTED) | (col == steps.GATED)].tolist())
+        sh.consecutive_gated = int(consecutive[code])
+    out.produced[start:stop] = True
+    measured = block_outcome != steps.NOT_REACHED
+    out.accepted[start:stop] = np.all(~measured | (block_outcome == steps.ACCEPTED), axis=1)
+    out.source[start:stop] = np.where(kinds == IMU, SOURCES["imu"], SOURCES["baro"])
+    return stop
