@@ -12,7 +12,6 @@ descent_estimator:
       child_frame: model_origin     # Odometry child_frame_id: model origin O, store-frame axes (FLU)
       output_rate_hz: 0.0           # 0: publish every estimate (one per accepted IMU or baro sample)
       scalar_rate_hz: 50.0          # estimate/* Vector3Stamped at most this often (0: with every odometry)
-      executor: single              # single | events (EventsExecutor: no loss/backlog checks) (read-only)
       diagnostics_period_s: 1.0     # /diagnostics period, wall clock
       imu_timeout_s: 0.5            # ERROR after this much silence on imu/data (wall clock)
       baro_timeout_s: 1.0           # ERROR after this much silence on baro (wall clock)

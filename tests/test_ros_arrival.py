@@ -61,25 +61,7 @@ def test_imu_goes_at_once_and_barometer_waits_for_the_imu_stream() -> None:
     assert m.push("baro", 1.0075, "b2", now=0.004) == []
     assert m.push("imu", 1.0075, "i4", now=0.005) == ["i4", "b2"]  # IMU first on equal stamps
     assert m.push("baro", 1.006, "late", now=0.006) == ["late"] and m.passed_late == 1
-    assert len(m) == 0 and m.caught_up == 0
-
-
-def test_while_catching_up_an_imu_sample_waits_for_earlier_barometer_samples() -> None:
-    """After a stall the executor takes one message per queue in turn: with a 50 Hz barometer and
-    a 40 Hz IMU the barometer queue falls behind; IMU messages that waited are held in stamp order."""
-    m = ArrivalOrder(use_imu=True, silent_s=1e9, startup_wait_s=1e9, catch_up_s=0.02)
-    assert m.push("imu", 1.000, "i1", now=0.0) == ["i1"]
-    assert m.push("baro", 1.000, "b1", now=0.001) == ["b1"]
-    assert m.push("imu", 1.025, "i2", now=0.4, waited_s=0.35) == []  # a barometer 1.02 may come
-    assert m.push("baro", 1.020, "b2", now=0.401, waited_s=0.37) == ["b2", "i2"]  # next baro >= 1.03
-    assert m.push("imu", 1.050, "i3", now=0.402, waited_s=0.33) == []
-    assert m.push("baro", 1.040, "b3", now=0.403, waited_s=0.35) == ["b3"]  # 1.04 + 0.01 = 1.05: i3 waits
-    assert m.push("baro", 1.060, "b4", now=0.404, waited_s=0.33) == ["i3", "b4"]  # next IMU >= 1.0625
-    assert m.push("imu", 1.075, "i4", now=0.405) == []  # fresh, but the barometer queue is still behind
-    assert m.push("baro", 1.080, "b5", now=0.406) == ["i4", "b5"]  # both fresh again; next IMU >= 1.0875
-    assert m.push("baro", 1.100, "b6", now=0.407) == []
-    assert m.push("imu", 1.100, "i5", now=0.408) == ["i5", "b6"]  # at once
-    assert m.caught_up == 3 and m.passed_late == 0
+    assert len(m) == 0
 
 
 def test_a_silent_imu_stops_holding_but_a_busy_executor_is_not_silence() -> None:
@@ -182,3 +164,76 @@ def test_node_fuses_a_barometer_message_delivered_behind_later_imu_messages(node
     values = dict(filter_status(node).values)
     assert values["late_baro.fused"] == str(n_late) and values["ordering"] == "arrival"
     assert node.last_estimate.t == pytest.approx(samples[-1].t + EPOCH_S, abs=0.011)
+
+
+class _Queue:
+    """A subscription whose queue holds ``msgs`` (what ``batch`` uses of an rclpy Subscription)."""
+
+    msg_type, raw = None, False
+
+    def __init__(self, msgs: list[Any]) -> None:
+        self.q = list(msgs)
+        self.handle = self
+
+    def __enter__(self) -> _Queue:
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        return None
+
+    def take_message(self, _type: Any, _raw: bool) -> Any:
+        return (self.q.pop(0), {"n": len(self.q)}) if self.q else None
+
+
+def _msg(t: float) -> Any:
+    from types import SimpleNamespace
+
+    ns = round(t * 1e9)
+    return SimpleNamespace(header=SimpleNamespace(stamp=SimpleNamespace(sec=ns // 10**9, nanosec=ns % 10**9)))
+
+
+def _stamps(out: list[tuple[str, Any, Any]]) -> list[tuple[str, float]]:
+    return [(s, round(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, 4)) for s, m, _ in out]
+
+
+def test_a_callback_takes_both_queues_and_merges_them_by_stamp_keeping_each_in_arrival_order() -> None:
+    from parachute_ros.ros.batching import InputBatcher
+
+    imu = _Queue([_msg(t) for t in (1.0025, 1.0050, 0.5000, 1.0075)])  # 0.5: a stamp fault, kept after 1.005
+    baro = _Queue([_msg(t) for t in (1.0000, 1.0050, 1.0200)])
+    b = InputBatcher({"imu": imu, "baro": baro}, max_take=10)
+    out = b.take("imu", _msg(1.0000), {"n": "callback"})
+    assert _stamps(out) == [("imu", 1.0), ("baro", 1.0), ("imu", 1.0025), ("imu", 1.005), ("imu", 0.5),
+                            ("baro", 1.005), ("imu", 1.0075), ("baro", 1.02)]
+    assert out[0][2] == {"n": "callback"} and imu.q == [] and baro.q == [] and len(b) == 0
+    assert _stamps(b.take("baro", _msg(1.04), {})) == [("baro", 1.04)]  # queues empty: just this one
+
+
+def test_a_queue_not_emptied_holds_back_the_other_inputs_later_messages() -> None:
+    from parachute_ros.ros.batching import InputBatcher
+
+    imu = _Queue([_msg(1.0 + 0.0025 * i) for i in range(9)])  # 1.0 ... 1.02
+    baro = _Queue([_msg(t) for t in (1.004, 1.024)])
+    b = InputBatcher({"imu": imu, "baro": baro}, max_take=3)
+
+    def callback() -> list[tuple[str, Any, Any]]:  # the executor takes one IMU message and calls back
+        return b.take("imu", *imu.take_message(None, False))
+
+    out = callback()  # 1.0, then IMU up to 1.0075 (3 more) and both baro messages
+    assert _stamps(out) == [("imu", 1.0), ("imu", 1.0025), ("baro", 1.004), ("imu", 1.005), ("imu", 1.0075)]
+    assert len(b) == 1  # baro 1.024 waits: the IMU queue may hold earlier stamps
+    out = callback()  # 1.01, then 3 more (to 1.0175)
+    assert _stamps(out) == [("imu", 1.01), ("imu", 1.0125), ("imu", 1.015), ("imu", 1.0175)]
+    out = callback()  # 1.02, the IMU queue is empty: nothing holds the barometer back
+    assert _stamps(out) == [("imu", 1.02), ("baro", 1.024)] and len(b) == 0 and b.batch_max == 5
+
+
+def test_messages_held_back_by_a_queue_emptied_at_the_limit_are_released_by_a_poll() -> None:
+    from parachute_ros.ros.batching import InputBatcher
+
+    imu = _Queue([_msg(1.0025), _msg(1.005)])
+    baro = _Queue([_msg(1.008)])
+    b = InputBatcher({"imu": imu, "baro": baro}, max_take=2)
+    assert _stamps(b.take("imu", _msg(1.0), {})) == [("imu", 1.0), ("imu", 1.0025), ("imu", 1.005)]
+    assert len(b) == 1 and imu.q == []  # two taken: the IMU queue might have held more
+    assert _stamps(b.poll()) == [("baro", 1.008)] and len(b) == 0

@@ -10,12 +10,6 @@ barometer cannot deliver an earlier stamp any more: up to half a barometer perio
   or cannot deliver an earlier one any more (its last stamp plus half its smallest recent
   interval is beyond it): at most about one IMU period, so it never moves the filter past IMU
   samples still to come;
-* while the node **catches up** (the IMU message, or the last barometer message, waited more than
-  ``catch_up_s`` in its queue, e.g. after a stall), the executor's turn-taking between the two
-  queues (one message of each per turn) is no longer the arrival order, and the queue of the
-  faster stream drains last: the IMU sample is then held like a barometer sample, until the
-  barometer stream cannot deliver an earlier stamp (the stamp-order rule; latency is high anyway
-  while catching up);
 * a barometer sample that still arrives after a later IMU sample was released is passed on at
   once (``passed_late``); the node fuses it at the filter time if it is late by at most
   ``node.late_baro_tolerance_s`` (:class:`LateBaro`), else the filter refuses it (``out_of_order``).
@@ -29,6 +23,11 @@ sample waits up to ``startup_wait_s``. A stamp more than ``jump_s`` before the l
 means the stamps jumped back: the held samples are released (old time base first) and the
 history forgotten (``restarts``). More than ``max_held`` held samples force the oldest out.
 Same interface as :class:`.ordering.StampMerger`.
+
+The executor serves the two input queues in turns (one message of each per turn): after a stall
+the queue of the faster stream would drain last and the other's samples arrive late. The node
+therefore takes the queued messages of both inputs in one callback and merges them by stamp
+before they come here (:mod:`.batching`).
 """
 
 from __future__ import annotations
@@ -40,8 +39,6 @@ from collections import deque
 from dataclasses import dataclass, field
 from typing import Any
 
-CATCH_UP_S = 0.02  # s an IMU message may wait in its queue and still count as arriving fresh
-
 
 @dataclass
 class _Stream:
@@ -49,7 +46,6 @@ class _Stream:
     last_t: float | None = None
     last_wall: float | None = None
     others_since: int = 0  # samples of the other stream received since this one's last
-    waited_s: float = 0.0  # how long its last message waited in the input queue, s
     intervals: deque[float] = field(default_factory=lambda: deque(maxlen=20))
 
     def min_gap(self) -> float:
@@ -58,15 +54,13 @@ class _Stream:
 
 class ArrivalOrder:
     def __init__(self, *, use_imu: bool, silent_s: float = 0.25, startup_wait_s: float = 0.5,
-                 max_held: int = 20000, jump_s: float = 2.0, flush_period_s: float = 0.02,
-                 catch_up_s: float = CATCH_UP_S) -> None:
+                 max_held: int = 20000, jump_s: float = 2.0, flush_period_s: float = 0.02) -> None:
         self.use_imu = use_imu  # False (baro_only): nothing is ever held
         self.silent_s = silent_s
         self.startup_wait_s = startup_wait_s
         self.max_held = max_held
         self.jump_s = jump_s
         self.flush_period_s = flush_period_s
-        self.catch_up_s = catch_up_s
         self._streams = {"imu": _Stream(0), "baro": _Stream(1)}
         self._heap: list[tuple[float, int, int, str, Any, bool]] = []
         self._seq = itertools.count()
@@ -78,7 +72,6 @@ class ArrivalOrder:
         self.forced = 0  # released by the max_held rule
         self.passed_late = 0  # samples stamped before one already released
         self.restarts = 0  # stamps jumped back by more than jump_s
-        self.caught_up = 0  # IMU samples held because they waited more than catch_up_s
 
     def __len__(self) -> int:
         return len(self._heap)
@@ -89,7 +82,6 @@ class ArrivalOrder:
         for s in self._streams.values():
             s.last_t = s.last_wall = None
             s.others_since = 0
-            s.waited_s = 0.0
             s.intervals.clear()
         self.last_released = self._start = self._last_any = None
         return dropped
@@ -100,10 +92,8 @@ class ArrivalOrder:
         self._heap.clear()
         return out
 
-    def push(self, stream: str, t: float, item: Any, now: float | None = None,
-             waited_s: float = 0.0) -> list[Any]:
-        """Add a sample (``t`` its header stamp, s; ``waited_s`` how long its message waited in
-        the input queue, s); returns the samples to process now, in order."""
+    def push(self, stream: str, t: float, item: Any, now: float | None = None) -> list[Any]:
+        """Add a sample (``t`` its header stamp, s); returns the samples to process now, in order."""
         wall = time.monotonic() if now is None else now
         if not self.use_imu:
             return [item]
@@ -111,7 +101,7 @@ class ArrivalOrder:
             self.restarts += 1
             out = self.drain()
             self.clear()
-            return out + self.push(stream, t, item, wall, waited_s)
+            return out + self.push(stream, t, item, wall)
         if self._start is None:
             self._start = wall
         self._last_any = wall
@@ -126,10 +116,7 @@ class ArrivalOrder:
             s.intervals.append(t - s.last_t)
         s.last_t = t if s.last_t is None else max(s.last_t, t)
         s.last_wall = wall
-        s.waited_s = waited_s
-        may_wait = stream == "baro" or max(waited_s, other.waited_s) > self.catch_up_s
-        self.caught_up += stream == "imu" and may_wait
-        heapq.heappush(self._heap, (t, s.priority, next(self._seq), stream, item, may_wait))
+        heapq.heappush(self._heap, (t, s.priority, next(self._seq), stream, item, stream == "baro"))
         self.held_max = max(self.held_max, len(self._heap))
         return self._release(wall)
 

@@ -40,6 +40,7 @@ from parachute_ros.core.system import load_system
 
 from . import conversions as cv
 from .arrival import ArrivalOrder, LateBaro
+from .batching import InputBatcher
 from .diagnostics import DiagnosticsPublisher, TopicMonitor
 from .estimator_params import ALL_SPECS, CORE_NAMES
 from .estimator_status import HealthTotals, filter_status, topic_status
@@ -48,7 +49,8 @@ from .ordering import StampMerger
 from .params import Guard, ParameterError, Value, Values, declare
 from .runtime import log, qos, reliable, run_node, steady_clock
 
-OUTPUT_QOS = reliable(10)
+# deep enough for the estimates of one callback (batching.py: up to 2 x MAX_TAKE samples at once)
+OUTPUT_QOS = reliable(200)
 FLUSH_PERIOD_S = 0.02  # wall s between releases of samples a silent input was holding
 # the scalars go out once 0.9 / node.scalar_rate_hz of measurement time has passed since the last
 # ones (0.9: IMU stamp jitter would otherwise skip to the next sample: 50 Hz from a 100 Hz IMU)
@@ -81,22 +83,15 @@ class DescentEstimatorNode(Node):
         self.late_baro = LateBaro(values.number("node.late_baro_tolerance_s"))
         self._filter_stamp: Any = None  # header stamp of the sample that set the filter time
         self.last_scalar_t: float | None = None
-        self.executor_kind = values.text("node.executor")  # read by runtime.run_node
         self._guard = Guard(self, ALL_SPECS, self._validate, self._apply)
 
         depth = values.integer("node.input_queue_depth")
         sensor_qos = qos(depth=depth, reliability=qos_profile_sensor_data.reliability,
                          history=qos_profile_sensor_data.history, durability=qos_profile_sensor_data.durability)
-        # rclpy's EventsExecutor (Jazzy) fails on callbacks taking the message info: one-argument
-        # callbacks there, without the intake guard's loss and backlog checks (guards.py)
-        events = self.executor_kind == "events"
-        on_imu, on_baro = (self._on_imu_only, self._on_baro_only) if events else (self._on_imu, self._on_baro)
-        # barometer first: with both queues backed up the executor takes one message of each in
-        # creation order, and a barometer message taken before the IMU message of the same turn
-        # is never late (arrival ordering holds it until the IMU stream passes its stamp)
-        self.sub_baro = self.create_subscription(FluidPressure, "baro", on_baro, sensor_qos)  # type: ignore[arg-type]
-        self.sub_imu = self.create_subscription(Imu, "imu/data", on_imu, sensor_qos)  # type: ignore[arg-type]
+        self.sub_imu = self.create_subscription(Imu, "imu/data", self._on_imu, sensor_qos)  # type: ignore[arg-type]
+        self.sub_baro = self.create_subscription(FluidPressure, "baro", self._on_baro, sensor_qos)  # type: ignore[arg-type]
         self.intake = IntakeGuard(self)  # loss, overload and frame checks (guards.py)
+        self.batcher = InputBatcher({"imu": self.sub_imu, "baro": self.sub_baro})  # batching.py
         self.pub_odom = self.create_publisher(Odometry, cv.ODOMETRY_TOPIC, OUTPUT_QOS)
         self._odom_msg = Odometry()  # filled and published for every estimate (publish copies it)
         self.pub_scalar = {topic: self.create_publisher(Vector3Stamped, topic, OUTPUT_QOS)
@@ -156,16 +151,12 @@ class DescentEstimatorNode(Node):
 
     # ---- callbacks -------------------------------------------------------------------------
     def _on_imu(self, msg: Imu, info: Any) -> None:  # two arguments: rclpy passes the rmw message info
-        self._on_message("imu", msg, info)
+        for stream, m, i in self.batcher.take("imu", msg, info):
+            self._on_message(stream, m, i)
 
     def _on_baro(self, msg: FluidPressure, info: Any) -> None:
-        self._on_message("baro", msg, info)
-
-    def _on_imu_only(self, msg: Imu) -> None:
-        self._on_message("imu", msg, None)
-
-    def _on_baro_only(self, msg: FluidPressure) -> None:
-        self._on_message("baro", msg, None)
+        for stream, m, i in self.batcher.take("baro", msg, info):
+            self._on_message(stream, m, i)
 
     def _on_message(self, stream: str, msg: Any, info: Any = None) -> None:
         recv = time.monotonic()
@@ -186,11 +177,7 @@ class DescentEstimatorNode(Node):
             if not self.expected[stream]:  # counted by the estimator as rejected ("mode")
                 self._process([(stream, sample, msg.header.stamp, recv)])
                 return
-            item = (stream, sample, msg.header.stamp, recv)
-            if isinstance(self.merger, ArrivalOrder):  # how long the message waited in its queue
-                ready = self.merger.push(stream, sample.t, item, recv, self.intake.streams[stream].backlog_s)
-            else:
-                ready = self.merger.push(stream, sample.t, item, recv)
+            ready = self.merger.push(stream, sample.t, (stream, sample, msg.header.stamp, recv), recv)
             self._process(ready)
         except cv.MessageRejectedError as r:
             self._count(stream, r.reason)
@@ -205,6 +192,9 @@ class DescentEstimatorNode(Node):
 
     def _flush(self) -> None:
         try:
+            if len(self.batcher):
+                for stream, m, i in self.batcher.poll():
+                    self._on_message(stream, m, i)
             self._process(self.merger.flush())
         except Exception as err:
             log(self).error(f"flush failed: {type(err).__name__}: {err}",

@@ -32,11 +32,6 @@ NODE_SPECS: tuple[Spec, ...] = (
     Spec("node.scalar_rate_hz", 50.0, "the estimate/* Vector3Stamped topics (not the odometry) "
          "about this often in measurement time: with the first odometry at least 0.9 / rate after "
          "the last ones, Hz (0: with every published odometry)", (0.0, 10000.0)),
-    Spec("node.executor", "single", "single: rclpy SingleThreadedExecutor; events: "
-         "rclpy.experimental.EventsExecutor (callbacks in arrival order; its callbacks cannot take "
-         "the message info, so input loss and backlog are not detected: no lost_before_node, no "
-         "overload_shed; the single-threaded executor if this rclpy lacks it)", ("single", "events"),
-         read_only=True),
     Spec("node.diagnostics_period_s", 1.0, "period of /diagnostics (wall clock), s", (0.05, 60.0)),
     Spec("node.imu_timeout_s", 0.5, "ERROR when imu/data has been silent this long (wall clock), s",
          (0.01, 3600.0)),

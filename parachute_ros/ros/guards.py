@@ -36,8 +36,6 @@ from typing import Any
 from .diagnostics import WARN, Status
 
 PUBLISHER_CHECK_S = 1.0  # wall s between graph queries for the number of publishers of a topic
-
-
 @dataclass
 class StreamIntake:
     topic: str

@@ -2,8 +2,7 @@
 
 A node whose parameters are refused at start (:class:`~.params.ParameterError`, or any
 :class:`ConfigError` while loading the system) prints ``<node>: error: <reason>`` on stderr and
-exits with status 2. The executor is the node's ``executor_kind`` (:func:`make_executor`; default the
-SingleThreadedExecutor). SIGINT and SIGTERM (rclpy's signal handlers) end the spin; the node is
+exits with status 2. SIGINT and SIGTERM (rclpy's signal handlers) end the spin; the node is
 destroyed and the context shut down; exit status 0.
 """
 
@@ -16,7 +15,7 @@ from typing import Any
 import rclpy
 from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
-from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.timer import Timer
@@ -58,19 +57,6 @@ def destroy(node: Node) -> None:
     node.destroy_node()  # type: ignore[no-untyped-call]
 
 
-def make_executor(kind: str) -> Executor:
-    """``"events"``: rclpy's EventsExecutor (callbacks from a C++ event queue, in arrival order),
-    or the SingleThreadedExecutor if this rclpy has none; ``"single"``: SingleThreadedExecutor."""
-    if kind == "events":
-        try:
-            from rclpy.experimental import EventsExecutor
-        except ImportError:
-            pass
-        else:
-            return EventsExecutor()
-    return SingleThreadedExecutor()
-
-
 def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = None) -> int:
     rclpy.init(args=sys.argv if args is None else args)
     try:
@@ -79,7 +65,7 @@ def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = No
         except ConfigError as err:
             print(f"{name}: error: {err}", file=sys.stderr, flush=True)
             return EXIT_BAD_PARAMETERS
-        executor = make_executor(str(getattr(node, "executor_kind", "single")))
+        executor = SingleThreadedExecutor()
         executor.add_node(node)
         try:
             executor.spin()
