@@ -276,40 +276,45 @@ def derivative(t: Tables, idx: IntArray, cst: Array, x: Array, k11: float, k33: 
     return OK
 
 
+# explicit Runge-Kutta tableaux as used here: stage s evaluates f at y + C[s] h k_(s-1); the
+# step is y + (h / D) sum_s W[s] k_s (classical RK4: C = 0, 1/2, 1/2, 1, W = 1, 2, 2, 1, D = 6;
+# Heun: C = 0, 1, W = 1, 1, D = 2), the same operations as process.ProcessModel.propagate
+RK4_C, RK4_W = np.array([0.0, 0.5, 0.5, 1.0]), np.array([1.0, 2.0, 2.0, 1.0])
+HEUN_C, HEUN_W = np.array([0.0, 1.0]), np.array([1.0, 1.0])
+
+
 @inline
 def rk4(t: Tables, idx: IntArray, cst: Array, y: Array, dt: float, substeps: int, yt: Array,
-        k1: Array, k2: Array, k3: Array, k4: Array, scratch: Array | None) -> int:
+        k: Array, acc: Array, scratch: Array | None) -> int:
     """Classical RK4 (or Heun's method when cst[C_HEUN] is set) of one state ``y`` (in place)
-    over dt in ``substeps`` equal steps."""
+    over dt in ``substeps`` equal steps. ``k`` and ``acc``: work arrays of y's size. One loop
+    over the stages, so the model is compiled once, not once per stage."""
     prm = t[0]
     n = y.size
     h = dt / substeps
     k11, k33, root = parameters(prm, idx, y)
     heun = cst[C_HEUN] != 0.0
+    c_s = HEUN_C if heun else RK4_C
+    w_s = HEUN_W if heun else RK4_W
+    div = 2.0 if heun else 6.0
     for _ in range(substeps):
-        s = derivative(t, idx, cst, y, k11, k33, root, k1, scratch)
-        if heun:
-            for i in range(n):
-                yt[i] = y[i] + h * k1[i]
-            s = max(s, derivative(t, idx, cst, yt, k11, k33, root, k2, scratch))
+        for i in range(n):
+            acc[i] = 0.0
+        for stage in range(c_s.size):
+            if stage == 0:
+                for i in range(n):
+                    yt[i] = y[i]
+            else:
+                a = c_s[stage] * h
+                for i in range(n):
+                    yt[i] = y[i] + a * k[i]
+            s = derivative(t, idx, cst, yt, k11, k33, root, k, scratch)
             if s != OK:
                 return s
             for i in range(n):
-                y[i] = y[i] + (0.5 * h) * (k1[i] + k2[i])
-            continue
+                acc[i] += w_s[stage] * k[i]
         for i in range(n):
-            yt[i] = y[i] + 0.5 * h * k1[i]
-        s = max(s, derivative(t, idx, cst, yt, k11, k33, root, k2, scratch))
-        for i in range(n):
-            yt[i] = y[i] + 0.5 * h * k2[i]
-        s = max(s, derivative(t, idx, cst, yt, k11, k33, root, k3, scratch))
-        for i in range(n):
-            yt[i] = y[i] + h * k3[i]
-        s = max(s, derivative(t, idx, cst, yt, k11, k33, root, k4, scratch))
-        if s != OK:
-            return s
-        for i in range(n):
-            y[i] = y[i] + (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            y[i] = y[i] + (h / div) * acc[i]
     return OK
 
 
@@ -333,8 +338,7 @@ def propagate_rows(t: Tables, idx: IntArray, cst: Array, xs: Array, dt: float, s
     """
     rows, n = xs.shape
     d = idx[I_DYN]
-    y, yt = np.empty(n), np.empty(n)
-    k1, k2, k3, k4 = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    y, yt, k, acc = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     for r in range(rows):
         if r > 0 and same_leading(xs, r, 0, d):
             for i in range(d):
@@ -344,7 +348,7 @@ def propagate_rows(t: Tables, idx: IntArray, cst: Array, xs: Array, dt: float, s
             continue
         for i in range(n):
             y[i] = xs[r, i]
-        status = rk4(t, idx, cst, y, dt, substeps, yt, k1, k2, k3, k4, scratch)
+        status = rk4(t, idx, cst, y, dt, substeps, yt, k, acc, scratch)
         if status != OK:
             return status, r
         for i in range(n):

@@ -234,7 +234,7 @@ def _condition(x: Array, P: Array, limits: Array) -> tuple[int, int]:
     return OK, repaired
 
 
-@inline
+@jit  # not inlined: compiled once, called by sample_step (live) and blocks.run_block (offline)
 def one_sample(t: Tables, idx: IntArray, cst: Array, atm_lp: Array, wm: Array, wc: Array,
                lam: float, x: Array, P: Array, dt: float, substeps: int, qdiag: Array,
                sensors: IntArray, count: int, z: Array, R: Array, thetas: Array, gates: Array,
