@@ -72,18 +72,23 @@ descent_estimator:
     # ---- process_noise -------------------------------------------------------
     # altitude rate noise, m/s/sqrt(Hz) [0 .. 100]
     process_noise.altitude: 0.02
-    # pitch rate noise on theta' = q, rad/s/sqrt(Hz) [0 .. 10]
-    process_noise.theta: 0.002
+    # pitch rate noise on theta' = q, rad/s/sqrt(Hz); 0: theta' = q is exact in the pitch-plane
+    # model (q is measured and its model error is dist_q); a random walk here has no source and
+    # made the pitch covariance conservative (msg_docs/estimator.md) [0 .. 10]
+    process_noise.theta: 0.0
     # model-error acceleration on u (surge, body x), m/s^2/sqrt(Hz) [0 .. 100]
     process_noise.u: 0.0
     # model-error acceleration on w (heave, body z), m/s^2/sqrt(Hz) [0 .. 100]
     process_noise.w: 0.0
     # model-error angular acceleration on q, rad/s^2/sqrt(Hz) [0 .. 100]
     process_noise.q: 0.0
-    # gyro bias random walk, rad/s/sqrt(s) [0 .. 1]
-    process_noise.gyro_bias: 5.0e-05
-    # accelerometer bias random walk (body x and z), m/s^2/sqrt(s) [0 .. 10]
-    process_noise.accel_bias: 0.0005
+    # gyro bias random walk, rad/s/sqrt(s); the bias_random_walk of the ICM-42688-P profile
+    # (config/sensors/icm42688p.yaml; assumed there, the data sheet gives no bias instability)
+    # [0 .. 1]
+    process_noise.gyro_bias: 2.0e-05
+    # accelerometer bias random walk (body x and z), m/s^2/sqrt(s); the bias_random_walk of the
+    # ICM-42688-P profile (config/sensors/icm42688p.yaml; assumed there) [0 .. 10]
+    process_noise.accel_bias: 0.0001
     # barometer bias random walk, Pa/sqrt(s) [0 .. 1000]
     process_noise.baro_bias: 0.5
     # random walk of log_drag_scale, 1/sqrt(s) [0 .. 1]
@@ -95,9 +100,11 @@ descent_estimator:
     accel.enabled: true
     # accelerometer noise per sample when the message gives no covariance, m/s^2 [1e-06 .. 100]
     accel.noise_std: 0.05
-    # added to the accelerometer noise: error of the model's specific force (apparent mass,
-    # tables), m/s^2 [0 .. 100]
-    accel.model_error_std: 0.01
+    # added to the accelerometer noise: error of the model's specific force, m/s^2; 0 because
+    # the model error is carried by the dist_u, dist_w, dist_q states, which the accelerometer
+    # model includes (a value here counts it twice); for model.disturbance_states false
+    # [0 .. 100]
+    accel.model_error_std: 0.0
     # ---- gyro ----------------------------------------------------------------
     # fuse the gyro (pitch axis only)
     gyro.enabled: true

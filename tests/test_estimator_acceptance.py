@@ -28,15 +28,11 @@ CFG = EstimatorConfig.defaults()
 
 CASES = [("hemispherical", 1), ("hemispherical", 2), ("cruciform_4to1", 1), ("cruciform_4to1", 2)]
 # Known shortfalls, kept visible (strict: they fail the suite the day they start passing).
-# Cruciform 4:1 in steady descent: the tilt and the accelerometer's x bias are only weakly
-# separable (a steady specific force is -g whatever the split); the filter's pitch std stays
-# near what the bias prior and the model-error floors allow (a few tenths of a degree) while the
-# actual error of a given run depends on the bias draw (msg_docs/estimator.md, "Observability").
-NEES_XFAIL = {
-    ("cruciform_4to1", 1): "quiet steady descent: covariance conservative, NEES in band 0.24 "
-                           "(this draw's pitch error is 0.03 deg against a std of ~0.2 deg)",
-    ("cruciform_4to1", 2): "quiet steady descent: covariance conservative, NEES in band 0.60",
-}
+# None at present: the NEES cases passed once the noise terms without a source in the truth were
+# removed (theta random walk, accelerometer model-error variance on top of the disturbance
+# states, bias random walks above the sensor profile's); see msg_docs/estimator.md,
+# "Tuning, consistency and observability".
+NEES_XFAIL: dict[tuple[str, int], str] = {}
 BASELINE_XFAIL: dict[tuple[str, int], str] = {}
 
 

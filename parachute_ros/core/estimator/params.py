@@ -85,18 +85,24 @@ SPECS: tuple[ParameterSpec, ...] = (
     # ---- process noise (std per sqrt(s); variance value^2 * dt per prediction) -----------
     ParameterSpec("process_noise.altitude", 0.02, "altitude rate noise, m/s/sqrt(Hz)",
                   (0.0, 100.0)),
-    ParameterSpec("process_noise.theta", 0.002, "pitch rate noise on theta' = q, "
-                  "rad/s/sqrt(Hz)", (0.0, 10.0)),
+    ParameterSpec("process_noise.theta", 0.0, "pitch rate noise on theta' = q, "
+                  "rad/s/sqrt(Hz); 0: theta' = q is exact in the pitch-plane model (q is "
+                  "measured and its model error is dist_q); a random walk here has no source "
+                  "and made the pitch covariance conservative (msg_docs/estimator.md)",
+                  (0.0, 10.0)),
     ParameterSpec("process_noise.u", 0.0, "model-error acceleration on u (surge, body x), "
                   "m/s^2/sqrt(Hz)", (0.0, 100.0)),
     ParameterSpec("process_noise.w", 0.0, "model-error acceleration on w (heave, body z), "
                   "m/s^2/sqrt(Hz)", (0.0, 100.0)),
     ParameterSpec("process_noise.q", 0.0, "model-error angular acceleration on q, "
                   "rad/s^2/sqrt(Hz)", (0.0, 100.0)),
-    ParameterSpec("process_noise.gyro_bias", 5e-5, "gyro bias random walk, rad/s/sqrt(s)",
+    ParameterSpec("process_noise.gyro_bias", 2e-5, "gyro bias random walk, rad/s/sqrt(s); "
+                  "the bias_random_walk of the ICM-42688-P profile (config/sensors/"
+                  "icm42688p.yaml; assumed there, the data sheet gives no bias instability)",
                   (0.0, 1.0)),
-    ParameterSpec("process_noise.accel_bias", 5e-4, "accelerometer bias random walk (body x "
-                  "and z), m/s^2/sqrt(s)", (0.0, 10.0)),
+    ParameterSpec("process_noise.accel_bias", 1e-4, "accelerometer bias random walk (body x "
+                  "and z), m/s^2/sqrt(s); the bias_random_walk of the ICM-42688-P profile "
+                  "(config/sensors/icm42688p.yaml; assumed there)", (0.0, 10.0)),
     ParameterSpec("process_noise.baro_bias", 0.5, "barometer bias random walk, Pa/sqrt(s)",
                   (0.0, 1000.0)),
     ParameterSpec("process_noise.drag_scale", 0.005, "random walk of log_drag_scale, "
@@ -107,8 +113,11 @@ SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec("accel.enabled", True, "fuse the accelerometer", _B),
     ParameterSpec("accel.noise_std", 0.05, "accelerometer noise per sample when the message "
                   "gives no covariance, m/s^2", (1e-6, 100.0)),
-    ParameterSpec("accel.model_error_std", 0.01, "added to the accelerometer noise: error of "
-                  "the model's specific force (apparent mass, tables), m/s^2", (0.0, 100.0)),
+    ParameterSpec("accel.model_error_std", 0.0, "added to the accelerometer noise: error of "
+                  "the model's specific force, m/s^2; 0 because the model error is carried by "
+                  "the dist_u, dist_w, dist_q states, which the accelerometer model includes (a "
+                  "value here counts it twice); for model.disturbance_states false",
+                  (0.0, 100.0)),
     ParameterSpec("gyro.enabled", True, "fuse the gyro (pitch axis only)", _B),
     ParameterSpec("gyro.noise_std", 0.003, "gyro noise per sample when the message gives no "
                   "covariance, rad/s", (1e-7, 10.0)),
