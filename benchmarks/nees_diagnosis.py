@@ -1,12 +1,19 @@
 """NEES diagnosis of the descent UKF on the seeded synthetic drops of the acceptance tests.
 
-Per case (preset, seed): the summary figures of ``offline.summarize`` (RMS, NEES in band) and,
-per state component, the mean normalised squared error mean(e_i^2 / sigma_i^2) after the
-convergence time (1 for a consistent filter), the RMS error and the RMS std. The biases are
-compared with the drawn sensor errors (accel bias + scale factor x measured specific force).
+Per case (preset, seed): the summary figures of ``offline.summarize`` (RMS, NEES in band, baro and
+accelerometer NIS in band). With ``--components``, per state component the mean normalised squared
+error mean(e_i^2 / sigma_i^2) after the convergence time (1 for a consistent filter; "nse"), the
+RMS error and the RMS std; the NEES split into below / inside / above the 95 % band; and the
+correlation of theta with the accelerometer x bias. The bias "truth" is the turn-on draw of the
+sensor model (the z bias state also carries the scale factor times g, so its nse is not
+meaningful). With ``--model-error``, the rms error of the filter's model accelerations along the
+true trajectory (with the apparent-mass constants the filter learned) and the model's
+sensitivity to a 10 % change of k11 / k33 there. With ``--gyro-scale``, the q error regressed on
+the true q (slope = the effective gyro scale error) next to the drawn scale factor.
 
     PYTHONPATH=. .venv/bin/python benchmarks/nees_diagnosis.py [--seeds 1 2 3 4 5]
-        [--presets hemispherical cruciform_4to1] [--set name=value ...] [--components]
+        [--presets hemispherical cruciform_4to1] [--set name=value ...]
+        [--components] [--model-error] [--gyro-scale]
 """
 
 from __future__ import annotations
@@ -14,6 +21,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -22,17 +30,24 @@ import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
-from estimator_data import make_drop  # noqa: E402
+from estimator_data import Drop, make_drop
 
-from parachute_ros.core.estimator import DescentEstimator, EstimatorConfig  # noqa: E402
-from parachute_ros.core.estimator.consistency import fraction_in_band  # noqa: E402
-from parachute_ros.core.estimator.offline import run_offline, summarize  # noqa: E402
-from parachute_ros.core.measurements import ImuSample  # noqa: E402
+from parachute_ros.core.apparent_mass import ConstantApparentMass
+from parachute_ros.core.dynamics import ModelParams, accelerations
+from parachute_ros.core.estimator import DescentEstimator, EstimatorConfig
+from parachute_ros.core.estimator.consistency import chi2_band, fraction_in_band
+from parachute_ros.core.estimator.offline import run_offline, summarize
+from parachute_ros.core.measurements import ImuSample
+from parachute_ros.core.sensors import load_sensor_profile, simulate_imu
 
-COMPONENTS = ("theta", "u", "w", "q", "gyro_bias", "accel_bias_x", "accel_bias_z")
+COMPONENTS = ("theta", "u", "w", "q", "gyro_bias", "accel_bias_x")
+KIN4 = ("theta", "u", "w", "q")
+T_CONV = 5.0  # s, as in the acceptance tests
 
 
-def _states(drop: Any, cfg: EstimatorConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
+def states(drop: Drop, cfg: EstimatorConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                     list[str]]:
+    """Stamps, full states and covariances after every sample that gave an estimate."""
     est = DescentEstimator(drop.filter_system, cfg)
     ts, xs, ps = [], [], []
     for s in drop.samples:
@@ -44,43 +59,73 @@ def _states(drop: Any, cfg: EstimatorConfig) -> tuple[np.ndarray, np.ndarray, np
     return np.array(ts), np.array(xs), np.array(ps), list(est.layout.names)
 
 
-def components(drop: Any, cfg: EstimatorConfig, t_conv: float) -> dict[str, dict[str, float]]:
-    t, x, P, names = _states(drop, cfg)
+def components(t: np.ndarray, x: np.ndarray, P: np.ndarray, names: list[str],
+               drop: Drop) -> dict[str, Any]:
     tr = drop.truth
-    truth = {n: np.interp(t, tr["t"], tr[n]) for n in ("theta", "u", "w", "q")}
-    # sensor errors as the filter's bias states see them (body axes; the turn-on values)
+    truth = {n: np.interp(t, tr["t"], tr[n]) for n in KIN4}
     truth["gyro_bias"] = np.full(t.size, drop.gyro_bias_body[1])
     truth["accel_bias_x"] = np.full(t.size, drop.accel_bias_body[0])
-    truth["accel_bias_z"] = np.full(t.size, drop.accel_bias_body[2])
-    sel = t >= t[0] + t_conv
-    out = {}
+    sel = t >= t[0] + T_CONV
+    out: dict[str, Any] = {}
     for n in COMPONENTS:
         i = names.index(n)
         e = (x[:, i] - truth[n])[sel]
         sd = np.sqrt(P[sel, i, i])
-        out[n] = {"nse": float(np.mean((e / sd) ** 2)), "rms_err": float(np.sqrt(np.mean(e * e))),
-                  "rms_std": float(np.sqrt(np.mean(sd * sd))), "mean_err": float(np.mean(e))}
-    k = [names.index(n) for n in ("theta", "u", "w", "q")]
-    e4 = np.stack([x[:, i] - truth[n] for i, n in zip(k, ("theta", "u", "w", "q"))], 1)[sel]
+        out[n] = (float(np.mean((e / sd) ** 2)), float(np.sqrt(np.mean(e * e))),
+                  float(np.sqrt(np.mean(sd * sd))))
+    k = [names.index(n) for n in KIN4]
+    e4 = np.stack([x[:, i] - truth[n] for i, n in zip(k, KIN4, strict=True)], 1)[sel]
     c4 = P[sel][:, k][:, :, k]
     nees = np.einsum("ni,ni->n", e4, np.linalg.solve(c4, e4[..., None])[..., 0])
-    # whitened by the Cholesky factor in the order (theta, u, w, q): z_2 is the u error given the
-    # theta error, etc.; mean z_i^2 = 1 each for a consistent filter
-    z = np.linalg.solve(np.linalg.cholesky(c4), e4[..., None])[..., 0]
-    out["cond"] = {n: float(np.mean(z[:, j] ** 2)) for j, n in enumerate(("theta", "u|", "w|", "q|"))}
-    ih, iw = names.index("altitude"), names.index("w")
-    out["w_given_h"] = {"std": float(np.sqrt(np.mean(P[sel, iw, iw] - P[sel, iw, ih] ** 2 / P[sel, ih, ih]))),
-                        "h_err": float(np.sqrt(np.mean((x[sel, ih] - np.interp(t[sel], tr["t"], tr["altitude"])) ** 2))),
-                        "h_std": float(np.sqrt(np.mean(P[sel, ih, ih])))}
-    iv = names.index("dist_u")
-    out["dist_std"] = {"final": [float(np.sqrt(np.mean(x[-200:, iv + k] ** 2 + P[-200:, iv + k, iv + k])))
-                                 for k in range(3)]}
-    out["nees4"] = {"mean": float(np.mean(nees)), "in_band": fraction_in_band(nees, 4),
-                    "below": float(np.mean(nees < 0.4844)), "above": float(np.mean(nees > 11.143))}
+    lo, hi = chi2_band(4)
+    out["nees"] = (float(np.mean(nees)), float(np.mean(nees < lo)), fraction_in_band(nees, 4),
+                   float(np.mean(nees > hi)))
     ix, it = names.index("accel_bias_x"), names.index("theta")
-    corr = P[sel, ix, it] / np.sqrt(P[sel, ix, ix] * P[sel, it, it])
-    out["corr_theta_bx"] = {"mean": float(np.mean(corr))}
+    out["corr"] = float(np.mean(P[sel, ix, it] / np.sqrt(P[sel, ix, ix] * P[sel, it, it])))
     return out
+
+
+def learned_k(x: np.ndarray, names: list[str], drop: Drop) -> tuple[float, float]:
+    am = drop.filter_system.apparent_mass
+    assert isinstance(am, ConstantApparentMass)
+    i = names.index("log_k11")
+    return am.k11 * math.exp(float(x[-1, i])), am.k33 * math.exp(float(x[-1, i + 1]))
+
+
+def model_error(drop: Drop, k11: float, k33: float) -> tuple[np.ndarray, np.ndarray]:
+    """RMS (u', w', q') error of the constant-k model along the truth (t >= 5 s) and the rms
+    change of the model accelerations there when k11 or k33 changes by 10 % (in quadrature)."""
+    c = drop.truth
+    sel = c["t"] >= T_CONV
+    k55 = drop.filter_system.apparent_mass.reference_coefficients()[2]
+
+    def acc(a: float, b: float) -> np.ndarray:
+        am = ConstantApparentMass(k11=a, k33=b, k55=k55, label="learned")
+        r = accelerations(ModelParams.from_system(replace(drop.filter_system, apparent_mass=am)),
+                          c["theta"][sel], c["u"][sel], c["w"][sel], c["q"][sel],
+                          c["altitude"][sel])
+        return np.array([r.u_dot, r.w_dot, r.q_dot])
+
+    a0 = acc(k11, k33)
+    true = np.array([c["u_dot"][sel], c["w_dot"][sel], c["q_dot"][sel]])
+    sens = np.hypot(acc(1.1 * k11, k33) - a0, acc(k11, 1.1 * k33) - a0)
+    return np.sqrt(np.mean((a0 - true) ** 2, 1)), np.sqrt(np.mean(sens**2, 1))
+
+
+def gyro_scale(t: np.ndarray, x: np.ndarray, P: np.ndarray, drop: Drop, seed: int
+               ) -> tuple[float, float, float, float]:
+    """(slope of the q error on the true q, drawn pitch-axis scale, residual rms, rms std)."""
+    sel = t >= t[0] + T_CONV
+    q = np.interp(t, drop.truth["t"], drop.truth["q"])[sel]
+    qd = np.interp(t, drop.truth["t"], drop.truth["q_dot"])[sel]
+    e = x[sel, 4] - q
+    a = np.stack([q, qd, np.ones_like(q)], 1)
+    coef, *_ = np.linalg.lstsq(a, e, rcond=None)
+    z = np.zeros((2, 3))  # the scale draws depend on the seed only (sensors.simulate_imu)
+    drawn = simulate_imu(np.array([0.0, 0.01]), z, z, load_sensor_profile("consumer").imu,
+                         rate_hz=100.0, seed=seed).gyro_scale[1]  # sensor y = pitch axis
+    return (float(coef[0]), float(drawn), float(np.sqrt(np.mean((e - a @ coef) ** 2))),
+            float(np.sqrt(np.mean(P[sel, 4, 4]))))
 
 
 def main() -> int:
@@ -89,13 +134,15 @@ def main() -> int:
     ap.add_argument("--presets", nargs="+", default=["hemispherical", "cruciform_4to1"])
     ap.add_argument("--set", action="append", default=[], help="name=value (YAML value)")
     ap.add_argument("--duration", type=float, default=25.0)
-    ap.add_argument("--components", action="store_true", help="per-component table too")
+    ap.add_argument("--components", action="store_true")
+    ap.add_argument("--model-error", action="store_true")
+    ap.add_argument("--gyro-scale", action="store_true")
     args = ap.parse_args()
     updates = {}
     for item in args.set:
         k, v = item.split("=", 1)
         updates[k] = yaml.safe_load(v)
-    cfg = EstimatorConfig.defaults().with_updates(updates) if updates else EstimatorConfig.defaults()
+    cfg = EstimatorConfig.defaults().with_updates(updates)
     print("settings:", updates or "defaults")
     print("| case | pitch ° (base) | α ° | descent m/s (base) | lateral m/s | NEES in band | "
           "baro NIS | accel NIS |")
@@ -105,7 +152,7 @@ def main() -> int:
         for seed in args.seeds:
             drop = make_drop(preset, duration_s=args.duration, seed=seed)
             res = run_offline(drop.samples, drop.filter_system, cfg)
-            s = summarize(res, drop.truth, convergence_time_s=5.0)
+            s = summarize(res, drop.truth, convergence_time_s=T_CONV)
             r, b = s["rms"], s["baseline"]["rms"]
             fr.append(s["nees_in_band_fraction"])
             print(f"| {preset} {seed} | {r['pitch_deg']:.3f} ({b['pitch_deg']:.2f}) | "
@@ -114,17 +161,28 @@ def main() -> int:
                   f"{s['nees_in_band_fraction']:.3f} | {s['nis_in_band_fraction']['baro']:.3f} | "
                   f"{s['nis_in_band_fraction']['accel']:.3f} | resets {s['resets']}",
                   flush=True)
+            if not (args.components or args.model_error or args.gyro_scale):
+                continue
+            t, x, P, names = states(drop, cfg)
             if args.components:
-                c = components(drop, cfg, 5.0)
-                print("    " + "  ".join(
-                    f"{n}: nse {v['nse']:.2f} err {v['rms_err']:.2e} std {v['rms_std']:.2e} "
-                    f"mean {v['mean_err']:+.1e}" for n, v in c.items()
-                    if n in COMPONENTS))
-                print(f"    nees4 mean {c['nees4']['mean']:.2f} in {c['nees4']['in_band']:.3f} "
-                      f"below {c['nees4']['below']:.3f} above {c['nees4']['above']:.3f}; "
-                      f"corr(theta, b_x) {c['corr_theta_bx']['mean']:+.3f}", flush=True)
-    print(f"min NEES in band {min(fr):.3f}, cases >= 0.8: {sum(f >= 0.8 for f in fr)}/{len(fr)}"
-          if fr and all(math.isfinite(f) for f in fr) else fr)
+                c = components(t, x, P, names, drop)
+                print("    nse / rms err / rms std: " + "  ".join(
+                    f"{n} {c[n][0]:.2f} / {c[n][1]:.2e} / {c[n][2]:.2e}" for n in COMPONENTS))
+                m = c["nees"]
+                print(f"    NEES mean {m[0]:.2f}, below band {m[1]:.3f}, in {m[2]:.3f}, above "
+                      f"{m[3]:.3f}; corr(theta, accel_bias_x) {c['corr']:+.3f}")
+            if args.model_error:
+                k11, k33 = learned_k(x, names, drop)
+                err, sens = model_error(drop, k11, k33)
+                print(f"    learned k11 {k11:.2f} k33 {k33:.2f}: model error rms (u', w', q') "
+                      f"{np.array2string(err, precision=4)}, sensitivity to 10 % of k "
+                      f"{np.array2string(sens, precision=4)}")
+            if args.gyro_scale:
+                g = gyro_scale(t, x, P, drop, seed)
+                print(f"    q error slope on q {g[0]:+.4f} (drawn gyro scale {g[1]:+.4f}), "
+                      f"residual {g[2]:.2e} rad/s, filter std {g[3]:.2e}")
+    ok = sum(f >= 0.8 for f in fr)
+    print(f"min NEES in band {min(fr):.3f}, cases >= 0.8: {ok}/{len(fr)}")
     return 0
 
 
