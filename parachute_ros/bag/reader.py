@@ -255,6 +255,25 @@ def _baro_samples(b: BaroArrays) -> list[BaroSample]:
                                   strict=True)]
 
 
+def _sensor_topics(path: str | Path, imu_topic: str | None, baro_topic: str | None,
+                   missing: Literal["error", "skip"], caller: str
+                   ) -> dict[str, tuple[NDArray[np.int64], list[bytes]]]:
+    """Raw messages of the IMU and barometer topics (absent ones refused unless ``missing`` is
+    "skip" and one of them is present)."""
+    wanted: dict[str, str | None] = {}
+    if imu_topic:
+        wanted[imu_topic] = IMU
+    if baro_topic:
+        wanted[baro_topic] = FLUID_PRESSURE
+    if not wanted:
+        raise BagError(f"{caller}: both imu_topic and baro_topic are None; nothing to read")
+    raw = read_raw(path, wanted)
+    absent = [t for t in wanted if t not in raw]
+    if absent and (missing == "error" or len(absent) == len(wanted)):
+        raise _missing(path, absent[0])
+    return raw
+
+
 def read_series(path: str | Path, *, imu_topic: str | None = topics.IMU_TOPIC,
                 baro_topic: str | None = topics.BARO_TOPIC,
                 missing: Literal["error", "skip"] = "error") -> SampleSeries:
@@ -269,17 +288,7 @@ def read_series(path: str | Path, *, imu_topic: str | None = topics.IMU_TOPIC,
         empty_imu,
     )
 
-    wanted: dict[str, str | None] = {}
-    if imu_topic:
-        wanted[imu_topic] = IMU
-    if baro_topic:
-        wanted[baro_topic] = FLUID_PRESSURE
-    if not wanted:
-        raise BagError("read_series: both imu_topic and baro_topic are None; nothing to read")
-    raw = read_raw(path, wanted)
-    absent = [t for t in wanted if t not in raw]
-    if absent and (missing == "error" or len(absent) == len(wanted)):
-        raise _missing(path, absent[0])
+    raw = _sensor_topics(path, imu_topic, baro_topic, missing, "read_series")
     imu, baro = empty_imu(), empty_baro()
     ns_imu = ns_baro = np.zeros(0, dtype=np.int64)
     if imu_topic and imu_topic in raw:
@@ -299,17 +308,7 @@ def read_samples(path: str | Path, *, imu_topic: str | None = topics.IMU_TOPIC,
                  baro_topic: str | None = topics.BARO_TOPIC,
                  missing: Literal["error", "skip"] = "error") -> list[ImuSample | BaroSample]:
     """IMU and barometer samples merged in header-stamp order (see the module docstring)."""
-    wanted: dict[str, str | None] = {}
-    if imu_topic:
-        wanted[imu_topic] = IMU
-    if baro_topic:
-        wanted[baro_topic] = FLUID_PRESSURE
-    if not wanted:
-        raise BagError("read_samples: both imu_topic and baro_topic are None; nothing to read")
-    raw = read_raw(path, wanted)
-    absent = [t for t in wanted if t not in raw]
-    if absent and (missing == "error" or len(absent) == len(wanted)):
-        raise _missing(path, absent[0])
+    raw = _sensor_topics(path, imu_topic, baro_topic, missing, "read_samples")
     samples: list[ImuSample | BaroSample] = []
     keys: list[float] = []
     if imu_topic and imu_topic in raw:
