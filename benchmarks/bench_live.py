@@ -113,11 +113,11 @@ def main() -> int:
     cfg = ROOT / "config"
     prof = ["cProfile", "-o", str(args.profile), "-m"] if args.profile else []
     extra = [a for p in args.param for a in ("-p", p)]
+    node_log = (work / "node.log").open("w")
     node = subprocess.Popen([*PY, *prof, "parachute_ros.ros.descent_estimator", "--ros-args",
                              "--params-file", str(cfg / "estimator.yaml"), "--params-file",
                              str(cfg / "estimator_node.yaml"), "-p", "use_sim_time:=true",
-                             *extra], cwd=ROOT, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
+                             *extra], cwd=ROOT, stdout=node_log, stderr=subprocess.STDOUT)
     listener = Listener()
     proc = psutil.Process(node.pid)
     try:
@@ -134,6 +134,7 @@ def main() -> int:
             peak = max(peak, 100.0 * used / (now[1] - last[1]))
             last = now
         cpu1, t1 = proc.cpu_times(), time.monotonic()
+        node_died = node.poll() is not None
         time.sleep(3.0)  # drain; one more diagnostics period
         node_cpu = 100.0 * ((cpu1.user + cpu1.system) - (cpu0.user + cpu0.system)) / (t1 - t0)
     finally:
@@ -167,6 +168,10 @@ def main() -> int:
         print(f"latency player publication -> estimate publication: p50 {np.percentile(lat, 50):.2f}"
               f" ms, p99 {np.percentile(lat, 99):.2f} ms, max {lat.max():.2f} ms"
               f" (target p99 <= 5 ms: {'met' if np.percentile(lat, 99) <= 5.0 else 'NOT met'})")
+    if node.returncode != 0 or node_died:
+        tail = (work / "node.log").read_text().splitlines()[-15:]
+        print(f"node exit status {node.returncode}" + (" (it had died during the playback)" if node_died else "")
+              + "; end of its log:\n  " + "\n  ".join(tail))
     print(f"node CPU: {node_cpu:.1f} % of one core on average over the playback, peak 1 s sample"
           f" {peak:.1f} %; load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     if missing:

@@ -151,12 +151,15 @@ def test_live_estimates_equal_the_offline_estimator(replay: dict[str, Any], expe
         diffs.append([m.pose.pose.position.z - e["altitude"], theta - e["theta"], m.twist.twist.linear.x - e["u"],
                       -m.twist.twist.linear.z - e["w"], -m.twist.twist.angular.y - e["q"],
                       m.pose.covariance[14] - e["altitude_std"] ** 2])
-    # identical sample sequences give identical estimates (quaternion round trip: 1e-15 rad)
+    # identical sample sequences give identical estimates (quaternion round trip: 1e-15 rad; the
+    # offline run is one compiled loop, the node calls the compiled step per sample: last-bit
+    # differences, 1e-12 relative)
     assert np.max(np.abs(diffs)) < 1e-9
     for topic, field in SCALAR_TOPICS.items():
         for m in replay["msgs"][f"/{topic}"]:
             e = expected[stamp_ns(m) * 1e-9]
-            assert (m.vector.x, m.vector.y, m.vector.z) == (e[field], e[f"{field}_std"], 0.0)
+            assert m.vector.z == 0.0
+            assert np.allclose([m.vector.x, m.vector.y], [e[field], e[f"{field}_std"]], rtol=1e-12, atol=1e-12)
 
 
 def test_live_estimates_equal_the_estimate_cli(replay: dict[str, Any], tmp_path: Path) -> None:
@@ -184,7 +187,7 @@ def test_live_estimates_equal_the_estimate_cli(replay: dict[str, Any], tmp_path:
             v = by_us.get(round(stamp_ns(m) * 1e-3))
             if v is None:
                 v = by_us.get(round(stamp_ns(m) * 1e-3) + 1, by_us.get(round(stamp_ns(m) * 1e-3) - 1))
-            assert [m.vector.x, m.vector.y, m.vector.z] == v, topic
+            assert np.allclose([m.vector.x, m.vector.y, m.vector.z], v, rtol=1e-12, atol=1e-12), topic
 
 
 def test_outputs_are_finite(replay: dict[str, Any]) -> None:

@@ -67,6 +67,8 @@ def _stamp(msg: object) -> float:
 
 
 def _tuple(values: Sequence[float]) -> tuple[float, ...]:
+    if isinstance(values, np.ndarray):  # rclpy's float64[9] fields: tolist() gives Python floats
+        return tuple(values.astype(float, copy=False).tolist())
     return tuple(float(v) for v in values)
 
 

@@ -48,6 +48,7 @@ from .guards import IntakeGuard
 from .ordering import StampMerger
 from .params import Guard, ParameterError, Value, Values, declare
 from .runtime import log, qos, reliable, run_node, steady_clock
+from .warm import warm_up
 
 # deep enough for the estimates of one callback (batching.py: up to 2 x MAX_TAKE samples at once)
 OUTPUT_QOS = reliable(200)
@@ -121,6 +122,9 @@ class DescentEstimatorNode(Node):
             f"system {self.system.name!r}, mode {self.cfg.text('mode')!r}; inputs "
             f"{self.sub_imu.topic_name}, {self.sub_baro.topic_name}; outputs under "
             f"{self.pub_odom.topic_name.rsplit('/', 1)[0]}/")
+        # the compiled filter step loaded as soon as the executor spins (normally before the
+        # first message; with a cold numba cache it compiles: 30-90 s), not on the first sample
+        self._warm_timer = self.create_timer(0.0, self._warm, clock=steady_clock())
 
     # ---- helpers ---------------------------------------------------------------------------
     @property
@@ -148,6 +152,14 @@ class DescentEstimatorNode(Node):
         for m in self.monitors.values():
             m.clear_window()
         self._note_reset(reason, text)
+
+    def _warm(self) -> None:
+        self._warm_timer.cancel()
+        try:
+            seconds, _ = warm_up(self.system, self.cfg)
+            log(self).info(f"filter warmed up in {seconds:.2f} s")
+        except Exception as err:  # the node still works; the first sample then loads it
+            log(self).error(f"warm-up failed: {type(err).__name__}: {err}")
 
     # ---- callbacks -------------------------------------------------------------------------
     def _on_imu(self, msg: Imu, info: Any) -> None:  # two arguments: rclpy passes the rmw message info
@@ -302,6 +314,7 @@ class DescentEstimatorNode(Node):
             self.totals.retire(self.estimator.health())
             self.cfg = self.cfg.with_updates(core)
             self.estimator = DescentEstimator(self.system, self.cfg)
+            warm_up(self.system, self.cfg)
             self.merger = self._new_merger()
             self.late_baro.clear()
             self.last_output_t = self.last_scalar_t = None

@@ -30,17 +30,17 @@ ANGLES = ("theta", "alpha")
 
 def read_estimates(bag: str | Path) -> dict[str, Array]:
     """``t`` (s) and, per field of SCALAR_TOPICS, ``<field>`` and ``<field>_std`` at its stamps."""
-    out: dict[str, Array] = {}
-    for topic, field in SCALAR_TOPICS.items():
-        got = read_vectors(bag, f"/{topic}")
-        if got is None:
-            continue
-        ns, v = got
-        if "t" not in out:
-            out["t"] = np.asarray(ns * 1e-9, dtype=np.float64)
-        elif v.shape[0] != out["t"].size:
-            continue  # a topic cut short by the shutdown: leave it out rather than misalign
-        out[field], out[f"{field}_std"] = v[:, 0], v[:, 1]
+    got = {field: g for topic, field in SCALAR_TOPICS.items() if (g := read_vectors(bag, f"/{topic}")) is not None}
+    if not got:
+        return {}
+    # the topics are published together; the shutdown may cut some short by the last few: keep the
+    # common stamps (the shortest topic's), leave out a topic whose stamps differ there
+    n = min(ns.size for ns, _ in got.values())
+    ref = next(iter(got.values()))[0][:n]
+    out: dict[str, Array] = {"t": np.asarray(ref * 1e-9, dtype=np.float64)}
+    for field, (ns, v) in got.items():
+        if np.array_equal(ns[:n], ref):
+            out[field], out[f"{field}_std"] = v[:n, 0], v[:n, 1]
     return out
 
 

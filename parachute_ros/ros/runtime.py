@@ -2,12 +2,14 @@
 
 A node whose parameters are refused at start (:class:`~.params.ParameterError`, or any
 :class:`ConfigError` while loading the system) prints ``<node>: error: <reason>`` on stderr and
-exits with status 2. SIGINT and SIGTERM (rclpy's signal handlers) end the spin; the node is
-destroyed and the context shut down; exit status 0.
+exits with status 2. After construction the objects made so far are frozen out of the garbage
+collector (``gc.freeze``: shorter collection pauses while spinning). SIGINT and SIGTERM (rclpy's
+signal handlers) end the spin; the node is destroyed and the context shut down; exit status 0.
 """
 
 from __future__ import annotations
 
+import gc
 import sys
 from collections.abc import Callable
 from typing import Any
@@ -65,6 +67,11 @@ def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = No
         except ConfigError as err:
             print(f"{name}: error: {err}", file=sys.stderr, flush=True)
             return EXIT_BAD_PARAMETERS
+        except KeyboardInterrupt:  # Ctrl-C during start-up: a clean exit as during the spin
+            return 0
+        gc.collect()
+        gc.freeze()  # the start-up objects (modules, compiled code, tables) never collected again:
+        # a full collection then walks only what the node allocates afterwards (was ~55 ms pauses)
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         try:
