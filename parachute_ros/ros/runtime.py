@@ -69,12 +69,12 @@ def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = No
             return EXIT_BAD_PARAMETERS
         except KeyboardInterrupt:  # Ctrl-C during start-up: a clean exit as during the spin
             return 0
-        gc.collect()
-        gc.freeze()  # the start-up objects (modules, compiled code, tables) never collected again:
-        # a full collection then walks only what the node allocates afterwards (was ~55 ms pauses)
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         try:
+            gc.collect()
+            gc.freeze()  # the start-up objects (modules, compiled code, tables) never collected again:
+            # a full collection then walks only what the node allocates afterwards (was ~55 ms pauses)
             executor.spin()
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
