@@ -154,7 +154,7 @@ class DescentEstimatorNode(Node):
         self._note_reset(reason, text)
 
     def _warm(self) -> None:
-        self._warm_timer.cancel()
+        self._warm_timer.cancel()  # type: ignore[no-untyped-call]
         try:
             seconds, _ = warm_up(self.system, self.cfg)
             log(self).info(f"filter warmed up in {seconds:.2f} s")
