@@ -172,3 +172,19 @@ def test_series_round_trips_samples() -> None:
             assert isinstance(b, BaroSample) and b.variance_pa2 == math.inf  # still refused
             continue
         assert repr(b) == repr(dataclasses.replace(a, frame_id=b.frame_id))  # NaN-safe
+
+
+def test_state_dependent_process_noise_takes_the_per_sample_path_and_agrees() -> None:
+    """disturbance.apparent_mass_variation > 0 makes Q depend on the state at every step; the
+    offline run must then give the per-sample estimates (it takes the per-sample path)."""
+    cfg = CFG.with_updates({"disturbance.apparent_mass_variation": 0.2})
+    drop = make_drop("hemispherical", duration_s=2.0, seed=2)
+    est = DescentEstimator(drop.filter_system, cfg)
+    out = [e for s in drop.samples if (e := est.process_imu(s) if isinstance(s, ImuSample)
+                                       else est.process_baro(s)) is not None]
+    res = run_offline(drop.samples, drop.filter_system, cfg)
+    assert res.t.size == len(out) > 200
+    for name in ("theta", "theta_std", "w", "w_std", "q_std"):
+        assert np.max(np.abs(res.columns[name] - [getattr(e, name) for e in out])) < 1e-12, name
+    plain = run_offline(drop.samples, drop.filter_system, CFG)
+    assert np.max(np.abs(plain.columns["q_std"] - res.columns["q_std"])) > 1e-6  # Q differs

@@ -277,15 +277,21 @@ class DescentEstimator:
         return np.array([self._health.sensors[s].consecutive_gated for s in SENSOR_CODES],
                         dtype=np.int64)
 
+    @property
+    def constant_process_noise(self) -> bool:
+        """Whether Q per second is the same at every step (it depends on the state when the
+        disturbance std follows the model's apparent-mass sensitivity)."""
+        return not (self.layout.has("dist_u")
+                    and self.cfg.number("disturbance.apparent_mass_variation") > 0.0)
+
     def _qdiag(self) -> Array:
         """Diagonal of Q per second of prediction (process_noise with dt = 1)."""
         if self._qdiag_cache is not None:
             return self._qdiag_cache
         dens = self._densities()
         q = np.array([dens.get(name, 0.0) ** 2 for name in self.layout.names])
-        if not (self.layout.has("dist_u")
-                and self.cfg.number("disturbance.apparent_mass_variation") > 0.0):
-            self._qdiag_cache = q  # constant densities
+        if self.constant_process_noise:
+            self._qdiag_cache = q
         return q
 
     def _densities(self) -> dict[str, float]:

@@ -6,7 +6,8 @@ through the compiled loop :func:`.blocks.run_block` in long runs, and the estima
 is brought up to date after each run exactly as the per-sample path would have counted them;
 every other sample (before initialisation, refused, stamp trouble, failures, orientation) goes
 through ``process_imu``/``process_baro``. Both give the same numbers (tests/test_stream.py);
-without the compiled backend every sample takes the per-sample path.
+without the compiled backend, or with a process noise that depends on the state
+(``disturbance.apparent_mass_variation`` > 0), every sample takes the per-sample path.
 """
 
 from __future__ import annotations
@@ -57,7 +58,8 @@ def run_series(est: DescentEstimator, series: SampleSeries, *,
     slow |= (series.kind == BAROMETER) & (not est.use_baro or not est.cfg.flag("baro.enabled"))
     stamps = np.ascontiguousarray(series.t)
     backend = est.backend
-    fused = isinstance(backend, CompiledUKF) and backend.fused
+    # the compiled runs take one Q per second for the whole run: only with constant noise
+    fused = isinstance(backend, CompiledUKF) and backend.fused and est.constant_process_noise
     outcome = np.zeros((k_total, 4), dtype=np.int64)
     i = 0
     while i < k_total:
