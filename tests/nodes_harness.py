@@ -15,7 +15,7 @@ import sys
 import threading
 import time
 from collections import defaultdict
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -30,6 +30,21 @@ def use_test_domain() -> None:
     for key in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE"):
         os.environ[key] = env[key]
     os.environ.pop("ROS_STATIC_PEERS", None)
+
+
+def estimator_node_in_process() -> Iterator[Any]:
+    """A DescentEstimatorNode in this process on its own rclpy context (a fixture body)."""
+    import rclpy
+
+    from parachute_ros.ros.descent_estimator import DescentEstimatorNode
+
+    use_test_domain()
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, args=[])
+    n = DescentEstimatorNode(context=ctx)
+    yield n
+    n.destroy_node()
+    rclpy.shutdown(context=ctx)
 
 
 class NodeProcess:

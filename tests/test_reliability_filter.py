@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import pytest
 from estimator_data import make_drop
-from nodes_harness import use_test_domain
+from nodes_harness import estimator_node_in_process
 from reliability_harness import baro_msg, imu_msg
 
 from parachute_ros.core.errors import SolverError
@@ -151,17 +151,7 @@ def test_a_persistent_barometer_fault_is_gated_then_the_filter_resets() -> None:
 
 # ---- the node ------------------------------------------------------------------------------
 def _fresh_node() -> Iterator[Any]:
-    import rclpy
-
-    from parachute_ros.ros.descent_estimator import DescentEstimatorNode
-
-    use_test_domain()
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, args=[])
-    n = DescentEstimatorNode(context=ctx)
-    yield n
-    n.destroy_node()
-    rclpy.shutdown(context=ctx)
+    yield from estimator_node_in_process()
 
 
 node = pytest.fixture(scope="module")(_fresh_node)

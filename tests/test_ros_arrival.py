@@ -16,7 +16,7 @@ import pytest
 from estimator_data import make_drop
 from hypothesis import given
 from hypothesis import strategies as st
-from nodes_harness import use_test_domain
+from nodes_harness import estimator_node_in_process
 from reliability_harness import EPOCH_S, baro_msg, imu_msg
 
 from parachute_ros.core.measurements import BaroSample, ImuSample
@@ -118,17 +118,7 @@ def _drop() -> Any:
 
 @pytest.fixture(name="node")
 def _node() -> Iterator[Any]:
-    import rclpy
-
-    from parachute_ros.ros.descent_estimator import DescentEstimatorNode
-
-    use_test_domain()
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, args=[])
-    n = DescentEstimatorNode(context=ctx)
-    yield n
-    n.destroy_node()
-    rclpy.shutdown(context=ctx)
+    yield from estimator_node_in_process()
 
 
 def test_node_fuses_a_barometer_message_delivered_behind_later_imu_messages(node: Any) -> None:
