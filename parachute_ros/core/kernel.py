@@ -144,22 +144,24 @@ def density(atm_h: Array, atm_lr: Array, h: float) -> float:
 
 
 @jit
-def forces(d: KernelData, rho: float, th: float, u: float, w: float, q: float,
-           uc: float, wc: float) -> tuple[float, float, float]:
-    """(F_x, F_z, M_O) as dynamics.external_forces; (uc, wc): velocity of the canopy point used
-    for the canopy force (current or lagged)."""
-    prm = d.prm
+def forces_of(prm: Array, cn_x: Array, cn_c: Array, ct_x: Array, ct_c: Array, rho: float,
+              sn: float, cs: float, u: float, w: float, q: float, uc: float, wc: float
+              ) -> tuple[float, float, float]:
+    """(F_x, F_z, M_O) as dynamics.external_forces, from the parameter and CN/CT table arrays
+    one by one and the pitch as (sn, cs) = (sin, cos) (the compiled UKF inlines this: taking the
+    arrays out of a data tuple inside its RK4 loop costs more than the force evaluation);
+    (uc, wc): velocity of the canopy point used for the canopy force (current or lagged)."""
     fx, fz, mo = 0.0, 0.0, 0.0
     if prm[GRAVITY] != 0.0:
         mg = prm[M] * prm[GRAV]
-        fx = fx - mg * math.sin(th)
-        fz = fz + mg * math.cos(th)
-        mo = mo - mg * prm[ZS] * math.sin(th)
+        fx = fx - mg * sn
+        fz = fz + mg * cs
+        mo = mo - mg * prm[ZS] * sn
     if prm[AERO] != 0.0:
         alpha = math.atan2(uc, wc)
         qa = 0.5 * rho * (uc * uc + wc * wc) * prm[AREA]
-        n = qa * pchip(d.cn_x, d.cn_c, alpha)
-        t = qa * pchip(d.ct_x, d.ct_c, alpha)
+        n = qa * pchip(cn_x, cn_c, alpha)
+        t = qa * pchip(ct_x, ct_c, alpha)
         fx = fx - n
         fz = fz - t
         mo = mo - prm[ZC] * n
@@ -171,6 +173,14 @@ def forces(d: KernelData, rho: float, th: float, u: float, w: float, q: float,
             fz = fz - k * w
             mo = mo - prm[ZSTORE] * k * us
     return fx, fz, mo
+
+
+@jit
+def forces(d: KernelData, rho: float, th: float, u: float, w: float, q: float,
+           uc: float, wc: float) -> tuple[float, float, float]:
+    """(F_x, F_z, M_O) as dynamics.external_forces (:func:`forces_of` of ``d``'s arrays)."""
+    return forces_of(d.prm, d.cn_x, d.cn_c, d.ct_x, d.ct_c, rho, math.sin(th), math.cos(th),
+                     u, w, q, uc, wc)
 
 
 @jit

@@ -36,21 +36,14 @@ from ..apparent_mass import ConstantApparentMass
 from ..fastpath import accel as accel_loop
 from ..jit import AVAILABLE, jit
 from ..kernel import (
-    AERO,
-    AREA,
-    CDS,
     GRAV,
-    GRAVITY,
     K11C,
     K33C,
     N_OUT,
     OK,
     VARIABLE,
     ZC,
-    ZS,
-    ZSTORE,
     KernelData,
-    M,
     pack,
 )
 from .process import ProcessModel
@@ -111,6 +104,7 @@ if AVAILABLE:
 pchip = _inline_core(core_kernel.pchip)
 solve_linear = _inline_core(core_kernel.solve_linear)
 density = _inline_core(core_kernel.density)
+_forces = _inline_core(core_kernel.forces_of)
 
 # indices into FilterData.idx (-1: state absent)
 I_N, I_DIST, I_LOGK, I_GYRO, I_ACCEL, I_BARO, I_DRAG, I_LAG, I_DYN = range(9)
@@ -173,37 +167,6 @@ def _clamped_altitude(cst: Array, h: float) -> float:
     if math.isnan(h):
         h = 0.0
     return float(min(max(h, cst[C_HMIN]), cst[C_HMAX]))
-
-
-@inline
-def _forces(prm: Array, cn_x: Array, cn_c: Array, ct_x: Array, ct_c: Array, rho: float,
-            sn: float, cs: float, u: float, w: float, q: float, uc: float, wc: float
-            ) -> tuple[float, float, float]:
-    """:func:`..kernel.forces` with the table arrays passed one by one (taking them out of the
-    data tuple inside the RK4 loop costs more than the whole force evaluation) and the pitch
-    angle as (sin, cos), computed once per model evaluation."""
-    fx, fz, mo = 0.0, 0.0, 0.0
-    if prm[GRAVITY] != 0.0:
-        mg = prm[M] * prm[GRAV]
-        fx = fx - mg * sn
-        fz = fz + mg * cs
-        mo = mo - mg * prm[ZS] * sn
-    if prm[AERO] != 0.0:
-        alpha = math.atan2(uc, wc)
-        qa = 0.5 * rho * (uc * uc + wc * wc) * prm[AREA]
-        n = qa * pchip(cn_x, cn_c, alpha)
-        t = qa * pchip(ct_x, ct_c, alpha)
-        fx = fx - n
-        fz = fz - t
-        mo = mo - prm[ZC] * n
-        if prm[CDS] > 0.0:
-            us = u + q * prm[ZSTORE]
-            vs = math.hypot(us, w)
-            k = 0.5 * rho * prm[CDS] * vs
-            fx = fx - k * us
-            fz = fz - k * w
-            mo = mo - prm[ZSTORE] * k * us
-    return fx, fz, mo
 
 
 @inline
