@@ -51,24 +51,33 @@ L_VMAX, L_HMIN, L_HMAX, L_FLOOR = range(4)
 
 
 @inline
-def _sigma_points(x: Array, P: Array, lam: float) -> tuple[Array, int]:
-    """(2n+1, n) Merwe sigma points; status NOT_PD when (lambda + n) P has no Cholesky factor."""
-    n = x.size
-    c = lam + n
-    L = np.zeros((n, n))
-    sig = np.empty((2 * n + 1, n))
+def _cholesky(A: Array, c: float, L: Array) -> bool:
+    """Lower Cholesky factor of c A into ``L`` (zeros above the diagonal on entry); False when
+    the factorisation fails (a pivot not > 0, NaN included)."""
+    n = A.shape[0]
     for j in range(n):
-        s = c * P[j, j]
+        s = c * A[j, j]
         for k in range(j):
             s -= L[j, k] * L[j, k]
         if not s > 0.0:
-            return sig, NOT_PD
+            return False
         L[j, j] = math.sqrt(s)
         for i in range(j + 1, n):
-            t = c * P[i, j]
+            t = c * A[i, j]
             for k in range(j):
                 t -= L[i, k] * L[j, k]
             L[i, j] = t / L[j, j]
+    return True
+
+
+@inline
+def _sigma_points(x: Array, P: Array, lam: float) -> tuple[Array, int]:
+    """(2n+1, n) Merwe sigma points; status NOT_PD when (lambda + n) P has no Cholesky factor."""
+    n = x.size
+    L = np.zeros((n, n))
+    sig = np.empty((2 * n + 1, n))
+    if not _cholesky(P, lam + n, L):
+        return sig, NOT_PD
     sig[0] = x
     for k in range(n):  # row k of the upper factor U = L^T is column k of L
         for i in range(n):
@@ -184,26 +193,6 @@ def _commit(x: Array, P: Array, y: Array, S: Array, SI: Array, Pxz: Array) -> No
 
 
 @inline
-def _has_cholesky(P: Array) -> bool:
-    """Whether the Cholesky factorisation of the symmetric ``P`` succeeds."""
-    n = P.shape[0]
-    L = np.zeros((n, n))
-    for j in range(n):
-        s = P[j, j]
-        for k in range(j):
-            s -= L[j, k] * L[j, k]
-        if not s > 0.0:
-            return False
-        L[j, j] = math.sqrt(s)
-        for i in range(j + 1, n):
-            v = P[i, j]
-            for k in range(j):
-                v -= L[i, k] * L[j, k]
-            L[i, j] = v / L[j, j]
-    return True
-
-
-@inline
 def _condition(x: Array, P: Array, limits: Array) -> tuple[int, int]:
     """Finite test, symmetrisation (in place), eigenvalue repair when the Cholesky test fails,
     range test of speed and altitude: (status, repaired 0/1)."""
@@ -219,7 +208,7 @@ def _condition(x: Array, P: Array, limits: Array) -> tuple[int, int]:
             v = 0.5 * (P[i, j] + P[j, i])
             P[i, j], P[j, i] = v, v
     repaired = 0
-    if not _has_cholesky(P):
+    if not _cholesky(P, 1.0, np.zeros_like(P)):
         repaired = 1
         w, v = np.linalg.eigh(P)
         floor = limits[L_FLOOR]
