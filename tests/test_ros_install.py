@@ -70,21 +70,43 @@ def test_ament_index_resolves_the_installed_package(prefix: Path) -> None:
 
 
 def test_the_installed_executable_starts_the_node(prefix: Path, tmp_path: Path) -> None:
+    """The installed node starts, keeps spinning while its warm-up compiles, and stops on Ctrl-C.
+
+    A fresh prefix has a cold numba cache: the start-up warm-up compiles the filter step for
+    25-90 s. It used to run in the main thread: no callback ran meanwhile (no /diagnostics) and a
+    SIGINT waited for llvmlite (10.6 s measured for one 15 s after start-up; the cause of an
+    earlier CI failure). Diagnostics must now flow during the compile and Ctrl-C stop it at once.
+    """
+    from diagnostic_msgs.msg import DiagnosticArray
+    from nodes_harness import Listener
+
     share = prefix / "share/parachute_ros/config"
     params = ["--params-file", str(share / "estimator_node.yaml")]
     if (share / "estimator.yaml").is_file():
         params = ["--params-file", str(share / "estimator.yaml"), *params]
     log = tmp_path / "node.log"
-    with log.open("w") as fh:
-        proc = subprocess.Popen([str(prefix / "lib/parachute_ros/descent_estimator"), "--ros-args", *params],
-                                stdout=fh, stderr=subprocess.STDOUT, env=_env(prefix), cwd="/")
-        try:
-            deadline = time.monotonic() + 30.0
-            while "outputs under /estimate/" not in log.read_text() and time.monotonic() < deadline:
-                assert proc.poll() is None, log.read_text()
-                time.sleep(0.1)
-            assert "system 'default', mode 'imu_baro'" in log.read_text()
-        finally:
-            proc.send_signal(signal.SIGINT)
-            code = proc.wait(timeout=20)
-    assert code == 0, log.read_text()
+    listener = Listener("install_probe")
+    listener.subscribe("/diagnostics", DiagnosticArray)
+    try:
+        with log.open("w") as fh:
+            proc = subprocess.Popen([str(prefix / "lib/parachute_ros/descent_estimator"), "--ros-args", *params],
+                                    stdout=fh, stderr=subprocess.STDOUT, env=_env(prefix), cwd="/")
+            try:
+                deadline = time.monotonic() + 30.0
+                while "outputs under /estimate/" not in log.read_text() and time.monotonic() < deadline:
+                    assert proc.poll() is None, log.read_text()
+                    time.sleep(0.1)
+                assert "system 'default', mode 'imu_baro'" in log.read_text()
+                listener.wait_for(lambda: len(listener.get("/diagnostics")) >= 3, 20.0, "3 /diagnostics messages")
+                warmed = "filter warmed up" in log.read_text()
+            finally:
+                proc.send_signal(signal.SIGINT)
+                t_int = time.monotonic()
+                code = proc.wait(timeout=60)
+                stop_s = time.monotonic() - t_int
+    finally:
+        listener.close()
+    text = log.read_text()
+    assert code == 0, text
+    assert not warmed, f"the cold warm-up ended before 3 diagnostics had been published:\n{text}"
+    assert stop_s < 5.0, f"stopped {stop_s:.1f} s after SIGINT:\n{text}"

@@ -16,7 +16,9 @@ Topics, services and parameters: msg_docs/topics.md.
 
 from __future__ import annotations
 
+import contextlib
 import sys
+import threading
 import time
 from collections import Counter
 from collections.abc import Mapping
@@ -122,9 +124,13 @@ class DescentEstimatorNode(Node):
             f"system {self.system.name!r}, mode {self.cfg.text('mode')!r}; inputs "
             f"{self.sub_imu.topic_name}, {self.sub_baro.topic_name}; outputs under "
             f"{self.pub_odom.topic_name.rsplit('/', 1)[0]}/")
-        # the compiled filter step loaded as soon as the executor spins (normally before the
-        # first message; with a cold numba cache it compiles: 30-90 s), not on the first sample
-        self._warm_timer = self.create_timer(0.0, self._warm, clock=steady_clock())
+        # the compiled filter step loaded now (normally before the first message; with a cold
+        # numba cache it compiles: 30-90 s), not on the first sample. In a daemon thread, so that
+        # the executor spins meanwhile and Ctrl-C stops the node at once: a compile in the main
+        # thread holds the interrupt until llvmlite returns. A sample arriving meanwhile waits
+        # on numba's compiler lock, as it would without the warm-up.
+        self._warm_thread = threading.Thread(target=self._warm, name="filter-warm-up", daemon=True)
+        self._warm_thread.start()
 
     # ---- helpers ---------------------------------------------------------------------------
     @property
@@ -154,12 +160,16 @@ class DescentEstimatorNode(Node):
         self._note_reset(reason, text)
 
     def _warm(self) -> None:
-        self._warm_timer.cancel()  # type: ignore[no-untyped-call]
         try:
             seconds, _ = warm_up(self.system, self.cfg)
-            log(self).info(f"filter warmed up in {seconds:.2f} s")
         except Exception as err:  # the node still works; the first sample then loads it
-            log(self).error(f"warm-up failed: {type(err).__name__}: {err}")
+            self._warm_log("error", f"warm-up failed: {type(err).__name__}: {err}")
+        else:
+            self._warm_log("info", f"filter warmed up in {seconds:.2f} s")
+
+    def _warm_log(self, level: str, text: str) -> None:
+        with contextlib.suppress(Exception):  # the node may be shut down by the time a cold compile ends
+            getattr(log(self), level)(text)
 
     # ---- callbacks -------------------------------------------------------------------------
     def _on_imu(self, msg: Imu, info: Any) -> None:  # two arguments: rclpy passes the rmw message info
