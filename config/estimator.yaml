@@ -52,14 +52,28 @@ descent_estimator:
     # ---- disturbance ---------------------------------------------------------
     # correlation time of the model-error accelerations, s [0.01 .. 1000]
     disturbance.tau_s: 0.05
-    # stationary std of dist_u at rest (floor), m/s^2 [0 .. 100]
-    disturbance.u_std: 0.15
-    # stationary std of dist_w at rest (floor), m/s^2 [0 .. 100]
-    disturbance.w_std: 0.05
-    # stationary std of dist_q at rest (floor), rad/s^2 [0 .. 100]
-    disturbance.q_std: 0.05
+    # stationary std of dist_u, dist_w, dist_q: motion (the floors below and, in quadrature, the
+    # rms change of the model's accelerations when k11 or k33 changes by
+    # disturbance.motion_variation, along the filter model's own descent released at
+    # disturbance.reference_pitch_deg; core/estimator/budget.py) or fixed (the floors alone)
+    # [motion | fixed]
+    disturbance.budget: motion
+    # relative change of k11 / k33 whose effect on the accelerations along the reference descent
+    # sizes the budget; 0.025: the hemispherical model error along the true paths (0.23, 0.055
+    # m/s^2, 0.057 rad/s^2 rms) against the sensitivity there (msg_docs/estimator.md) [0 .. 5]
+    disturbance.motion_variation: 0.0225
+    # release tilt of the reference descent, deg [-89 .. 89]
+    disturbance.reference_pitch_deg: 10.0
+    # release altitude of the reference descent, m MSL [-1000 .. 32000]
+    disturbance.reference_altitude_m: 1000.0
+    # floor of the stationary std of dist_u, m/s^2 [0 .. 100]
+    disturbance.u_std: 0.02
+    # floor of the stationary std of dist_w, m/s^2 [0 .. 100]
+    disturbance.w_std: 0.01
+    # floor of the stationary std of dist_q, rad/s^2 [0 .. 100]
+    disturbance.q_std: 0.01
     # assumed relative variation of the true apparent mass about the filter's constants: the std
-    # of dist_i is sqrt(floor_i^2 + d11_i^2 + d33_i^2), d_i the change of acceleration i at the
+    # of dist_i is sqrt(budget_i^2 + d11_i^2 + d33_i^2), d_i the change of acceleration i at the
     # current estimate when k11 (k33) changes by this fraction [0 .. 5]
     disturbance.apparent_mass_variation: 0.0
     # ---- ukf -----------------------------------------------------------------

@@ -21,12 +21,13 @@ from numpy.typing import NDArray
 from .. import atmosphere
 from ..apparent_mass import CONSTANT_PRESETS, ConstantApparentMass
 from ..dynamics import ModelParams
-from ..errors import ParachuteError
+from ..errors import ConfigError, ParachuteError
 from ..kernel import OK
 from ..kinematics import R_S_FROM_B, imu_point_body, sensor_from_body
 from ..measurements import BaroSample, ImuSample
 from ..system import System
 from . import steps
+from .budget import disturbance_std, reference_sensitivity
 from .compiled import CompiledUKF, make_backend
 from .config import EstimatorConfig
 from .consistency import chi2_gate
@@ -90,6 +91,8 @@ class DescentEstimator:
         self.frames = SensorFrames(r_sb=r_sb, r_s_from_sensor=R_S_FROM_B @ r_sb.T)
         self.noise = {name: cfg.number(f"process_noise.{key}") for name, key in NOISE_NAMES.items()}
         self._tau_d = tau_d
+        #: stationary std of (dist_u m/s^2, dist_w m/s^2, dist_q rad/s^2), see :mod:`.budget`
+        self.disturbance_std = self._disturbance_budget(params, tau)
         n = self.layout.n
         ukf_args = {"alpha": cfg.number("ukf.alpha"), "beta": cfg.number("ukf.beta"),
                     "kappa": cfg.number("ukf.kappa")}
@@ -109,6 +112,22 @@ class DescentEstimator:
         self._limits = np.array([cfg.number("limits.max_speed_mps"), atmosphere.H_MIN_M,
                                  atmosphere.H_MAX_M, 1e-12])
         self._qdiag_cache: Array | None = None
+
+    def _disturbance_budget(self, params: ModelParams, tau_s: float) -> tuple[float, float, float]:
+        cfg = self.cfg
+        floors = (cfg.number("disturbance.u_std"), cfg.number("disturbance.w_std"),
+                  cfg.number("disturbance.q_std"))
+        if not self.layout.has("dist_u") or cfg.text("disturbance.budget") == "fixed":
+            return floors
+        h = cfg.number("disturbance.reference_altitude_m")
+        try:
+            sens = reference_sensitivity(
+                params, tau_s=tau_s, variation=cfg.number("disturbance.motion_variation"),
+                pitch_deg=cfg.number("disturbance.reference_pitch_deg"), altitude_m=h,
+                speed_mps=self.system.derived(altitude_m=h).V0)
+        except ValueError as err:
+            raise ConfigError(f"disturbance.budget: motion: {err}") from err
+        return disturbance_std(floors, sens)
 
     # ---- public API ----------------------------------------------------------------------
     def process_imu(self, sample: ImuSample) -> Estimate | None:
@@ -303,8 +322,8 @@ class DescentEstimator:
         acc = [0.0, 0.0, 0.0]
         if rel > 0.0:
             acc = [float(v) for v in self.process.apparent_mass_sensitivity(self.backend.x, rel)]
-        for axis, ai in zip(("u", "w", "q"), acc, strict=True):  # Gauss-Markov
-            std = math.hypot(self.cfg.number(f"disturbance.{axis}_std"), ai)
+        for axis, base, ai in zip(("u", "w", "q"), self.disturbance_std, acc, strict=True):  # Gauss-Markov
+            std = math.hypot(base, ai)
             out[f"dist_{axis}"] = std * math.sqrt(2.0 / self._tau_d)
         return out
 
@@ -369,7 +388,8 @@ class DescentEstimator:
                            pressure_var=0.0 if baro is None else float(baro.R[0, 0]),
                            accel_body=accel, gyro_body=gyro, gyro_var=gyro_var)
         x, P = initial_state(self.system, self.layout, self.cfg, data, self.imu_point,
-                             self.process.params.z_c, self._accel_model if self.use_imu else None)
+                             self.process.params.z_c, self._accel_model if self.use_imu else None,
+                             disturbance_std=self.disturbance_std)
         self.backend.x, self.backend.P = x, P
         self.t = t
         self._last = {"imu": -math.inf, "baro": -math.inf}

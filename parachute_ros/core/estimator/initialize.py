@@ -73,7 +73,8 @@ def initial_tilt(layout: StateLayout, h: float, v0: float, q0: float, f_body: Ar
 
 
 def initial_state(system: System, layout: StateLayout, cfg: EstimatorConfig, data: InitialData,
-                  imu_point: Array, z_c: float, accel_model: AccelModel | None = None,
+                  imu_point: Array, z_c: float, accel_model: AccelModel | None = None, *,
+                  disturbance_std: tuple[float, float, float] | None = None,
                   ) -> tuple[Array, Array]:
     xp, zp = float(imu_point[0]), float(imu_point[2])
     g = system.gravity_mps2
@@ -114,8 +115,9 @@ def initial_state(system: System, layout: StateLayout, cfg: EstimatorConfig, dat
         sd[col["accel_bias_x"]] = cfg.number("initial.accel_bias_std")
         sd[col["accel_bias_z"]] = cfg.number("initial.accel_bias_std")
     if layout.has("dist_u"):
-        for axis in ("u", "w", "q"):
-            sd[col[f"dist_{axis}"]] = cfg.number(f"disturbance.{axis}_std")
+        stds = disturbance_std or tuple(cfg.number(f"disturbance.{a}_std") for a in ("u", "w", "q"))
+        for axis, std in zip(("u", "w", "q"), stds, strict=True):  # their stationary std
+            sd[col[f"dist_{axis}"]] = std
     if layout.has("log_k11"):
         sd[col["log_k11"]] = sd[col["log_k33"]] = cfg.number("initial.apparent_mass_std")
     if data.gyro_body is not None:
