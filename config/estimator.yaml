@@ -43,6 +43,10 @@ descent_estimator:
     # estimate ln(k11/k11_config) and ln(k33/k33_config) as random-walk states (constant-
     # coefficient model with learned coefficients)
     model.estimate_apparent_mass: true
+    # carry the gyro scale-factor error as a consider (Schmidt) state gyro_scale: std
+    # gyro.scale_error_std, never updated, so its correlation over time enters the covariance
+    # without the state soaking up model error; replaces the per-sample scale-error variance
+    model.consider_gyro_scale: false
     # ---- initial -------------------------------------------------------------
     # initial std of log_k11 and log_k33 [0.0001 .. 3]
     initial.apparent_mass_std: 0.3

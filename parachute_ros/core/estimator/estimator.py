@@ -40,7 +40,7 @@ from .outputs import Estimate, is_finite, make_estimate
 from .process import ProcessModel, process_noise
 from .sensors import Measurement, SampleRejectedError, SensorFrames, baro_measurement, imu_measurements
 from .state import StateLayout
-from .ukf import Array, Backend, condition
+from .ukf import Array, Backend, Pending, condition
 
 NOISE_NAMES = {"altitude": "altitude", "theta": "theta", "u": "u", "w": "w", "q": "q",
                "gyro_bias": "gyro_bias", "accel_bias_x": "accel_bias",
@@ -80,7 +80,8 @@ class DescentEstimator:
                                         lag=tau > 0.0,
                                         disturbance=cfg.flag("model.disturbance_states"),
                                         apparent_mass=cfg.flag("model.estimate_apparent_mass")
-                                        and cfg.text("model.apparent_mass") != "system")
+                                        and cfg.text("model.apparent_mass") != "system",
+                                        gyro_scale=cfg.flag("model.consider_gyro_scale"))
         params = ModelParams.from_system(self.system)
         tau_d = cfg.number("disturbance.tau_s")
         self.process = ProcessModel(params, self.layout, cfg.number("model.max_step_s"), tau,
@@ -244,7 +245,7 @@ class DescentEstimator:
             h.record(pending.nis if math.isfinite(pending.nis) else None, accepted=ok,
                      reason="gated" if math.isfinite(pending.nis) else "non_finite_innovation")
             if ok:
-                self.backend.commit(pending)
+                self._commit(pending)
                 if not self._condition():
                     return None
             else:
@@ -312,6 +313,23 @@ class DescentEstimator:
         if self.constant_process_noise:
             self._qdiag_cache = q
         return q
+
+    def _commit(self, pending: Pending) -> None:
+        """Apply an accepted update; consider states keep their value and variance.
+
+        A consider (Schmidt-Kalman) state gets no gain: its estimate and variance stay, while the
+        gain of every other state and the cross-covariances are those of the full update (the
+        Schmidt update equals the optimal update with the consider entries restored).
+        """
+        i = self.layout.optional("gyro_scale")
+        if i is None:
+            self.backend.commit(pending)
+            return
+        xc, pcc = float(self.backend.x[i]), float(self.backend.P[i, i])
+        self.backend.commit(pending)
+        x, P = np.array(self.backend.x, dtype=float), np.array(self.backend.P, dtype=float)
+        x[i], P[i, i] = xc, pcc
+        self.backend.x, self.backend.P = x, P
 
     def _densities(self) -> dict[str, float]:
         """Process-noise densities; the disturbance part depends on the current estimate."""

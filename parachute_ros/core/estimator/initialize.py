@@ -96,7 +96,7 @@ def initial_state(system: System, layout: StateLayout, cfg: EstimatorConfig, dat
 
     # independent error sources (columns of J) with their standard deviations
     sources = ["theta", "speed", "drag", "baro_bias", "baro_noise", "altitude",
-               "gyro_bias", "gyro_noise", "q", "accel_bias_x", "accel_bias_z",
+               "gyro_bias", "gyro_scale", "gyro_noise", "q", "accel_bias_x", "accel_bias_z",
                "dist_u", "dist_w", "dist_q", "log_k11", "log_k33"]
     col = {name: k for k, name in enumerate(sources)}
     sd = np.zeros(len(sources))
@@ -114,6 +114,8 @@ def initial_state(system: System, layout: StateLayout, cfg: EstimatorConfig, dat
         sd[col["gyro_bias"]] = cfg.number("initial.gyro_bias_std")
         sd[col["accel_bias_x"]] = cfg.number("initial.accel_bias_std")
         sd[col["accel_bias_z"]] = cfg.number("initial.accel_bias_std")
+    if layout.has("gyro_scale"):
+        sd[col["gyro_scale"]] = cfg.number("gyro.scale_error_std")
     if layout.has("dist_u"):
         stds = disturbance_std or tuple(cfg.number(f"disturbance.{a}_std") for a in ("u", "w", "q"))
         for axis, std in zip(("u", "w", "q"), stds, strict=True):  # their stationary std
@@ -143,7 +145,9 @@ def initial_state(system: System, layout: StateLayout, cfg: EstimatorConfig, dat
     J[layout.q, col["gyro_bias"]] = -1.0
     J[layout.q, col["gyro_noise"]] = -1.0
     J[layout.q, col["q"]] = 1.0
-    for name, src in (("gyro_bias", "gyro_bias"), ("accel_bias_x", "accel_bias_x"),
+    J[layout.q, col["gyro_scale"]] = -q0  # gyro = (1 + s) q + b: q ~ gyro - b - s gyro
+    for name, src in (("gyro_bias", "gyro_bias"), ("gyro_scale", "gyro_scale"),
+                      ("accel_bias_x", "accel_bias_x"),
                       ("accel_bias_z", "accel_bias_z"), ("baro_bias", "baro_bias"),
                       ("log_drag_scale", "drag"), ("dist_u", "dist_u"), ("dist_w", "dist_w"),
                       ("dist_q", "dist_q"), ("log_k11", "log_k11"), ("log_k33", "log_k33")):

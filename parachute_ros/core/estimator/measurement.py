@@ -5,8 +5,9 @@
   states. The accelerations are the model's own, evaluated from the state at each sigma point
   with :meth:`ProcessModel.accelerations`. The measured vector is rotated from the sensor frame
   into body axes with the mounting rotation; the out-of-plane (body y) component is not used.
-* ``gyro``: body-y component of the rotated gyro vector = q + gyro_bias; its variance adds
-  (gyro.scale_error_std * measured rate)^2 for the unmodelled scale-factor error. The out-of-plane
+* ``gyro``: body-y component of the rotated gyro vector = q + gyro_bias, times
+  (1 + gyro_scale) with the consider state of ``model.consider_gyro_scale``; without that state
+  its variance adds (gyro.scale_error_std * measured rate)^2 for the scale-factor error. The out-of-plane
   components (roll and yaw rates) lie outside the planar model and are ignored.
 * ``baro``: standard-atmosphere pressure at the IMU point (the barometer is taken to sit on the
   IMU board) plus the baro bias: p(h + x_P sin(theta) - z_P cos(theta)) + baro_bias.
@@ -49,7 +50,9 @@ class MeasurementModel:
 
     def gyro(self, x: Array) -> Array:
         lo = self.process.layout
-        return np.stack([x[..., lo.q] + x[..., lo.index("gyro_bias")]], axis=-1)
+        i_s = lo.optional("gyro_scale")
+        q = x[..., lo.q] if i_s is None else (1.0 + x[..., i_s]) * x[..., lo.q]
+        return np.stack([q + x[..., lo.index("gyro_bias")]], axis=-1)
 
     def baro_altitude(self, x: Array) -> Array:
         """Altitude of the barometer (IMU point), m MSL."""

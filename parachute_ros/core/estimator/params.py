@@ -62,6 +62,10 @@ SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec("model.estimate_apparent_mass", True, "estimate ln(k11/k11_config) and "
                   "ln(k33/k33_config) as random-walk states (constant-coefficient model with "
                   "learned coefficients)", _B),
+    ParameterSpec("model.consider_gyro_scale", False, "carry the gyro scale-factor error as a "
+                  "consider (Schmidt) state gyro_scale: std gyro.scale_error_std, never updated, "
+                  "so its correlation over time enters the covariance without the state soaking "
+                  "up model error; replaces the per-sample scale-error variance", _B),
     ParameterSpec("initial.apparent_mass_std", 0.3, "initial std of log_k11 and log_k33",
                   (1e-4, 3.0)),
     ParameterSpec("process_noise.apparent_mass", 0.01, "random walk of log_k11 and log_k33, "

@@ -119,7 +119,8 @@ def imu_measurements(s: ImuSample, frames: SensorFrames, cfg: EstimatorConfig,
         w_b = r_bs @ w_s
         var = (cfg.number("gyro.noise_std") ** 2 if cg is None
                else float((r_bs @ cg @ r_bs.T)[1, 1]))
-        var += (cfg.number("gyro.scale_error_std") * float(w_b[1])) ** 2
+        if not cfg.flag("model.consider_gyro_scale"):  # else the consider state carries it
+            var += (cfg.number("gyro.scale_error_std") * float(w_b[1])) ** 2
         out.append(Measurement("gyro", np.array([w_b[1]]), np.array([[max(var, 1e-18)]])))
     if s.orientation is not None and cfg.flag("orientation.enabled"):
         out.append(_orientation(s, frames, cfg))

@@ -15,7 +15,9 @@ Optional, by mode and options:
   ``accel_bias_x``, ``accel_bias_z`` (m/s^2, body x/z components of the accelerometer bias).
   A gyro scale-factor state was tried and removed: it absorbed model error (a wrong pendulum
   amplitude) instead of the sensor's 0.5 %; the scale error is a noise term instead
-  (``gyro.scale_error_std``);
+  (``gyro.scale_error_std``), or, with ``model.consider_gyro_scale``, a *consider* state
+  ``gyro_scale`` (the gyro reads (1 + gyro_scale) q + gyro_bias) that no update changes
+  (:meth:`DescentEstimator._commit`): its std stays ``gyro.scale_error_std`` and its value 0;
 * barometer (modes imu_baro, baro_only): ``baro_bias`` (Pa, added to the standard-atmosphere
   pressure);
 * ``log_drag_scale`` (model.estimate_drag_scale): ln of a factor on the canopy force (dynamic
@@ -44,7 +46,8 @@ class StateLayout:
 
     @classmethod
     def build(cls, *, imu: bool, baro: bool, drag_scale: bool, lag: bool,
-              disturbance: bool = False, apparent_mass: bool = False) -> StateLayout:
+              disturbance: bool = False, apparent_mass: bool = False,
+              gyro_scale: bool = False) -> StateLayout:
         names = list(KINEMATIC)
         if disturbance:
             names += ["dist_u", "dist_w", "dist_q"]
@@ -57,6 +60,8 @@ class StateLayout:
         # sensor biases last: see ``dynamic``
         if imu:
             names += ["gyro_bias", "accel_bias_x", "accel_bias_z"]
+            if gyro_scale:
+                names.append("gyro_scale")
         if baro:
             names.append("baro_bias")
         return cls(tuple(names))
