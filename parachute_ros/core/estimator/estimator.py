@@ -82,6 +82,7 @@ class DescentEstimator:
                                         apparent_mass=cfg.flag("model.estimate_apparent_mass")
                                         and cfg.text("model.apparent_mass") != "system",
                                         gyro_scale=cfg.flag("model.consider_gyro_scale"))
+        self._consider = self.layout.optional("gyro_scale")  # consider state (no gain), if any
         params = ModelParams.from_system(self.system)
         tau_d = cfg.number("disturbance.tau_s")
         self.process = ProcessModel(params, self.layout, cfg.number("model.max_step_s"), tau,
@@ -321,7 +322,7 @@ class DescentEstimator:
         gain of every other state and the cross-covariances are those of the full update (the
         Schmidt update equals the optimal update with the consider entries restored).
         """
-        i = self.layout.optional("gyro_scale")
+        i = self._consider
         if i is None:
             self.backend.commit(pending)
             return
