@@ -7,6 +7,8 @@ the in-test rclpy context uses the same environment. Node processes are started 
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import json
 import os
 import signal
@@ -30,6 +32,26 @@ def use_test_domain() -> None:
     for key in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE"):
         os.environ[key] = env[key]
     os.environ.pop("ROS_STATIC_PEERS", None)
+
+
+@contextlib.contextmanager
+def no_gc_pauses() -> Iterator[None]:
+    """No garbage-collection pause in this process meanwhile (for a replay that must keep time).
+
+    A full collection of the pytest process (the objects of every test before) took 0.87 s on a
+    loaded 2-core machine: the replay stopped publishing for as long, a silence of all inputs
+    that the node rightly reported, in a test that needed the IMU to go on.
+    """
+    gc.collect()
+    gc.freeze()  # what exists now is never scanned again
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
+        gc.unfreeze()
 
 
 def estimator_node_in_process() -> Iterator[Any]:
