@@ -4,7 +4,7 @@ Truth: variable apparent mass (illustrative table); filter: the presets' constan
 (paper, k11 = 1.3, k33 = 2.0) as the starting point of its apparent-mass states. Consumer sensor
 profile (ICM-42688-P + MS5611: biases, scale factors, noise, quantisation, jitter, baro lag),
 IMU 100 Hz, baro 50 Hz, 25 s from 1000 m at 10 deg, sensor seeds 1 and 2 (seed 2 is the seed of
-the committed cruciform bag). Statistics after 5 s.
+the committed cruciform bag), and 3-5 (known shortfalls, strict xfails). Statistics after 5 s.
 """
 
 from __future__ import annotations
@@ -26,13 +26,22 @@ PROMETHEUS = Path(__file__).resolve().parents[1] / "bags" / "prometheus_telemetr
 CFG = EstimatorConfig.defaults()
 
 
-CASES = [("hemispherical", 1), ("hemispherical", 2), ("cruciform_4to1", 1), ("cruciform_4to1", 2)]
-# Known shortfalls, kept visible (strict: they fail the suite the day they start passing).
-# None at present: the NEES cases passed once the noise terms without a source in the truth were
-# removed (theta random walk, accelerometer model-error variance on top of the disturbance
-# states, bias random walks above the sensor profile's); see msg_docs/estimator.md,
-# "Tuning, consistency and observability".
-NEES_XFAIL: dict[tuple[str, int], str] = {}
+# seeds 1 and 2 are the acceptance seeds; 3-5 keep the known shortfalls visible
+CASES = [(preset, seed) for preset in ("hemispherical", "cruciform_4to1") for seed in (1, 2, 3, 4, 5)]
+# Known shortfalls, kept visible (strict: they fail the suite the day they start passing);
+# analysis in msg_docs/estimator.md, "Consistency".
+NEES_XFAIL: dict[tuple[str, int], str] = {
+    # its drawn pitch-gyro scale factor (-0.68 %, 1.4 sigma of the data sheet's 0.5 %) is a
+    # constant error that the per-sample variance (gyro.scale_error_std * rate)^2 treats as white:
+    # q and theta overconfident (q: e^2/sigma^2 = 10). model.consider_gyro_scale fixes this case
+    # but makes runs with a small drawn scale cautious and costs pitch accuracy.
+    ("hemispherical", 5): "gyro scale factor -0.68 % treated as white noise: overconfident q (0.56 in band)",
+    # the fixed disturbance budget is sized for the hemispherical's model error (50x the
+    # cruciform's): cautious u, w (e^2/sigma^2 0.03-0.05). disturbance.budget: motion fixes these
+    # at 100 Hz (test below) but locks in a wrong tilt on the cruciform at 400 Hz.
+    ("cruciform_4to1", 3): "fixed disturbance budget sized for the hemispherical: cautious (0.585 in band)",
+    ("cruciform_4to1", 4): "fixed disturbance budget sized for the hemispherical: cautious (0.673 in band)",
+}
 BASELINE_XFAIL: dict[tuple[str, int], str] = {}
 
 
@@ -146,3 +155,27 @@ def test_baro_only_prometheus_descent_rate_matches_the_loggers_speed() -> None:
     # 10 Hz) cannot follow those fluctuations, see msg_docs/estimator.md
     assert drogue["median_abs_diff"] <= 1.6
     assert math.isfinite(drogue["median_abs_diff"])
+
+
+MOTION = CFG.with_updates({"disturbance.budget": "motion", "disturbance.u_std": 0.02,
+                           "disturbance.w_std": 0.01, "disturbance.q_std": 0.01})
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [3, 4])
+def test_motion_budget_makes_the_cautious_cruciform_seeds_consistent_at_100_hz(seed: int) -> None:
+    """The model error scales with the motion the canopy sustains: sized from the filter model's
+    own descent, the cruciform's budget falls to the floors and NEES is in band (was 0.585/0.673)."""
+    drop = make_drop("cruciform_4to1", duration_s=25.0, seed=seed)
+    s = summarize(run_offline(drop.samples, drop.filter_system, MOTION), drop.truth, convergence_time_s=5.0)
+    assert s["nees_in_band_fraction"] >= 0.8
+    assert s["rms"]["pitch_deg"] < 0.08  # and more accurate: 0.073 / 0.097 deg with the fixed budget
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="motion budget at 400 Hz: the cruciform locks in a wrong tilt "
+                   "during the release transient (NEES 0.0, pitch 0.31 deg; fixed budget 0.965, 0.085 deg)")
+def test_motion_budget_on_the_cruciform_at_400_hz() -> None:
+    drop = make_drop("cruciform_4to1", duration_s=25.0, imu_rate_hz=400.0, seed=2)
+    s = summarize(run_offline(drop.samples, drop.filter_system, MOTION), drop.truth, convergence_time_s=5.0)
+    assert s["nees_in_band_fraction"] >= 0.8

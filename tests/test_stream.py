@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from estimator_data import make_drop
 
-from parachute_ros.core.estimator import DescentEstimator, EstimatorConfig
+from parachute_ros.core.estimator import DescentEstimator, EstimatorConfig, blocks
 from parachute_ros.core.estimator.baseline import BaselineEstimator
 from parachute_ros.core.estimator.offline import run_offline
 from parachute_ros.core.estimator.outputs import FIELDS
@@ -188,3 +188,30 @@ def test_state_dependent_process_noise_takes_the_per_sample_path_and_agrees() ->
         assert np.max(np.abs(res.columns[name] - [getattr(e, name) for e in out])) < 1e-12, name
     plain = run_offline(drop.samples, drop.filter_system, CFG)
     assert np.max(np.abs(plain.columns["q_std"] - res.columns["q_std"])) > 1e-6  # Q differs
+
+
+def test_offline_fast_path_with_the_consider_gyro_scale_equals_the_per_sample_path(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The compiled offline loop (series columns, blocks) carries the consider state like the
+    per-sample step: the gyro variance without the scale term, no gain for gyro_scale."""
+    cfg = CFG.with_updates({"model.consider_gyro_scale": True})
+    drop = make_drop("hemispherical", duration_s=2.0, seed=5)
+    est = DescentEstimator(drop.filter_system, cfg)
+    out = [e for s in drop.samples if (e := est.process_imu(s) if isinstance(s, ImuSample)
+                                       else est.process_baro(s)) is not None]
+    res = run_offline(drop.samples, drop.filter_system, cfg)
+    assert res.t.size == len(out) > 200
+    for name in ("theta", "theta_std", "q", "q_std"):
+        assert np.max(np.abs(res.columns[name] - [getattr(e, name) for e in out])) < 1e-9, name
+    calls = []
+    real = blocks.run_block
+
+    def counting(*args: Any, **kwargs: Any) -> Any:
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(blocks, "run_block", counting)
+    again = run_offline(drop.samples, drop.filter_system, cfg)
+    assert calls and np.array_equal(again.columns["q_std"], res.columns["q_std"])  # the compiled loop ran
+    plain = run_offline(drop.samples, drop.filter_system, CFG)
+    assert np.max(np.abs(plain.columns["q_std"] - res.columns["q_std"])) > 1e-5  # the model differs

@@ -107,7 +107,7 @@ density = _inline_core(core_kernel.density)
 _forces = _inline_core(core_kernel.forces_of)
 
 # indices into FilterData.idx (-1: state absent)
-I_N, I_DIST, I_LOGK, I_GYRO, I_ACCEL, I_BARO, I_DRAG, I_LAG, I_DYN = range(9)
+I_N, I_DIST, I_LOGK, I_GYRO, I_ACCEL, I_BARO, I_DRAG, I_LAG, I_DYN, I_GSCALE = range(10)
 # indices into FilterData.cst
 C_TAU_LAG, C_TAU_D, C_XP, C_ZP, C_HMIN, C_HMAX, C_HEUN = range(7)
 ACCEL, GYRO, BARO, ORIENTATION = range(4)  # sensor codes of innovate()
@@ -139,7 +139,8 @@ def pack_filter(process: ProcessModel, imu_point: Array) -> FilterData:
         return -1 if i is None else i
 
     idx = np.array([lo.n, opt("dist_u"), opt("log_k11"), opt("gyro_bias"), opt("accel_bias_x"),
-                    opt("baro_bias"), opt("log_drag_scale"), opt("lag_uc"), lo.dynamic],
+                    opt("baro_bias"), opt("log_drag_scale"), opt("lag_uc"), lo.dynamic,
+                    opt("gyro_scale")],
                    dtype=np.int64)
     cst = np.array([process.tau_s, process.disturbance_tau_s, float(imu_point[0]),
                     float(imu_point[2]), atmosphere.H_MIN_M, atmosphere.H_MAX_M,
@@ -363,10 +364,11 @@ def measure_rows(t: Tables, idx: IntArray, cst: Array, atm_lp: Array, sensor: in
                     fx0, fz0 = fx, fz
             zs[r, 0] = fx + xs[r, ia]
             zs[r, 1] = fz + xs[r, ia + 1]
-    elif sensor == GYRO:
-        ig = idx[I_GYRO]
+    elif sensor == GYRO:  # (1 + gyro_scale) q + gyro bias; gyro_scale a consider state
+        ig, isc = idx[I_GYRO], idx[I_GSCALE]
         for r in range(rows):
-            zs[r, 0] = xs[r, 4] + xs[r, ig]
+            scale = 1.0 + xs[r, isc] if isc >= 0 else 1.0
+            zs[r, 0] = scale * xs[r, 4] + xs[r, ig]
     elif sensor == BARO:
         atm_h, ib = t[9], idx[I_BARO]
         p0 = 0.0

@@ -72,25 +72,30 @@ SPECS: tuple[ParameterSpec, ...] = (
                   "1/sqrt(s)", (0.0, 10.0)),
     ParameterSpec("disturbance.tau_s", 0.05, "correlation time of the model-error "
                   "accelerations, s", (0.01, 1000.0)),
-    ParameterSpec("disturbance.budget", "motion", "stationary std of dist_u, dist_w, dist_q: "
-                  "motion (the floors below and, in quadrature, the rms change of the model's "
-                  "accelerations when k11 or k33 changes by disturbance.motion_variation, along "
-                  "the filter model's own descent released at disturbance.reference_pitch_deg; "
-                  "core/estimator/budget.py) or fixed (the floors alone)", BUDGETS),
+    ParameterSpec("disturbance.budget", "fixed", "stationary std of dist_u, dist_w, dist_q: "
+                  "fixed (disturbance.u_std, w_std, q_std) or motion (those as floors and, in "
+                  "quadrature, the rms change of the model's accelerations when k11 or k33 "
+                  "changes by disturbance.motion_variation, along the filter model's own descent "
+                  "released at disturbance.reference_pitch_deg; core/estimator/budget.py; better "
+                  "at 100 Hz, locks in a wrong tilt on the cruciform 4:1 at 400 Hz: "
+                  "msg_docs/estimator.md)", BUDGETS),
     ParameterSpec("disturbance.motion_variation", 0.0225, "relative change of k11 / k33 whose "
                   "effect on the accelerations along the reference descent sizes the budget; "
-                  "0.025: the hemispherical model error along the true paths (0.23, 0.055 m/s^2, "
+                  "0.0225: the hemispherical model error along the true paths (0.23, 0.055 m/s^2, "
                   "0.057 rad/s^2 rms) against the sensitivity there (msg_docs/estimator.md)",
                   (0.0, 5.0)),
     ParameterSpec("disturbance.reference_pitch_deg", 10.0, "release tilt of the reference "
                   "descent, deg", (-89.0, 89.0)),
     ParameterSpec("disturbance.reference_altitude_m", 1000.0, "release altitude of the "
                   "reference descent, m MSL", (-1000.0, 32000.0)),
-    ParameterSpec("disturbance.u_std", 0.02, "floor of the stationary std of dist_u, m/s^2",
+    ParameterSpec("disturbance.u_std", 0.15, "stationary std of dist_u (the floor with "
+                  "disturbance.budget motion), m/s^2",
                   (0.0, 100.0)),
-    ParameterSpec("disturbance.w_std", 0.01, "floor of the stationary std of dist_w, m/s^2",
+    ParameterSpec("disturbance.w_std", 0.05, "stationary std of dist_w (the floor with "
+                  "disturbance.budget motion), m/s^2",
                   (0.0, 100.0)),
-    ParameterSpec("disturbance.q_std", 0.01, "floor of the stationary std of dist_q, rad/s^2",
+    ParameterSpec("disturbance.q_std", 0.05, "stationary std of dist_q (the floor with "
+                  "disturbance.budget motion), rad/s^2",
                   (0.0, 100.0)),
     ParameterSpec("disturbance.apparent_mass_variation", 0.0, "assumed relative variation of "
                   "the true apparent mass about the filter's constants: the std of dist_i is "

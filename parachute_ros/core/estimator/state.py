@@ -37,7 +37,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 KINEMATIC = ("altitude", "theta", "u", "w", "q")
-SENSOR_BIASES = ("gyro_bias", "accel_bias_x", "accel_bias_z", "baro_bias")
+SENSOR_BIASES = ("gyro_bias", "accel_bias_x", "accel_bias_z", "gyro_scale", "baro_bias")
 
 
 @dataclass(frozen=True)

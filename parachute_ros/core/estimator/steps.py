@@ -8,8 +8,10 @@ The operations of :class:`.ukf.FastUKF` and of the estimator's step
 * unscented transform (x = sum Wm X, P = sum Wc (X - x)(X - x)^T + Q);
 * innovation of one measurement from fresh sigma points: S, S^-1, cross covariance against the
   prior mean, NIS; the gyro model (q + gyro bias) is linear, so its unscented transform is the
-  Kalman filter's H P H^T (the same numbers to rounding) and is computed as such;
-* commit x += K y, P -= K S K^T with K = Pxz S^-1;
+  Kalman filter's H P H^T (the same numbers to rounding) and is computed as such; with the
+  consider state gyro_scale it is (1 + gyro_scale) q + gyro bias, through the sigma points;
+* commit x += K y, P -= K S K^T with K = Pxz S^-1; a consider state (gyro_scale) then gets its
+  value and variance back (Schmidt-Kalman: no gain for it, the cross covariances updated);
 * conditioning after every step as :func:`.ukf.condition` and ``DescentEstimator._condition``:
   finite test, symmetrisation, Cholesky test, eigenvalue clipping when it fails, then the range
   test of the state (speed, altitude).
@@ -31,6 +33,7 @@ from ..kernel import OK
 from .kernel import (
     ACCEL,
     GYRO,
+    I_GSCALE,
     I_GYRO,
     Array,
     IntArray,
@@ -129,7 +132,7 @@ def _innovate(t: Tables, idx: IntArray, cst: Array, atm_lp: Array, wm: Array, wc
     """(y, S, S^-1, Pxz, NIS, status) of one measurement from fresh sigma points of (x, P)."""
     m, n = z.size, x.size
     y, S, SI, Pxz = np.empty(m), np.empty((m, m)), np.empty((m, m)), np.zeros((n, m))
-    if sensor == GYRO:  # linear: h(x) = q + gyro bias, H P H^T exactly
+    if sensor == GYRO and idx[I_GSCALE] < 0:  # linear: h(x) = q + gyro bias, H P H^T exactly
         ig = idx[I_GYRO]
         S[0, 0] = P[4, 4] + P[4, ig] + P[ig, 4] + P[ig, ig] + R[0, 0]
         for i in range(n):
@@ -263,7 +266,11 @@ def one_sample(t: Tables, idx: IntArray, cst: Array, atm_lp: Array, wm: Array, w
             ok = False
             outcome[k] = NON_FINITE_INNOVATION
         if ok:
+            ic = idx[I_GSCALE]  # a consider (Schmidt) state keeps its value and variance
+            xc, pcc = (xn[ic], Pn[ic, ic]) if ic >= 0 else (0.0, 0.0)
             _commit(xn, Pn, y, S, SI, Pxz)
+            if ic >= 0:
+                xn[ic], Pn[ic, ic] = xc, pcc
             status, rep = _condition(xn, Pn, limits)
             repairs += rep
             if status != OK:
