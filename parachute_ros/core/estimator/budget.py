@@ -11,7 +11,8 @@ for the cruciform 4:1 (stable: a 10 deg release decays below 1 deg within 5 s). 
 cannot serve both: sized for the hemispherical it left the cruciform cautious (NEES in band
 0.58-0.67 for 2 of 5 seeds), sized for the cruciform it made the hemispherical overconfident.
 
-``disturbance.budget: motion`` (default) therefore sizes the budget per system, before any data:
+``disturbance.budget: motion`` (an option; the default is ``fixed``) sizes the budget per system,
+before any data:
 
     std_i = hypot(floor_i, S_i),   S_i = rms over REFERENCE_WINDOW_S of |change of a_i|
 
@@ -24,11 +25,17 @@ own model (its constant coefficients, no time lag unless the filter models it) r
 disturbed). ``disturbance.budget: fixed`` uses the floors alone. With ``model.apparent_mass:
 system`` the filter's coefficients are not constants and S = 0.
 
+Why it is not the default (measured, msg_docs/estimator.md "Consistency"): with the small floors
+it needs (0.02, 0.01, 0.01) the cruciform 4:1 at 400 Hz walks away from its 13 deg initial tilt
+error in the first 0.3 s and keeps a wrong tilt (NEES in band 0.0 on 4 of 6 seeds); at 100 Hz it
+makes all 12 cruciform seeds consistent (fixed budget: 9 of 12).
+
 A reference descent that tumbles (|theta| reaches 90 deg, or the state overflows: e.g. the flat
 circular canopy with the paper's constants, whose own model overturns after 28 s) is used up to
 that point. The reference descent is integrated here with the numpy process model (RK4, fixed step), not the
 compiled kernel, so that building an estimator never triggers a numba compilation (the node
-builds one before it spins); about 0.2 s per system, cached per process.
+builds one before it spins); 0.5-1.0 s per system measured on a loaded 2-core machine, cached
+per process (and only computed with ``disturbance.budget: motion``).
 """
 
 from __future__ import annotations
