@@ -179,3 +179,16 @@ def test_motion_budget_on_the_cruciform_at_400_hz() -> None:
     drop = make_drop("cruciform_4to1", duration_s=25.0, imu_rate_hz=400.0, seed=2)
     s = summarize(run_offline(drop.samples, drop.filter_system, MOTION), drop.truth, convergence_time_s=5.0)
     assert s["nees_in_band_fraction"] >= 0.8
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="started mid-descent the filter resolves the tilt / accelerometer-bias "
+                   "ambiguity wrongly and is confident about it: hemispherical from 10 s, pitch RMS 2.25 deg, "
+                   "NEES in band 0.00 (from release: 0.041 deg, 0.87); msg_docs/estimator.md, Consistency")
+def test_a_filter_started_mid_descent_meets_the_acceptance_bounds() -> None:
+    """A bag that begins after the release, or a reset in the live node, starts the filter in a
+    swinging descent; the acceptance bounds should hold from there as from the release."""
+    drop = make_drop("hemispherical", duration_s=30.0, seed=1)
+    samples = [s for s in drop.samples if s.t >= 10.0 - 0.01]
+    s = summarize(run_offline(samples, drop.filter_system, CFG), drop.truth, convergence_time_s=15.0)
+    assert s["rms"]["pitch_deg"] <= 2.0 and s["nees_in_band_fraction"] >= 0.8
