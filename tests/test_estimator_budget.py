@@ -8,10 +8,12 @@ model keeps swinging (30-40 deg) and its apparent-mass terms matter all the time
 from __future__ import annotations
 
 import pytest
+from estimator_data import make_drop
 
 from parachute_ros.core.errors import ConfigError
 from parachute_ros.core.estimator import DescentEstimator, EstimatorConfig
 from parachute_ros.core.estimator.budget import disturbance_std
+from parachute_ros.core.measurements import ImuSample
 from parachute_ros.core.system import load_system
 
 CFG = EstimatorConfig.defaults().with_updates({"disturbance.budget": "motion", "disturbance.u_std": 0.02,
@@ -51,10 +53,6 @@ def test_a_tumbling_reference_model_gives_a_finite_budget() -> None:
 
 
 def test_the_initial_covariance_of_the_disturbances_is_the_budget() -> None:
-    from estimator_data import make_drop
-
-    from parachute_ros.core.measurements import ImuSample
-
     drop = make_drop("hemispherical", duration_s=0.2, seed=1)
     est = DescentEstimator(drop.filter_system, CFG)
     for s in drop.samples:

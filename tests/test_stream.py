@@ -174,18 +174,24 @@ def test_series_round_trips_samples() -> None:
         assert repr(b) == repr(dataclasses.replace(a, frame_id=b.frame_id))  # NaN-safe
 
 
-def test_state_dependent_process_noise_takes_the_per_sample_path_and_agrees() -> None:
-    """disturbance.apparent_mass_variation > 0 makes Q depend on the state at every step; the
-    offline run must then give the per-sample estimates (it takes the per-sample path)."""
-    cfg = CFG.with_updates({"disturbance.apparent_mass_variation": 0.2})
-    drop = make_drop("hemispherical", duration_s=2.0, seed=2)
+def _offline_equals_per_sample(drop: Any, cfg: EstimatorConfig, names: tuple[str, ...], tol: float) -> Any:
+    """run_offline of the drop; asserts its columns ``names`` equal the per-sample estimates to ``tol``."""
     est = DescentEstimator(drop.filter_system, cfg)
     out = [e for s in drop.samples if (e := est.process_imu(s) if isinstance(s, ImuSample)
                                        else est.process_baro(s)) is not None]
     res = run_offline(drop.samples, drop.filter_system, cfg)
     assert res.t.size == len(out) > 200
-    for name in ("theta", "theta_std", "w", "w_std", "q_std"):
-        assert np.max(np.abs(res.columns[name] - [getattr(e, name) for e in out])) < 1e-12, name
+    for name in names:
+        assert np.max(np.abs(res.columns[name] - [getattr(e, name) for e in out])) < tol, name
+    return res
+
+
+def test_state_dependent_process_noise_takes_the_per_sample_path_and_agrees() -> None:
+    """disturbance.apparent_mass_variation > 0 makes Q depend on the state at every step; the
+    offline run must then give the per-sample estimates (it takes the per-sample path)."""
+    cfg = CFG.with_updates({"disturbance.apparent_mass_variation": 0.2})
+    drop = make_drop("hemispherical", duration_s=2.0, seed=2)
+    res = _offline_equals_per_sample(drop, cfg, ("theta", "theta_std", "w", "w_std", "q_std"), 1e-12)
     plain = run_offline(drop.samples, drop.filter_system, CFG)
     assert np.max(np.abs(plain.columns["q_std"] - res.columns["q_std"])) > 1e-6  # Q differs
 
@@ -196,13 +202,7 @@ def test_offline_fast_path_with_the_consider_gyro_scale_equals_the_per_sample_pa
     per-sample step: the gyro variance without the scale term, no gain for gyro_scale."""
     cfg = CFG.with_updates({"model.consider_gyro_scale": True})
     drop = make_drop("hemispherical", duration_s=2.0, seed=5)
-    est = DescentEstimator(drop.filter_system, cfg)
-    out = [e for s in drop.samples if (e := est.process_imu(s) if isinstance(s, ImuSample)
-                                       else est.process_baro(s)) is not None]
-    res = run_offline(drop.samples, drop.filter_system, cfg)
-    assert res.t.size == len(out) > 200
-    for name in ("theta", "theta_std", "q", "q_std"):
-        assert np.max(np.abs(res.columns[name] - [getattr(e, name) for e in out])) < 1e-9, name
+    res = _offline_equals_per_sample(drop, cfg, ("theta", "theta_std", "q", "q_std"), 1e-9)
     calls = []
     real = blocks.run_block
 

@@ -106,16 +106,9 @@ def _compute(params: ModelParams, tau_s: float, variation: float, pitch_deg: flo
             break  # tumbling (a model unstable beyond its tables): the motion until then
         path.append(x)
     states = np.array(path[n_skip:] if len(path) > n_skip + 1 else path)
-    one = 1.0 + variation
-    base = process.accelerations(states)
-    d11 = process.accelerations(states, (np.full(len(states), one), np.ones(len(states))))
-    d33 = process.accelerations(states, (np.ones(len(states)), np.full(len(states), one)))
-    out = []
-    for name in ("u_dot", "w_dot", "q_dot"):
-        a0 = getattr(base, name)
-        change = np.hypot(getattr(d11, name) - a0, getattr(d33, name) - a0)
-        out.append(float(np.sqrt(np.mean(change**2))))
-    return (out[0], out[1], out[2])
+    change = process.apparent_mass_sensitivity(states, variation)  # (3 axes, steps)
+    u, w, q = (float(v) for v in np.sqrt(np.mean(change**2, axis=1)))
+    return (u, w, q)
 
 
 def disturbance_std(floors: tuple[float, float, float], sensitivity: tuple[float, float, float]

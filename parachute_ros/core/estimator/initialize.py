@@ -74,8 +74,10 @@ def initial_tilt(layout: StateLayout, h: float, v0: float, q0: float, f_body: Ar
 
 def initial_state(system: System, layout: StateLayout, cfg: EstimatorConfig, data: InitialData,
                   imu_point: Array, z_c: float, accel_model: AccelModel | None = None, *,
-                  disturbance_std: tuple[float, float, float] | None = None,
+                  disturbance_std: tuple[float, float, float],
                   ) -> tuple[Array, Array]:
+    """State and covariance after initialisation; ``disturbance_std``: the stationary std of
+    (dist_u m/s^2, dist_w m/s^2, dist_q rad/s^2) (``DescentEstimator.disturbance_std``)."""
     xp, zp = float(imu_point[0]), float(imu_point[2])
     g = system.gravity_mps2
     theta = 0.0 if data.accel_body is None else math.atan2(float(data.accel_body[0]),
@@ -117,8 +119,7 @@ def initial_state(system: System, layout: StateLayout, cfg: EstimatorConfig, dat
     if layout.has("gyro_scale"):
         sd[col["gyro_scale"]] = cfg.number("gyro.scale_error_std")
     if layout.has("dist_u"):
-        stds = disturbance_std or tuple(cfg.number(f"disturbance.{a}_std") for a in ("u", "w", "q"))
-        for axis, std in zip(("u", "w", "q"), stds, strict=True):  # their stationary std
+        for axis, std in zip(("u", "w", "q"), disturbance_std, strict=True):  # stationary std
             sd[col[f"dist_{axis}"]] = std
     if layout.has("log_k11"):
         sd[col["log_k11"]] = sd[col["log_k33"]] = cfg.number("initial.apparent_mass_std")

@@ -93,12 +93,15 @@ class ProcessModel:
             aero_velocity=self.aero_velocity(x))
 
     def apparent_mass_sensitivity(self, x: Array, variation: float) -> Array:
-        """|change of (u', w', q')| at state x when k11 or k33 changes by the fraction
-        ``variation``, combined in quadrature: shape (3,)."""
-        xs = np.stack([x, x, x])
+        """|change of (u', w', q')| at state(s) x (shape (..., n)) when k11 or k33 changes by the
+        fraction ``variation``, combined in quadrature: shape (3, ...) (u', w', q' first)."""
+        xs = np.stack([x, x, x])  # (3 variants, ..., n)
         one = 1.0 + variation
-        acc = self.accelerations(xs, (np.array([1.0, one, 1.0]), np.array([1.0, 1.0, one])))
-        a = np.stack([acc.u_dot, acc.w_dot, acc.q_dot])  # (3 axes, 3 variants)
+        shape = (3,) + (1,) * (xs.ndim - 2)
+        f11 = np.broadcast_to(np.array([1.0, one, 1.0]).reshape(shape), xs.shape[:-1])
+        f33 = np.broadcast_to(np.array([1.0, 1.0, one]).reshape(shape), xs.shape[:-1])
+        acc = self.accelerations(xs, (f11, f33))
+        a = np.stack([acc.u_dot, acc.w_dot, acc.q_dot])  # (3 axes, 3 variants, ...)
         return np.hypot(a[:, 1] - a[:, 0], a[:, 2] - a[:, 0])
 
     def body_accelerations(self, x: Array) -> tuple[Array, Array, Array]:

@@ -64,6 +64,12 @@ def _covariance(values: Sequence[float] | None) -> Array | None:
     return _check_covariance(values)
 
 
+def white_gyro_scale_std(cfg: EstimatorConfig) -> float:
+    """Scale-factor error (fraction) added per sample to the gyro variance as (value * rate)^2:
+    ``gyro.scale_error_std``, or 0 when the consider state ``gyro_scale`` carries it."""
+    return 0.0 if cfg.flag("model.consider_gyro_scale") else cfg.number("gyro.scale_error_std")
+
+
 @functools.lru_cache(maxsize=64)
 def _checked_covariance(values: tuple[float, ...]) -> Array | None:
     out = _check_covariance(values)
@@ -119,8 +125,7 @@ def imu_measurements(s: ImuSample, frames: SensorFrames, cfg: EstimatorConfig,
         w_b = r_bs @ w_s
         var = (cfg.number("gyro.noise_std") ** 2 if cg is None
                else float((r_bs @ cg @ r_bs.T)[1, 1]))
-        if not cfg.flag("model.consider_gyro_scale"):  # else the consider state carries it
-            var += (cfg.number("gyro.scale_error_std") * float(w_b[1])) ** 2
+        var += (white_gyro_scale_std(cfg) * float(w_b[1])) ** 2
         out.append(Measurement("gyro", np.array([w_b[1]]), np.array([[max(var, 1e-18)]])))
     if s.orientation is not None and cfg.flag("orientation.enabled"):
         out.append(_orientation(s, frames, cfg))

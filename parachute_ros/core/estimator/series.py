@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 from ..measurements import BaroSample, ImuSample
 from .config import EstimatorConfig
 from .kernel import ACCEL, BARO, GYRO
-from .sensors import SensorFrames
+from .sensors import SensorFrames, white_gyro_scale_std
 
 Array = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -255,9 +255,7 @@ def _imu(series: SampleSeries, rows: IntArray, frames: SensorFrames, cfg: Estima
         w_b = np.einsum("ij,kj->ki", r_bs, w_s)[:, 1]
         var_m = np.einsum("j,kjl,l->k", r_bs[1], cg, r_bs[1])
         var = np.where(cg_given, var_m, cfg.number("gyro.noise_std") ** 2)
-        if not cfg.flag("model.consider_gyro_scale"):  # else the consider state carries it
-            var = var + (cfg.number("gyro.scale_error_std") * w_b) ** 2
-        var = np.maximum(var, 1e-18)
+        var = np.maximum(var + (white_gyro_scale_std(cfg) * w_b) ** 2, 1e-18)
         sensors[rows, j] = GYRO
         z[rows, j, 0] = w_b
         R[rows, j, 0, 0] = var
