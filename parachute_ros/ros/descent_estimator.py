@@ -129,8 +129,7 @@ class DescentEstimatorNode(Node):
         # the executor spins meanwhile and Ctrl-C stops the node at once: a compile in the main
         # thread holds the interrupt until llvmlite returns. A sample arriving meanwhile waits
         # on numba's compiler lock, as it would without the warm-up.
-        self._warm_thread = threading.Thread(target=self._warm, name="filter-warm-up", daemon=True)
-        self._warm_thread.start()
+        threading.Thread(target=self._warm, name="filter-warm-up", daemon=True).start()
 
     # ---- helpers ---------------------------------------------------------------------------
     @property
