@@ -13,7 +13,11 @@ the true q (slope = the effective gyro scale error) next to the drawn scale fact
 
     PYTHONPATH=. .venv/bin/python benchmarks/nees_diagnosis.py [--seeds 1 2 3 4 5]
         [--presets hemispherical cruciform_4to1] [--set name=value ...]
-        [--components] [--model-error] [--gyro-scale]
+        [--components] [--model-error] [--gyro-scale] [--start S] [--imu-rate HZ]
+
+``--start S`` feeds the filter from S seconds after the release (a bag that begins mid-descent,
+or a reset of the live node); the drop then lasts S + duration and the statistics start 5 s
+after the filter's first sample.
 """
 
 from __future__ import annotations
@@ -45,18 +49,23 @@ KIN4 = ("theta", "u", "w", "q")
 T_CONV = 5.0  # s, as in the acceptance tests
 
 
-def states(drop: Drop, cfg: EstimatorConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                     list[str]]:
+def states(drop: Drop, cfg: EstimatorConfig, start_s: float = 0.0
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
     """Stamps, full states and covariances after every sample that gave an estimate."""
     est = DescentEstimator(drop.filter_system, cfg)
     ts, xs, ps = [], [], []
-    for s in drop.samples:
+    for s in fed(drop, start_s):
         e = est.process_imu(s) if isinstance(s, ImuSample) else est.process_baro(s)
         if e is not None:
             ts.append(e.t)
             xs.append(est.x)
             ps.append(est.P)
     return np.array(ts), np.array(xs), np.array(ps), list(est.layout.names)
+
+
+def fed(drop: Drop, start_s: float) -> list[Any]:
+    """The drop's samples from ``start_s`` on (half an IMU period of slack for the stamp)."""
+    return [s for s in drop.samples if s.t >= start_s - 0.005]
 
 
 def components(t: np.ndarray, x: np.ndarray, P: np.ndarray, names: list[str],
@@ -137,6 +146,8 @@ def main() -> int:
     ap.add_argument("--components", action="store_true")
     ap.add_argument("--model-error", action="store_true")
     ap.add_argument("--gyro-scale", action="store_true")
+    ap.add_argument("--start", type=float, default=0.0, help="s after release")
+    ap.add_argument("--imu-rate", type=float, default=100.0, help="Hz")
     args = ap.parse_args()
     updates = {}
     for item in args.set:
@@ -150,8 +161,9 @@ def main() -> int:
     fr = []
     for preset in args.presets:
         for seed in args.seeds:
-            drop = make_drop(preset, duration_s=args.duration, seed=seed)
-            res = run_offline(drop.samples, drop.filter_system, cfg)
+            drop = make_drop(preset, duration_s=args.start + args.duration, seed=seed,
+                             imu_rate_hz=args.imu_rate)
+            res = run_offline(fed(drop, args.start), drop.filter_system, cfg)
             s = summarize(res, drop.truth, convergence_time_s=T_CONV)
             r, b = s["rms"], s["baseline"]["rms"]
             fr.append(s["nees_in_band_fraction"])
@@ -163,7 +175,7 @@ def main() -> int:
                   flush=True)
             if not (args.components or args.model_error or args.gyro_scale):
                 continue
-            t, x, P, names = states(drop, cfg)
+            t, x, P, names = states(drop, cfg, args.start)
             if args.components:
                 c = components(t, x, P, names, drop)
                 print("    nse / rms err / rms std: " + "  ".join(

@@ -46,7 +46,7 @@ descent_estimator:
     # carry the gyro scale-factor error as a consider (Schmidt) state gyro_scale: std
     # gyro.scale_error_std, never updated, so its correlation over time enters the covariance
     # without the state soaking up model error; replaces the per-sample scale-error variance
-    model.consider_gyro_scale: false
+    model.consider_gyro_scale: true
     # ---- initial -------------------------------------------------------------
     # initial std of log_k11 and log_k33 [0.0001 .. 3]
     initial.apparent_mass_std: 0.3
@@ -56,12 +56,13 @@ descent_estimator:
     # ---- disturbance -------------------------------------------------------
     # correlation time of the model-error accelerations, s [0.01 .. 1000]
     disturbance.tau_s: 0.05
-    # stationary std of dist_u, dist_w, dist_q: fixed (disturbance.u_std, w_std, q_std) or motion
-    # (those as floors and, in quadrature, the rms change of the model's accelerations when k11 or
-    # k33 changes by disturbance.motion_variation, along the filter model's own descent released at
-    # disturbance.reference_pitch_deg; core/estimator/budget.py; better at 100 Hz, locks in a wrong
-    # tilt on the cruciform 4:1 at 400 Hz: msg_docs/estimator.md) [motion | fixed]
-    disturbance.budget: fixed
+    # stationary std of dist_u, dist_w, dist_q: motion (disturbance.u_std, w_std, q_std as floors
+    # and, in quadrature, the rms change of the model's accelerations when k11 or k33 changes by
+    # disturbance.motion_variation, along the filter model's own descent released at
+    # disturbance.reference_pitch_deg; core/estimator/budget.py) or fixed (the three values
+    # themselves; raise them to 0.15, 0.05, 0.05 for a fixed budget sized for the hemispherical)
+    # [motion | fixed]
+    disturbance.budget: motion
     # relative change of k11 / k33 whose effect on the accelerations along the reference descent
     # sizes the budget; 0.0225: the hemispherical model error along the true paths (0.23, 0.055
     # m/s^2, 0.057 rad/s^2 rms) against the sensitivity there (msg_docs/estimator.md) [0 .. 5]
@@ -70,12 +71,13 @@ descent_estimator:
     disturbance.reference_pitch_deg: 10.0
     # release altitude of the reference descent, m MSL [-1000 .. 32000]
     disturbance.reference_altitude_m: 1000.0
-    # stationary std of dist_u (the floor with disturbance.budget motion), m/s^2 [0 .. 100]
-    disturbance.u_std: 0.15
+    # stationary std of dist_u (the floor with disturbance.budget motion: model error the apparent
+    # mass does not explain; raise it in turbulence), m/s^2 [0 .. 100]
+    disturbance.u_std: 0.005
     # stationary std of dist_w (the floor with disturbance.budget motion), m/s^2 [0 .. 100]
-    disturbance.w_std: 0.05
+    disturbance.w_std: 0.003
     # stationary std of dist_q (the floor with disturbance.budget motion), rad/s^2 [0 .. 100]
-    disturbance.q_std: 0.05
+    disturbance.q_std: 0.003
     # assumed relative variation of the true apparent mass about the filter's constants: the std of
     # dist_i is sqrt(budget_i^2 + d11_i^2 + d33_i^2), d_i the change of acceleration i at the
     # current estimate when k11 (k33) changes by this fraction [0 .. 5]
@@ -150,6 +152,9 @@ descent_estimator:
     # pitch std after initialisation (accelerometer tilt, or 0 without IMU): covers the angle of
     # attack at release [0.1 .. 90]
     initial.theta_std_deg: 10.0
+    # std of the initial velocity direction of O from the vertical (the steady-descent assumption
+    # holds it at 0): covers a start in a swinging descent, deg [0 .. 90]
+    initial.flight_path_std_deg: 10.0
     # std of the initial speed as a fraction of V0 [0.001 .. 2]
     initial.speed_std_fraction: 0.15
     # pitch-rate std when no gyro sample is at hand, rad/s [0.0001 .. 10]

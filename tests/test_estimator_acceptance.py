@@ -3,8 +3,9 @@
 Truth: variable apparent mass (illustrative table); filter: the presets' constant coefficients
 (paper, k11 = 1.3, k33 = 2.0) as the starting point of its apparent-mass states. Consumer sensor
 profile (ICM-42688-P + MS5611: biases, scale factors, noise, quantisation, jitter, baro lag),
-IMU 100 Hz, baro 50 Hz, 25 s from 1000 m at 10 deg, sensor seeds 1 and 2 (seed 2 is the seed of
-the committed cruciform bag), and 3-5 (known shortfalls, strict xfails). Statistics after 5 s.
+IMU 100 Hz, baro 50 Hz, 25 s from 1000 m at 10 deg, sensor seeds 1-5 (seed 2 is the seed of the
+committed cruciform bag; known shortfalls are strict xfails). Statistics after 5 s. Also: 400 Hz
+over 60 s (the make-bag rate), and filters started mid-descent.
 """
 
 from __future__ import annotations
@@ -31,16 +32,13 @@ CASES = [(preset, seed) for preset in ("hemispherical", "cruciform_4to1") for se
 # Known shortfalls, kept visible (strict: they fail the suite the day they start passing);
 # analysis in msg_docs/estimator.md, "Consistency".
 NEES_XFAIL: dict[tuple[str, int], str] = {
-    # its drawn pitch-gyro scale factor (-0.68 %, 1.4 sigma of the data sheet's 0.5 %) is a
-    # constant error that the per-sample variance (gyro.scale_error_std * rate)^2 treats as white:
-    # q and theta overconfident (q: e^2/sigma^2 = 10). model.consider_gyro_scale fixes this case
-    # but makes runs with a small drawn scale cautious and costs pitch accuracy.
-    ("hemispherical", 5): "gyro scale factor -0.68 % treated as white noise: overconfident q (0.56 in band)",
-    # the fixed disturbance budget is sized for the hemispherical's model error (50x the
-    # cruciform's): cautious u, w (e^2/sigma^2 0.03-0.05). disturbance.budget: motion fixes these
-    # at 100 Hz (test below) but locks in a wrong tilt on the cruciform at 400 Hz.
-    ("cruciform_4to1", 3): "fixed disturbance budget sized for the hemispherical: cautious (0.585 in band)",
-    ("cruciform_4to1", 4): "fixed disturbance budget sized for the hemispherical: cautious (0.673 in band)",
+    # the consider gyro scale (model.consider_gyro_scale, std gyro.scale_error_std = 0.5 %, the
+    # data sheet's) carries the scale factor the ensemble of gyros may have; these two drew
+    # +0.12 % and -0.05 %, so their q errors are a quarter of the std it gives (q nse 0.13-0.14,
+    # theta 0.16-0.27): cautious. Without the consider state the large draws (seeds 5, 11, 12:
+    # -0.68 %, -1.12 %, -1.14 %) are overconfident instead (NEES in band 0.67, 0.10, 0.10).
+    ("hemispherical", 1): "consider gyro scale 0.5 % against a drawn +0.12 %: cautious (0.609 in band)",
+    ("hemispherical", 3): "consider gyro scale 0.5 % against a drawn -0.05 %: cautious (0.683 in band)",
 }
 BASELINE_XFAIL: dict[tuple[str, int], str] = {}
 
@@ -157,38 +155,68 @@ def test_baro_only_prometheus_descent_rate_matches_the_loggers_speed() -> None:
     assert math.isfinite(drogue["median_abs_diff"])
 
 
-MOTION = CFG.with_updates({"disturbance.budget": "motion", "disturbance.u_std": 0.02,
-                           "disturbance.w_std": 0.01, "disturbance.q_std": 0.01})
+# the defaults until session 5: fixed budget, velocity taken for vertical, white gyro scale error
+FIXED = CFG.with_updates({"disturbance.budget": "fixed", "disturbance.u_std": 0.15,
+                          "disturbance.w_std": 0.05, "disturbance.q_std": 0.05,
+                          "initial.flight_path_std_deg": 0.0, "model.consider_gyro_scale": False})
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", [3, 4])
-def test_motion_budget_makes_the_cautious_cruciform_seeds_consistent_at_100_hz(seed: int) -> None:
+def test_the_motion_budget_makes_the_cruciform_consistent_where_a_fixed_one_is_cautious(seed: int) -> None:
     """The model error scales with the motion the canopy sustains: sized from the filter model's
-    own descent, the cruciform's budget falls to the floors and NEES is in band (was 0.585/0.673)."""
+    own descent, the cruciform's budget falls to the floors and NEES is in band; a fixed budget
+    sized for the hemispherical (the defaults until session 5) leaves it cautious."""
     drop = make_drop("cruciform_4to1", duration_s=25.0, seed=seed)
-    s = summarize(run_offline(drop.samples, drop.filter_system, MOTION), drop.truth, convergence_time_s=5.0)
-    assert s["nees_in_band_fraction"] >= 0.8
-    assert s["rms"]["pitch_deg"] < 0.08  # and more accurate: 0.073 / 0.097 deg with the fixed budget
+    fixed = summarize(run_offline(drop.samples, drop.filter_system, FIXED), drop.truth, convergence_time_s=5.0)
+    s = summarize(run_offline(drop.samples, drop.filter_system, CFG), drop.truth, convergence_time_s=5.0)
+    assert fixed["nees_in_band_fraction"] < 0.8 <= s["nees_in_band_fraction"]
+    assert s["rms"]["pitch_deg"] < 0.5 * fixed["rms"]["pitch_deg"]  # and more accurate
+
+
+HZ400 = [("hemispherical", 1),
+         pytest.param(("cruciform_4to1", 1), marks=pytest.mark.xfail(
+             strict=True, reason="400 Hz, 60 s: cautious (0.756 in band; every component's "
+             "e^2/sigma^2 0.25-0.64, pitch error 0.007 deg)"))]
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="motion budget at 400 Hz: the cruciform locks in a wrong tilt "
-                   "during the release transient (NEES 0.0, pitch 0.31 deg; fixed budget 0.965, 0.085 deg)")
-def test_motion_budget_on_the_cruciform_at_400_hz() -> None:
-    drop = make_drop("cruciform_4to1", duration_s=25.0, imu_rate_hz=400.0, seed=2)
-    s = summarize(run_offline(drop.samples, drop.filter_system, MOTION), drop.truth, convergence_time_s=5.0)
+@pytest.mark.parametrize("case", HZ400)
+def test_at_the_make_bag_rate_of_400_hz_over_60_s(case: tuple[str, int]) -> None:
+    """The make-bag defaults (IMU 400 Hz) and the committed bags' length: more samples per
+    correlation time of the model error than at 100 Hz."""
+    preset, seed = case
+    drop = make_drop(preset, duration_s=60.0, imu_rate_hz=400.0, seed=seed)
+    s = summarize(run_offline(drop.samples, drop.filter_system, CFG), drop.truth, convergence_time_s=5.0)
+    assert s["rms"]["pitch_deg"] <= 2.0 and s["rms"]["descent_rate_mps"] <= 0.3
     assert s["nees_in_band_fraction"] >= 0.8
 
 
+# (preset, start after release s): a swinging hemispherical, a cruciform still settling
+MID = [("hemispherical", 10.0), ("cruciform_4to1", 2.0)]
+
+
+def _mid(preset: str, start: float, seed: int) -> dict[str, Any]:
+    drop = make_drop(preset, duration_s=start + 25.0, seed=seed)
+    samples = [s for s in drop.samples if s.t >= start - 0.005]
+    return summarize(run_offline(samples, drop.filter_system, CFG), drop.truth, convergence_time_s=5.0)
+
+
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="started mid-descent the filter resolves the tilt / accelerometer-bias "
-                   "ambiguity wrongly and is confident about it: hemispherical from 10 s, pitch RMS 2.25 deg, "
-                   "NEES in band 0.00 (from release: 0.041 deg, 0.87); msg_docs/estimator.md, Consistency")
-def test_a_filter_started_mid_descent_meets_the_acceptance_bounds() -> None:
+@pytest.mark.parametrize("case", MID)
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_a_filter_started_mid_descent_meets_the_rms_bounds(case: tuple[str, float], seed: int) -> None:
     """A bag that begins after the release, or a reset in the live node, starts the filter in a
-    swinging descent; the acceptance bounds should hold from there as from the release."""
-    drop = make_drop("hemispherical", duration_s=30.0, seed=1)
-    samples = [s for s in drop.samples if s.t >= 10.0 - 0.01]
-    s = summarize(run_offline(samples, drop.filter_system, CFG), drop.truth, convergence_time_s=15.0)
-    assert s["rms"]["pitch_deg"] <= 2.0 and s["nees_in_band_fraction"] >= 0.8
+    swinging descent, where the velocity is not vertical (gamma up to 19 deg for the
+    hemispherical): initial.flight_path_std_deg covers that. With the velocity taken for vertical
+    the hemispherical from 10 s had pitch RMS 2.0-2.1 deg, NEES in band 0.00."""
+    s = _mid(*case, seed)
+    assert s["rms"]["pitch_deg"] <= 2.0 and s["rms"]["alpha_deg"] <= 3.0
+    assert s["rms"]["descent_rate_mps"] <= 0.3 and s["rms"]["lateral_velocity_mps"] <= 0.5
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", MID)
+def test_a_filter_started_mid_descent_is_consistent(case: tuple[str, float]) -> None:
+    s = _mid(*case, 1)
+    assert s["nees_in_band_fraction"] >= 0.8

@@ -40,8 +40,8 @@ def test_a_stable_canopy_keeps_the_floors() -> None:
 
 def test_fixed_budget_and_variable_apparent_mass_use_the_floors() -> None:
     assert _budget("hemispherical", **{"disturbance.budget": "fixed"}) == FLOORS
-    assert DescentEstimator(load_system("hemispherical"), EstimatorConfig.defaults()).disturbance_std == (
-        0.15, 0.05, 0.05)  # the default budget is fixed
+    fixed = EstimatorConfig.defaults().with_updates({"disturbance.budget": "fixed"})
+    assert DescentEstimator(load_system("hemispherical"), fixed).disturbance_std == (0.005, 0.003, 0.003)
     # the filter's coefficients are not constants: no sensitivity to them is defined
     assert _budget("default", **{"model.apparent_mass": "system"}) == FLOORS
 

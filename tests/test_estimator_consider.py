@@ -44,7 +44,7 @@ def test_consider_state_replaces_the_per_sample_scale_variance() -> None:
     est = DescentEstimator(drop.filter_system, CFG)
     s = next(x for x in drop.samples if isinstance(x, ImuSample) and abs(x.gyro[1]) > 0.1)
     gyro = imu_measurements(s, est.frames, CFG)[1]
-    plain = imu_measurements(s, est.frames, EstimatorConfig.defaults())[1]
+    plain = imu_measurements(s, est.frames, CFG.with_updates({"model.consider_gyro_scale": False}))[1]
     assert gyro.R[0, 0] == pytest.approx(s.gyro_cov[4])  # type: ignore[index]
     assert plain.R[0, 0] == pytest.approx(s.gyro_cov[4] + (  # type: ignore[index]
         CFG.number("gyro.scale_error_std") * float(plain.z[0])) ** 2)

@@ -51,6 +51,29 @@ def test_nothing_before_the_first_baro_then_a_steady_descent_initialisation(drop
     assert est.health()["sensors"]["accel"]["rejected"] == {"before_init": 1}
 
 
+@pytest.mark.parametrize("std_deg", [0.0, 10.0])
+def test_the_initial_velocity_direction_has_its_own_uncertainty(drop: Drop, std_deg: float) -> None:
+    """P0 gives the flight-path angle gamma = theta + atan2(u, w) (velocity of O from the vertical)
+    the std initial.flight_path_std_deg, independent of the tilt: a filter started in a swinging
+    descent must not take the velocity for vertical (with 0, theta followed the angle of attack
+    and locked in a wrong tilt: msg_docs/estimator.md)."""
+    est = DescentEstimator(drop.filter_system, CFG.with_updates({"initial.flight_path_std_deg": std_deg}))
+    imu, baro = imu_and_baro(drop)
+    est.process_imu(imu[0])
+    assert est.process_baro(baro[0]) is not None
+    x, P, lay = est.x, est.P, est.layout
+    assert x is not None and P is not None
+    u, w = x[lay.u], x[lay.w]
+    grad = np.zeros(lay.n)
+    grad[lay.theta] = 1.0
+    grad[lay.u], grad[lay.w] = w / (u * u + w * w), -u / (u * u + w * w)
+    gamma_std = math.degrees(math.sqrt(grad @ P @ grad))
+    assert gamma_std == pytest.approx(std_deg, abs=0.01)
+    # the tilt keeps its own std (the velocity direction is a separate error source)
+    assert math.degrees(math.sqrt(P[lay.theta, lay.theta])) == pytest.approx(
+        CFG.number("initial.theta_std_deg"), rel=1e-6)
+
+
 def test_bad_samples_are_counted_by_reason_and_never_raise(drop: Drop) -> None:
     est = DescentEstimator(drop.filter_system, CFG)
     out = feed(est, drop.samples[:60])
@@ -156,9 +179,16 @@ def test_measurement_covariance_from_the_sample_or_from_the_configuration(drop: 
     model = CFG.number("accel.model_error_std") ** 2
     assert given_cov[0].R[0, 0] == pytest.approx(var + model)
     assert unknown[0].R[0, 0] == pytest.approx(CFG.number("accel.noise_std") ** 2 + model)
-    rate = float(unknown[1].z[0])
-    assert unknown[1].R[0, 0] == pytest.approx(CFG.number("gyro.noise_std") ** 2
-                                               + (CFG.number("gyro.scale_error_std") * rate) ** 2)
+    # the scale error is the consider state's (the default), not a per-sample variance ...
+    assert CFG.flag("model.consider_gyro_scale")
+    assert unknown[1].R[0, 0] == pytest.approx(CFG.number("gyro.noise_std") ** 2)
+    # ... or, without it, the white term (gyro.scale_error_std * rate)^2
+    white = CFG.with_updates({"model.consider_gyro_scale": False})
+    plain = imu_measurements(dataclasses.replace(s, accel_cov=(0.0,) * 9, gyro_cov=None),
+                             est.frames, white)
+    rate = float(plain[1].z[0])
+    assert plain[1].R[0, 0] == pytest.approx(CFG.number("gyro.noise_std") ** 2
+                                             + (CFG.number("gyro.scale_error_std") * rate) ** 2)
 
 
 def test_baro_only_mode_ignores_the_imu_and_imu_only_mode_grows_altitude_uncertainty(

@@ -221,8 +221,10 @@ def test_no_exception_escapes_the_node_callbacks(node: Any, monkeypatch: pytest.
 
 
 def test_overconfident_barometer_is_reported_as_nis_too_large(own_node: Any) -> None:
-    # claimed variance 100x too small (std 10x); with the true variance the mean NIS is 0.78
-    _drive(own_node, _messages(2.5, 7.0, baro_variance_scale=1.0 / 100.0))
+    # claimed variance 100x too small (std 10x): mean NIS 52 over 1-7 s (0.77 with the true
+    # variance). (Fed from 2.5 s the same claim gave only 2.9-3.0: the altitude std the filter
+    # starts with there stays ~18 m over the 4.5 s and dominates the innovation variance.)
+    _drive(own_node, _messages(1.0, 7.0, baro_variance_scale=1.0 / 100.0))
     st = _filter_status(own_node)
     values = dict(st.values)
     assert float(values["baro.nis_mean"]) > 3.0

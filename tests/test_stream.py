@@ -213,5 +213,5 @@ def test_offline_fast_path_with_the_consider_gyro_scale_equals_the_per_sample_pa
     monkeypatch.setattr(blocks, "run_block", counting)
     again = run_offline(drop.samples, drop.filter_system, cfg)
     assert calls and np.array_equal(again.columns["q_std"], res.columns["q_std"])  # the compiled loop ran
-    plain = run_offline(drop.samples, drop.filter_system, CFG)
+    plain = run_offline(drop.samples, drop.filter_system, CFG.with_updates({"model.consider_gyro_scale": False}))
     assert np.max(np.abs(plain.columns["q_std"] - res.columns["q_std"])) > 1e-5  # the model differs

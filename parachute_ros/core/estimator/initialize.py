@@ -97,12 +97,13 @@ def initial_state(system: System, layout: StateLayout, cfg: EstimatorConfig, dat
     x = _steady(layout, h, v0, q0, np.array([theta]))[0]
 
     # independent error sources (columns of J) with their standard deviations
-    sources = ["theta", "speed", "drag", "baro_bias", "baro_noise", "altitude",
+    sources = ["theta", "flight_path", "speed", "drag", "baro_bias", "baro_noise", "altitude",
                "gyro_bias", "gyro_scale", "gyro_noise", "q", "accel_bias_x", "accel_bias_z",
                "dist_u", "dist_w", "dist_q", "log_k11", "log_k33"]
     col = {name: k for k, name in enumerate(sources)}
     sd = np.zeros(len(sources))
     sd[col["theta"]] = math.radians(cfg.number("initial.theta_std_deg"))
+    sd[col["flight_path"]] = math.radians(cfg.number("initial.flight_path_std_deg"))
     sd[col["speed"]] = cfg.number("initial.speed_std_fraction") * v0
     if layout.has("log_drag_scale"):
         sd[col["drag"]] = cfg.number("initial.drag_scale_std")
@@ -135,6 +136,9 @@ def initial_state(system: System, layout: StateLayout, cfg: EstimatorConfig, dat
     J[layout.theta, col["theta"]] = 1.0
     J[layout.u, col["theta"]] = -v0 * c
     J[layout.w, col["theta"]] = -v0 * s
+    # velocity turned by gamma from the vertical: u = -V0 sin(theta - gamma), w = V0 cos(...)
+    J[layout.u, col["flight_path"]] = v0 * c
+    J[layout.w, col["flight_path"]] = v0 * s
     for src, k in dv.items():
         J[layout.u, col[src]] = -s * k
         J[layout.w, col[src]] = c * k

@@ -62,7 +62,7 @@ SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec("model.estimate_apparent_mass", True, "estimate ln(k11/k11_config) and "
                   "ln(k33/k33_config) as random-walk states (constant-coefficient model with "
                   "learned coefficients)", _B),
-    ParameterSpec("model.consider_gyro_scale", False, "carry the gyro scale-factor error as a "
+    ParameterSpec("model.consider_gyro_scale", True, "carry the gyro scale-factor error as a "
                   "consider (Schmidt) state gyro_scale: std gyro.scale_error_std, never updated, "
                   "so its correlation over time enters the covariance without the state soaking "
                   "up model error; replaces the per-sample scale-error variance", _B),
@@ -72,13 +72,13 @@ SPECS: tuple[ParameterSpec, ...] = (
                   "1/sqrt(s)", (0.0, 10.0)),
     ParameterSpec("disturbance.tau_s", 0.05, "correlation time of the model-error "
                   "accelerations, s", (0.01, 1000.0)),
-    ParameterSpec("disturbance.budget", "fixed", "stationary std of dist_u, dist_w, dist_q: "
-                  "fixed (disturbance.u_std, w_std, q_std) or motion (those as floors and, in "
-                  "quadrature, the rms change of the model's accelerations when k11 or k33 "
-                  "changes by disturbance.motion_variation, along the filter model's own descent "
-                  "released at disturbance.reference_pitch_deg; core/estimator/budget.py; better "
-                  "at 100 Hz, locks in a wrong tilt on the cruciform 4:1 at 400 Hz: "
-                  "msg_docs/estimator.md)", BUDGETS),
+    ParameterSpec("disturbance.budget", "motion", "stationary std of dist_u, dist_w, dist_q: "
+                  "motion (disturbance.u_std, w_std, q_std as floors and, in quadrature, the rms "
+                  "change of the model's accelerations when k11 or k33 changes by "
+                  "disturbance.motion_variation, along the filter model's own descent released "
+                  "at disturbance.reference_pitch_deg; core/estimator/budget.py) or fixed (the "
+                  "three values themselves; raise them to 0.15, 0.05, 0.05 for a fixed budget "
+                  "sized for the hemispherical)", BUDGETS),
     ParameterSpec("disturbance.motion_variation", 0.0225, "relative change of k11 / k33 whose "
                   "effect on the accelerations along the reference descent sizes the budget; "
                   "0.0225: the hemispherical model error along the true paths (0.23, 0.055 m/s^2, "
@@ -88,13 +88,14 @@ SPECS: tuple[ParameterSpec, ...] = (
                   "descent, deg", (-89.0, 89.0)),
     ParameterSpec("disturbance.reference_altitude_m", 1000.0, "release altitude of the "
                   "reference descent, m MSL", (-1000.0, 32000.0)),
-    ParameterSpec("disturbance.u_std", 0.15, "stationary std of dist_u (the floor with "
+    ParameterSpec("disturbance.u_std", 0.005, "stationary std of dist_u (the floor with "
+                  "disturbance.budget motion: model error the apparent mass does not explain; "
+                  "raise it in turbulence), m/s^2",
+                  (0.0, 100.0)),
+    ParameterSpec("disturbance.w_std", 0.003, "stationary std of dist_w (the floor with "
                   "disturbance.budget motion), m/s^2",
                   (0.0, 100.0)),
-    ParameterSpec("disturbance.w_std", 0.05, "stationary std of dist_w (the floor with "
-                  "disturbance.budget motion), m/s^2",
-                  (0.0, 100.0)),
-    ParameterSpec("disturbance.q_std", 0.05, "stationary std of dist_q (the floor with "
+    ParameterSpec("disturbance.q_std", 0.003, "stationary std of dist_q (the floor with "
                   "disturbance.budget motion), rad/s^2",
                   (0.0, 100.0)),
     ParameterSpec("disturbance.apparent_mass_variation", 0.0, "assumed relative variation of "
@@ -162,6 +163,9 @@ SPECS: tuple[ParameterSpec, ...] = (
                   (0.1, 10000.0)),
     ParameterSpec("initial.theta_std_deg", 10.0, "pitch std after initialisation (accelerometer "
                   "tilt, or 0 without IMU): covers the angle of attack at release", (0.1, 90.0)),
+    ParameterSpec("initial.flight_path_std_deg", 10.0, "std of the initial velocity direction of "
+                  "O from the vertical (the steady-descent assumption holds it at 0): covers a "
+                  "start in a swinging descent", (0.0, 90.0)),
     ParameterSpec("initial.speed_std_fraction", 0.15, "std of the initial speed as a fraction "
                   "of V0", (0.001, 2.0)),
     ParameterSpec("initial.q_std", 0.05, "pitch-rate std when no gyro sample is at hand, rad/s",
