@@ -10,6 +10,7 @@ over 60 s (the make-bag rate), and filters started mid-descent.
 
 from __future__ import annotations
 
+import functools
 import math
 from pathlib import Path
 from typing import Any
@@ -163,13 +164,13 @@ FIXED = CFG.with_updates({"disturbance.budget": "fixed", "disturbance.u_std": 0.
 
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", [3, 4])
-def test_the_motion_budget_makes_the_cruciform_consistent_where_a_fixed_one_is_cautious(seed: int) -> None:
+def test_the_motion_budget_makes_the_cruciform_consistent_where_a_fixed_one_is_cautious(
+        runs: dict[Any, Any], seed: int) -> None:
     """The model error scales with the motion the canopy sustains: sized from the filter model's
     own descent, the cruciform's budget falls to the floors and NEES is in band; a fixed budget
     sized for the hemispherical (the defaults until session 5) leaves it cautious."""
-    drop = make_drop("cruciform_4to1", duration_s=25.0, seed=seed)
+    drop, _, s = runs["cruciform_4to1", seed]  # the defaults, as in the acceptance cases
     fixed = summarize(run_offline(drop.samples, drop.filter_system, FIXED), drop.truth, convergence_time_s=5.0)
-    s = summarize(run_offline(drop.samples, drop.filter_system, CFG), drop.truth, convergence_time_s=5.0)
     assert fixed["nees_in_band_fraction"] < 0.8 <= s["nees_in_band_fraction"]
     assert s["rms"]["pitch_deg"] < 0.5 * fixed["rms"]["pitch_deg"]  # and more accurate
 
@@ -196,6 +197,7 @@ def test_at_the_make_bag_rate_of_400_hz_over_60_s(case: tuple[str, int]) -> None
 MID = [("hemispherical", 10.0), ("cruciform_4to1", 2.0)]
 
 
+@functools.cache  # seed 1 serves both tests below
 def _mid(preset: str, start: float, seed: int) -> dict[str, Any]:
     drop = make_drop(preset, duration_s=start + 25.0, seed=seed)
     samples = [s for s in drop.samples if s.t >= start - 0.005]

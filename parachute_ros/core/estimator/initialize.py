@@ -12,11 +12,14 @@ beyond what the gyro shows. Then
   the specific force, atan2(f_x, -f_z), which equals the tilt only when the acceleration is
   zero; right after release the pendulum acceleration at the store makes it wrong by tens of
   degrees.) 0 without IMU;
-* u = -V0 sin(theta), w = V0 cos(theta) (velocity vertical); q = the gyro's pitch rate or 0;
+* u = -V0 sin(theta), w = V0 cos(theta) (velocity vertical, as the mean: its direction has its
+  own std below); q = the gyro's pitch rate or 0;
 * biases 0, log_drag_scale 0, Pade lag states equal to the current canopy velocity.
 
 The covariance is J D J^T over independent error sources: tilt (``initial.theta_std_deg``, it
-must cover the angle of attack, which an accelerometer cannot see), speed
+must cover the angle of attack, which an accelerometer cannot see), velocity direction
+(``initial.flight_path_std_deg``: in a swinging descent the velocity of O is not vertical; held at
+0, the accelerometer's angle of attack would fix the tilt, msg_docs/estimator.md), speed
 (``initial.speed_std_fraction`` of V0), drag scale (V ~ s^-1/2, so a drag-scale error moves the
 speed), barometer bias and noise (-> altitude, dh = dp / (rho g)), gyro bias and noise (-> q),
 accelerometer biases. Correlations (u with theta, w with the drag scale, altitude with the baro
