@@ -9,11 +9,18 @@ sensor model (the z bias state also carries the scale factor times g, so its nse
 meaningful). With ``--model-error``, the rms error of the filter's model accelerations along the
 true trajectory (with the apparent-mass constants the filter learned) and the model's
 sensitivity to a 10 % change of k11 / k33 there. With ``--gyro-scale``, the q error regressed on
-the true q (slope = the effective gyro scale error) next to the drawn scale factor.
+the true q (slope = the effective gyro scale error) next to the drawn scale factor. With
+``--conditional``, the NEES conditioned on the drawn gyro scale (the consider state
+``gyro_scale``, ``consistency.conditional_on_consider``): in band fraction, mean, and the per
+component nse, i.e. the filter's consistency with the one unobservable draw of the run taken out.
+With ``--ensemble``, the Monte Carlo test over the seeds of each preset (Bar-Shalom et al. 2001,
+sec. 5.4.2): the average NEES over the M runs at each sample, M times which is chi-square with
+4M dof for a consistent filter; the fraction of samples inside its 95 % band and its mean.
 
     PYTHONPATH=. .venv/bin/python benchmarks/nees_diagnosis.py [--seeds 1 2 3 4 5]
         [--presets hemispherical cruciform_4to1] [--set name=value ...]
-        [--components] [--model-error] [--gyro-scale] [--start S] [--imu-rate HZ]
+        [--components] [--model-error] [--gyro-scale] [--conditional] [--ensemble]
+        [--start S] [--imu-rate HZ]
 
 ``--start S`` feeds the filter from S seconds after the release (a bag that begins mid-descent,
 or a reset of the live node); the drop then lasts S + duration and the statistics start 5 s
@@ -39,10 +46,9 @@ from estimator_data import Drop, make_drop
 from parachute_ros.core.apparent_mass import ConstantApparentMass
 from parachute_ros.core.dynamics import ModelParams, accelerations
 from parachute_ros.core.estimator import DescentEstimator, EstimatorConfig
-from parachute_ros.core.estimator.consistency import chi2_band, fraction_in_band
+from parachute_ros.core.estimator.consistency import chi2_band, conditional_on_consider, fraction_in_band, nees
 from parachute_ros.core.estimator.offline import run_offline, summarize
 from parachute_ros.core.measurements import ImuSample
-from parachute_ros.core.sensors import load_sensor_profile, simulate_imu
 
 COMPONENTS = ("theta", "u", "w", "q", "gyro_bias", "accel_bias_x")
 KIN4 = ("theta", "u", "w", "q")
@@ -94,6 +100,41 @@ def components(t: np.ndarray, x: np.ndarray, P: np.ndarray, names: list[str],
     return out
 
 
+def kin_errors(t: np.ndarray, x: np.ndarray, P: np.ndarray, names: list[str], drop: Drop,
+               conditional: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """(theta, u, w, q) errors (N, 4) and covariances (N, 4, 4) after the convergence time;
+    with ``conditional`` both conditioned on the drawn gyro scale (the consider state)."""
+    tr = drop.truth
+    sel = t >= t[0] + T_CONV
+    k = [names.index(n) for n in KIN4]
+    e = np.stack([x[:, i] - np.interp(t, tr["t"], tr[n]) for i, n in zip(k, KIN4, strict=True)], 1)[sel]
+    c = P[sel][:, k][:, :, k]
+    if conditional:
+        i = names.index("gyro_scale")
+        e, c = conditional_on_consider(e, c, P[sel][:, k, i], P[sel, i, i],
+                                       drop.gyro_scale_pitch - x[sel, i])
+    return e, c
+
+
+def conditional(t: np.ndarray, x: np.ndarray, P: np.ndarray, names: list[str], drop: Drop
+                ) -> tuple[float, float, list[float]]:
+    """(in-band fraction, mean NEES, per-component nse) given the drawn gyro scale."""
+    e, c = kin_errors(t, x, P, names, drop, conditional=True)
+    n = nees(e, c)
+    return (fraction_in_band(n, 4), float(np.mean(n)),
+            [float(np.mean(e[:, j] ** 2 / c[:, j, j])) for j in range(4)])
+
+
+def ensemble(runs: list[tuple[np.ndarray, np.ndarray]]) -> tuple[float, float, int]:
+    """Monte Carlo NEES test over M runs: (fraction of samples whose average NEES lies in the
+    95 % band of chi2(4M) / M, mean of the average NEES, M); runs truncated to a common length."""
+    n = min(e.shape[0] for e, _ in runs)
+    avg = np.mean([nees(e[:n], c[:n]) for e, c in runs], axis=0)
+    m = len(runs)
+    lo, hi = chi2_band(4 * m)
+    return float(np.mean((avg * m >= lo) & (avg * m <= hi))), float(np.mean(avg)), m
+
+
 def learned_k(x: np.ndarray, names: list[str], drop: Drop) -> tuple[float, float]:
     am = drop.filter_system.apparent_mass
     assert isinstance(am, ConstantApparentMass)
@@ -121,7 +162,7 @@ def model_error(drop: Drop, k11: float, k33: float) -> tuple[np.ndarray, np.ndar
     return np.sqrt(np.mean((a0 - true) ** 2, 1)), np.sqrt(np.mean(sens**2, 1))
 
 
-def gyro_scale(t: np.ndarray, x: np.ndarray, P: np.ndarray, drop: Drop, seed: int
+def gyro_scale(t: np.ndarray, x: np.ndarray, P: np.ndarray, drop: Drop
                ) -> tuple[float, float, float, float]:
     """(slope of the q error on the true q, drawn pitch-axis scale, residual rms, rms std)."""
     sel = t >= t[0] + T_CONV
@@ -130,10 +171,7 @@ def gyro_scale(t: np.ndarray, x: np.ndarray, P: np.ndarray, drop: Drop, seed: in
     e = x[sel, 4] - q
     a = np.stack([q, qd, np.ones_like(q)], 1)
     coef, *_ = np.linalg.lstsq(a, e, rcond=None)
-    z = np.zeros((2, 3))  # the scale draws depend on the seed only (sensors.simulate_imu)
-    drawn = simulate_imu(np.array([0.0, 0.01]), z, z, load_sensor_profile("consumer").imu,
-                         rate_hz=100.0, seed=seed).gyro_scale[1]  # sensor y = pitch axis
-    return (float(coef[0]), float(drawn), float(np.sqrt(np.mean((e - a @ coef) ** 2))),
+    return (float(coef[0]), drop.gyro_scale_pitch, float(np.sqrt(np.mean((e - a @ coef) ** 2))),
             float(np.sqrt(np.mean(P[sel, 4, 4]))))
 
 
@@ -146,6 +184,8 @@ def main() -> int:
     ap.add_argument("--components", action="store_true")
     ap.add_argument("--model-error", action="store_true")
     ap.add_argument("--gyro-scale", action="store_true")
+    ap.add_argument("--conditional", action="store_true", help="NEES given the drawn gyro scale")
+    ap.add_argument("--ensemble", action="store_true", help="Monte Carlo NEES over the seeds")
     ap.add_argument("--start", type=float, default=0.0, help="s after release")
     ap.add_argument("--imu-rate", type=float, default=100.0, help="Hz")
     args = ap.parse_args()
@@ -160,6 +200,7 @@ def main() -> int:
     print("|---|---|---|---|---|---|---|---|")
     fr = []
     for preset in args.presets:
+        mc = []
         for seed in args.seeds:
             drop = make_drop(preset, duration_s=args.start + args.duration, seed=seed,
                              imu_rate_hz=args.imu_rate)
@@ -173,9 +214,16 @@ def main() -> int:
                   f"{s['nees_in_band_fraction']:.3f} | {s['nis_in_band_fraction']['baro']:.3f} | "
                   f"{s['nis_in_band_fraction']['accel']:.3f} | resets {s['resets']}",
                   flush=True)
-            if not (args.components or args.model_error or args.gyro_scale):
+            if not (args.components or args.model_error or args.gyro_scale or args.conditional
+                    or args.ensemble):
                 continue
             t, x, P, names = states(drop, cfg, args.start)
+            if args.ensemble:
+                mc.append(kin_errors(t, x, P, names, drop))
+            if args.conditional and "gyro_scale" in names:
+                f, m, nse = conditional(t, x, P, names, drop)
+                print(f"    given the drawn gyro scale {drop.gyro_scale_pitch:+.4f}: NEES in band {f:.3f}, "
+                      f"mean {m:.2f}, nse " + " ".join(f"{n} {v:.2f}" for n, v in zip(KIN4, nse, strict=True)))
             if args.components:
                 c = components(t, x, P, names, drop)
                 print("    nse / rms err / rms std: " + "  ".join(
@@ -190,9 +238,14 @@ def main() -> int:
                       f"{np.array2string(err, precision=4)}, sensitivity to 10 % of k "
                       f"{np.array2string(sens, precision=4)}")
             if args.gyro_scale:
-                g = gyro_scale(t, x, P, drop, seed)
+                g = gyro_scale(t, x, P, drop)
                 print(f"    q error slope on q {g[0]:+.4f} (drawn gyro scale {g[1]:+.4f}), "
                       f"residual {g[2]:.2e} rad/s, filter std {g[3]:.2e}")
+        if mc:
+            f, m, n = ensemble(mc)
+            lo, hi = chi2_band(4 * n)
+            print(f"  {preset}: Monte Carlo over {n} runs: average NEES {m:.2f} (band {lo / n:.2f}-"
+                  f"{hi / n:.2f}), in band at {f:.3f} of the samples")
     ok = sum(f >= 0.8 for f in fr)
     print(f"min NEES in band {min(fr):.3f}, cases >= 0.8: {ok}/{len(fr)}")
     return 0

@@ -38,6 +38,7 @@ class Drop:
     accel_bias_body: Array  # (x, y, z) body axes, turn-on value
     gyro_bias_body: Array
     baro_offset_pa: float
+    gyro_scale_pitch: float = 0.0  # drawn scale-factor error of the body-y (pitch) rate reading
 
 
 def make_drop(preset: str, *, duration_s: float = 30.0, imu_rate_hz: float = 100.0,
@@ -79,8 +80,9 @@ def make_drop(preset: str, *, duration_s: float = 30.0, imu_rate_hz: float = 100
     truth = dict(c)
     truth["lateral_velocity"] = c["u"] * np.cos(c["theta"]) + c["w"] * np.sin(c["theta"])
     r_bs = r_sb.T
+    scale_pitch = float((r_bs @ np.diag(im.gyro_scale) @ r_sb)[1, 1])  # body y reads (1 + it) q
     return Drop(samples, truth, truth_sys, filt_sys, r_bs @ im.accel_bias[0],
-                r_bs @ im.gyro_bias[0], bm.offset_pa)
+                r_bs @ im.gyro_bias[0], bm.offset_pa, scale_pitch)
 
 
 @lru_cache(maxsize=8)

@@ -20,6 +20,7 @@ import pytest
 from estimator_data import Drop, make_drop
 
 from parachute_ros.core.estimator import DescentEstimator, EstimatorConfig
+from parachute_ros.core.estimator.consistency import chi2_band, conditional_on_consider, fraction_in_band, nees
 from parachute_ros.core.estimator.offline import OfflineResult, run_offline, summarize
 from parachute_ros.core.measurements import ImuSample
 from parachute_ros.core.system import load_system
@@ -79,6 +80,37 @@ def test_nees_inside_the_95_percent_band_for_80_percent_of_samples(runs: dict[An
     _, _, s = runs[case]
     assert s["nis_in_band_fraction"]["baro"] >= 0.8  # the barometer innovations are consistent
     assert s["nees_in_band_fraction"] >= 0.8
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", sorted(NEES_XFAIL))
+def test_the_nees_shortfalls_are_the_draw_of_the_gyro_scale(runs: dict[Any, Any],
+                                                            case: tuple[str, int]) -> None:
+    """The strict xfails above are cautious because of one unobservable constant per run (the gyro
+    scale, a consider state): conditioned on the drawn value the same run is in band."""
+    drop, _, s = runs[case]
+    est = DescentEstimator(drop.filter_system, CFG)
+    ts, xs, ps = [], [], []
+    for sample in drop.samples:
+        e = est.process_imu(sample) if isinstance(sample, ImuSample) else est.process_baro(sample)
+        if e is not None:
+            ts.append(e.t), xs.append(est.x), ps.append(est.P)
+    t, x, P = np.array(ts), np.array(xs), np.array(ps)
+    names = list(est.layout.names)
+    k = [names.index(n) for n in ("theta", "u", "w", "q")]
+    i = names.index("gyro_scale")
+    sel = t >= t[0] + 5.0
+    err = np.stack([x[:, j] - np.interp(t, drop.truth["t"], drop.truth[n])
+                    for j, n in zip(k, ("theta", "u", "w", "q"), strict=True)], 1)[sel]
+    cov = P[sel][:, k][:, :, k]
+    plain = nees(err, cov)
+    lo, _ = chi2_band(4)
+    assert fraction_in_band(plain, 4) == pytest.approx(s["nees_in_band_fraction"], abs=0.01)
+    assert fraction_in_band(plain, 4) < 0.8 and np.mean(plain < lo) > 0.2  # cautious, not overconfident
+    assert abs(drop.gyro_scale_pitch) < 0.3 * CFG.number("gyro.scale_error_std")  # a small draw
+    e_c, c_c = conditional_on_consider(err, cov, P[sel][:, k, i], P[sel, i, i],
+                                       drop.gyro_scale_pitch - x[sel, i])
+    assert fraction_in_band(nees(e_c, c_c), 4) >= 0.8
 
 
 @pytest.mark.slow

@@ -3,7 +3,9 @@
 A consider state is carried in the covariance but never updated: after any number of
 accelerometer, gyro and barometer updates its estimate is still 0 and its std still the data
 sheet's tolerance, while the other states see its correlation. All three backends share the
-update (the full update with the consider entries restored), so they still agree.
+update (the full update with the consider entries restored), so they still agree. And the NEES
+conditioned on the drawn value of a consider parameter (``consistency.conditional_on_consider``)
+is chi-square whatever the draw, where the plain NEES of one run is not.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import pytest
 from estimator_data import make_drop
 
 from parachute_ros.core.estimator import DescentEstimator, EstimatorConfig
+from parachute_ros.core.estimator.consistency import conditional_on_consider, fraction_in_band, nees
 from parachute_ros.core.estimator.sensors import imu_measurements
 from parachute_ros.core.measurements import ImuSample
 
@@ -55,3 +58,35 @@ def test_backends_agree_with_the_consider_state() -> None:
     xs = {b: _run(b).x for b in ("compiled", "fast", "reference")}
     assert np.allclose(xs["compiled"], xs["reference"], rtol=1e-9, atol=1e-6)
     assert np.allclose(xs["fast"], xs["reference"], rtol=1e-9, atol=1e-6)
+
+
+def _gaussian_runs(draw_sigmas: float, *, k: int = 3, n: int = 4000, seed: int = 7
+                   ) -> tuple[np.ndarray, ...]:
+    """A linear-Gaussian 'filter' with a consider parameter c ~ N(0, 1): x = a c + noise, the
+    estimate 0, P = a a^T + Pn, P_xc = a. One run = one fixed draw c = ``draw_sigmas``."""
+    rng = np.random.default_rng(seed)
+    a = np.array([1.5, -0.7, 0.4])[:k]
+    pn = np.diag([0.3, 0.5, 0.2])[:k, :k]
+    x = draw_sigmas * a + rng.multivariate_normal(np.zeros(k), pn, n)
+    P = np.broadcast_to(np.outer(a, a) + pn, (n, k, k)).copy()
+    return -x, P, np.broadcast_to(a, (n, k)).copy(), np.ones(n)  # errors = x_hat - x = -x
+
+
+@pytest.mark.parametrize("draw", [0.05, 3.0])
+def test_conditioning_on_the_drawn_consider_parameter_restores_the_chi_square_nees(draw: float) -> None:
+    e, P, pxc, pcc = _gaussian_runs(draw)
+    plain = nees(e, P)
+    e_c, P_c = conditional_on_consider(e, P, pxc, pcc, draw)  # c_true - c_hat = draw
+    cond = nees(e_c, P_c)
+    # one run with a small draw is cautious, with a large one overconfident (mean NEES != 3)
+    assert (plain.mean() < 2.3) if draw < 1.0 else (plain.mean() > 8.0)
+    assert abs(cond.mean() - 3.0) < 0.15  # chi-square, 3 dof: mean 3 (std of the mean 0.04)
+    assert abs(fraction_in_band(cond, 3) - 0.95) < 0.015
+
+
+def test_conditional_on_consider_names_mismatched_shapes() -> None:
+    e, P, pxc, pcc = _gaussian_runs(1.0)
+    with pytest.raises(ValueError, match=r"cross \(4000, 2\)"):
+        conditional_on_consider(e, P, pxc[:, :2], pcc, 0.0)
+    with pytest.raises(ValueError, match="variance must be > 0"):
+        conditional_on_consider(e, P, pxc, np.zeros(4000), 0.0)

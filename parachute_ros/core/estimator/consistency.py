@@ -4,6 +4,14 @@ For a consistent filter the NEES (x_hat - x)^T P^-1 (x_hat - x) of a k-dimension
 NIS y^T S^-1 y of an m-dimensional innovation are chi-square distributed with k and m degrees of
 freedom; a single sample falls inside the two-sided ``probability`` band
 [chi2.ppf((1-p)/2), chi2.ppf((1+p)/2)] with probability p.
+
+A *consider* parameter c (one constant draw per run, carried in P but never estimated, such as
+the gyro scale factor) breaks that within one run: its error is the same at every sample, so a
+run with a small draw is cautious and one with a large draw overconfident, while the ensemble of
+runs is consistent. :func:`conditional_on_consider` removes the draw: the Gaussian conditioning of
+the estimate on the true c (Schmidt-Kalman; Bar-Shalom, Li & Kirubarajan, "Estimation with
+Applications to Tracking and Navigation", 2001, sec. 1.4.12 for the conditional Gaussian), after
+which the NEES of a consistent filter is chi-square again whatever the draw.
 """
 
 from __future__ import annotations
@@ -37,6 +45,31 @@ def nees(errors: Array, covariances: Array) -> Array:
     sol = np.linalg.solve(c, e[..., None])[..., 0]
     out: Array = np.einsum("ni,ni->n", e, sol)
     return out
+
+
+def conditional_on_consider(errors: Array, covariances: Array, cross: Array, variance: Array,
+                            consider_error: Array) -> tuple[Array, Array]:
+    """Errors and covariances of k states conditioned on the true value of a consider parameter.
+
+    ``errors`` (N, k) = x_hat - x; ``covariances`` (N, k, k); ``cross`` (N, k) = P_xc;
+    ``variance`` (N,) = P_cc > 0; ``consider_error`` (N,) or scalar dc = c_true - c_hat. The
+    conditional mean of x given c_true is x_hat + P_xc dc / P_cc, so the conditional error is
+    e + P_xc dc / P_cc and its covariance P - P_xc P_xc^T / P_cc. Raises ValueError on
+    mismatched shapes or a non-positive variance.
+    """
+    e = np.asarray(errors, dtype=float)
+    c = np.asarray(covariances, dtype=float)
+    pxc = np.asarray(cross, dtype=float)
+    pcc = np.asarray(variance, dtype=float)
+    if e.ndim != 2 or c.shape != (*e.shape, e.shape[1]) or pxc.shape != e.shape or pcc.shape != e.shape[:1]:
+        raise ValueError(f"conditional_on_consider: shapes errors {e.shape}, covariances {c.shape}, "
+                         f"cross {pxc.shape}, variance {pcc.shape} do not match (N, k)")
+    if not np.all(pcc > 0.0):
+        raise ValueError(f"conditional_on_consider: variance must be > 0, got min {float(np.min(pcc))!r}")
+    dc = np.broadcast_to(np.asarray(consider_error, dtype=float), pcc.shape)
+    e_c: Array = e + pxc * (dc / pcc)[:, None]
+    c_c: Array = c - np.einsum("ni,nj->nij", pxc, pxc) / pcc[:, None, None]
+    return e_c, c_c
 
 
 def fraction_in_band(values: Array, dof: int, probability: float = 0.95) -> float:
