@@ -10,12 +10,14 @@ meaningful). With ``--model-error``, the rms error of the filter's model acceler
 true trajectory (with the apparent-mass constants the filter learned) and the model's
 sensitivity to a 10 % change of k11 / k33 there. With ``--gyro-scale``, the q error regressed on
 the true q (slope = the effective gyro scale error) next to the drawn scale factor. With
-``--conditional``, the NEES conditioned on the drawn gyro scale (the consider state
-``gyro_scale``, ``consistency.conditional_on_consider``): in band fraction, mean, and the per
-component nse, i.e. the filter's consistency with the one unobservable draw of the run taken out.
+``--conditional``, the NEES conditioned on the run's draws of constants that no measurement
+separates (``consistency.conditional_on_draws`` with the sensor model's true values): the gyro
+scale (the consider state), then also the barometer offset and the accelerometer x bias; in band
+fraction, mean, and the per component nse, i.e. the filter's consistency with those draws taken out.
 With ``--ensemble``, the Monte Carlo test over the seeds of each preset (Bar-Shalom et al. 2001,
 sec. 5.4.2): the average NEES over the M runs at each sample, M times which is chi-square with
-4M dof for a consistent filter; the fraction of samples inside its 95 % band and its mean.
+4M dof for a consistent filter; the fraction of samples inside its 95 % band and its mean (plain,
+and given the draws).
 
     PYTHONPATH=. .venv/bin/python benchmarks/nees_diagnosis.py [--seeds 1 2 3 4 5]
         [--presets hemispherical cruciform_4to1] [--set name=value ...]
@@ -46,7 +48,7 @@ from estimator_data import Drop, make_drop
 from parachute_ros.core.apparent_mass import ConstantApparentMass
 from parachute_ros.core.dynamics import ModelParams, accelerations
 from parachute_ros.core.estimator import DescentEstimator, EstimatorConfig
-from parachute_ros.core.estimator.consistency import chi2_band, conditional_on_consider, fraction_in_band, nees
+from parachute_ros.core.estimator.consistency import chi2_band, conditional_on_draws, fraction_in_band, nees
 from parachute_ros.core.estimator.offline import run_offline, summarize
 from parachute_ros.core.measurements import ImuSample
 
@@ -100,26 +102,36 @@ def components(t: np.ndarray, x: np.ndarray, P: np.ndarray, names: list[str],
     return out
 
 
+DRAWS = ("gyro_scale", "baro_bias", "accel_bias_x")  # per-run constants with a known truth
+
+
+def draw_truth(drop: Drop) -> dict[str, float]:
+    """True values of the per-run constants (the sensor model's draws) in the filter's states."""
+    return {"gyro_scale": drop.gyro_scale_pitch, "baro_bias": drop.baro_offset_pa,
+            "accel_bias_x": float(drop.accel_bias_body[0])}
+
+
 def kin_errors(t: np.ndarray, x: np.ndarray, P: np.ndarray, names: list[str], drop: Drop,
-               conditional: bool = False) -> tuple[np.ndarray, np.ndarray]:
-    """(theta, u, w, q) errors (N, 4) and covariances (N, 4, 4) after the convergence time;
-    with ``conditional`` both conditioned on the drawn gyro scale (the consider state)."""
+               given: tuple[str, ...] = ()) -> tuple[np.ndarray, np.ndarray]:
+    """(theta, u, w, q) errors (N, 4) and covariances (N, 4, 4) after the convergence time,
+    conditioned on the true values of the states ``given`` (``consistency.conditional_on_draws``)."""
     tr = drop.truth
     sel = t >= t[0] + T_CONV
     k = [names.index(n) for n in KIN4]
     e = np.stack([x[:, i] - np.interp(t, tr["t"], tr[n]) for i, n in zip(k, KIN4, strict=True)], 1)[sel]
     c = P[sel][:, k][:, :, k]
-    if conditional:
-        i = names.index("gyro_scale")
-        e, c = conditional_on_consider(e, c, P[sel][:, k, i], P[sel, i, i],
-                                       drop.gyro_scale_pitch - x[sel, i])
+    m = [names.index(n) for n in given if n in names]
+    if m:
+        truth = draw_truth(drop)
+        dc = np.array([truth[names[i]] for i in m])[None, :] - x[sel][:, m]
+        e, c = conditional_on_draws(e, c, P[sel][:, k][:, :, m], P[sel][:, m][:, :, m], dc)
     return e, c
 
 
-def conditional(t: np.ndarray, x: np.ndarray, P: np.ndarray, names: list[str], drop: Drop
-                ) -> tuple[float, float, list[float]]:
-    """(in-band fraction, mean NEES, per-component nse) given the drawn gyro scale."""
-    e, c = kin_errors(t, x, P, names, drop, conditional=True)
+def conditional(t: np.ndarray, x: np.ndarray, P: np.ndarray, names: list[str], drop: Drop,
+                given: tuple[str, ...]) -> tuple[float, float, list[float]]:
+    """(in-band fraction, mean NEES, per-component nse) given the drawn constants ``given``."""
+    e, c = kin_errors(t, x, P, names, drop, given)
     n = nees(e, c)
     return (fraction_in_band(n, 4), float(np.mean(n)),
             [float(np.mean(e[:, j] ** 2 / c[:, j, j])) for j in range(4)])
@@ -200,7 +212,8 @@ def main() -> int:
     print("|---|---|---|---|---|---|---|---|")
     fr = []
     for preset in args.presets:
-        mc = []
+        mc: list[tuple[np.ndarray, np.ndarray]] = []
+        mc_given: list[tuple[np.ndarray, np.ndarray]] = []
         for seed in args.seeds:
             drop = make_drop(preset, duration_s=args.start + args.duration, seed=seed,
                              imu_rate_hz=args.imu_rate)
@@ -220,10 +233,12 @@ def main() -> int:
             t, x, P, names = states(drop, cfg, args.start)
             if args.ensemble:
                 mc.append(kin_errors(t, x, P, names, drop))
-            if args.conditional and "gyro_scale" in names:
-                f, m, nse = conditional(t, x, P, names, drop)
-                print(f"    given the drawn gyro scale {drop.gyro_scale_pitch:+.4f}: NEES in band {f:.3f}, "
-                      f"mean {m:.2f}, nse " + " ".join(f"{n} {v:.2f}" for n, v in zip(KIN4, nse, strict=True)))
+                mc_given.append(kin_errors(t, x, P, names, drop, DRAWS))
+            if args.conditional:
+                for given in (("gyro_scale",), DRAWS):
+                    f, m, nse = conditional(t, x, P, names, drop, given)
+                    print(f"    given the drawn {', '.join(given)}: NEES in band {f:.3f}, mean {m:.2f}, nse "
+                          + " ".join(f"{n} {v:.2f}" for n, v in zip(KIN4, nse, strict=True)))
             if args.components:
                 c = components(t, x, P, names, drop)
                 print("    nse / rms err / rms std: " + "  ".join(
@@ -241,11 +256,12 @@ def main() -> int:
                 g = gyro_scale(t, x, P, drop)
                 print(f"    q error slope on q {g[0]:+.4f} (drawn gyro scale {g[1]:+.4f}), "
                       f"residual {g[2]:.2e} rad/s, filter std {g[3]:.2e}")
-        if mc:
-            f, m, n = ensemble(mc)
-            lo, hi = chi2_band(4 * n)
-            print(f"  {preset}: Monte Carlo over {n} runs: average NEES {m:.2f} (band {lo / n:.2f}-"
-                  f"{hi / n:.2f}), in band at {f:.3f} of the samples")
+        for label, runs in (("", mc), (f" given the drawn {', '.join(DRAWS)}", mc_given)):
+            if runs:
+                f, m, n = ensemble(runs)
+                lo, hi = chi2_band(4 * n)
+                print(f"  {preset}: Monte Carlo over {n} runs{label}: average NEES {m:.2f} (band "
+                      f"{lo / n:.2f}-{hi / n:.2f}), in band at {f:.3f} of the samples")
     ok = sum(f >= 0.8 for f in fr)
     print(f"min NEES in band {min(fr):.3f}, cases >= 0.8: {ok}/{len(fr)}")
     return 0

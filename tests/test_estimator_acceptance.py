@@ -20,7 +20,7 @@ import pytest
 from estimator_data import Drop, make_drop
 
 from parachute_ros.core.estimator import DescentEstimator, EstimatorConfig
-from parachute_ros.core.estimator.consistency import chi2_band, conditional_on_consider, fraction_in_band, nees
+from parachute_ros.core.estimator.consistency import chi2_band, conditional_on_draws, fraction_in_band, nees
 from parachute_ros.core.estimator.offline import OfflineResult, run_offline, summarize
 from parachute_ros.core.measurements import ImuSample
 from parachute_ros.core.system import load_system
@@ -108,8 +108,8 @@ def test_the_nees_shortfalls_are_the_draw_of_the_gyro_scale(runs: dict[Any, Any]
     assert fraction_in_band(plain, 4) == pytest.approx(s["nees_in_band_fraction"], abs=0.01)
     assert fraction_in_band(plain, 4) < 0.8 and np.mean(plain < lo) > 0.2  # cautious, not overconfident
     assert abs(drop.gyro_scale_pitch) < 0.3 * CFG.number("gyro.scale_error_std")  # a small draw
-    e_c, c_c = conditional_on_consider(err, cov, P[sel][:, k, i], P[sel, i, i],
-                                       drop.gyro_scale_pitch - x[sel, i])
+    e_c, c_c = conditional_on_draws(err, cov, P[sel][:, k][:, :, [i]], P[sel][:, [i]][:, :, [i]],
+                                    drop.gyro_scale_pitch - x[sel][:, [i]])
     assert fraction_in_band(nees(e_c, c_c), 4) >= 0.8
 
 

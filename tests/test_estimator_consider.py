@@ -4,7 +4,7 @@ A consider state is carried in the covariance but never updated: after any numbe
 accelerometer, gyro and barometer updates its estimate is still 0 and its std still the data
 sheet's tolerance, while the other states see its correlation. All three backends share the
 update (the full update with the consider entries restored), so they still agree. And the NEES
-conditioned on the drawn value of a consider parameter (``consistency.conditional_on_consider``)
+conditioned on the drawn value of a consider parameter (``consistency.conditional_on_draws``)
 is chi-square whatever the draw, where the plain NEES of one run is not.
 """
 
@@ -17,7 +17,7 @@ import pytest
 from estimator_data import make_drop
 
 from parachute_ros.core.estimator import DescentEstimator, EstimatorConfig
-from parachute_ros.core.estimator.consistency import conditional_on_consider, fraction_in_band, nees
+from parachute_ros.core.estimator.consistency import conditional_on_draws, fraction_in_band, nees
 from parachute_ros.core.estimator.sensors import imu_measurements
 from parachute_ros.core.measurements import ImuSample
 
@@ -69,14 +69,14 @@ def _gaussian_runs(draw_sigmas: float, *, k: int = 3, n: int = 4000, seed: int =
     pn = np.diag([0.3, 0.5, 0.2])[:k, :k]
     x = draw_sigmas * a + rng.multivariate_normal(np.zeros(k), pn, n)
     P = np.broadcast_to(np.outer(a, a) + pn, (n, k, k)).copy()
-    return -x, P, np.broadcast_to(a, (n, k)).copy(), np.ones(n)  # errors = x_hat - x = -x
+    return -x, P, np.broadcast_to(a[:, None], (n, k, 1)).copy(), np.ones((n, 1, 1))  # e = -x
 
 
 @pytest.mark.parametrize("draw", [0.05, 3.0])
 def test_conditioning_on_the_drawn_consider_parameter_restores_the_chi_square_nees(draw: float) -> None:
     e, P, pxc, pcc = _gaussian_runs(draw)
     plain = nees(e, P)
-    e_c, P_c = conditional_on_consider(e, P, pxc, pcc, draw)  # c_true - c_hat = draw
+    e_c, P_c = conditional_on_draws(e, P, pxc, pcc, [draw])  # c_true - c_hat = draw
     cond = nees(e_c, P_c)
     # one run with a small draw is cautious, with a large one overconfident (mean NEES != 3)
     assert (plain.mean() < 2.3) if draw < 1.0 else (plain.mean() > 8.0)
@@ -84,9 +84,23 @@ def test_conditioning_on_the_drawn_consider_parameter_restores_the_chi_square_ne
     assert abs(fraction_in_band(cond, 3) - 0.95) < 0.015
 
 
-def test_conditional_on_consider_names_mismatched_shapes() -> None:
+def test_conditioning_on_two_draws_equals_conditioning_on_them_one_after_the_other() -> None:
+    rng = np.random.default_rng(3)
+    a = rng.normal(size=(6, 6))
+    full = a @ a.T + 6.0 * np.eye(6)  # joint covariance of 4 states and 2 draws
+    e = rng.normal(size=(5, 6))  # errors of all six, five samples
+    dc = -e[:, 4:]  # c_true - c_hat = -(c_hat - c_true)
+    P = np.broadcast_to(full, (5, 6, 6))
+    both = conditional_on_draws(e[:, :4], P[:, :4, :4], P[:, :4, 4:], P[:, 4:, 4:], dc)
+    e5, c5 = conditional_on_draws(e[:, :5], P[:, :5, :5], P[:, :5, 5:], P[:, 5:, 5:], dc[:, 1:])
+    one_by_one = conditional_on_draws(e5[:, :4], c5[:, :4, :4], c5[:, :4, 4:], c5[:, 4:, 4:],
+                                      -e5[:, 4:])
+    assert np.allclose(both[0], one_by_one[0]) and np.allclose(both[1], one_by_one[1])
+
+
+def test_conditional_on_draws_names_mismatched_shapes() -> None:
     e, P, pxc, pcc = _gaussian_runs(1.0)
-    with pytest.raises(ValueError, match=r"cross \(4000, 2\)"):
-        conditional_on_consider(e, P, pxc[:, :2], pcc, 0.0)
-    with pytest.raises(ValueError, match="variance must be > 0"):
-        conditional_on_consider(e, P, pxc, np.zeros(4000), 0.0)
+    with pytest.raises(ValueError, match=r"cross \(4000, 2, 1\)"):
+        conditional_on_draws(e, P, pxc[:, :2], pcc, [0.0])
+    with pytest.raises(ValueError, match="positive definite"):
+        conditional_on_draws(e, P, pxc, np.zeros((4000, 1, 1)), [0.0])

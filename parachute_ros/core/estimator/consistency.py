@@ -8,7 +8,7 @@ freedom; a single sample falls inside the two-sided ``probability`` band
 A *consider* parameter c (one constant draw per run, carried in P but never estimated, such as
 the gyro scale factor) breaks that within one run: its error is the same at every sample, so a
 run with a small draw is cautious and one with a large draw overconfident, while the ensemble of
-runs is consistent. :func:`conditional_on_consider` removes the draw: the Gaussian conditioning of
+runs is consistent. :func:`conditional_on_draws` removes the draws: the Gaussian conditioning of
 the estimate on the true c (Schmidt-Kalman; Bar-Shalom, Li & Kirubarajan, "Estimation with
 Applications to Tracking and Navigation", 2001, sec. 1.4.12 for the conditional Gaussian), after
 which the NEES of a consistent filter is chi-square again whatever the draw.
@@ -47,28 +47,36 @@ def nees(errors: Array, covariances: Array) -> Array:
     return out
 
 
-def conditional_on_consider(errors: Array, covariances: Array, cross: Array, variance: Array,
-                            consider_error: Array) -> tuple[Array, Array]:
-    """Errors and covariances of k states conditioned on the true value of a consider parameter.
+def conditional_on_draws(errors: Array, covariances: Array, cross: Array, draw_covariances: Array,
+                         draw_errors: Array) -> tuple[Array, Array]:
+    """Errors and covariances of k states conditioned on the true values of m other states.
 
-    ``errors`` (N, k) = x_hat - x; ``covariances`` (N, k, k); ``cross`` (N, k) = P_xc;
-    ``variance`` (N,) = P_cc > 0; ``consider_error`` (N,) or scalar dc = c_true - c_hat. The
-    conditional mean of x given c_true is x_hat + P_xc dc / P_cc, so the conditional error is
-    e + P_xc dc / P_cc and its covariance P - P_xc P_xc^T / P_cc. Raises ValueError on
-    mismatched shapes or a non-positive variance.
+    ``errors`` (N, k) = x_hat - x; ``covariances`` (N, k, k) = P_xx; ``cross`` (N, k, m) = P_xc;
+    ``draw_covariances`` (N, m, m) = P_cc (positive definite); ``draw_errors`` (N, m) or (m,)
+    dc = c_true - c_hat. The conditional mean of x given c_true is x_hat + P_xc P_cc^-1 dc, so
+    the conditional error is e + P_xc P_cc^-1 dc and its covariance P_xx - P_xc P_cc^-1 P_cx.
+    Meant for per-run constants (a consider state, an unobservable offset). Raises ValueError
+    on mismatched shapes or a P_cc that is not positive definite.
     """
     e = np.asarray(errors, dtype=float)
     c = np.asarray(covariances, dtype=float)
     pxc = np.asarray(cross, dtype=float)
-    pcc = np.asarray(variance, dtype=float)
-    if e.ndim != 2 or c.shape != (*e.shape, e.shape[1]) or pxc.shape != e.shape or pcc.shape != e.shape[:1]:
-        raise ValueError(f"conditional_on_consider: shapes errors {e.shape}, covariances {c.shape}, "
-                         f"cross {pxc.shape}, variance {pcc.shape} do not match (N, k)")
-    if not np.all(pcc > 0.0):
-        raise ValueError(f"conditional_on_consider: variance must be > 0, got min {float(np.min(pcc))!r}")
-    dc = np.broadcast_to(np.asarray(consider_error, dtype=float), pcc.shape)
-    e_c: Array = e + pxc * (dc / pcc)[:, None]
-    c_c: Array = c - np.einsum("ni,nj->nij", pxc, pxc) / pcc[:, None, None]
+    pcc = np.asarray(draw_covariances, dtype=float)
+    n, k = e.shape if e.ndim == 2 else (-1, -1)
+    m = pxc.shape[-1] if pxc.ndim == 3 else -1
+    if (n < 0 or m < 1 or c.shape != (n, k, k) or pxc.shape != (n, k, m)
+            or pcc.shape != (n, m, m)):
+        raise ValueError(f"conditional_on_draws: shapes errors {e.shape}, covariances {c.shape}, "
+                         f"cross {pxc.shape}, draw_covariances {pcc.shape} do not match (N, k), "
+                         f"(N, k, k), (N, k, m), (N, m, m)")
+    dc = np.broadcast_to(np.asarray(draw_errors, dtype=float), (n, m))
+    try:
+        np.linalg.cholesky(pcc)
+    except np.linalg.LinAlgError as err:
+        raise ValueError("conditional_on_draws: draw_covariances must be positive definite") from err
+    gain = np.linalg.solve(pcc, np.transpose(pxc, (0, 2, 1)))  # (N, m, k) = P_cc^-1 P_cx
+    e_c: Array = e + np.einsum("nmk,nm->nk", gain, dc)
+    c_c: Array = c - np.einsum("nkm,nmj->nkj", pxc, gain)
     return e_c, c_c
 
 
