@@ -82,6 +82,44 @@ def test_nees_inside_the_95_percent_band_for_80_percent_of_samples(runs: dict[An
     assert s["nees_in_band_fraction"] >= 0.8
 
 
+KIN4 = ("theta", "u", "w", "q")
+DRAWS = ("gyro_scale", "baro_bias", "accel_bias_x")  # per-run constants no measurement separates
+
+
+@functools.cache
+def _full_states(case: tuple[str, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
+    """Stamps, full states and covariances (all 16 states) of a case's run, per sample."""
+    drop = make_drop(case[0], duration_s=25.0, seed=case[1])
+    est = DescentEstimator(drop.filter_system, CFG)
+    ts, xs, ps = [], [], []
+    for sample in drop.samples:
+        e = est.process_imu(sample) if isinstance(sample, ImuSample) else est.process_baro(sample)
+        if e is not None:
+            ts.append(e.t)
+            xs.append(est.x)
+            ps.append(est.P)
+    return np.array(ts), np.array(xs), np.array(ps), list(est.layout.names)
+
+
+def _nees_given(runs: dict[Any, Any], case: tuple[str, int], given: tuple[str, ...]
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Per-sample NEES over (theta, u, w, q) after 5 s: plain, and conditioned on the true
+    values of the states ``given`` (the sensor model's draws of this run)."""
+    drop = runs[case][0]
+    t, x, P, names = _full_states(case)
+    truth = {"gyro_scale": drop.gyro_scale_pitch, "baro_bias": drop.baro_offset_pa,
+             "accel_bias_x": float(drop.accel_bias_body[0])}
+    sel = t >= t[0] + 5.0
+    k = [names.index(n) for n in KIN4]
+    m = [names.index(n) for n in given]
+    err = np.stack([x[:, j] - np.interp(t, drop.truth["t"], drop.truth[n])
+                    for j, n in zip(k, KIN4, strict=True)], 1)[sel]
+    cov = P[sel][:, k][:, :, k]
+    dc = np.array([truth[n] for n in given])[None, :] - x[sel][:, m]
+    e_c, c_c = conditional_on_draws(err, cov, P[sel][:, k][:, :, m], P[sel][:, m][:, :, m], dc)
+    return nees(err, cov), nees(e_c, c_c)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("case", sorted(NEES_XFAIL))
 def test_the_nees_shortfalls_are_the_draw_of_the_gyro_scale(runs: dict[Any, Any],
@@ -89,28 +127,24 @@ def test_the_nees_shortfalls_are_the_draw_of_the_gyro_scale(runs: dict[Any, Any]
     """The strict xfails above are cautious because of one unobservable constant per run (the gyro
     scale, a consider state): conditioned on the drawn value the same run is in band."""
     drop, _, s = runs[case]
-    est = DescentEstimator(drop.filter_system, CFG)
-    ts, xs, ps = [], [], []
-    for sample in drop.samples:
-        e = est.process_imu(sample) if isinstance(sample, ImuSample) else est.process_baro(sample)
-        if e is not None:
-            ts.append(e.t), xs.append(est.x), ps.append(est.P)
-    t, x, P = np.array(ts), np.array(xs), np.array(ps)
-    names = list(est.layout.names)
-    k = [names.index(n) for n in ("theta", "u", "w", "q")]
-    i = names.index("gyro_scale")
-    sel = t >= t[0] + 5.0
-    err = np.stack([x[:, j] - np.interp(t, drop.truth["t"], drop.truth[n])
-                    for j, n in zip(k, ("theta", "u", "w", "q"), strict=True)], 1)[sel]
-    cov = P[sel][:, k][:, :, k]
-    plain = nees(err, cov)
+    plain, given = _nees_given(runs, case, ("gyro_scale",))
     lo, _ = chi2_band(4)
     assert fraction_in_band(plain, 4) == pytest.approx(s["nees_in_band_fraction"], abs=0.01)
     assert fraction_in_band(plain, 4) < 0.8 and np.mean(plain < lo) > 0.2  # cautious, not overconfident
     assert abs(drop.gyro_scale_pitch) < 0.3 * CFG.number("gyro.scale_error_std")  # a small draw
-    e_c, c_c = conditional_on_draws(err, cov, P[sel][:, k][:, :, [i]], P[sel][:, [i]][:, :, [i]],
-                                    drop.gyro_scale_pitch - x[sel][:, [i]])
-    assert fraction_in_band(nees(e_c, c_c), 4) >= 0.8
+    assert fraction_in_band(given, 4) >= 0.8
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", CASES)
+def test_given_the_runs_sensor_draws_every_drop_is_consistent(runs: dict[Any, Any],
+                                                               case: tuple[str, int]) -> None:
+    """Conditioned on the run's draws of the gyro scale, barometer offset and accelerometer x
+    bias (constants that no measurement of one run separates), every acceptance drop has its
+    NEES in band for >= 80 % of the samples, with a mean NEES between 1.2 and 8 (4 expected)."""
+    _, given = _nees_given(runs, case, DRAWS)
+    assert fraction_in_band(given, 4) >= 0.8
+    assert 1.2 < float(np.mean(given)) < 8.0
 
 
 @pytest.mark.slow
