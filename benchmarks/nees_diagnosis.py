@@ -105,10 +105,14 @@ def components(t: np.ndarray, x: np.ndarray, P: np.ndarray, names: list[str],
 DRAWS = ("gyro_scale", "baro_bias", "accel_bias_x")  # per-run constants with a known truth
 
 
-def draw_truth(drop: Drop) -> dict[str, float]:
-    """True values of the per-run constants (the sensor model's draws) in the filter's states."""
-    return {"gyro_scale": drop.gyro_scale_pitch, "baro_bias": drop.baro_offset_pa,
-            "accel_bias_x": float(drop.accel_bias_body[0])}
+def draw_truth(drop: Drop, t: np.ndarray) -> dict[str, np.ndarray]:
+    """True values at the stamps ``t`` of the per-run draws in the filter's states (the
+    accelerometer bias with its random walk, the others constant)."""
+    ones = np.ones_like(t)
+    bias = (np.interp(t, drop.truth["t"], drop.accel_bias_x_path) if drop.accel_bias_x_path is not None
+            else drop.accel_bias_body[0] * ones)
+    return {"gyro_scale": drop.gyro_scale_pitch * ones, "baro_bias": drop.baro_offset_pa * ones,
+            "accel_bias_x": bias}
 
 
 def kin_errors(t: np.ndarray, x: np.ndarray, P: np.ndarray, names: list[str], drop: Drop,
@@ -122,8 +126,8 @@ def kin_errors(t: np.ndarray, x: np.ndarray, P: np.ndarray, names: list[str], dr
     c = P[sel][:, k][:, :, k]
     m = [names.index(n) for n in given if n in names]
     if m:
-        truth = draw_truth(drop)
-        dc = np.array([truth[names[i]] for i in m])[None, :] - x[sel][:, m]
+        truth = draw_truth(drop, t[sel])
+        dc = np.stack([truth[names[i]] for i in m], axis=1) - x[sel][:, m]
         e, c = conditional_on_draws(e, c, P[sel][:, k][:, :, m], P[sel][:, m][:, :, m], dc)
     return e, c
 

@@ -39,6 +39,7 @@ class Drop:
     gyro_bias_body: Array
     baro_offset_pa: float
     gyro_scale_pitch: float = 0.0  # drawn scale-factor error of the body-y (pitch) rate reading
+    accel_bias_x_path: Array | None = None  # (N,) body-x accelerometer bias at the truth times
 
 
 def make_drop(preset: str, *, duration_s: float = 30.0, imu_rate_hz: float = 100.0,
@@ -82,7 +83,7 @@ def make_drop(preset: str, *, duration_s: float = 30.0, imu_rate_hz: float = 100
     r_bs = r_sb.T
     scale_pitch = float((r_bs @ np.diag(im.gyro_scale) @ r_sb)[1, 1])  # body y reads (1 + it) q
     return Drop(samples, truth, truth_sys, filt_sys, r_bs @ im.accel_bias[0],
-                r_bs @ im.gyro_bias[0], bm.offset_pa, scale_pitch)
+                r_bs @ im.gyro_bias[0], bm.offset_pa, scale_pitch, (im.accel_bias @ r_bs.T)[:, 0])
 
 
 @lru_cache(maxsize=8)

@@ -10,12 +10,15 @@ from typing import Any
 import numpy as np
 import pytest
 
-from parachute_ros.bag.reader import bag_topics, read_samples, read_truth, read_vectors
+from parachute_ros.bag.reader import bag_custom_data, bag_topics, read_samples, read_truth, read_vectors
 from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
 from parachute_ros.cli.main import main
-from parachute_ros.core.estimator import FIELDS, EstimatorConfig
+from parachute_ros.core.estimator import FIELDS, DescentEstimator, EstimatorConfig
+from parachute_ros.core.estimator.consistency import conditional_on_draws, fraction_in_band, nees
+from parachute_ros.core.estimator.draws import accel_bias_x_path, draw_states
 from parachute_ros.core.estimator.offline import run_offline
 from parachute_ros.core.io import read_csv
+from parachute_ros.core.measurements import ImuSample
 from parachute_ros.core.sensors import load_sensor_profile
 from parachute_ros.core.system import load_system
 
@@ -77,6 +80,44 @@ def test_csv_equals_the_in_process_offline_run(estimated: dict[str, Any]) -> Non
     err = res.columns["theta"] - np.interp(res.t, truth["t"], truth["theta"], right=np.nan)
     rms = math.degrees(float(np.sqrt(np.nanmean(err[res.t >= res.t[0] + 5.0] ** 2))))
     assert estimated["summary"]["rms"]["pitch_deg"] == pytest.approx(rms, rel=1e-9)
+
+
+@pytest.mark.slow
+def test_summary_conditions_the_nees_on_the_bags_sensor_draws(estimated: dict[str, Any]) -> None:
+    """make-bag records its sensor draws (and the accelerometer bias path as truth); the
+    summary's NEES given them equals the conditional NEES from a per-sample filter's full P."""
+    s, bag = estimated["summary"], estimated["bag"]
+    system = load_system("cruciform_4to1")
+    truth = read_truth(bag)
+    assert truth is not None
+    const = draw_states(json.loads(bag_custom_data(bag)["parachute_ros.sensor_draws"]), system)
+    path = accel_bias_x_path(truth, system)
+    assert path is not None and path[0] == pytest.approx(const["accel_bias_x"], abs=1e-12)
+    assert path[-1] != path[0]  # the random walk
+    assert s["sensor_draws"]["gyro_scale"] == pytest.approx(const["gyro_scale"], rel=1e-12)
+    assert s["sensor_draws"]["baro_bias"] == pytest.approx(const["baro_bias"], rel=1e-12)
+    est = DescentEstimator(system, EstimatorConfig.defaults())
+    rows = []
+    for sample in read_samples(bag):
+        e = est.process_imu(sample) if isinstance(sample, ImuSample) else est.process_baro(sample)
+        if e is not None:
+            rows.append((e.t, est.x, est.P))
+    t = np.array([r[0] for r in rows])
+    x, P = np.array([r[1] for r in rows]), np.array([r[2] for r in rows])
+    names = list(est.layout.names)
+    sel = t >= t[0] + 5.0
+    k = [names.index(n) for n in ("theta", "u", "w", "q")]
+    m = [names.index(n) for n in ("gyro_scale", "baro_bias", "accel_bias_x")]
+    err = np.stack([x[:, i] - np.interp(t, truth["t"], truth[n], right=np.nan)
+                    for i, n in zip(k, ("theta", "u", "w", "q"), strict=True)], 1)
+    sel &= np.all(np.isfinite(err), axis=1)  # as summarize: no truth after its last stamp
+    true_c = np.column_stack([np.full(t.shape, const["gyro_scale"]), np.full(t.shape, const["baro_bias"]),
+                              np.interp(t, truth["t"], path)])
+    e_c, c_c = conditional_on_draws(err[sel], P[sel][:, k][:, :, k], P[sel][:, k][:, :, m],
+                                    P[sel][:, m][:, :, m], true_c[sel] - x[sel][:, m])
+    given = fraction_in_band(nees(e_c, c_c), 4)
+    assert s["nees_given_sensor_draws_in_band_fraction"] == pytest.approx(given, abs=1e-9)
+    assert s["nees_given_sensor_draws_in_band_fraction"] != s["nees_in_band_fraction"]
 
 
 @pytest.mark.slow

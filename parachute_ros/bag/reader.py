@@ -337,7 +337,7 @@ def read_vectors(path: str | Path, topic: str) -> tuple[NDArray[np.int64], Array
 def read_truth(path: str | Path) -> dict[str, Array] | None:
     """Ground truth of a synthetic bag (see the module docstring), or None if it has none."""
     wanted: dict[str, str | None] = {topics.TRUTH_ODOMETRY: ODOMETRY}
-    wanted.update({topic: VECTOR3_STAMPED for topic in topics.TRUTH_VECTORS})
+    wanted.update({topic: VECTOR3_STAMPED for topic in (*topics.TRUTH_VECTORS, *topics.TRUTH_SENSOR_VECTORS)})
     raw = read_raw(path, wanted)
     if topics.TRUTH_ODOMETRY not in raw:
         return None
@@ -346,7 +346,7 @@ def read_truth(path: str | Path) -> dict[str, Array] | None:
         "t": _sec(ns), "x_e": odo[:, 0], "altitude": odo[:, 2], "u": odo[:, 43], "w": -odo[:, 45],
         "theta": -2.0 * np.arctan2(odo[:, 4], odo[:, 6]),
     }
-    for topic, names in topics.TRUTH_VECTORS.items():
+    for topic, names in (*topics.TRUTH_VECTORS.items(), *topics.TRUTH_SENSOR_VECTORS.items()):
         if topic not in raw:
             continue
         vns, vec, _ = _decode(raw[topic][1], VECTOR3_STAMPED)

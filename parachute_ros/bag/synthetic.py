@@ -200,6 +200,10 @@ def make_drop_bag(system: System, profile: SensorProfile, out: str | Path, optio
         for topic, values in _truth_vectors(truth).items():
             w.add_topic(topic, VECTOR3_STAMPED)
             w.write_many(topic, ns_truth.tolist(), encode_series(vec_template, ns_truth, values))
+        imu_template = template_of(vector3_stamped_message(0, topics.IMU_FRAME))
+        for topic, bias in ((topics.TRUTH_ACCEL_BIAS, imu.accel_bias), (topics.TRUTH_GYRO_BIAS, imu.gyro_bias)):
+            w.add_topic(topic, VECTOR3_STAMPED)
+            w.write_many(topic, ns_truth.tolist(), encode_series(imu_template, ns_truth, bias[truth_index]))
         counts = dict(w.counts)
     path = Path(out)
     return DropBag(path=path, counts=counts, size_bytes=bag_size_bytes(path), simulation=grid, imu=imu, baro=baro,

@@ -15,6 +15,8 @@ TRUTH_PITCH = "/truth/pitch"
 TRUTH_ALPHA = "/truth/angle_of_attack"
 TRUTH_DESCENT = "/truth/descent_rate"
 TRUTH_APPARENT_MASS = "/truth/apparent_mass"
+TRUTH_ACCEL_BIAS = "/truth/accel_bias"
+TRUTH_GYRO_BIAS = "/truth/gyro_bias"
 REFERENCE_SPEED = "/reference/speed"
 REFERENCE_HEIGHT = "/reference/height"
 ALTOS_ACCEL = "/altos/acceleration"
@@ -35,6 +37,12 @@ TRUTH_VECTORS: dict[str, tuple[str | None, str | None, str | None]] = {
     TRUTH_ALPHA: ("alpha", None, None),  # rad, angle of attack of the canopy point
     TRUTH_DESCENT: ("descent_rate", "lateral_velocity", "speed"),  # m/s (down +), m/s (east +), m/s
     TRUTH_APPARENT_MASS: ("k11", "k33", "delta"),  # -, -, acceleration modulus (-)
+}
+
+# the sensor model's biases (turn-on value + random walk) in the IMU's own axes, frame imu_link
+TRUTH_SENSOR_VECTORS: dict[str, tuple[str, str, str]] = {
+    TRUTH_ACCEL_BIAS: ("imu_accel_bias_x", "imu_accel_bias_y", "imu_accel_bias_z"),  # m/s^2
+    TRUTH_GYRO_BIAS: ("imu_gyro_bias_x", "imu_gyro_bias_y", "imu_gyro_bias_z"),  # rad/s
 }
 
 REFERENCE_VECTORS: dict[str, tuple[str | None, str | None, str | None]] = {

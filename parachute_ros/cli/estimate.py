@@ -16,15 +16,18 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from parachute_ros.bag.reader import read_reference, read_series, read_truth
+from parachute_ros.bag.errors import BagError
+from parachute_ros.bag.reader import bag_custom_data, read_reference, read_series, read_truth
 from parachute_ros.core.analysis import format_table
 from parachute_ros.core.errors import ConfigError
 from parachute_ros.core.estimator import load_estimator_config
+from parachute_ros.core.estimator.draws import accel_bias_x_path, draw_states
 from parachute_ros.core.estimator.offline import compare_reference, run_offline, summarize
 from parachute_ros.core.estimator.series import BAROMETER, IMU, SampleSeries
 from parachute_ros.core.system import load_system
@@ -129,7 +132,8 @@ def run(args: argparse.Namespace) -> int:
     truth = read_truth(bag)
     reference = read_reference(bag)
     summary = summarize(res, truth, convergence_time_s=args.convergence_time,
-                        band_probability=cfg.number("health.band_probability"))
+                        band_probability=cfg.number("health.band_probability"),
+                        draws=_sensor_draws(bag, system, truth) if truth is not None else None)
     summary.update(bag=str(bag), system=system.name, mode=cfg.text("mode"), t0=t0)
     if reference is not None:
         summary["reference"] = compare_reference(res, reference, windows)
@@ -151,6 +155,27 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _sensor_draws(bag: Path, system: Any, truth: dict[str, np.ndarray]
+                  ) -> dict[str, float | np.ndarray] | None:
+    """The sensor model's draws a synthetic bag records, as filter state values (None if the bag
+    has none; a malformed record is reported and not used). The accelerometer bias only as its
+    path from /truth/accel_bias (at the truth stamps): its turn-on value ignores the random walk."""
+    try:
+        text = bag_custom_data(bag).get("parachute_ros.sensor_draws")
+        if text is None:
+            return None
+        draws: dict[str, float | np.ndarray] = dict(draw_states(json.loads(text), system))
+    except (BagError, ValueError) as err:  # json.JSONDecodeError is a ValueError
+        print(f"warning: bag {str(bag)!r}: sensor draws not used: {err}", file=sys.stderr)
+        return None
+    path = accel_bias_x_path(truth, system)
+    if path is None:
+        del draws["accel_bias_x"]
+    else:
+        draws["accel_bias_x"] = path
+    return draws
+
+
 def summary_table(summary: dict[str, Any]) -> str:
     rows: list[dict[str, float | str]] = []
     if "rms" in summary:
@@ -161,6 +186,9 @@ def summary_table(summary: dict[str, Any]) -> str:
     lines = [format_table(rows)] if rows else []
     if "nees_in_band_fraction" in summary:
         lines.append(f"NEES in 95% band: {summary['nees_in_band_fraction']:.3f}")
+    if "nees_given_sensor_draws_in_band_fraction" in summary:
+        lines.append("NEES in 95% band given the run's sensor draws (" + ", ".join(summary["sensor_draws"])
+                     + f"): {summary['nees_given_sensor_draws_in_band_fraction']:.3f}")
     nis = ", ".join(f"{k} {v:.3f}" for k, v in summary["nis_in_band_fraction"].items()
                     if math.isfinite(v))
     lines.append(f"NIS in 95% band: {nis}")

@@ -36,12 +36,13 @@ def run_block(t: Tables, idx: IntArray, cst: Array, atm_lp: Array, wm: Array, wc
               stamps: Array, slow: BoolArray, count: IntArray, sensors: IntArray, z: Array,
               R: Array, qdiag: Array, max_step_s: float, max_gap_s: float, gates: Array,
               consecutive: IntArray, max_consecutive: int, limits: Array, state: Array,
-              x_out: Array, pk_out: Array, pd_out: Array, nis_out: Array,
+              x_out: Array, sub: IntArray, pk_out: Array, pd_out: Array, nis_out: Array,
               outcome_out: IntArray, scratch: Array | None) -> tuple[Array, Array, int]:
     """Samples start.. of the series until ``stop`` or the first one that is not ordinary:
     (x, P, index of the first sample not processed).
 
-    Per processed sample k: x_out[k] = x, pk_out[k] = P[:5, :5], pd_out[k] = diag(P), and by
+    Per processed sample k: x_out[k] = x, pk_out[k] = P[sub][:, sub] row-major (``sub``: the
+    indices of the covariance block kept, the five kinematic states first), pd_out[k] = diag(P), and by
     sensor code c nis_out[k, c], outcome_out[k, c] (steps outcome codes). ``state``
     (S_T, S_LAST_IMU, S_LAST_BARO, S_REPAIRS) and ``consecutive`` (gated in a row, by sensor
     code) are updated in place.
@@ -80,7 +81,8 @@ def run_block(t: Tables, idx: IntArray, cst: Array, atm_lp: Array, wm: Array, wc
         for i in range(n):
             x_out[k, i] = x[i]
             pd_out[k, i] = P[i, i]
-        for i in range(5):
-            for j in range(5):
-                pk_out[k, 5 * i + j] = P[i, j]
+        m = sub.size
+        for i in range(m):
+            for j in range(m):
+                pk_out[k, m * i + j] = P[sub[i], sub[j]]
     return x, P, stop

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 from collections import Counter
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -31,7 +31,7 @@ from ..system import System
 from .baseline_series import NAMES as BASELINE_NAMES
 from .baseline_series import baseline_columns
 from .config import EstimatorConfig
-from .consistency import fraction_in_band, nees
+from .consistency import conditional_on_draws, fraction_in_band, nees
 from .estimator import DescentEstimator
 from .health import DIMENSIONS, SENSORS
 from .kernel import SENSOR_CODES
@@ -51,6 +51,9 @@ class OfflineResult:
     baseline: dict[str, Array]  # t, theta, theta_std, altitude, ..., descent_rate(_std)
     health: dict[str, Any]
     samples: dict[str, int] = field(default_factory=dict)  # per sensor
+    block: Array | None = None  # (N, m, m) covariance over block_names (KIN, then draw states)
+    block_names: tuple[str, ...] = KIN
+    block_mean: Array | None = None  # (N, m) the estimates of block_names
 
     @property
     def t(self) -> Array:
@@ -58,19 +61,22 @@ class OfflineResult:
 
 
 def _collect(parts: list[tuple[SampleSeries, SeriesOutput]], layout: StateLayout, z_c: float
-             ) -> tuple[dict[str, Array], Array]:
-    """Estimate columns (one row per estimate) of the parts' outputs."""
+             ) -> tuple[dict[str, Array], Array, Array]:
+    """Estimate columns (one row per estimate) of the parts' outputs, the kept covariance block
+    (N, m, m) and its states' estimates (N, m) (the parts share one layout)."""
     sel = [(series.t[o.produced], o, o.produced) for series, o in parts]
     x = np.concatenate([o.x[m] for _, o, m in sel])
     pk = np.concatenate([o.pk[m] for _, o, m in sel])
     pd = np.concatenate([o.pd[m] for _, o, m in sel])
     nis = np.concatenate([o.nis[m] for _, o, m in sel])
+    size = parts[0][1].sub.size
+    block = pk.reshape(-1, size, size)
     cols = {"t": np.concatenate([t for t, _, _ in sel])}
-    cols.update(state_columns(x, pk, pd, layout, z_c))
+    cols.update(state_columns(x, np.ascontiguousarray(block[:, :5, :5]).reshape(-1, 25), pd, layout, z_c))
     for s in SENSORS:
         cols[f"nis_{s}"] = nis[:, SENSOR_CODES[s]]
     cols["accepted"] = np.concatenate([o.accepted[m] for _, o, m in sel]).astype(float)
-    return cols, pk.reshape(-1, 5, 5)
+    return cols, block, x[:, parts[0][1].sub]
 
 
 def merge_health(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
@@ -126,10 +132,12 @@ def run_offline(samples: Iterable[ImuSample | BaroSample] | SampleSeries, system
     counts["baro"] = int(np.count_nonzero(~imu))
     counts["orientation"] = int(np.count_nonzero(
         series.imu.orientation_cov[series.index[imu], 0] != -1.0))
-    cols, cov = _collect(parts, est.layout, est.process.params.z_c)
+    cols, block, block_mean = _collect(parts, est.layout, est.process.params.z_c)
     bcols = {n: np.concatenate([b[n] for b in base]) for n in BASELINE_NAMES}
     health = est.health() if done is None else merge_health(done, est.health())
-    return OfflineResult(cols, cov, bcols, health, counts)
+    names = tuple(est.layout.names[i] for i in parts[0][1].sub)
+    return OfflineResult(cols, np.ascontiguousarray(block[:, :5, :5]), bcols, health, counts,
+                         block, names, block_mean)
 
 
 def _interp(t: Array, truth: dict[str, Array], name: str) -> Array:
@@ -149,8 +157,8 @@ def _forward_fill(t_src: Array, values: Array, t: Array) -> Array:
 
 
 def summarize(res: OfflineResult, truth: dict[str, Array] | None, *,
-              convergence_time_s: float = 5.0, band_probability: float = 0.95
-              ) -> dict[str, Any]:
+              convergence_time_s: float = 5.0, band_probability: float = 0.95,
+              draws: Mapping[str, float | Array] | None = None) -> dict[str, Any]:
     h = res.health
     rejected = {s: sum(v for k, v in h["sensors"][s]["rejected"].items() if k != "before_init")
                 for s in SENSORS}
@@ -188,6 +196,11 @@ def summarize(res: OfflineResult, truth: dict[str, Array] | None, *,
         nees(e5[ok][:, 1:], c5[:, 1:, 1:]), 4, band_probability)
     summary["nees_with_altitude_in_band_fraction"] = fraction_in_band(
         nees(e5[ok], c5), 5, band_probability)
+    given = _nees_given_draws(res, e5[ok][:, 1:], np.flatnonzero(sel)[ok], draws or {}, truth)
+    if given is not None:
+        summary["sensor_draws"] = given[1]
+        summary["nees_given_sensor_draws_in_band_fraction"] = fraction_in_band(
+            given[0], 4, band_probability)
     b = res.baseline
     if b["t"].size:
         th = _forward_fill(b["t"], b["theta"], t)
@@ -197,6 +210,36 @@ def summarize(res: OfflineResult, truth: dict[str, Array] | None, *,
             "descent_rate_mps": _rms((dr - _interp(t, truth, "descent_rate"))[sel]),
         }}
     return summary
+
+
+def _nees_given_draws(res: OfflineResult, e4: Array, rows: NDArray[np.intp],
+                      draws: Mapping[str, float | Array], truth: dict[str, Array]
+                      ) -> tuple[Array, dict[str, Any]] | None:
+    """NEES over (theta, u, w, q) at the estimates ``rows`` conditioned on the true values
+    ``draws`` of the block's draw states (a constant, or an array at the truth stamps;
+    ``consistency.conditional_on_draws``); None without usable draws or block. Also returns the
+    draws used (an array as its first and last value)."""
+    if res.block is None or res.block_mean is None or rows.size == 0:
+        return None
+    t = res.t[rows]
+    values: dict[str, Array] = {}
+    for name, v in draws.items():
+        if name not in res.block_names[5:]:
+            continue
+        arr = np.asarray(v, dtype=float)
+        arr = np.full(t.shape, float(arr)) if arr.ndim == 0 else np.interp(t, truth["t"], arr)
+        if np.all(np.isfinite(arr)):
+            values[name] = arr
+    if not values:
+        return None
+    k = [1, 2, 3, 4]
+    m = [res.block_names.index(n) for n in values]
+    b = res.block[rows]
+    dc = np.stack(list(values.values()), axis=1) - res.block_mean[rows][:, m]
+    e_c, c_c = conditional_on_draws(e4, b[:, k][:, :, k], b[:, k][:, :, m], b[:, m][:, :, m], dc)
+    used: dict[str, Any] = {n: float(v[0]) if np.ptp(v) == 0.0 else [float(v[0]), float(v[-1])]
+                            for n, v in values.items()}
+    return nees(e_c, c_c), used
 
 
 def compare_reference(res: OfflineResult, reference: dict[str, Array],

@@ -25,6 +25,7 @@ from .estimator import DescentEstimator
 from .kernel import SENSOR_CODES
 from .outputs import Estimate
 from .series import BAROMETER, IMU, MeasurementColumns, SampleSeries, measurements
+from .state import StateLayout
 
 Array = NDArray[np.float64]
 SOURCES = {"imu": 0, "baro": 1, "init": 2}
@@ -34,15 +35,28 @@ SOURCES = {"imu": 0, "baro": 1, "init": 2}
 class SeriesOutput:
     produced: NDArray[np.bool_]  # (K,) an estimate came out of sample k
     x: Array  # (K, n) state after sample k
-    pk: Array  # (K, 25) P[:5, :5] row-major (altitude, theta, u, w, q)
+    sub: NDArray[np.int64]  # (m,) state indices of the covariance block kept: KIN, then draws
+    pk: Array  # (K, m * m) P[sub][:, sub] row-major
     pd: Array  # (K, n) diagonal of P
     nis: Array  # (K, 4) NIS by sensor code (kernel.SENSOR_CODES), NaN if none
     accepted: NDArray[np.bool_]  # (K,) every measurement of the sample passed the gate
     source: NDArray[np.int8]  # (K,) SOURCES
 
 
-def _empty(k: int, n: int) -> SeriesOutput:
-    return SeriesOutput(np.zeros(k, dtype=bool), np.full((k, n), np.nan), np.full((k, 25), np.nan),
+# states whose per-run value a synthetic bag records (``sensor_draws``): their covariance with the
+# kinematic states is kept, so that ``offline.summarize`` can condition the NEES on the draws
+BLOCK_DRAWS = ("gyro_scale", "baro_bias", "accel_bias_x")
+
+
+def block_indices(layout: StateLayout) -> NDArray[np.int64]:
+    """Indices of the kept covariance block: the five kinematic states, then BLOCK_DRAWS present."""
+    extra = [i for i in (layout.optional(n) for n in BLOCK_DRAWS) if i is not None]
+    return np.array([0, 1, 2, 3, 4, *extra], dtype=np.int64)
+
+
+def _empty(k: int, n: int, sub: NDArray[np.int64]) -> SeriesOutput:
+    return SeriesOutput(np.zeros(k, dtype=bool), np.full((k, n), np.nan), sub,
+                        np.full((k, sub.size**2), np.nan),
                         np.full((k, n), np.nan), np.full((k, 4), np.nan), np.zeros(k, dtype=bool),
                         np.zeros(k, dtype=np.int8))
 
@@ -50,7 +64,7 @@ def _empty(k: int, n: int) -> SeriesOutput:
 def run_series(est: DescentEstimator, series: SampleSeries, *,
                progress: Callable[[int], None] | None = None) -> SeriesOutput:
     k_total, n = len(series), est.layout.n
-    out = _empty(k_total, n)
+    out = _empty(k_total, n, block_indices(est.layout))
     if k_total == 0:
         return out
     mc = measurements(series, est.frames, est.cfg)
@@ -85,7 +99,7 @@ def _record(out: SeriesOutput, k: int, est: DescentEstimator, e: Estimate) -> No
     x, P = est.backend.x, est.backend.P
     out.produced[k] = True
     out.x[k] = x
-    out.pk[k] = P[:5, :5].ravel()
+    out.pk[k] = P[np.ix_(out.sub, out.sub)].ravel()
     out.pd[k] = np.diag(P)
     for name, v in e.nis.items():
         out.nis[k, SENSOR_CODES[name]] = v
@@ -104,7 +118,7 @@ def _block(est: DescentEstimator, backend: CompiledUKF, series: SampleSeries,
         *backend.args, backend.wm, backend.wc, backend.lam, backend.x, backend.P, start,
         len(series), series.kind, stamps, slow, mc.count, mc.sensors, mc.z, mc.R, est._qdiag(),
         est.process.max_step_s, cfg.number("limits.max_gap_s"), est._gates, consecutive,
-        cfg.integer("gating.max_consecutive_rejections"), est._limits, state, out.x, out.pk,
+        cfg.integer("gating.max_consecutive_rejections"), est._limits, state, out.x, out.sub, out.pk,
         out.pd, out.nis, outcome, backend.scratch)
     if stop == start:
         return start
