@@ -28,11 +28,11 @@ rosbag2_bagfile_information:
   files:
   - duration:
       nanoseconds: 60000071767
-    message_count: 57007
+    message_count: 69009
     path: cruciform_4to1_drop.mcap
     starting_time:
       nanoseconds_since_epoch: 1699999999999928233
-  message_count: 57007
+  message_count: 69009
   relative_file_paths:
   - cruciform_4to1_drop.mcap
   ros_distro: rosbags
@@ -181,6 +181,52 @@ rosbag2_bagfile_information:
   - message_count: 6001
     topic_metadata:
       name: /truth/apparent_mass
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 100
+        durability: volatile
+        history: keep_last
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      serialization_format: cdr
+      type: geometry_msgs/msg/Vector3Stamped
+      type_description_hash: 
+        RIHS01_d4829622288cbb443886e7ea94ea5671a3b1be6bab4ad04224432a65f7d7887a
+  - message_count: 6001
+    topic_metadata:
+      name: /truth/accel_bias
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 100
+        durability: volatile
+        history: keep_last
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      serialization_format: cdr
+      type: geometry_msgs/msg/Vector3Stamped
+      type_description_hash: 
+        RIHS01_d4829622288cbb443886e7ea94ea5671a3b1be6bab4ad04224432a65f7d7887a
+  - message_count: 6001
+    topic_metadata:
+      name: /truth/gyro_bias
       offered_qos_profiles:
       - avoid_ros_namespace_conventions: false
         deadline:
