@@ -21,13 +21,12 @@ from numpy.typing import NDArray
 from .. import atmosphere
 from ..apparent_mass import CONSTANT_PRESETS, ConstantApparentMass
 from ..dynamics import ModelParams
-from ..errors import ConfigError, ParachuteError
+from ..errors import ParachuteError
 from ..kernel import OK
 from ..kinematics import R_S_FROM_B, imu_point_body, sensor_from_body
 from ..measurements import BaroSample, ImuSample
 from ..system import System
 from . import steps
-from .budget import disturbance_std, reference_sensitivity
 from .compiled import CompiledUKF, make_backend
 from .config import EstimatorConfig
 from .consistency import chi2_gate
@@ -36,17 +35,12 @@ from .health import DIMENSIONS, Health
 from .initialize import InitialData, initial_state
 from .kernel import SENSOR_CODES
 from .measurement import MeasurementModel
+from .noise import ProcessNoise
 from .outputs import Estimate, is_finite, make_estimate
 from .process import ProcessModel, process_noise
 from .sensors import Measurement, SampleRejectedError, SensorFrames, baro_measurement, imu_measurements
 from .state import StateLayout
 from .ukf import Array, Backend, Pending, condition
-
-NOISE_NAMES = {"altitude": "altitude", "theta": "theta", "u": "u", "w": "w", "q": "q",
-               "gyro_bias": "gyro_bias", "accel_bias_x": "accel_bias",
-               "accel_bias_z": "accel_bias", "baro_bias": "baro_bias",
-               "log_drag_scale": "drag_scale", "lag_uc": "lag", "lag_w": "lag",
-               "log_k11": "apparent_mass", "log_k33": "apparent_mass"}
 
 # reset reason of a failed compiled step (others: numerical_failure, as the exceptions)
 _FAILURES = {steps.NON_FINITE: "non_finite_state", steps.OUT_OF_RANGE: "state_out_of_range",
@@ -91,10 +85,10 @@ class DescentEstimator:
         self.model = MeasurementModel(self.process, self.imu_point)
         r_sb = sensor_from_body(system)
         self.frames = SensorFrames(r_sb=r_sb, r_s_from_sensor=R_S_FROM_B @ r_sb.T)
-        self.noise = {name: cfg.number(f"process_noise.{key}") for name, key in NOISE_NAMES.items()}
-        self._tau_d = tau_d
+        self._noise = ProcessNoise(cfg, self.layout, self.process, system=self.system, tau_s=tau)
+        self.noise = self._noise.base  # process-noise densities by state (noise.NOISE_NAMES)
         #: stationary std of (dist_u m/s^2, dist_w m/s^2, dist_q rad/s^2), see :mod:`.budget`
-        self.disturbance_std = self._disturbance_budget(params, tau)
+        self.disturbance_std = self._noise.disturbance_std
         n = self.layout.n
         ukf_args = {"alpha": cfg.number("ukf.alpha"), "beta": cfg.number("ukf.beta"),
                     "kappa": cfg.number("ukf.kappa")}
@@ -113,23 +107,6 @@ class DescentEstimator:
                                 if gating else math.inf for s in SENSOR_CODES])  # by code
         self._limits = np.array([cfg.number("limits.max_speed_mps"), atmosphere.H_MIN_M,
                                  atmosphere.H_MAX_M, 1e-12])
-        self._qdiag_cache: Array | None = None
-
-    def _disturbance_budget(self, params: ModelParams, tau_s: float) -> tuple[float, float, float]:
-        cfg = self.cfg
-        floors = (cfg.number("disturbance.u_std"), cfg.number("disturbance.w_std"),
-                  cfg.number("disturbance.q_std"))
-        if not self.layout.has("dist_u") or cfg.text("disturbance.budget") == "fixed":
-            return floors
-        h = cfg.number("disturbance.reference_altitude_m")
-        try:
-            sens = reference_sensitivity(
-                params, tau_s=tau_s, variation=cfg.number("disturbance.motion_variation"),
-                pitch_deg=cfg.number("disturbance.reference_pitch_deg"), altitude_m=h,
-                speed_mps=self.system.derived(altitude_m=h).V0)
-        except ValueError as err:
-            raise ConfigError(f"disturbance.budget: motion: {err}") from err
-        return disturbance_std(floors, sens)
 
     # ---- public API ----------------------------------------------------------------------
     def process_imu(self, sample: ImuSample) -> Estimate | None:
@@ -228,7 +205,7 @@ class DescentEstimator:
             return self._fused_step(self.backend, kind, t, meas)
         dt = t - self.t
         if dt > 0.0:
-            self.backend.predict(dt, process_noise(self.layout, self._densities(), dt))
+            self.backend.predict(dt, process_noise(self.layout, self._noise.densities(self.backend.x), dt))
             self.t = t
             if not self._condition():
                 return None
@@ -302,18 +279,11 @@ class DescentEstimator:
     def constant_process_noise(self) -> bool:
         """Whether Q per second is the same at every step (it depends on the state when the
         disturbance std follows the model's apparent-mass sensitivity)."""
-        return not (self.layout.has("dist_u")
-                    and self.cfg.number("disturbance.apparent_mass_variation") > 0.0)
+        return self._noise.constant
 
     def _qdiag(self) -> Array:
         """Diagonal of Q per second of prediction (process_noise with dt = 1)."""
-        if self._qdiag_cache is not None:
-            return self._qdiag_cache
-        dens = self._densities()
-        q = np.array([dens.get(name, 0.0) ** 2 for name in self.layout.names])
-        if self.constant_process_noise:
-            self._qdiag_cache = q
-        return q
+        return self._noise.qdiag(self.backend.x)
 
     def _commit(self, pending: Pending) -> None:
         """Apply an accepted update; consider states keep their value and variance.
@@ -331,20 +301,6 @@ class DescentEstimator:
         x, P = np.array(self.backend.x, dtype=float), np.array(self.backend.P, dtype=float)
         x[i], P[i, i] = xc, pcc
         self.backend.x, self.backend.P = x, P
-
-    def _densities(self) -> dict[str, float]:
-        """Process-noise densities; the disturbance part depends on the current estimate."""
-        if not self.layout.has("dist_u"):
-            return self.noise
-        out = dict(self.noise)
-        rel = self.cfg.number("disturbance.apparent_mass_variation")
-        acc = [0.0, 0.0, 0.0]
-        if rel > 0.0:
-            acc = [float(v) for v in self.process.apparent_mass_sensitivity(self.backend.x, rel)]
-        for axis, base, ai in zip(("u", "w", "q"), self.disturbance_std, acc, strict=True):  # Gauss-Markov
-            std = math.hypot(base, ai)
-            out[f"dist_{axis}"] = std * math.sqrt(2.0 / self._tau_d)
-        return out
 
     def _condition(self) -> bool:
         """Symmetrise/repair P and validate the state; False (after a reset) if unusable."""
