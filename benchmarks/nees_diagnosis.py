@@ -43,14 +43,13 @@ import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
-from estimator_data import Drop, make_drop
+from estimator_data import Drop, full_states, make_drop
 
 from parachute_ros.core.apparent_mass import ConstantApparentMass
 from parachute_ros.core.dynamics import ModelParams, accelerations
-from parachute_ros.core.estimator import DescentEstimator, EstimatorConfig
+from parachute_ros.core.estimator import EstimatorConfig
 from parachute_ros.core.estimator.consistency import chi2_band, conditional_on_draws, fraction_in_band, nees
 from parachute_ros.core.estimator.offline import run_offline, summarize
-from parachute_ros.core.measurements import ImuSample
 
 COMPONENTS = ("theta", "u", "w", "q", "gyro_bias", "accel_bias_x")
 KIN4 = ("theta", "u", "w", "q")
@@ -60,15 +59,7 @@ T_CONV = 5.0  # s, as in the acceptance tests
 def states(drop: Drop, cfg: EstimatorConfig, start_s: float = 0.0
            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
     """Stamps, full states and covariances after every sample that gave an estimate."""
-    est = DescentEstimator(drop.filter_system, cfg)
-    ts, xs, ps = [], [], []
-    for s in fed(drop, start_s):
-        e = est.process_imu(s) if isinstance(s, ImuSample) else est.process_baro(s)
-        if e is not None:
-            ts.append(e.t)
-            xs.append(est.x)
-            ps.append(est.P)
-    return np.array(ts), np.array(xs), np.array(ps), list(est.layout.names)
+    return full_states(fed(drop, start_s), drop.filter_system, cfg)
 
 
 def fed(drop: Drop, start_s: float) -> list[Any]:

@@ -72,12 +72,16 @@ descent_estimator:
     # release altitude of the reference descent, m MSL [-1000 .. 32000]
     disturbance.reference_altitude_m: 1000.0
     # stationary std of dist_u (the floor with disturbance.budget motion: model error the apparent
-    # mass does not explain; raise it in turbulence), m/s^2 [0 .. 100]
-    disturbance.u_std: 0.005
-    # stationary std of dist_w (the floor with disturbance.budget motion), m/s^2 [0 .. 100]
-    disturbance.w_std: 0.003
-    # stationary std of dist_q (the floor with disturbance.budget motion), rad/s^2 [0 .. 100]
-    disturbance.q_std: 0.003
+    # mass does not explain; about the cruciform 4:1's own u' error along its truth, 0.003 with the
+    # motion term; sized for calm air: raise it in turbulence), m/s^2 [0 .. 100]
+    disturbance.u_std: 0.002
+    # stationary std of dist_w (the floor with disturbance.budget motion; the cruciform 4:1's own w'
+    # error 0.0002, rounded up), m/s^2 [0 .. 100]
+    disturbance.w_std: 0.0005
+    # stationary std of dist_q (the floor with disturbance.budget motion; above the cruciform 4:1's
+    # own q' error 0.0004: below 0.002 an imu_only filter's descent rate is overconfident, its speed
+    # being seen through the model's swing only), rad/s^2 [0 .. 100]
+    disturbance.q_std: 0.002
     # assumed relative variation of the true apparent mass about the filter's constants: the std of
     # dist_i is sqrt(budget_i^2 + d11_i^2 + d33_i^2), d_i the change of acceleration i at the
     # current estimate when k11 (k33) changes by this fraction [0 .. 5]

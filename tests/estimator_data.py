@@ -12,6 +12,7 @@ standard-atmosphere pressure at the IMU point.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -19,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from parachute_ros.core import atmosphere
+from parachute_ros.core.estimator import DescentEstimator, EstimatorConfig
 from parachute_ros.core.kinematics import gyro_body, imu_point_body, sensor_from_body, specific_force_body, to_sensor
 from parachute_ros.core.measurements import BaroSample, ImuSample
 from parachute_ros.core.sensors import load_sensor_profile, simulate_baro, simulate_imu
@@ -89,3 +91,18 @@ def make_drop(preset: str, *, duration_s: float = 30.0, imu_rate_hz: float = 100
 @lru_cache(maxsize=8)
 def cached_drop(preset: str, duration_s: float = 30.0, seed: int = 1) -> Drop:
     return make_drop(preset, duration_s=duration_s, seed=seed)
+
+
+def full_states(samples: Sequence[ImuSample | BaroSample], system: System, cfg: EstimatorConfig
+                ) -> tuple[Array, Array, Array, list[str]]:
+    """Stamps, full states and covariances (every state) after each sample that gave an
+    estimate, through the per-sample API, and the layout's state names."""
+    est = DescentEstimator(system, cfg)
+    ts, xs, ps = [], [], []
+    for s in samples:
+        e = est.process_imu(s) if isinstance(s, ImuSample) else est.process_baro(s)
+        if e is not None:
+            ts.append(e.t)
+            xs.append(est.x)
+            ps.append(est.P)
+    return np.array(ts), np.array(xs), np.array(ps), list(est.layout.names)

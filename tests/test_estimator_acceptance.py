@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from estimator_data import Drop, make_drop
+from estimator_data import Drop, full_states, make_drop
 
 from parachute_ros.core.estimator import DescentEstimator, EstimatorConfig
 from parachute_ros.core.estimator.consistency import chi2_band, conditional_on_draws, fraction_in_band, nees
@@ -91,15 +91,7 @@ DRAWS = ("gyro_scale", "baro_bias", "accel_bias_x")  # per-run constants no meas
 def _full_states(case: tuple[str, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
     """Stamps, full states and covariances (all 16 states) of a case's run, per sample."""
     drop = make_drop(case[0], duration_s=25.0, seed=case[1])
-    est = DescentEstimator(drop.filter_system, CFG)
-    ts, xs, ps = [], [], []
-    for sample in drop.samples:
-        e = est.process_imu(sample) if isinstance(sample, ImuSample) else est.process_baro(sample)
-        if e is not None:
-            ts.append(e.t)
-            xs.append(est.x)
-            ps.append(est.P)
-    return np.array(ts), np.array(xs), np.array(ps), list(est.layout.names)
+    return full_states(drop.samples, drop.filter_system, CFG)
 
 
 def _nees_given(runs: dict[Any, Any], case: tuple[str, int], given: tuple[str, ...]
@@ -138,14 +130,8 @@ def test_the_nees_shortfalls_are_the_draw_of_the_gyro_scale(runs: dict[Any, Any]
     assert fraction_in_band(given, 4) >= 0.8
 
 
-# given the draws the cruciform is cautious in its own right (Monte Carlo mean NEES 2.04 over seeds
-# 1-12, band 2.56-5.75: u e^2/sigma^2 0.19-0.36, q 0.54-0.80; the disturbance floors, 0.003 rad/s^2
-# against its own q' model error of 0.0004); seed 4 falls just below
-GIVEN_XFAIL = {("cruciform_4to1", 4): "given the draws cautious in its own right (0.790 in band)"}
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize("case", [_case(c, GIVEN_XFAIL) for c in CASES])
+@pytest.mark.parametrize("case", CASES)
 def test_given_the_runs_sensor_draws_every_drop_is_consistent(runs: dict[Any, Any],
                                                                case: tuple[str, int]) -> None:
     """Conditioned on the run's draws of the gyro scale, barometer offset and accelerometer x
@@ -253,8 +239,8 @@ def test_the_motion_budget_makes_the_cruciform_consistent_where_a_fixed_one_is_c
 
 HZ400 = [("hemispherical", 1),
          pytest.param(("cruciform_4to1", 1), marks=pytest.mark.xfail(
-             strict=True, reason="400 Hz, 60 s: cautious (0.756 in band; every component's "
-             "e^2/sigma^2 0.25-0.64, pitch error 0.007 deg)"))]
+             strict=True, reason="400 Hz, 60 s: cautious (0.78 in band; 0.756 with the session-5 "
+             "floors; q_std 0.0005 would give 0.81 but an overconfident imu_only descent rate)"))]
 
 
 @pytest.mark.slow

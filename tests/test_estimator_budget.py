@@ -41,7 +41,7 @@ def test_a_stable_canopy_keeps_the_floors() -> None:
 def test_fixed_budget_and_variable_apparent_mass_use_the_floors() -> None:
     assert _budget("hemispherical", **{"disturbance.budget": "fixed"}) == FLOORS
     fixed = EstimatorConfig.defaults().with_updates({"disturbance.budget": "fixed"})
-    assert DescentEstimator(load_system("hemispherical"), fixed).disturbance_std == (0.005, 0.003, 0.003)
+    assert DescentEstimator(load_system("hemispherical"), fixed).disturbance_std == (0.002, 0.0005, 0.002)
     # the filter's coefficients are not constants: no sensitivity to them is defined
     assert _budget("default", **{"model.apparent_mass": "system"}) == FLOORS
 

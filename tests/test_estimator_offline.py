@@ -9,16 +9,16 @@ from typing import Any
 
 import numpy as np
 import pytest
+from estimator_data import full_states
 
 from parachute_ros.bag.reader import bag_custom_data, bag_topics, read_samples, read_truth, read_vectors
 from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
 from parachute_ros.cli.main import main
-from parachute_ros.core.estimator import FIELDS, DescentEstimator, EstimatorConfig
+from parachute_ros.core.estimator import FIELDS, EstimatorConfig
 from parachute_ros.core.estimator.consistency import conditional_on_draws, fraction_in_band, nees
 from parachute_ros.core.estimator.draws import accel_bias_x_path, draw_states
 from parachute_ros.core.estimator.offline import run_offline
 from parachute_ros.core.io import read_csv
-from parachute_ros.core.measurements import ImuSample
 from parachute_ros.core.sensors import load_sensor_profile
 from parachute_ros.core.system import load_system
 
@@ -96,15 +96,7 @@ def test_summary_conditions_the_nees_on_the_bags_sensor_draws(estimated: dict[st
     assert path[-1] != path[0]  # the random walk
     assert s["sensor_draws"]["gyro_scale"] == pytest.approx(const["gyro_scale"], rel=1e-12)
     assert s["sensor_draws"]["baro_bias"] == pytest.approx(const["baro_bias"], rel=1e-12)
-    est = DescentEstimator(system, EstimatorConfig.defaults())
-    rows = []
-    for sample in read_samples(bag):
-        e = est.process_imu(sample) if isinstance(sample, ImuSample) else est.process_baro(sample)
-        if e is not None:
-            rows.append((e.t, est.x, est.P))
-    t = np.array([r[0] for r in rows])
-    x, P = np.array([r[1] for r in rows]), np.array([r[2] for r in rows])
-    names = list(est.layout.names)
+    t, x, P, names = full_states(read_samples(bag), system, EstimatorConfig.defaults())
     sel = t >= t[0] + 5.0
     k = [names.index(n) for n in ("theta", "u", "w", "q")]
     m = [names.index(n) for n in ("gyro_scale", "baro_bias", "accel_bias_x")]
@@ -115,9 +107,11 @@ def test_summary_conditions_the_nees_on_the_bags_sensor_draws(estimated: dict[st
                               np.interp(t, truth["t"], path)])
     e_c, c_c = conditional_on_draws(err[sel], P[sel][:, k][:, :, k], P[sel][:, k][:, :, m],
                                     P[sel][:, m][:, :, m], true_c[sel] - x[sel][:, m])
-    given = fraction_in_band(nees(e_c, c_c), 4)
-    assert s["nees_given_sensor_draws_in_band_fraction"] == pytest.approx(given, abs=1e-9)
-    assert s["nees_given_sensor_draws_in_band_fraction"] != s["nees_in_band_fraction"]
+    given = nees(e_c, c_c)
+    assert s["nees_given_sensor_draws_in_band_fraction"] == pytest.approx(fraction_in_band(given, 4), abs=1e-9)
+    plain = nees(err[sel], P[sel][:, k][:, :, k])
+    assert fraction_in_band(plain, 4) == pytest.approx(s["nees_in_band_fraction"], abs=1e-9)
+    assert abs(np.mean(given) / np.mean(plain) - 1.0) > 0.05  # the draws carry part of the error
 
 
 @pytest.mark.slow

@@ -88,15 +88,19 @@ SPECS: tuple[ParameterSpec, ...] = (
                   "descent, deg", (-89.0, 89.0)),
     ParameterSpec("disturbance.reference_altitude_m", 1000.0, "release altitude of the "
                   "reference descent, m MSL", (-1000.0, 32000.0)),
-    ParameterSpec("disturbance.u_std", 0.005, "stationary std of dist_u (the floor with "
+    ParameterSpec("disturbance.u_std", 0.002, "stationary std of dist_u (the floor with "
                   "disturbance.budget motion: model error the apparent mass does not explain; "
-                  "raise it in turbulence), m/s^2",
+                  "about the cruciform 4:1's own u' error along its truth, 0.003 with the motion "
+                  "term; sized for calm air: raise it in turbulence), m/s^2",
                   (0.0, 100.0)),
-    ParameterSpec("disturbance.w_std", 0.003, "stationary std of dist_w (the floor with "
-                  "disturbance.budget motion), m/s^2",
+    ParameterSpec("disturbance.w_std", 0.0005, "stationary std of dist_w (the floor with "
+                  "disturbance.budget motion; the cruciform 4:1's own w' error 0.0002, rounded "
+                  "up), m/s^2",
                   (0.0, 100.0)),
-    ParameterSpec("disturbance.q_std", 0.003, "stationary std of dist_q (the floor with "
-                  "disturbance.budget motion), rad/s^2",
+    ParameterSpec("disturbance.q_std", 0.002, "stationary std of dist_q (the floor with "
+                  "disturbance.budget motion; above the cruciform 4:1's own q' error 0.0004: "
+                  "below 0.002 an imu_only filter's descent rate is overconfident, its speed "
+                  "being seen through the model's swing only), rad/s^2",
                   (0.0, 100.0)),
     ParameterSpec("disturbance.apparent_mass_variation", 0.0, "assumed relative variation of "
                   "the true apparent mass about the filter's constants: the std of dist_i is "
