@@ -40,8 +40,8 @@ NEES_XFAIL: dict[tuple[str, int], str] = {
     # theta 0.16-0.27): cautious. Without the consider state the large draws (seeds 5, 11, 12:
     # -0.68 %, -1.12 %, -1.14 %) are overconfident instead (NEES in band 0.67, 0.10, 0.10).
     # (given the drawn scale both are in band: test_the_nees_shortfalls_are_the_draw_of_the_gyro_scale)
-    ("hemispherical", 1): "consider gyro scale 0.5 % against a drawn +0.12 %: cautious (0.609 in band)",
-    ("hemispherical", 3): "consider gyro scale 0.5 % against a drawn -0.05 %: cautious (0.683 in band)",
+    ("hemispherical", 1): "consider gyro scale 0.5 % against a drawn +0.12 %: cautious (0.618 in band)",
+    ("hemispherical", 3): "consider gyro scale 0.5 % against a drawn -0.05 %: cautious (0.689 in band)",
 }
 BASELINE_XFAIL: dict[tuple[str, int], str] = {}
 
