@@ -55,7 +55,9 @@ def test_estimate_writes_csv_summary_plots_and_mcap(estimated: dict[str, Any]) -
     assert s["samples"]["accel"] == 801 and s["samples"]["baro"] == 401
     assert s["rms"]["pitch_deg"] < 2.0 and s["rms"]["descent_rate_mps"] < 0.3
     assert s["baseline"]["rms"]["descent_rate_mps"] > 2 * s["rms"]["descent_rate_mps"]
-    assert sorted(p.name for p in (out / "plots").glob("*.png")) == sorted(f"{n}.png" for n in FIELDS)
+    # one plot per estimate, and the NEES against its band (the bag has truth)
+    assert sorted(p.name for p in (out / "plots").glob("*.png")) == sorted(
+        [f"{n}.png" for n in FIELDS] + ["consistency.png"])
     topics = bag_topics(out / "estimates")
     inputs = bag_topics(estimated["bag"])
     assert all(topics[t] == inputs[t] for t in inputs)  # every input topic copied

@@ -27,8 +27,9 @@ from parachute_ros.bag.reader import bag_custom_data, read_reference, read_serie
 from parachute_ros.core.analysis import format_table
 from parachute_ros.core.errors import ConfigError
 from parachute_ros.core.estimator import load_estimator_config
+from parachute_ros.core.estimator.consistency import chi2_band
 from parachute_ros.core.estimator.draws import accel_bias_x_path, draw_states
-from parachute_ros.core.estimator.offline import compare_reference, run_offline, summarize
+from parachute_ros.core.estimator.offline import compare_reference, nees_series, run_offline, summarize
 from parachute_ros.core.estimator.series import BAROMETER, IMU, SampleSeries
 from parachute_ros.core.system import load_system
 
@@ -101,7 +102,7 @@ def _seconds(text: str, what: str) -> float:
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from .estimate_outputs import plot_estimates, write_columns, write_mcap
+    from .estimate_outputs import plot_consistency, plot_estimates, write_columns, write_mcap
 
     bag = Path(args.bag)
     out = Path(args.out)
@@ -131,9 +132,9 @@ def run(args: argparse.Namespace) -> int:
         res = run_offline(series, system, cfg, switches=switches, progress=bar.update)
     truth = read_truth(bag)
     reference = read_reference(bag)
+    draws = _sensor_draws(bag, system, truth) if truth is not None else None
     summary = summarize(res, truth, convergence_time_s=args.convergence_time,
-                        band_probability=cfg.number("health.band_probability"),
-                        draws=_sensor_draws(bag, system, truth) if truth is not None else None)
+                        band_probability=cfg.number("health.band_probability"), draws=draws)
     summary.update(bag=str(bag), system=system.name, mode=cfg.text("mode"), t0=t0)
     if reference is not None:
         summary["reference"] = compare_reference(res, reference, windows)
@@ -148,6 +149,10 @@ def run(args: argparse.Namespace) -> int:
         plots = out / "plots"
         plots.mkdir(parents=True, exist_ok=True)
         plot_estimates(plots, res, t0, truth=truth, reference=reference, title=bag.name)
+        if truth is not None:
+            consistency = nees_series(res, truth, convergence_time_s=args.convergence_time, draws=draws)
+            plot_consistency(plots, consistency, t0, title=bag.name,
+                             band=chi2_band(4, cfg.number("health.band_probability")))
     if not args.no_mcap:
         write_mcap(bag, out / "estimates", res, force=args.force)
     print(summary_table(summary))

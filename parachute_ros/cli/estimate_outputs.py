@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -158,3 +159,39 @@ def plot_estimates(out_dir: Path, res: OfflineResult, t0: float, *,
         plt.close(fig)
         paths.append(path)
     return paths
+
+
+def plot_consistency(out_dir: Path, series: dict[str, Any], t0: float, *, band: tuple[float, float],
+                     title: str) -> Path:
+    """``consistency.png``: the NEES over (theta, u, w, q) per sample after the convergence time,
+    with its two-sided chi-square band (4 dof) and, for a bag with recorded sensor draws, the NEES
+    given them (below the band = cautious, above = overconfident)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = series["t"] - t0
+    fig, ax = plt.subplots(figsize=(10, 4))
+    lo, hi = band
+    ax.axhspan(lo, hi, color="C2", alpha=0.12, lw=0, label=f"95 % band [{lo:.2f}, {hi:.2f}]")
+    inside = np.mean((series["nees"] >= lo) & (series["nees"] <= hi)) if t.size else math.nan
+    ax.plot(t, series["nees"], color="C0", lw=0.6, label=f"NEES (in band {inside:.3f})")
+    if "nees_given_draws" in series:
+        g = series["nees_given_draws"]
+        inside_g = np.mean((g >= lo) & (g <= hi)) if t.size else math.nan
+        ax.plot(t, g, color="C1", lw=0.6, alpha=0.8,
+                label=f"NEES given the run's sensor draws (in band {inside_g:.3f})")
+    ax.set_yscale("log")
+    if t.size:
+        ax.set_xlim(float(t[0]), float(t[-1]))
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("NEES over θ, u, w, q [-]")
+    ax.grid(True, alpha=0.3, which="both")
+    ax.legend(loc="upper right", fontsize=8)
+    ax.set_title(f"{title}: consistency against truth")
+    fig.tight_layout()
+    path = out_dir / "consistency.png"
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path

@@ -189,18 +189,14 @@ def summarize(res: OfflineResult, truth: dict[str, Array] | None, *,
         "altitude_m": _rms(err["altitude"][sel]), "u_mps": _rms(err["u"][sel]),
         "w_mps": _rms(err["w"][sel]), "q_dps": _rms(err["q"][sel]) * deg,
     }
-    e5 = np.stack([err[n] for n in KIN], axis=1)[sel]
-    ok = np.all(np.isfinite(e5), axis=1)
-    c5 = res.covariance[sel][ok]
-    summary["nees_in_band_fraction"] = fraction_in_band(
-        nees(e5[ok][:, 1:], c5[:, 1:, 1:]), 4, band_probability)
+    series = nees_series(res, truth, convergence_time_s=convergence_time_s, draws=draws)
+    summary["nees_in_band_fraction"] = fraction_in_band(series["nees"], 4, band_probability)
     summary["nees_with_altitude_in_band_fraction"] = fraction_in_band(
-        nees(e5[ok], c5), 5, band_probability)
-    given = _nees_given_draws(res, e5[ok][:, 1:], np.flatnonzero(sel)[ok], draws or {}, truth)
-    if given is not None:
-        summary["sensor_draws"] = given[1]
+        series["nees_with_altitude"], 5, band_probability)
+    if "nees_given_draws" in series:
+        summary["sensor_draws"] = series["draws_used"]
         summary["nees_given_sensor_draws_in_band_fraction"] = fraction_in_band(
-            given[0], 4, band_probability)
+            series["nees_given_draws"], 4, band_probability)
     b = res.baseline
     if b["t"].size:
         th = _forward_fill(b["t"], b["theta"], t)
@@ -210,6 +206,24 @@ def summarize(res: OfflineResult, truth: dict[str, Array] | None, *,
             "descent_rate_mps": _rms((dr - _interp(t, truth, "descent_rate"))[sel]),
         }}
     return summary
+
+
+def nees_series(res: OfflineResult, truth: dict[str, Array], *, convergence_time_s: float = 5.0,
+                draws: Mapping[str, float | Array] | None = None) -> dict[str, Any]:
+    """Per-sample NEES after the convergence time (samples with truth): ``t`` (s, bag clock),
+    ``nees`` over (theta, u, w, q), ``nees_with_altitude`` over the five kinematic states, and
+    with usable ``draws`` (see :func:`summarize`) ``nees_given_draws`` and ``draws_used``."""
+    t = res.t
+    sel = t >= t[0] + convergence_time_s if t.size else np.zeros(0, dtype=bool)
+    e5 = np.stack([res.columns[n] - _interp(t, truth, n) for n in KIN], axis=1)[sel]
+    ok = np.all(np.isfinite(e5), axis=1)
+    c5 = res.covariance[sel][ok]
+    out: dict[str, Any] = {"t": t[sel][ok], "nees": nees(e5[ok][:, 1:], c5[:, 1:, 1:]),
+                           "nees_with_altitude": nees(e5[ok], c5)}
+    given = _nees_given_draws(res, e5[ok][:, 1:], np.flatnonzero(sel)[ok], draws or {}, truth)
+    if given is not None:
+        out["nees_given_draws"], out["draws_used"] = given
+    return out
 
 
 def _nees_given_draws(res: OfflineResult, e4: Array, rows: NDArray[np.intp],
