@@ -250,7 +250,10 @@ def _nees_given_draws(res: OfflineResult, e4: Array, rows: NDArray[np.intp],
     m = [res.block_names.index(n) for n in values]
     b = res.block[rows]
     dc = np.stack(list(values.values()), axis=1) - res.block_mean[rows][:, m]
-    e_c, c_c = conditional_on_draws(e4, b[:, k][:, :, k], b[:, k][:, :, m], b[:, m][:, :, m], dc)
+    try:
+        e_c, c_c = conditional_on_draws(e4, b[:, k][:, :, k], b[:, k][:, :, m], b[:, m][:, :, m], dc)
+    except ValueError:  # a draw block that is not positive definite: no conditional figure
+        return None
     used: dict[str, Any] = {n: float(v[0]) if np.ptp(v) == 0.0 else [float(v[0]), float(v[-1])]
                             for n, v in values.items()}
     return nees(e_c, c_c), used
