@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 
 from parachute_ros.core import atmosphere
 from parachute_ros.core.estimator import DescentEstimator, EstimatorConfig
+from parachute_ros.core.estimator.draws import accel_bias_x_path, draw_states
 from parachute_ros.core.kinematics import gyro_body, imu_point_body, sensor_from_body, specific_force_body, to_sensor
 from parachute_ros.core.measurements import BaroSample, ImuSample
 from parachute_ros.core.sensors import load_sensor_profile, simulate_baro, simulate_imu
@@ -83,9 +84,12 @@ def make_drop(preset: str, *, duration_s: float = 30.0, imu_rate_hz: float = 100
     truth = dict(c)
     truth["lateral_velocity"] = c["u"] * np.cos(c["theta"]) + c["w"] * np.sin(c["theta"])
     r_bs = r_sb.T
-    scale_pitch = float((r_bs @ np.diag(im.gyro_scale) @ r_sb)[1, 1])  # body y reads (1 + it) q
+    drawn = draw_states({"accel_bias_t0_mps2": im.accel_bias[0], "gyro_scale_factor": im.gyro_scale,
+                         "baro_offset_pa": bm.offset_pa}, truth_sys)  # body y reads (1 + scale) q
+    bias_path = accel_bias_x_path({f"imu_accel_bias_{a}": im.accel_bias[:, j] for j, a in enumerate("xyz")},
+                                  truth_sys)
     return Drop(samples, truth, truth_sys, filt_sys, r_bs @ im.accel_bias[0],
-                r_bs @ im.gyro_bias[0], bm.offset_pa, scale_pitch, (im.accel_bias @ r_bs.T)[:, 0])
+                r_bs @ im.gyro_bias[0], bm.offset_pa, drawn["gyro_scale"], bias_path)
 
 
 @lru_cache(maxsize=8)

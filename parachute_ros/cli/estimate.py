@@ -28,7 +28,7 @@ from parachute_ros.core.analysis import format_table
 from parachute_ros.core.errors import ConfigError
 from parachute_ros.core.estimator import load_estimator_config
 from parachute_ros.core.estimator.consistency import chi2_band
-from parachute_ros.core.estimator.draws import accel_bias_x_path, draw_states
+from parachute_ros.core.estimator.draws import conditioning_draws
 from parachute_ros.core.estimator.offline import compare_reference, nees_series, run_offline, summarize
 from parachute_ros.core.estimator.series import BAROMETER, IMU, SampleSeries
 from parachute_ros.core.system import load_system
@@ -162,23 +162,15 @@ def run(args: argparse.Namespace) -> int:
 
 def _sensor_draws(bag: Path, system: Any, truth: dict[str, np.ndarray]
                   ) -> dict[str, float | np.ndarray] | None:
-    """The sensor model's draws a synthetic bag records, as filter state values (None if the bag
-    has none; a malformed record is reported and not used). The accelerometer bias only as its
-    path from /truth/accel_bias (at the truth stamps): its turn-on value ignores the random walk."""
+    """The sensor model's draws a synthetic bag records, as filter state values to condition on
+    (``draws.conditioning_draws``); None if the bag has none; a malformed record is reported and
+    not used."""
     try:
         text = bag_custom_data(bag).get("parachute_ros.sensor_draws")
-        if text is None:
-            return None
-        draws: dict[str, float | np.ndarray] = dict(draw_states(json.loads(text), system))
+        return None if text is None else conditioning_draws(json.loads(text), system, truth)
     except (BagError, ValueError) as err:  # json.JSONDecodeError is a ValueError
         print(f"warning: bag {str(bag)!r}: sensor draws not used: {err}", file=sys.stderr)
         return None
-    path = accel_bias_x_path(truth, system)
-    if path is None:
-        del draws["accel_bias_x"]
-    else:
-        draws["accel_bias_x"] = path
-    return draws
 
 
 def summary_table(summary: dict[str, Any]) -> str:

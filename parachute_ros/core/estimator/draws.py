@@ -70,3 +70,17 @@ def accel_bias_x_path(truth: Mapping[str, np.ndarray], system: System) -> np.nda
     bias_s = np.column_stack([np.asarray(truth[n], dtype=float) for n in names])
     out: np.ndarray = (bias_s @ sensor_from_body(system))[:, 0]  # rows: (R_sb^T b_s)^T
     return out
+
+
+def conditioning_draws(draws: Mapping[str, Any], system: System, truth: Mapping[str, np.ndarray]
+                       ) -> dict[str, float | np.ndarray]:
+    """What :func:`.offline.summarize` conditions on for a bag: ``gyro_scale`` and ``baro_bias``
+    as constants, ``accel_bias_x`` as its path at the truth stamps when the truth has it, else
+    left out (its turn-on value ignores the random walk). Raises as :func:`draw_states`."""
+    out: dict[str, float | np.ndarray] = dict(draw_states(draws, system))
+    path = accel_bias_x_path(truth, system)
+    if path is None:
+        del out["accel_bias_x"]
+    else:
+        out["accel_bias_x"] = path
+    return out

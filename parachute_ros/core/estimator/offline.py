@@ -47,17 +47,21 @@ KIN = ("altitude", "theta", "u", "w", "q")
 @dataclass
 class OfflineResult:
     columns: dict[str, Array]  # t, FIELDS, *_std, parameters, nis_<sensor> (nan if none)
-    covariance: Array  # (N, 5, 5) over KIN
+    block: Array  # (N, m, m) covariance over block_names: KIN, then the draw states present
+    block_names: tuple[str, ...]
+    block_mean: Array  # (N, m) the estimates of block_names
     baseline: dict[str, Array]  # t, theta, theta_std, altitude, ..., descent_rate(_std)
     health: dict[str, Any]
     samples: dict[str, int] = field(default_factory=dict)  # per sensor
-    block: Array | None = None  # (N, m, m) covariance over block_names (KIN, then draw states)
-    block_names: tuple[str, ...] = KIN
-    block_mean: Array | None = None  # (N, m) the estimates of block_names
 
     @property
     def t(self) -> Array:
         return self.columns["t"]
+
+    @property
+    def covariance(self) -> Array:
+        """(N, 5, 5) over KIN (a view of the block)."""
+        return self.block[:, :5, :5]
 
 
 def _collect(parts: list[tuple[SampleSeries, SeriesOutput]], layout: StateLayout, z_c: float
@@ -72,7 +76,7 @@ def _collect(parts: list[tuple[SampleSeries, SeriesOutput]], layout: StateLayout
     size = parts[0][1].sub.size
     block = pk.reshape(-1, size, size)
     cols = {"t": np.concatenate([t for t, _, _ in sel])}
-    cols.update(state_columns(x, np.ascontiguousarray(block[:, :5, :5]).reshape(-1, 25), pd, layout, z_c))
+    cols.update(state_columns(x, block[:, :5, :5], pd, layout, z_c))
     for s in SENSORS:
         cols[f"nis_{s}"] = nis[:, SENSOR_CODES[s]]
     cols["accepted"] = np.concatenate([o.accepted[m] for _, o, m in sel]).astype(float)
@@ -136,8 +140,7 @@ def run_offline(samples: Iterable[ImuSample | BaroSample] | SampleSeries, system
     bcols = {n: np.concatenate([b[n] for b in base]) for n in BASELINE_NAMES}
     health = est.health() if done is None else merge_health(done, est.health())
     names = tuple(est.layout.names[i] for i in parts[0][1].sub)
-    return OfflineResult(cols, np.ascontiguousarray(block[:, :5, :5]), bcols, health, counts,
-                         block, names, block_mean)
+    return OfflineResult(cols, block, names, block_mean, bcols, health, counts)
 
 
 def _interp(t: Array, truth: dict[str, Array], name: str) -> Array:
@@ -233,7 +236,7 @@ def _nees_given_draws(res: OfflineResult, e4: Array, rows: NDArray[np.intp],
     ``draws`` of the block's draw states (a constant, or an array at the truth stamps;
     ``consistency.conditional_on_draws``); None without usable draws or block. Also returns the
     draws used (an array as its first and last value)."""
-    if res.block is None or res.block_mean is None or rows.size == 0:
+    if rows.size == 0:
         return None
     t = res.t[rows]
     values: dict[str, Array] = {}

@@ -105,7 +105,8 @@ def is_finite(e: Estimate) -> bool:
 def state_columns(x: Array, pk: Array, pd: Array, layout: StateLayout, z_c: float
                   ) -> dict[str, Array]:
     """:func:`make_estimate`'s values, standard deviations and parameters for many states at
-    once: x (N, n), pk (N, 25) = P[:5, :5] row-major, pd (N, n) = diag(P); same formulas."""
+    once: x (N, n), pk (N, 5, 5) = P[:5, :5] (or (N, 25) row-major), pd (N, n) = diag(P); same
+    formulas."""
     lo = layout
     th, u, w, q = (x[:, i] for i in (lo.theta, lo.u, lo.w, lo.q))
     uc = u + q * z_c
