@@ -1,4 +1,4 @@
-"""The physics core never imports rclpy or ROS message packages."""
+"""Package structure: the physics core never imports ROS; no module imports itself through a circle."""
 
 from __future__ import annotations
 
@@ -7,7 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-CORE = Path(__file__).resolve().parents[1] / "parachute_ros" / "core"
+PACKAGE = Path(__file__).resolve().parents[1] / "parachute_ros"
+CORE = PACKAGE / "core"
 FORBIDDEN = ("rclpy", "sensor_msgs", "nav_msgs", "std_msgs", "geometry_msgs", "diagnostic_msgs",
              "rosgraph_msgs", "std_srvs", "builtin_interfaces", "rosbags")
 
@@ -40,3 +41,69 @@ def test_importing_every_core_module_loads_no_ros_package() -> None:
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == ""
     assert len(modules) >= 10
+
+
+def _imports(path: Path, name: str, is_package: bool, known: set[str]) -> set[str]:
+    """Modules of this package that ``path`` imports anywhere (also inside functions), except
+    under ``if TYPE_CHECKING:`` (annotations only, never executed)."""
+    deps: set[str] = set()
+
+    def visit(nodes: list[ast.stmt] | list[ast.AST]) -> None:
+        for node in nodes:
+            if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+                continue
+            if isinstance(node, ast.ImportFrom):
+                if node.level:
+                    base = name.split(".") if is_package else name.split(".")[:-1]
+                    base = base[: len(base) - (node.level - 1)]
+                    target = ".".join([*base, *([node.module] if node.module else [])])
+                else:
+                    target = node.module or ""
+                for alias in node.names:
+                    sub = f"{target}.{alias.name}"
+                    deps.update({sub} if sub in known else {target} if target in known else set())
+            elif isinstance(node, ast.Import):
+                deps.update(a.name for a in node.names if a.name in known)
+            visit(list(ast.iter_child_nodes(node)))
+
+    visit(ast.parse(path.read_text()).body)
+    return deps - {name}
+
+
+def test_no_import_circle() -> None:
+    """Strongly connected components of the import graph (function-local imports included)."""
+    files = {}
+    for path in PACKAGE.rglob("*.py"):
+        parts = list(path.relative_to(PACKAGE.parent).with_suffix("").parts)
+        is_package = parts[-1] == "__init__"
+        files[".".join(parts[:-1] if is_package else parts)] = (path, is_package)
+    graph = {m: _imports(p, m, pkg, set(files)) for m, (p, pkg) in files.items()}
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    circles: list[list[str]] = []
+
+    def connect(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in graph[v]:
+            if w not in index:
+                connect(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                circles.append(sorted(component))
+
+    for v in graph:
+        if v not in index:
+            connect(v)
+    assert circles == []
+    assert len(graph) >= 50

@@ -27,8 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from parachute_ros.core.errors import ConfigError
-from parachute_ros.core.system import read_yaml
-from parachute_ros.core.validate import Section
+from parachute_ros.core.validate import Section, read_yaml
 
 from . import topics
 from .cdr import encode_series, template_of

@@ -27,7 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 from .errors import ConfigError
 from .paths import resolve
 from .tables import GridTable2D, evaluate_patches
-from .validate import Section
+from .validate import Section, read_yaml
 
 CONSTANT_PRESETS: dict[str, tuple[float, float, float]] = {
     "paper": (1.3, 2.0, 0.0),
@@ -93,7 +93,6 @@ ApparentMassModel = ConstantApparentMass | TableApparentMass
 
 def load_table(path: Path, *, k55: float, tolerance: float, max_iterations: int) -> TableApparentMass:
     """Read a k(delta, alpha) table file (YAML: ``delta``, ``alpha_deg``, ``k11``, ``k33`` grids)."""
-    from .system import read_yaml  # local import: system imports this module
 
     doc = Section(read_yaml(path), str(path))
     doc.string("source", "")

@@ -39,8 +39,7 @@ from scipy.signal import lfilter
 
 from .errors import ConfigError
 from .paths import resolve
-from .system import read_yaml
-from .validate import Section
+from .validate import Section, read_yaml
 
 Array = NDArray[np.float64]
 

@@ -39,7 +39,7 @@ from .errors import ConfigError
 from .paths import resolve
 from .tables import CoefficientTable, check_increasing, read_csv_columns
 from .tables import _as_vector as _as_list
-from .validate import Section, set_dotted
+from .validate import Section, read_yaml, set_dotted
 
 CANOPY_TYPES = (
     "hemispherical",
@@ -222,20 +222,6 @@ def _parse_override(text: str) -> tuple[str, Any]:
         raise ConfigError(f"override {text!r}: expected dotted.key=value, e.g. store.mass_kg=80")
     key, value = text.split("=", 1)
     return key.strip(), yaml.safe_load(value)
-
-
-def read_yaml(path: Path) -> dict[str, Any]:
-    try:
-        text = path.read_text()
-    except OSError as err:
-        raise ConfigError(f"cannot read {str(path)!r}: {err.strerror}") from err
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        raise ConfigError(f"{path}: invalid YAML: {err}") from err
-    if not isinstance(data, dict):
-        raise ConfigError(f"{path}: expected a mapping at the top level, got {type(data).__name__}")
-    return data
 
 
 def _merge(base: dict[str, Any], top: dict[str, Any]) -> dict[str, Any]:
