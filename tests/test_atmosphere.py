@@ -11,7 +11,7 @@ from parachute_ros.core.errors import ConfigError
 
 
 @pytest.mark.parametrize(("h", "rho"), [(0.0, 1.2250), (1000.0, 1.1117), (5000.0, 0.7364)])
-def test_density_matches_physics_md(h: float, rho: float) -> None:
+def test_density_matches_the_icao_reference_values(h: float, rho: float) -> None:
     assert float(atmosphere.density(h)) == pytest.approx(rho, abs=1e-4)
 
 

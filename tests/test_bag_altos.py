@@ -24,9 +24,8 @@ from parachute_ros.bag.reader import (
 )
 from parachute_ros.core import atmosphere
 
-PROMETHEUS = Path("/work/shared/realdata/prometheus_telemetrum/2022-06-24-serial-5115-flight-0001-TeleMetrum.csv")
-if not PROMETHEUS.exists():  # the repository copy of the shared data
-    PROMETHEUS = Path(__file__).resolve().parents[2] / "shared/realdata/prometheus_telemetrum" / PROMETHEUS.name
+PROMETHEUS = (Path(__file__).resolve().parents[1] / "bags/prometheus_telemetrum/source"
+              / "2022-06-24-serial-5115-flight-0001-TeleMetrum.csv")
 needs_log = pytest.mark.skipif(not PROMETHEUS.exists(), reason="Prometheus TeleMetrum log not available")
 
 

@@ -1,4 +1,4 @@
-"""Physical facts of the pitch-plane model (physics.md section 8, checks 1, 3 and 4)."""
+"""Physical facts of the pitch-plane model (docs/model.md §8, checks 1, 3 and 4)."""
 
 from __future__ import annotations
 

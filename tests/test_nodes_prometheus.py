@@ -28,7 +28,7 @@ from parachute_ros.core.system import load_system
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
-CSV = Path("/work/shared/realdata/prometheus_telemetrum/2022-06-24-serial-5115-flight-0001-TeleMetrum.csv")
+CSV = REPO / "bags/prometheus_telemetrum/source/2022-06-24-serial-5115-flight-0001-TeleMetrum.csv"
 SHIPPED = REPO / "bags" / "prometheus_telemetrum"  # the same import, shipped with the repository
 SYSTEM_SET = ["canopy.diameter_m=3.5", "store.mass_kg=13.3", "lines.length_m=4.0"]  # 3 + 0.6 + 13.3 = 16.9 kg
 START_S, DURATION_S = 163.0, 57.0

@@ -1,4 +1,4 @@
-"""Linear stability (physics.md section 5, checks 2, 4, 5, 6): cubic, linearization, Routh, slopes."""
+"""Linear stability (docs/model.md §5; §8 checks 2, 4, 5, 6): cubic, linearization, Routh, slopes."""
 
 from __future__ import annotations
 
@@ -141,7 +141,7 @@ def test_routh_verdict_equals_the_sign_of_the_root_real_parts(cn: float, k11: fl
 
 
 def test_critical_cn_alpha_is_positive_with_the_papers_constant_apparent_mass() -> None:
-    # physics.md check 6: k11 = 1.3, k33 = 2.0 -> the critical slope is > 0 (paper: 0.32)
+    # docs/model.md §8 check 6: k11 = 1.3, k33 = 2.0 -> the critical slope is > 0 (paper: 0.32)
     for name in ("hemispherical", "cruciform_2to1", "cruciform_4to1", "ringslot"):
         s = load_system(name, overrides={"apparent_mass.k11": 1.3, "apparent_mass.k33": 2.0})
         crit, upper = critical_cn_alpha(s.derived())

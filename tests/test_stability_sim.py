@@ -1,4 +1,4 @@
-"""Linear predictions against the nonlinear time-domain model (physics.md check 5, section 4)."""
+"""Linear predictions against the nonlinear time-domain model (docs/model.md §8 check 5, §4)."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
 # ILLUSTRATIVE apparent-mass table k11(delta, alpha), k33(delta, alpha).
-# No numeric table of the paper's Fig. 2a (Yavuz & Cockrell) is public (physics.md section 3).
+# No numeric table of the paper's Fig. 2a (Yavuz & Cockrell) is public (docs/model.md §3).
 # This table only encodes the trend the paper describes: the coefficients are largest at small
 # acceleration modulus |delta| = |dV/dt| D / V^2 (much larger than potential flow) and fall
 # monotonically towards the potential-flow values of a thin hemispherical shell (k11 = 0.81,

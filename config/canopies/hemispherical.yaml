@@ -1,5 +1,5 @@
 # Canopy preset: hemispherical
-# Assumed shape (no public CN(alpha) table for hemispherical canopies, physics.md s.7).
+# Assumed shape (no public CN(alpha) table for hemispherical canopies, docs/model.md §7).
 # Encodes: CT0 = 0.75 on the nominal area (Knacke, Parachute Recovery Systems Design Manual,
 # Table 5-1: hemispherical CD0 0.62-0.77); statically unstable at alpha = 0 (dCN/dalpha = -0.17/rad)
 # and trimming at alpha = 12 deg (Knacke: oscillation +-10 to +-15 deg) with a small slope at trim,

@@ -1,6 +1,6 @@
 # Prometheus (Western Engineering Rocketry Team, Spaceport America Cup 2022) under its DROGUE,
 # for the baro-only estimator on bags/prometheus_telemetrum (TeleMetrum log, t = 30..158 s).
-# Known (RocketPy example notebook, see ../../shared/realdata/prometheus_telemetrum/SOURCE.md):
+# Known (RocketPy example notebook, see bags/prometheus_telemetrum/source/SOURCE.md):
 # 16.9 kg under the canopy (rocket dry mass + motor dry mass), drogue Cd = 1.6 on a 24 in
 # canopy, cd_s = 1.6 pi 0.3048^2 = 0.467 m^2, deployed at apogee.
 # ASSUMED (not published): canopy type and aerodynamic shape, canopy and cord masses, cord

@@ -1,6 +1,6 @@
 # Prometheus (Western Engineering Rocketry Team, Spaceport America Cup 2022) under its MAIN,
 # for the baro-only estimator on bags/prometheus_telemetrum (TeleMetrum log, t = 158..223 s).
-# Known (RocketPy example notebook, see ../../shared/realdata/prometheus_telemetrum/SOURCE.md):
+# Known (RocketPy example notebook, see bags/prometheus_telemetrum/source/SOURCE.md):
 # 16.9 kg under the canopy, main Cd = 2.2 on a 72 in canopy, cd_s = 2.2 pi 0.9144^2 = 5.78 m^2,
 # deployed at 457.2 m (1500 ft) AGL.
 # ASSUMED (not published): canopy type and aerodynamic shape, canopy and line masses, line

@@ -1,11 +1,11 @@
-"""Apparent-mass coefficient models (physics.md section 3).
+"""Apparent-mass coefficient models (docs/model.md §3).
 
 Coefficients are normalised as in the paper: k_ii = a_ii / (rho Vol) (i = 1..3) with
 Vol = pi D^3 / 12, and k55 = a55 / I_f with I_f = pi rho D^2 Vol / 16.
 
 * :class:`ConstantApparentMass` -- fixed k11, k33, k55. Presets: ``paper`` (k11 = 1.3, k33 = 2.0,
   the constant case of Yavuz's Fig. 4) and ``potential_flow`` (thin hemispherical shell about its
-  centre of curvature: k11 = 0.81, k33 = 2.14, k55 = 0; physics.md section 3, vortex-ring panel
+  centre of curvature: k11 = 0.81, k33 = 2.14, k55 = 0; docs/model.md §3.2, vortex-ring panel
   computation; RocketPy's 1.068 rho (4/3) pi R^3 is the same k33).
 * :class:`TableApparentMass` -- k11 and k33 tabulated over the acceleration modulus
   |delta| = |dV/dt| D / V^2 and |alpha| (the form of the paper's Fig. 2a from Yavuz & Cockrell).

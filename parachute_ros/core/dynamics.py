@@ -1,4 +1,4 @@
-"""Pitch-plane equations of motion of the rigid canopy-store system (physics.md section 2).
+"""Pitch-plane equations of motion of the rigid canopy-store system (docs/model.md §2).
 
 Body axes FRD-like: z along the symmetry axis from canopy to store, x perpendicular in the plane,
 q the pitch rate about y; theta is the angle of the z axis from the downward vertical. Velocities

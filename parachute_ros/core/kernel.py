@@ -1,6 +1,6 @@
 """Scalar (per state) kernel of the equations of motion, compiled with numba when available.
 
-It holds the pieces of the equations of :mod:`.dynamics` (physics.md sections 2-3) for one
+It holds the pieces of the equations of :mod:`.dynamics` (docs/model.md §2-§3) for one
 state in plain float arithmetic: standard-atmosphere density, gravity, canopy normal/tangential
 force from the PCHIP tables, optional store drag, the linear 3x3 solve, the implied acceleration
 modulus and the apparent-mass coefficients (constant, or the bicubic k tables). The delta loop

@@ -1,4 +1,4 @@
-"""Sensor kinematics on the rigid body (physics.md section 9) and frame conventions.
+"""Sensor kinematics on the rigid body (docs/model.md §9) and frame conventions.
 
 Frames:
 

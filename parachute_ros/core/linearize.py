@@ -164,7 +164,7 @@ def find_trim(system: System, *, altitude_m: float = 0.0) -> Trim:
         new = all(abs(x[1] - y[1]) > 1e-7 for y in glides)
         if sol.success and x[1] > 1e-6 and new and float(np.max(np.abs(residual(x)))) < 1e-8:
             glides.append(x)
-    # static stability of alpha = 0: the constant term A0 of the cubic (physics.md s.5) > 0
+    # static stability of alpha = 0: the constant term A0 of the cubic (docs/model.md §5) > 0
     a11, a33, _ = system.apparent_mass.reference_coefficients()
     vol = system.volume_m3
     n0 = 0.5 * rho * v_zero * a_ref * float(system.canopy.cn.derivative(0.0))

@@ -1,4 +1,4 @@
-"""Time-domain simulation of the descent (physics.md sections 2-4, 6).
+"""Time-domain simulation of the descent (docs/model.md §2-§4, §6).
 
 State vector ``y = [x_E, h, theta, u, w, q]``: horizontal position (m), altitude of the origin O
 (m above MSL), pitch (rad), body velocities of O (m/s) and pitch rate (rad/s).

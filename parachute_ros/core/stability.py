@@ -1,4 +1,4 @@
-"""Linear stability of the canopy-store system in the pitch plane (physics.md section 5).
+"""Linear stability of the canopy-store system in the pitch plane (docs/model.md §5).
 
 :func:`analyze` is the one entry point (used by ``parachute-ros stability`` and the ROS node):
 
@@ -260,7 +260,7 @@ def analyze(system: System, *, altitude_m: float = 0.0, pade_order: int = 3,
         eig, heave, all_roots = poly_pitch, poly_heave, poly_all
         source = f"pade{order}_polynomial" if order else "cubic"
         coeffs = _polynomial_model(d, tau, order)[0]
-        routh = routh_hurwitz(coeffs, polynomial=f"pitch cubic (physics.md s.5){lag_txt}")
+        routh = routh_hurwitz(coeffs, polynomial=f"pitch cubic (docs/model.md §5){lag_txt}")
         if not agrees:
             notes.append(f"cubic and numerical linearization disagree at alpha = 0: relative "
                          f"deviation {dev:.3g} > {AGREEMENT_TOLERANCE:g}; cubic {_fmt(poly_pitch)}"

@@ -1,4 +1,4 @@
-"""Cubic of physics.md section 5: vectorised coefficients and roots, Routh test, critical slope.
+"""Cubic of docs/model.md §5: vectorised coefficients and roots, Routh test, critical slope.
 
 Expanding the determinant of the section-5 table gives closed forms (every coefficient is linear
 in N = 1/2 rho V0 A CNalpha; the N^2 terms cancel):

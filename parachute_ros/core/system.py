@@ -1,6 +1,6 @@
 """System description (YAML) of a canopy-store system and its derived model parameters.
 
-Geometry convention (physics.md section 1): every axial position is measured along the symmetry
+Geometry convention (docs/model.md §1): every axial position is measured along the symmetry
 axis, positive from the canopy towards the store. Positions in the file are measured from the
 centre of the canopy mouth (skirt) plane; the model origin O sits ``origin_m`` below that point
 (any value gives the same dynamics, which the tests check). Derived z_s, z_c, z_a are measured

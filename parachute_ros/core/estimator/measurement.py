@@ -1,4 +1,4 @@
-"""Measurement models hx (physics.md section 9), for states of shape ``(..., n)``.
+"""Measurement models hx (docs/model.md §9), for states of shape ``(..., n)``.
 
 * ``accel``: specific force f = a_P - g at the IMU point P (lever arm from
   :func:`kinematics.imu_point_body`), body x and z components, plus the accelerometer bias

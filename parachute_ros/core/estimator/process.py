@@ -4,7 +4,7 @@ Every function takes states of shape ``(..., n)``: one state (the reference path
 per call) or ``(2n+1, n)`` (the fast path, all sigma points at once). The arithmetic is the same
 element-wise code in both cases, so both paths agree to rounding.
 
-Derivatives (physics.md sections 2 and 6): altitude' = -(z_E)' from :func:`dynamics.kinematics`,
+Derivatives (docs/model.md §2 and §6): altitude' = -(z_E)' from :func:`dynamics.kinematics`,
 theta' = q, (u', w', q') from :func:`dynamics.accelerations` with the density of the standard
 atmosphere at the canopy point (clamped into the table, so no sigma point raises). With a drag
 scale s = exp(log_drag_scale) the canopy force is evaluated at the aerodynamic velocity

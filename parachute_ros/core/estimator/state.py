@@ -1,6 +1,6 @@
 """State layout of the descent filter.
 
-Always present (the pitch-plane model of physics.md section 2, origin O of the system file):
+Always present (the pitch-plane model of docs/model.md §2, origin O of the system file):
 
 ====================  ======  =====================================================
 ``altitude``          m       altitude of O above MSL (ENU up)
