@@ -9,17 +9,18 @@ numba's on-disk cache is invalidated only when a function's own source file chan
 compiled callee in another module does (the callee's code is linked into the caller's cache
 entry). The jitted modules of this package call each other, so :func:`_drop_stale_cache` keeps
 a fingerprint of all of them next to the cache and drops every cache entry of the package when
-any of them changed; otherwise an edit of :mod:`.kernel` would silently keep running the old
-code inside :mod:`.dop853`.
+any of them changed (:mod:`.jit_cache`); otherwise an edit of :mod:`.kernel` would silently keep
+running the old code inside :mod:`.dop853`.
 """
 
 from __future__ import annotations
 
-import hashlib
 import os
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar, cast
+
+from .jit_cache import CacheGroup, cache_dirs, keep_fresh
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -36,48 +37,19 @@ AVAILABLE: bool = _numba is not None and os.environ.get("PARACHUTE_ROS_NUMBA", "
 #: modules of this package that define @jit functions (they call each other)
 JIT_MODULES = ("kernel", "fastpath", "dop853")
 _HERE = Path(__file__).resolve().parent
+#: their cache entries are kept or dropped together (:mod:`.jit_cache`)
+CACHE_GROUP = CacheGroup(anchor=_HERE / "kernel.py", modules=JIT_MODULES, marker="parachute_ros_jit.sha256",
+                         sources=tuple(_HERE / f"{name}.py" for name in (*JIT_MODULES, "jit", "jit_cache")))
 
 
 def _cache_dirs() -> list[Path]:
     """Directories where numba may keep the cache of the jitted modules of this package."""
-    dirs: list[Path] = []
-    try:
-        from numba.core import caching, config
-    except ImportError:  # pragma: no cover
-        return dirs
-    kinds: list[Any] = [caching.InTreeCacheLocator, caching.UserWideCacheLocator]
-    if getattr(config, "CACHE_DIR", ""):
-        kinds.insert(0, caching.UserProvidedCacheLocator)
-    for cls in kinds:
-        try:  # numba internals: skip what does not apply
-            locator: Any = cls(_cache_dirs, str(_HERE / "kernel.py"))
-            dirs.append(Path(locator.get_cache_path()))
-        except Exception:
-            continue
-    return dirs
+    return cache_dirs(CACHE_GROUP.anchor)
 
 
 def _drop_stale_cache() -> None:
     """Remove this package's numba cache entries unless they belong to the current sources."""
-    digest = hashlib.sha256()
-    for name in (*JIT_MODULES, "jit"):
-        digest.update((_HERE / f"{name}.py").read_bytes())
-    fingerprint = digest.hexdigest()
-    for d in _cache_dirs():
-        marker = d / "parachute_ros_jit.sha256"
-        try:
-            if marker.read_text() == fingerprint:
-                continue
-        except OSError:
-            pass
-        try:
-            for name in JIT_MODULES:
-                for f in [*d.glob(f"{name}.*.nbi"), *d.glob(f"{name}.*.nbc")]:
-                    f.unlink(missing_ok=True)
-            if d.is_dir():
-                marker.write_text(fingerprint)
-        except OSError:
-            continue
+    keep_fresh(CACHE_GROUP, _cache_dirs())
 
 
 if AVAILABLE:

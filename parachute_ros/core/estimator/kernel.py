@@ -21,7 +21,6 @@ numba unboxes faster than nested named tuples. Failures come back as status code
 
 from __future__ import annotations
 
-import hashlib
 import math
 from collections.abc import Callable
 from pathlib import Path
@@ -35,6 +34,7 @@ from .. import kernel as core_kernel
 from ..apparent_mass import ConstantApparentMass
 from ..fastpath import accel as accel_loop
 from ..jit import AVAILABLE, jit
+from ..jit_cache import CacheGroup, keep_fresh
 from ..kernel import (
     GRAV,
     K11C,
@@ -69,33 +69,20 @@ def _inline_core(func: Any) -> Any:
     return inline(getattr(func, "py_func", func))
 
 
-def _drop_stale_cache() -> None:
-    """Drop the numba cache of this module, :mod:`.steps` and :mod:`.blocks` when a module they
-    inline changed.
+_HERE = Path(__file__).resolve()
+#: the cache of this module, :mod:`.steps` and :mod:`.blocks`, dropped together when a module
+#: they inline changed: numba checks only a function's own file; the inlined code of
+#: :mod:`..kernel`, :mod:`..fastpath` and of this module (inside :mod:`.steps`) would otherwise
+#: stay stale in the cache (:mod:`..jit_cache`)
+CACHE_GROUP = CacheGroup(
+    anchor=_HERE, modules=("kernel", "steps", "blocks"), marker="estimator_kernel.sha256",
+    sources=(_HERE, _HERE.parent / "steps.py", _HERE.parent / "blocks.py", _HERE.parents[1] / "kernel.py",
+             _HERE.parents[1] / "fastpath.py", _HERE.parents[1] / "jit.py", _HERE.parents[1] / "jit_cache.py"))
 
-    numba checks only a function's own file; the inlined code of :mod:`..kernel`,
-    :mod:`..fastpath` and of this module (inside :mod:`.steps`) would otherwise stay stale in the
-    cache (as in :mod:`..jit`)."""
-    here = Path(__file__).resolve()
-    digest = hashlib.sha256()
-    for f in (here, here.parent / "steps.py", here.parent / "blocks.py", here.parents[1] / "kernel.py",
-              here.parents[1] / "fastpath.py", here.parents[1] / "jit.py"):
-        digest.update(f.read_bytes())
-    cache = here.parent / "__pycache__"
-    marker = cache / "estimator_kernel.sha256"
-    try:
-        if marker.read_text() == digest.hexdigest():
-            return
-    except OSError:
-        pass
-    try:
-        for name in ("kernel", "steps", "blocks"):
-            for f in [*cache.glob(f"{name}.*.nbi"), *cache.glob(f"{name}.*.nbc")]:
-                f.unlink(missing_ok=True)
-        if cache.is_dir():
-            marker.write_text(digest.hexdigest())
-    except OSError:
-        return
+
+def _drop_stale_cache() -> None:
+    """Drop the cache of :data:`CACHE_GROUP` unless it belongs to the current sources."""
+    keep_fresh(CACHE_GROUP)
 
 
 if AVAILABLE:

@@ -1,0 +1,63 @@
+"""The fresh-install path: a copy of the package without any numba cache, ``parachute-ros warmup``,
+then later processes that must use the cache the warm-up built (issue 20)."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from parachute_ros.core import jit
+
+REPO = Path(__file__).resolve().parents[1]
+pytestmark = [pytest.mark.slow, pytest.mark.skipif(not jit.AVAILABLE, reason="numba (the 'fast' extra) not installed")]
+
+
+def _env(root: Path) -> dict[str, str]:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(root)
+    env["PYTHONDONTWRITEBYTECODE"] = "1"  # as on the machine that found the bug: no __pycache__ from .pyc files
+    for key in ("NUMBA_CACHE_DIR", "PARACHUTE_ROS_CONFIG", "PARACHUTE_ROS_NUMBA"):
+        env.pop(key, None)
+    return env
+
+
+def _cache_files(root: Path) -> dict[str, tuple[int, int]]:
+    """Every numba cache file of the copy: relative path -> (size, mtime ns)."""
+    return {str(f.relative_to(root)): (f.stat().st_size, f.stat().st_mtime_ns)
+            for f in (root / "parachute_ros").rglob("__pycache__/*") if f.suffix in (".nbi", ".nbc")}
+
+
+def _warmup(root: Path) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "parachute_ros.cli.main", "warmup"], cwd=root, env=_env(root),
+                          capture_output=True, text=True, timeout=900)
+
+
+@pytest.fixture(scope="module")
+def fresh(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A fresh copy of the package (sources, config, sample bags; no cache), warmed up once."""
+    root = tmp_path_factory.mktemp("fresh")
+    shutil.copytree(REPO / "parachute_ros", root / "parachute_ros", ignore=shutil.ignore_patterns("__pycache__"))
+    for d in ("config", "bags"):
+        shutil.copytree(REPO / d, root / d)
+    assert not _cache_files(root)
+    done = _warmup(root)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "live estimator ready" in done.stdout
+    return root
+
+
+def test_a_later_process_uses_the_cache_the_warm_up_built(fresh: Path) -> None:
+    built = _cache_files(fresh)
+    assert any("steps.sample_step" in f for f in built) and any("dop853.integrate" in f for f in built)
+    for d, name in (("core", "parachute_ros_jit.sha256"), ("core/estimator", "estimator_kernel.sha256")):
+        marker = fresh / "parachute_ros" / d / "__pycache__" / name
+        assert len(marker.read_text()) == 64, f"no fingerprint marker {marker}"
+    again = _warmup(fresh)
+    assert again.returncode == 0, again.stdout + again.stderr
+    # a cache miss would have deleted (stale fingerprint) or rewritten (new entry) index files
+    assert _cache_files(fresh) == built
