@@ -13,7 +13,10 @@ an Event) or through ``parachute-ros play``. Behaviour:
   (best effort) for ``sensor_msgs/*`` and reliable otherwise; the history depth is at least
   ``queue_depth`` so fast replays do not overwrite queued samples;
 * before starting it waits up to ``wait_for_subscribers_s`` until every played topic has a
-  subscriber (it reports the topics without one and starts anyway at the timeout);
+  subscriber and every latched ``*/ready`` topic (:mod:`.readiness`; ``ready_topics``, default:
+  all of them in the graph) says true; while one says false (a consumer getting ready, e.g.
+  compiling) it waits up to ``ready_timeout_s``; at the timeout it reports what it waited for and
+  starts anyway;
 * it prints a progress line every ``progress_interval_s`` of wall time; after the last message it
   waits (bounded) until reliable subscribers acknowledged everything.
 """
@@ -41,6 +44,8 @@ class PlayOptions:
     topics: Sequence[str] | None = None  # None: all topics
     remap: dict[str, str] = field(default_factory=dict)  # bag topic -> published topic
     wait_for_subscribers_s: float = 5.0  # 0: do not wait
+    ready_topics: Sequence[str] | None = None  # latched Bool ready topics; None: every */ready in the graph
+    ready_timeout_s: float = 300.0  # s to wait while a ready topic says false (0: ignore ready topics)
     clock: bool = True
     clock_hz: float = 100.0  # /clock publications per second of wall time (at least)
     queue_depth: int = 1000
@@ -163,7 +168,7 @@ class BagPlayer:
 
                 clock_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)  # type: ignore[no-untyped-call]
                 clock_pub = node.create_publisher(Clock, "/clock", clock_qos)
-            self._wait_for_subscribers(publishers, stop)
+            self._wait_for_subscribers(publishers, node, stop)
             while not stop.is_set():
                 self._play_once(publishers, clock_pub, stop, stats)
                 stats.loops += 1
@@ -187,18 +192,39 @@ class BagPlayer:
                 rclpy.shutdown()
         return stats
 
-    def _wait_for_subscribers(self, publishers: list[Any], stop: threading.Event) -> None:
-        timeout = self.options.wait_for_subscribers_s
+    def _wait_for_subscribers(self, publishers: list[Any], node: Any, stop: threading.Event) -> None:
+        from .readiness import ReadyWatch
+
+        o = self.options
+        timeout = o.wait_for_subscribers_s
         if timeout <= 0:
             return
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline and not stop.is_set():
-            if all(p.get_subscription_count() > 0 for p in publishers):
-                return
-            stop.wait(0.05)
-        missing = [t.published for t, p in zip(self.topics, publishers, strict=True) if p.get_subscription_count() == 0]
-        if missing and not stop.is_set():
-            self._say(f"no subscriber after {timeout:g} s on {missing}; starting anyway")
+        watch = ReadyWatch(node, o.ready_topics) if o.ready_timeout_s > 0 else None
+        t0 = time.monotonic()
+        deadline = t0 + timeout
+        told = False
+        try:
+            while time.monotonic() < deadline and not stop.is_set():
+                values = watch.poll() if watch is not None else {}
+                if False in values.values():  # a consumer is getting ready: wait for it longer
+                    deadline = max(deadline, t0 + o.ready_timeout_s)
+                    if not told and time.monotonic() - t0 > 2.0:
+                        self._say(f"waiting for {[t for t, v in values.items() if v is False]} to be ready")
+                        told = True
+                if all(p.get_subscription_count() > 0 for p in publishers) and all(values.values()):
+                    if told:
+                        self._say(f"consumers ready after {time.monotonic() - t0:.1f} s")
+                    return
+                stop.wait(0.05)
+            missing = [t.published for t, p in zip(self.topics, publishers, strict=True)
+                       if p.get_subscription_count() == 0]
+            if missing and not stop.is_set():
+                self._say(f"no subscriber after {time.monotonic() - t0:.0f} s on {missing}; starting anyway")
+            if watch is not None and watch.waiting_for() and not stop.is_set():
+                self._say(f"{watch.waiting_for()} not ready after {time.monotonic() - t0:.0f} s; starting anyway")
+        finally:
+            if watch is not None:
+                watch.close()
 
     def _say(self, text: str) -> None:
         if self.options.progress_interval_s > 0:

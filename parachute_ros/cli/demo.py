@@ -7,8 +7,9 @@
 3. start ``descent_estimator`` and ``stability_margins`` as processes, play the bag live over DDS
    (``/clock``, ``--rate``), record every output topic into ``live/`` (MCAP);
 4. print the summary (RMS errors of the live estimates against the truth, the final stability
-   margins at the current altitude and at ground level, the final diagnostics), write
-   ``live.png`` and ``summary.json``.
+   margins at the current altitude and at ground level, the final diagnostics, the coverage:
+   the played samples that yielded an estimate, :mod:`parachute_ros.ros.coverage`), write
+   ``live.png`` and ``summary.json``; exit status 3 when more than 1 % yielded none.
 
 The ROS processes run on a private DDS domain (a random ``ROS_DOMAIN_ID`` and localhost
 discovery) unless ``ROS_DOMAIN_ID`` is set. Takes about a minute (``--bag-duration 40 --rate 1``).
@@ -31,6 +32,7 @@ from parachute_ros.core.system import load_system
 
 from .simulate import header_lines, plot
 
+EXIT_SAMPLES_LOST = 3  # as parachute-ros up: more than 1 % of the replayed samples yielded no estimate
 SETTLE_S = 5.0  # s of filter time left out of the RMS errors (convergence from the steady-descent start)
 
 
@@ -83,6 +85,7 @@ def _pipeline(system_name: str, out: Path, *, bag_duration: float, rate: float) 
     from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
     from parachute_ros.core.sensors import load_sensor_profile
     from parachute_ros.ros import recording
+    from parachute_ros.ros.coverage import MAX_LOST_FRACTION
     from parachute_ros.ros.launcher import Pipeline, PipelineOptions
 
     system = load_system(system_name)
@@ -108,14 +111,22 @@ def _pipeline(system_name: str, out: Path, *, bag_duration: float, rate: float) 
     statuses = recording.last_statuses(live)
     last = reports[-1][1] if reports else None
     lines = recording.summary_lines(errors, int(est["t"].size), last, ground[-1][1] if ground else None, statuses)
+    cov = pipeline.coverage()
+    if cov is not None:
+        lines += cov.lines()
     print("\n".join(lines))
     recording.plot(est, truth, reports, out / "live.png")
     (out / "summary.json").write_text(json.dumps({
-        "estimates": int(est["t"].size), "rms_errors": errors, "settle_s": SETTLE_S,
+        "estimates": int(est["t"].size), "coverage": cov.as_dict() if cov is not None else None,
+        "ready_after_s": pipeline.ready_after_s, "rms_errors": errors, "settle_s": SETTLE_S,
         "stability_current": last, "stability_ground": ground[-1][1] if ground else None,
         "diagnostics": {k: {"level": v[0], "message": v[1]} for k, v in statuses.items()},
         "exit_codes": pipeline.exit_codes}, indent=2))
     print(f"wrote {bag}, {live}, {out / 'live.png'} and {out / 'summary.json'}")
+    if cov is not None and not cov.ok:
+        print(f"error: the replay lost {100 * cov.lost_fraction:.2f} % of its samples (more than "
+              f"{100 * MAX_LOST_FRACTION:g} %)")
+        return EXIT_SAMPLES_LOST
     return 0
 
 

@@ -21,6 +21,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--remap", nargs="+", default=[], metavar="FROM:=TO", help="publish a topic under another name")
     parser.add_argument("--wait-for-subscribers", type=float, default=5.0, metavar="S",
                         help="wait up to S seconds until every played topic has a subscriber (default 5, 0: no wait)")
+    parser.add_argument("--ready-topics", nargs="+", metavar="TOPIC",
+                        help="latched std_msgs/Bool ready topics to wait for (default: every */ready topic in the "
+                             "graph, e.g. /descent_estimator/ready)")
+    parser.add_argument("--ready-timeout", type=float, default=300.0, metavar="S",
+                        help="wait up to S seconds while a ready topic says false (default 300; 0: ignore them)")
     parser.add_argument("--clock-hz", type=float, default=100.0,
                         help="/clock publications per wall second (default 100)")
     parser.add_argument("--no-clock", action="store_true", help="do not publish /clock")
@@ -39,7 +44,8 @@ def run(args: argparse.Namespace) -> int:
 
     options = PlayOptions(
         rate=args.rate, start_s=args.start, duration_s=args.duration, loop=args.loop, topics=args.topics,
-        remap=parse_remap(args.remap), wait_for_subscribers_s=args.wait_for_subscribers, clock=not args.no_clock,
+        remap=parse_remap(args.remap), wait_for_subscribers_s=args.wait_for_subscribers,
+        ready_topics=args.ready_topics, ready_timeout_s=args.ready_timeout, clock=not args.no_clock,
         clock_hz=args.clock_hz, queue_depth=args.queue_depth, reliability=args.reliability,
         progress_interval_s=0.0 if args.quiet else 1.0,
     )

@@ -8,7 +8,9 @@ bag's ``/clock`` (``use_sim_time``) and the launcher plays the bag once the node
 stops everything after the last message (unless ``--loop``). Only ``/imu/data`` and ``/baro`` are played (the
 ground truth of synthetic bags stays in the bag). ``--record OUT`` records every output topic
 into an MCAP bag. Ctrl-C stops everything cleanly
-(player, nodes, recorder last). See :mod:`parachute_ros.ros.launcher`.
+(player, nodes, recorder last). After a complete replay it prints the coverage (the played IMU and
+barometer samples that yielded an estimate, :mod:`parachute_ros.ros.coverage`) and exits with
+status 3 when more than 1 % of them yielded none. See :mod:`parachute_ros.ros.launcher`.
 """
 
 from __future__ import annotations
@@ -17,11 +19,14 @@ import argparse
 
 from parachute_ros.core.paths import config_dir
 
+EXIT_SAMPLES_LOST = 3  # the replay lost more than coverage.MAX_LOST_FRACTION of its samples
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--bag", help="bag to play through the nodes (default: none, wait for live data)")
     parser.add_argument("--rate", type=float, default=1.0, help="playback speed factor (default 1)")
     parser.add_argument("--loop", action="store_true", help="play the bag in a loop until Ctrl-C")
+    parser.add_argument("--duration", type=float, metavar="S", help="play only the first S s of the bag")
     parser.add_argument("--record", metavar="OUT", help="record the outputs into this MCAP bag directory")
     parser.add_argument("--force", action="store_true", help="overwrite an existing --record bag")
     parser.add_argument("--system", help="system YAML or preset for both nodes (default: as in the "
@@ -44,9 +49,18 @@ def run(args: argparse.Namespace) -> int:
 
     if not args.rate > 0:
         raise ConfigError(f"--rate must be > 0, got {args.rate!r}")
+    if args.duration is not None and not args.duration > 0:
+        raise ConfigError(f"--duration must be > 0, got {args.duration!r}")
     options = PipelineOptions(
-        bag=args.bag, rate=args.rate, loop=args.loop, record=args.record,
+        bag=args.bag, rate=args.rate, loop=args.loop, record=args.record, duration=args.duration,
         force=args.force, system=args.system,
         estimator_params=args.estimator_params, stability_params=args.stability_params,
         sim_time=False if args.no_sim_time else None, quiet=args.quiet)
-    return Pipeline(options).run()
+    pipeline = Pipeline(options)
+    code = pipeline.run()
+    cov = pipeline.coverage()
+    if cov is not None:
+        print("\n".join(cov.lines()), flush=True)
+        if not cov.ok and code == 0:
+            code = EXIT_SAMPLES_LOST
+    return code

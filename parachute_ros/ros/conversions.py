@@ -5,7 +5,8 @@ Inputs (``sensor_msgs/Imu``, ``sensor_msgs/FluidPressure``) become :class:`ImuSa
 (``t = (sec * 1e9 + nanosec) * 1e-9``; orientation ``None`` when ``orientation_covariance[0] ==
 -1``; a pressure variance of 0 is "unknown"), so the live node and the offline ``estimate`` feed
 the filter identical samples. A message that cannot be converted raises :class:`MessageRejectedError` with
-the counted reason: ``zero_stamp`` (unstamped), ``accel_not_provided`` / ``gyro_not_provided``
+the counted reason: ``zero_stamp`` (unstamped), ``stamp_nanosec_out_of_range`` (``nanosec`` not
+below 1e9: not a valid ``builtin_interfaces/Time``), ``accel_not_provided`` / ``gyro_not_provided``
 (``covariance[0] == -1`` on those fields), ``bad_variance`` (negative or non-finite pressure
 variance). Non-finite values and absurd magnitudes are left to the estimator, which counts them.
 
@@ -61,6 +62,8 @@ def time_msg(ns: int) -> Time:
 
 def _stamp(msg: object) -> float:
     st = msg.header.stamp  # type: ignore[attr-defined]
+    if not 0 <= int(st.nanosec) < 1_000_000_000:  # not a normalised builtin_interfaces/Time
+        raise MessageRejectedError("stamp_nanosec_out_of_range")
     if st.sec == 0 and st.nanosec == 0:
         raise MessageRejectedError("zero_stamp")
     return stamp_s(st)

@@ -33,6 +33,7 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, Imu
+from std_msgs.msg import Bool
 from std_srvs.srv import SetBool, Trigger
 
 from parachute_ros.core.errors import ConfigError
@@ -49,11 +50,13 @@ from .estimator_status import HealthTotals, filter_status, topic_status
 from .guards import IntakeGuard
 from .ordering import StampMerger
 from .params import Guard, ParameterError, Value, Values, declare
-from .runtime import log, qos, reliable, run_node, steady_clock
-from .warm import warm_up
+from .runtime import latched, log, qos, reliable, run_node, steady_clock
+from .stamp_lead import LeadGuard
+from .warm import WarmState, compiled_now, needs_compile, warm_up
 
 # deep enough for the estimates of one callback (batching.py: up to 2 x MAX_TAKE samples at once)
 OUTPUT_QOS = reliable(200)
+READY_QOS = latched()  # ~/ready: a late subscriber gets the current value
 FLUSH_PERIOD_S = 0.02  # wall s between releases of samples a silent input was holding
 # the scalars go out once 0.9 / node.scalar_rate_hz of measurement time has passed since the last
 # ones (0.9: IMU stamp jitter would otherwise skip to the next sample: 50 Hz from a 100 Hz IMU)
@@ -84,34 +87,34 @@ class DescentEstimatorNode(Node):
         self.latency = {"count": 0, "sum": 0.0, "max": 0.0}
         self.jumps = 0
         self.late_baro = LateBaro(values.number("node.late_baro_tolerance_s"))
+        self.lead = LeadGuard()
         self._filter_stamp: Any = None  # header stamp of the sample that set the filter time
         self.last_scalar_t: float | None = None
         self._guard = Guard(self, ALL_SPECS, self._validate, self._apply)
 
-        depth = values.integer("node.input_queue_depth")
-        sensor_qos = qos(depth=depth, reliability=qos_profile_sensor_data.reliability,
-                         history=qos_profile_sensor_data.history, durability=qos_profile_sensor_data.durability)
-        self.sub_imu = self.create_subscription(Imu, "imu/data", self._on_imu, sensor_qos)  # type: ignore[arg-type]
-        self.sub_baro = self.create_subscription(FluidPressure, "baro", self._on_baro, sensor_qos)  # type: ignore[arg-type]
+        # the inputs are subscribed once the compiled filter step is loaded (_go_ready)
+        self.input_topics = {"imu": self.resolve_topic_name("imu/data"), "baro": self.resolve_topic_name("baro")}
+        self.sub_imu: Any = None
+        self.sub_baro: Any = None
         self.intake = IntakeGuard(self)  # loss, overload and frame checks (guards.py)
-        self.batcher = InputBatcher({"imu": self.sub_imu, "baro": self.sub_baro})  # batching.py
+        self.batcher = InputBatcher({})  # batching.py; its subscriptions come with _go_ready
         self.pub_odom = self.create_publisher(Odometry, cv.ODOMETRY_TOPIC, OUTPUT_QOS)
         self._odom_msg = Odometry()  # filled and published for every estimate (publish copies it)
         self.pub_scalar = {topic: self.create_publisher(Vector3Stamped, topic, OUTPUT_QOS)
                            for topic in cv.SCALAR_TOPICS}
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetBool, "~/enable", self._on_enable)
-        self.monitors = {"imu": TopicMonitor(self.sub_imu.topic_name),
-                         "baro": TopicMonitor(self.sub_baro.topic_name),
+        self.monitors = {"imu": TopicMonitor(self.input_topics["imu"]),
+                         "baro": TopicMonitor(self.input_topics["baro"]),
                          "output": TopicMonitor(self.pub_odom.topic_name)}
         self.merger = self._new_merger()
         self.create_timer(FLUSH_PERIOD_S, self._flush, clock=steady_clock())
         name = self.get_name()
         self.diagnostics = DiagnosticsPublisher(self, [
             (f"{name}: Filter diagnostic updater", lambda: filter_status(self)),
-            (f"{name}: {self.sub_imu.topic_name.lstrip('/')} topic status",
+            (f"{name}: {self.input_topics['imu'].lstrip('/')} topic status",
              lambda: topic_status(self, "imu")),
-            (f"{name}: {self.sub_baro.topic_name.lstrip('/')} topic status",
+            (f"{name}: {self.input_topics['baro'].lstrip('/')} topic status",
              lambda: topic_status(self, "baro")),
             (f"{name}: {self.pub_odom.topic_name.lstrip('/')} topic status",
              lambda: topic_status(self, "output")),
@@ -122,13 +125,21 @@ class DescentEstimatorNode(Node):
             post_callback=self._on_jump)
         log(self).info(
             f"system {self.system.name!r}, mode {self.cfg.text('mode')!r}; inputs "
-            f"{self.sub_imu.topic_name}, {self.sub_baro.topic_name}; outputs under "
+            f"{self.input_topics['imu']}, {self.input_topics['baro']}; outputs under "
             f"{self.pub_odom.topic_name.rsplit('/', 1)[0]}/")
-        # the compiled filter step loaded now (normally before the first message; with a cold
-        # numba cache it compiles: 30-90 s), not on the first sample. In a daemon thread, so that
-        # the executor spins meanwhile and Ctrl-C stops the node at once: a compile in the main
-        # thread holds the interrupt until llvmlite returns. A sample arriving meanwhile waits
-        # on numba's compiler lock, as it would without the warm-up.
+        # the compiled filter step loaded now (with a cold numba cache it compiles: 30-90 s), not
+        # on the first sample; the inputs are subscribed and ~/ready turns true only after it, so
+        # that no sample waits through it. In a daemon thread, so that the executor spins
+        # meanwhile (diagnostics) and Ctrl-C stops the node at once: a compile in the main thread
+        # holds the interrupt until llvmlite returns.
+        self.pub_ready = self.create_publisher(Bool, "~/ready", READY_QOS)
+        self.ready = False
+        self.warm = WarmState(compile_expected=needs_compile())
+        self._publish_ready()
+        if self.warm.compile_expected:
+            log(self).warning("numba's cache holds no compiled filter step for these sources: compiling it now "
+                              "(30-90 s; `parachute-ros warmup` does it once after installing); the inputs are "
+                              "subscribed when it is done")
         threading.Thread(target=self._warm, name="filter-warm-up", daemon=True).start()
 
     # ---- helpers ---------------------------------------------------------------------------
@@ -153,6 +164,7 @@ class DescentEstimatorNode(Node):
         self.estimator.reset(reason)
         self.merger.clear()
         self.late_baro.clear()
+        self.lead.clear()
         self.last_output_t = self.last_scalar_t = None
         for m in self.monitors.values():
             m.clear_window()
@@ -162,9 +174,29 @@ class DescentEstimatorNode(Node):
         try:
             seconds, _ = warm_up(self.system, self.cfg)
         except Exception as err:  # the node still works; the first sample then loads it
-            self._warm_log("error", f"warm-up failed: {type(err).__name__}: {err}")
+            self.warm.finish(error=f"{type(err).__name__}: {err}")
+            self._warm_log("error", f"warm-up failed: {self.warm.error}")
         else:
-            self._warm_log("info", f"filter warmed up in {seconds:.2f} s")
+            self.warm.finish(seconds=seconds, compiled=compiled_now())
+            self._warm_log("info", f"filter warmed up in {seconds:.2f} s"
+                           + (" (compiled: the numba cache was cold)" if self.warm.compiled else ""))
+
+    def _publish_ready(self) -> None:
+        msg = Bool()
+        msg.data = self.ready
+        self.pub_ready.publish(msg)
+
+    def _go_ready(self) -> None:
+        """Subscribe to the inputs and announce readiness (executor thread, after the warm-up)."""
+        depth = self.p.integer("node.input_queue_depth")
+        sensor_qos = qos(depth=depth, reliability=qos_profile_sensor_data.reliability,
+                         history=qos_profile_sensor_data.history, durability=qos_profile_sensor_data.durability)
+        self.sub_imu = self.create_subscription(Imu, "imu/data", self._on_imu, sensor_qos)  # type: ignore[arg-type]
+        self.sub_baro = self.create_subscription(FluidPressure, "baro", self._on_baro, sensor_qos)  # type: ignore[arg-type]
+        self.batcher = InputBatcher({"imu": self.sub_imu, "baro": self.sub_baro})
+        self.ready = True
+        self._publish_ready()
+        log(self).info(f"ready: subscribed to {self.sub_imu.topic_name} and {self.sub_baro.topic_name}")
 
     def _warm_log(self, level: str, text: str) -> None:
         with contextlib.suppress(Exception):  # the node may be shut down by the time a cold compile ends
@@ -195,6 +227,9 @@ class DescentEstimatorNode(Node):
             if not self.enabled:
                 self._count(stream, "disabled")
                 return
+            est = self.estimator
+            if self.expected[stream] and not self.lead.admit(stream, sample.t, est.t, est.initialized):
+                raise cv.MessageRejectedError("stamp_jump_ahead")  # a lone wild stamp (stamp_lead.py)
             if not self.expected[stream]:  # counted by the estimator as rejected ("mode")
                 self._process([(stream, sample, msg.header.stamp, recv)])
                 return
@@ -213,6 +248,8 @@ class DescentEstimatorNode(Node):
 
     def _flush(self) -> None:
         try:
+            if not self.ready and self.warm.done.is_set():
+                self._go_ready()
             if len(self.batcher):
                 for stream, m, i in self.batcher.poll():
                     self._on_message(stream, m, i)
@@ -326,6 +363,7 @@ class DescentEstimatorNode(Node):
             warm_up(self.system, self.cfg)
             self.merger = self._new_merger()
             self.late_baro.clear()
+            self.lead.clear()
             self.last_output_t = self.last_scalar_t = None
             self.totals.note_reset("parameters_changed")
             self._note_reset("parameters_changed", "estimator restarted with " + ", ".join(

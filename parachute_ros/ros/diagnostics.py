@@ -21,6 +21,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 
@@ -73,6 +74,9 @@ class Status:
                                 values=[KeyValue(key=k, value=v) for k, v in self.values])
 
 
+OUTLIER_SPACINGS = 10.0  # stamp spacings above this multiple of the median are not the rate
+
+
 class TopicMonitor:
     """Rate (from measurement stamps) and silence (wall clock) of one input topic."""
 
@@ -103,11 +107,20 @@ class TopicMonitor:
             self._events.popleft()
 
     def frequency_hz(self, wall: float) -> float:
+        """Messages per second of stamp time over the window: the number of spacings between the
+        sorted stamps divided by their sum, leaving out spacings above OUTLIER_SPACINGS times the
+        median one. A lone wild stamp (an hour off) makes two such spacings (or one, at an end)
+        and does not change the figure; a real silence is reported by its timeout."""
         self._prune(wall)
         if len(self._events) < 2:
             return 0.0
-        span = max(s for _, s in self._events) - min(s for _, s in self._events)
-        return (len(self._events) - 1) / span if span > 0 else 0.0
+        gaps = np.diff(np.sort(np.fromiter((s for _, s in self._events), dtype=np.float64)))
+        positive = gaps[gaps > 0]
+        if not positive.size:
+            return 0.0
+        gaps = gaps[gaps <= OUTLIER_SPACINGS * float(np.median(positive))]
+        span = float(gaps.sum())
+        return gaps.size / span if span > 0 else 0.0
 
     def silence_s(self, wall: float) -> float | None:
         return None if self.last_wall is None else wall - self.last_wall

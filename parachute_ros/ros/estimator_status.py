@@ -2,9 +2,10 @@
 
 Filter status (``"descent_estimator: Filter diagnostic updater"``) levels:
 
-* WARN: disabled through ``~/enable``; not initialised while inputs arrive; a reset within the
-  last ``node.reset_report_s`` (the message says why: time jump, service, parameters, the
-  estimator's own reasons); a sensor whose mean NIS over its recent values exceeds
+* WARN: not ready yet (the warm-up loads or, with a cold numba cache, compiles the filter step;
+  the inputs are not subscribed meanwhile); disabled through ``~/enable``; not initialised
+  while inputs arrive; a reset within the last ``node.reset_report_s`` (the message says why:
+  time jump, service, parameters, the estimator's own reasons); a sensor whose mean NIS over its recent values exceeds
   ``node.nis_mean_warn_ratio`` times its dimension (overconfident filter; a small NIS, a
   conservative filter, is reported in the values but not flagged); more than ``node.rejection_warn_fraction`` of a
   sensor's samples rejected during the last period;
@@ -94,6 +95,13 @@ def filter_status(node: Any) -> Status:
         new = Counter(h["reset_reasons"]) - Counter(prev["reset_reasons"])
         if node.last_reset is None or now - node.last_reset[0] > node.diagnostics.timer.timer_period_ns * 1e-9:
             node.last_reset = (now, "estimator reset: " + ", ".join(f"{k} x{v}" for k, v in new.items()))
+    st.add("ready", node.ready)
+    w = node.warm
+    st.add("warm_up.compile_expected", w.compile_expected)
+    st.add("warm_up.seconds", round(w.seconds if w.seconds is not None else now - w.started, 3))
+    st.add("warm_up.compiled", w.compiled)
+    if w.error:
+        st.add("warm_up.error", w.error)
     st.add("enabled", node.enabled)
     st.add("initialized", h.get("initialized", False))
     st.add("mode", node.cfg.text("mode"))
@@ -149,6 +157,11 @@ def filter_status(node: Any) -> Status:
 
 def _judge(node: Any, st: Status, h: dict[str, Any], prev: dict[str, Any] | None, now: float) -> None:
     p = node.p
+    if not node.ready:
+        w = node.warm
+        st.report(WARN, ("not ready: compiling the filter step (numba cache cold; run `parachute-ros warmup` once "
+                         "after installing)" if w.compile_expected else "not ready: loading the compiled filter step")
+                  + f", {now - w.started:.0f} s so far; inputs not subscribed yet")
     if not node.enabled:
         st.report(WARN, "estimator disabled (~/enable): samples are dropped")
     received = any(m.count for k, m in node.monitors.items() if k != "output")

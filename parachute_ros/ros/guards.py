@@ -56,8 +56,8 @@ class StreamIntake:
 class IntakeGuard:
     def __init__(self, node: Any) -> None:
         self.node = node
-        self.streams = {"imu": StreamIntake(node.sub_imu.topic_name),
-                        "baro": StreamIntake(node.sub_baro.topic_name)}
+        self.streams = {"imu": StreamIntake(node.input_topics["imu"]),
+                        "baro": StreamIntake(node.input_topics["baro"])}
 
     def _count(self, stream: str, reason: str, n: int) -> None:
         node = self.node

@@ -2,7 +2,9 @@
 
 :class:`Pipeline` is what ``parachute-ros up`` and ``parachute-ros demo`` run (``launch`` is not
 available as a wheel). Order: the two nodes, then the recorder, then -- once the ROS graph shows
-the nodes' subscriptions and the recorder's -- the player. Shutdown (end of the bag, Ctrl-C,
+the nodes' subscriptions and the recorder's, and ``descent_estimator`` says it is ready on its
+latched ``~/ready`` topic (it subscribes to its inputs only after its compiled filter step is
+loaded: a second or so; 30-90 s when numba's cache is cold) -- the player. Shutdown (end of the bag, Ctrl-C,
 SIGTERM, or a node dying): the player first, then the nodes, the recorder last so that it keeps
 everything the nodes published; each gets SIGINT, then SIGTERM after ``grace_s``, then SIGKILL.
 Children run in their own sessions (so a terminal's Ctrl-C reaches only the launcher, which
@@ -25,8 +27,10 @@ from typing import TextIO
 from parachute_ros.core.errors import ConfigError
 from parachute_ros.core.paths import config_dir
 
+from .coverage import INPUT_TYPES, Coverage, coverage, node_counts, played_stamps, recorded_estimate_stamps
 from .probe import Probe
 
+READY_TOPIC = "/descent_estimator/ready"  # std_msgs/Bool, latched: true once it subscribed to its inputs
 OUTPUT_TOPICS = (
     "/estimate/odometry", "/estimate/altitude", "/estimate/pitch", "/estimate/pitch_rate",
     "/estimate/angle_of_attack", "/estimate/speed", "/estimate/descent_rate",
@@ -58,6 +62,7 @@ def output_types() -> dict[str, str]:
 class PipelineOptions:
     bag: str | None = None
     rate: float = 1.0
+    duration: float | None = None  # s of bag time to play (None: all)
     loop: bool = False
     record: str | None = None
     play_topics: Sequence[str] = ("/imu/data", "/baro")  # the nodes' inputs (truth stays in the bag)
@@ -68,7 +73,8 @@ class PipelineOptions:
         str(config_dir() / "estimator.yaml"), str(config_dir() / "estimator_node.yaml")])
     stability_params: Sequence[str] = field(default_factory=lambda: [str(config_dir() / "stability.yaml")])
     sim_time: bool | None = None  # default: True with a bag
-    ready_timeout_s: float = 20.0
+    ready_timeout_s: float = 20.0  # for the processes to appear in the graph
+    warm_timeout_s: float = 300.0  # for descent_estimator to be ready once it is up (a cold compile)
     settle_s: float = 1.0  # after the graph is ready, before the player starts (DDS matching)
     drain_s: float = 1.5  # after the player finished: no estimate for this long ends the run
     drain_max_s: float = 60.0  # ... or this long at most
@@ -135,7 +141,10 @@ class Pipeline:
         self.children: dict[str, Child] = {}
         self.exit_codes: dict[str, int] = {}
         self.estimates_seen = 0  # estimate/odometry messages the launcher's probe received
+        self.estimate_stamps: list[int] = []  # their header stamps (ns)
+        self.ready_after_s: float | None = None  # from the start of the probe to a ready pipeline
         self._stop = threading.Event()
+        self.interrupted = False  # stopped by Ctrl-C / SIGTERM / request_stop, not by the end of the bag
 
     def request_stop(self) -> None:
         self._stop.set()
@@ -149,21 +158,35 @@ class Pipeline:
         print(f"[up] {text}", file=self.out, flush=True)
 
     def _wait_ready(self, probe: Probe) -> None:
-        """Until the graph shows the nodes' inputs and outputs (and the recorder's subscription)."""
-        deadline = time.monotonic() + self.o.ready_timeout_s
+        """Until descent_estimator says it is ready and the graph shows the nodes' inputs and outputs
+        (and the recorder's subscription)."""
+        t0 = time.monotonic()
+        deadline = t0 + self.o.ready_timeout_s
+        told = False
         while time.monotonic() < deadline and not self._stop.is_set():
-            ok = (probe.subscribers("/imu/data") >= 1 and probe.subscribers("/baro") >= 1
+            warming = probe.ready.get(READY_TOPIC) is False
+            if warming:  # up, loading or compiling its filter step: worth waiting longer
+                deadline = max(deadline, t0 + self.o.warm_timeout_s)
+                if not told and time.monotonic() - t0 > 3.0:
+                    self._say("descent_estimator is not ready yet: it loads its compiled filter step (30-90 s "
+                              "when numba's cache is cold: run `parachute-ros warmup` once after installing)")
+                    told = True
+            ok = (probe.ready.get(READY_TOPIC) is True
+                  and probe.subscribers("/imu/data") >= 1 and probe.subscribers("/baro") >= 1
                   and probe.subscribers("/estimate/altitude") >= 1 and probe.publishers("/stability/report") >= 1)
             if self.o.record:
                 ok = ok and probe.subscribers("/estimate/odometry") >= 2  # the probe's and the recorder's
             if ok:
+                self.ready_after_s = time.monotonic() - t0
                 return
             for name, child in self.children.items():
                 if not child.running():
                     raise ConfigError(f"{name} exited with status {child.proc.returncode} during start-up")
             time.sleep(0.1)
         if not self._stop.is_set():
-            raise ConfigError(f"the pipeline was not ready after {self.o.ready_timeout_s:g} s")
+            raise ConfigError(f"the pipeline was not ready after {time.monotonic() - t0:.0f} s ("
+                              + ("descent_estimator still warming up" if probe.ready.get(READY_TOPIC) is False
+                                 else "not all processes in the ROS graph") + ")")
 
     def _drain(self, probe: Probe) -> None:
         """After the bag: until no estimate was published for ``drain_s`` (the queues are empty)."""
@@ -193,7 +216,7 @@ class Pipeline:
                 self._start("record", [*py, "parachute_ros.cli.main", "record", "--out", o.record, "--topics",
                                        *topics, *(["--use-sim-time"] if sim_time else []),
                                        *(["--force"] if o.force else []), "--quiet"])
-            probe = Probe()
+            probe = Probe(ready_topics=(READY_TOPIC,))
             self._wait_ready(probe)
             if o.bag and not self._stop.is_set():
                 from parachute_ros.bag.reader import bag_topics
@@ -206,6 +229,7 @@ class Pipeline:
                 self._stop.wait(o.settle_s)
                 self._start("play", [*py, "parachute_ros.cli.main", "play", o.bag, "--rate", repr(o.rate),
                                      "--topics", *topics, *(["--loop"] if o.loop else []),
+                                     *(["--duration", repr(o.duration)] if o.duration is not None else []),
                                      "--wait-for-subscribers", "10", *(["--quiet"] if o.quiet else [])])
             self._say("running; Ctrl-C stops everything")
             while not self._stop.is_set():
@@ -218,14 +242,28 @@ class Pipeline:
                     break
                 self._stop.wait(0.1)
         finally:
+            self.interrupted = self._stop.is_set()
             self.shutdown()
             if probe is not None:
                 self.estimates_seen = probe.count
+                self.estimate_stamps = list(probe.stamps)
                 probe.close()
             for s, handler in old.items():
                 signal.signal(s, handler)
         bad = {n: c for n, c in self.exit_codes.items() if c not in (0, 130, -signal.SIGINT)}
         return 1 if bad else 0
+
+    def coverage(self) -> Coverage | None:
+        """Played samples that yielded an estimate (:mod:`.coverage`), after a complete replay of a
+        bag (not looped, not interrupted); estimates from the recording when recorded."""
+        o = self.o
+        if not o.bag or o.loop or self.interrupted or "play" not in self.children:
+            return None
+        played = played_stamps(o.bag, [t for t in o.play_topics if t in INPUT_TYPES], duration_s=o.duration)
+        rec = Path(o.record) if o.record else None
+        if rec is not None and (rec / "metadata.yaml").is_file():
+            return coverage(played, recorded_estimate_stamps(rec), node=node_counts(rec))
+        return coverage(played, self.estimate_stamps)
 
     def shutdown(self) -> None:
         """Player, then both nodes (together), then the recorder."""

@@ -1,26 +1,30 @@
 """An in-process observer of the pipeline: ROS graph queries and a count of published estimates.
 
 Used by the launcher to know when the nodes are up (their subscriptions and publishers are in
-the graph) and when the estimator has worked through its input queue after the bag ended (no new
-``estimate/odometry`` message for a while). Own rclpy context, spun in a daemon thread.
+the graph, and their latched ``~/ready`` topics say true) and when the estimator has worked
+through its input queue after the bag ended (no new ``estimate/odometry`` message for a while);
+it keeps the header stamps of the estimates it counted (coverage, :mod:`.coverage`). Own rclpy
+context, spun in a daemon thread.
 """
 
 from __future__ import annotations
 
+import functools
 import threading
 import time
 from typing import Any
 
-from .runtime import destroy, reliable
+from .runtime import destroy, latched, reliable
 
 
 class Probe:
-    def __init__(self, *, count_topic: str = "/estimate/odometry") -> None:
+    def __init__(self, *, count_topic: str = "/estimate/odometry", ready_topics: tuple[str, ...] = ()) -> None:
         import rclpy
         from nav_msgs.msg import Odometry
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.signals import SignalHandlerOptions
+        from std_msgs.msg import Bool
 
         self._rclpy = rclpy
         self.ctx = Context()
@@ -28,16 +32,25 @@ class Probe:
         self.node = rclpy.create_node("parachute_up_probe", context=self.ctx)
         self.count = 0
         self.last_wall: float | None = None
+        self.stamps: list[int] = []  # header stamps (ns) of the counted messages, in arrival order
         self.node.create_subscription(Odometry, count_topic, self._on_msg, reliable(1000))
+        self.ready: dict[str, bool] = {}  # ready topic -> last value (absent: nothing received yet)
+        for topic in ready_topics:
+            self.node.create_subscription(Bool, topic, functools.partial(self._on_ready, topic), latched())
         self._executor = SingleThreadedExecutor(context=self.ctx)
         self._executor.add_node(self.node)
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
 
-    def _on_msg(self, _msg: Any) -> None:
+    def _on_msg(self, msg: Any) -> None:
         self.count += 1
+        st = msg.header.stamp
+        self.stamps.append(int(st.sec) * 1_000_000_000 + int(st.nanosec))
         self.last_wall = time.monotonic()
+
+    def _on_ready(self, topic: str, msg: Any) -> None:
+        self.ready[topic] = bool(msg.data)
 
     def _spin(self) -> None:
         while not self._stop.is_set():

@@ -4,11 +4,14 @@ A node whose parameters are refused at start (:class:`~.params.ParameterError`, 
 :class:`ConfigError` while loading the system) prints ``<node>: error: <reason>`` on stderr and
 exits with status 2. After construction the objects made so far are frozen out of the garbage
 collector (``gc.freeze``: shorter collection pauses while spinning). SIGINT and SIGTERM (rclpy's
-signal handlers) end the spin; the node is destroyed and the context shut down; exit status 0.
+signal handlers) end the spin; the node is destroyed and the context shut down; exit status 0,
+also when the shutdown interrupted a callback and rclpy raised from it (a stop at any moment
+exits 0; ``tests/test_nodes_stop.py``).
 """
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import sys
 from collections.abc import Callable
@@ -19,8 +22,9 @@ from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.timer import Timer
+from rclpy.utilities import ok as rclpy_ok
 from rclpy.utilities import try_shutdown
 
 from parachute_ros.core.errors import ConfigError
@@ -37,6 +41,12 @@ def log(node: Node) -> Any:
 def reliable(depth: int = 10) -> QoSProfile:
     """RELIABLE, KEEP_LAST(depth), VOLATILE: the output QoS of the nodes."""
     return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)  # type: ignore[no-untyped-call]
+
+
+def latched(depth: int = 1) -> QoSProfile:
+    """RELIABLE, KEEP_LAST(depth), TRANSIENT_LOCAL: a late subscriber receives the last value."""
+    return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE,  # type: ignore[no-untyped-call]
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def qos(**kwargs: Any) -> QoSProfile:
@@ -60,27 +70,41 @@ def destroy(node: Node) -> None:
 
 
 def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = None) -> int:
-    rclpy.init(args=sys.argv if args is None else args)
     try:
-        try:
-            node = factory()
-        except ConfigError as err:
-            print(f"{name}: error: {err}", file=sys.stderr, flush=True)
-            return EXIT_BAD_PARAMETERS
-        except KeyboardInterrupt:  # Ctrl-C during start-up: a clean exit as during the spin
-            return 0
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        try:
-            gc.collect()
-            gc.freeze()  # the start-up objects (modules, compiled code, tables) never collected again:
-            # a full collection then walks only what the node allocates afterwards (was ~55 ms pauses)
-            executor.spin()
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass
-        finally:
-            executor.remove_node(node)
-            destroy(node)
+        return _run(factory, name, args)
+    except (KeyboardInterrupt, ExternalShutdownException):  # Ctrl-C at any moment: a clean exit
+        return 0
+    except Exception:
+        if rclpy_ok():
+            raise
+        # the signal handler shut the context down while rclpy was busy (in a callback's take:
+        # "RuntimeError: Unable to convert call argument '0' ..."; while the node was being
+        # built or destroyed): a stop like any other
         return 0
     finally:
         try_shutdown()
+
+
+def _run(factory: Callable[[], Node], name: str, args: list[str] | None) -> int:
+    rclpy.init(args=sys.argv if args is None else args)
+    try:
+        node = factory()
+    except ConfigError as err:
+        print(f"{name}: error: {err}", file=sys.stderr, flush=True)
+        return EXIT_BAD_PARAMETERS
+    executor = SingleThreadedExecutor()
+    try:
+        executor.add_node(node)
+        gc.collect()
+        gc.freeze()  # the start-up objects (modules, compiled code, tables) never collected again:
+        # a full collection then walks only what the node allocates afterwards (was ~55 ms pauses)
+        executor.spin()
+    finally:
+        with contextlib.suppress(Exception):  # fails when the context is already shut down
+            executor.remove_node(node)
+        try:
+            destroy(node)
+        except Exception:
+            if rclpy_ok():
+                raise
+    return 0

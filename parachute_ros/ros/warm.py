@@ -7,21 +7,42 @@ first live sample, that stall backs the input queues up: the first second of est
 waiting more than ``node.max_backlog_s`` are shed. :func:`warm_up` instead runs a throwaway
 estimator of the node's system and configuration on 0.2 s of synthetic samples of a store hanging
 still at 1000 m (specific force +g along the sensor's z: the values only need to initialise the
-filter and run its steps; gating may refuse some); the node calls it from a one-shot timer as
-soon as it spins (its start-up log line comes first, its inputs queue meanwhile).
+filter and run its steps; gating may refuse some). The node runs it in a background thread as it
+starts and subscribes to its inputs only once it returned (``~/ready``, msg_docs/topics.md);
+:func:`needs_compile` tells beforehand whether the cache is cold, :func:`compiled_now` afterwards
+whether the warm-up compiled.
 """
 
 from __future__ import annotations
 
+import threading
 import time
+from dataclasses import dataclass, field
 
-from parachute_ros.core import atmosphere
+from parachute_ros.core import atmosphere, jit, jit_cache
 from parachute_ros.core.estimator import DescentEstimator, EstimatorConfig
 from parachute_ros.core.measurements import BaroSample, ImuSample
 from parachute_ros.core.system import System
 
 G = 9.80665  # m/s^2, standard gravity (specific force of a sensor at rest)
 IMU_HZ, BARO_HZ, DURATION_S = 400.0, 50.0, 0.2
+
+
+@dataclass
+class WarmState:
+    """Progress of the node's warm-up (set by its thread, read by the executor's)."""
+
+    compile_expected: bool  # the cache was cold when the node started (needs_compile)
+    started: float = field(default_factory=time.monotonic)  # wall s (monotonic)
+    seconds: float | None = None  # how long it took, once done
+    compiled: bool = False  # it compiled (a cache miss) rather than loaded
+    error: str | None = None
+    done: threading.Event = field(default_factory=threading.Event)
+
+    def finish(self, *, seconds: float | None = None, compiled: bool = False, error: str | None = None) -> None:
+        self.seconds = time.monotonic() - self.started if seconds is None else seconds
+        self.compiled, self.error = compiled, error
+        self.done.set()
 
 
 def _diag(v: float) -> tuple[float, ...]:
@@ -44,3 +65,24 @@ def warm_up(system: System, cfg: EstimatorConfig) -> tuple[float, int]:
         made += est.process_imu(ImuSample(t=t + 1e-4, accel=(0.0, 0.0, G), gyro=(0.0, 0.0, 0.0),
                                           accel_cov=_diag(1e-3), gyro_cov=_diag(1e-6))) is not None
     return time.perf_counter() - t0, made
+
+
+#: the compiled entry point of the live filter step (module.qualname in numba's cache)
+LIVE_STEP = "steps.sample_step"
+
+
+def needs_compile() -> bool:
+    """True when numba is used and its cache holds no entry of the live filter step for the
+    current sources: the warm-up then compiles (30-90 s) instead of loading (< 1 s)."""
+    if not jit.AVAILABLE:
+        return False
+    from parachute_ros.core.estimator import kernel
+
+    return not jit_cache.is_cached(kernel.CACHE_GROUP, [LIVE_STEP])
+
+
+def compiled_now() -> bool:
+    """True when this process compiled the live filter step (a cache miss) rather than loading it."""
+    from parachute_ros.core.estimator import steps
+
+    return jit.compile_stats(steps.sample_step)[1] > 0

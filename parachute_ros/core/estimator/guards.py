@@ -5,9 +5,12 @@ The filter orders samples by their header stamps. Two stamp faults would otherwi
 * **backwards jump** (sensor driver restarted, two recordings concatenated, a bag looped without
   a ``/clock`` the node can follow): every later sample is older than the filter time and would
   be refused as ``out_of_order`` for ever. Here, once ``confirmations`` consecutive samples of one
-  stream are more than ``limits.max_gap_s`` behind the filter time, the filter is reset
-  (reason ``stamps_jumped_back``) and re-initialises from that sample on; the earlier ones of the
-  run are counted as ``out_of_order``.
+  stream are more than ``limits.max_gap_s`` behind the filter time *and form a run of the new
+  time base* (strictly increasing stamps, each at most ``limits.max_gap_s`` after the previous
+  one, spanning at least ``confirm_span_s``), the filter is reset (reason
+  ``stamps_jumped_back``) and re-initialises from that sample on; the earlier ones of the run are
+  counted as ``out_of_order``. A few wild stamps (a burst of messages stamped an hour back, or
+  with one and the same stamp) are only refused: they are not a sensor that went on.
 * **forward outlier** (one corrupted or mis-stamped message far in the future): without a clock
   to compare with, it would look like a gap above ``limits.max_gap_s`` and reset the filter, after
   which every good sample is "late". Here a sample more than ``limits.max_gap_s`` ahead is refused
@@ -35,9 +38,10 @@ class _Filter(Protocol):
 class StampGuard:
     """Per-stream bookkeeping of stamps far from the filter time."""
 
-    def __init__(self, *, confirmations: int = 3) -> None:
+    def __init__(self, *, confirmations: int = 3, confirm_span_s: float = 0.05) -> None:
         self.confirmations = confirmations
-        self._behind: dict[str, int] = {}  # stream -> consecutive samples far behind
+        self.confirm_span_s = confirm_span_s  # s of stamp time the run behind must span
+        self._behind: dict[str, tuple[int, float, float]] = {}  # stream -> (samples, first, last stamp s)
         self._ahead: dict[str, float] = {}  # stream -> stamp (s) of the last refused far-ahead sample
 
     def clear(self) -> None:
@@ -51,11 +55,12 @@ class StampGuard:
         """
         if filter_t - t > max_gap_s:
             self._ahead.pop(kind, None)
-            n = self._behind.get(kind, 0) + 1
-            if n >= self.confirmations:
+            n, first, last = self._behind.get(kind, (0, t, t))
+            n, first = (n + 1, first) if n and 0.0 < t - last <= max_gap_s else (1, t)  # else a new run
+            if n >= self.confirmations and t - first >= self.confirm_span_s:
                 self.clear()
                 return "stamps_jumped_back"
-            self._behind[kind] = n
+            self._behind[kind] = (n, first, t)
             return None  # the filter counts it as out_of_order
         self._behind.pop(kind, None)
         if t - filter_t > max_gap_s:
