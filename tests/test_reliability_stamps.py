@@ -50,7 +50,7 @@ def _feed(guard: LeadGuard, stamps: list[float]) -> list[float]:
 
 def test_one_imu_stamp_half_a_second_ahead_costs_that_sample_only() -> None:
     stamps = [10.0 + i / 200.0 for i in range(400)]
-    wild = stamps[:200] + [stamps[199] + 0.5] + stamps[200:]
+    wild = [*stamps[:200], stamps[199] + 0.5, *stamps[200:]]
     assert _feed(LeadGuard(), wild) == [stamps[199] + 0.5]
 
 

@@ -1,6 +1,7 @@
 """``parachute-ros up``: start both nodes, optionally play a bag through them and record.
 
-    parachute-ros up [--bag BAG] [--rate R] [--loop] [--record OUT] [--system S]
+    parachute-ros up [--bag BAG] [--rate R] [--loop] [--duration S] [--record OUT] [--system S]
+                     [--foxglove [PORT]]
 
 Starts ``descent_estimator`` (parameters: config/estimator.yaml + config/estimator_node.yaml)
 and ``stability_margins`` (config/stability.yaml) as processes. With ``--bag`` the nodes run on the
@@ -10,7 +11,9 @@ ground truth of synthetic bags stays in the bag). ``--record OUT`` records every
 into an MCAP bag. Ctrl-C stops everything cleanly
 (player, nodes, recorder last). After a complete replay it prints the coverage (the played IMU and
 barometer samples that yielded an estimate, :mod:`parachute_ros.ros.coverage`) and exits with
-status 3 when more than 1 % of them yielded none. See :mod:`parachute_ros.ros.launcher`.
+status 3 when more than 1 % of them yielded none. ``--foxglove [PORT]`` also starts the live
+dashboard (:mod:`parachute_ros.ros.foxglove_server`; open ``ws://localhost:8765`` in the Foxglove
+app). See :mod:`parachute_ros.ros.launcher`.
 """
 
 from __future__ import annotations
@@ -41,6 +44,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-sim-time", action="store_true",
                         help="run the nodes on system time even with --bag")
     parser.add_argument("--quiet", action="store_true", help="only print the nodes' errors")
+    parser.add_argument("--foxglove", nargs="?", type=int, const=8765, metavar="PORT",
+                        help="serve a live Foxglove dashboard on ws://localhost:PORT (default 8765; "
+                             "the 'foxglove' extra)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -55,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
         bag=args.bag, rate=args.rate, loop=args.loop, record=args.record, duration=args.duration,
         force=args.force, system=args.system,
         estimator_params=args.estimator_params, stability_params=args.stability_params,
-        sim_time=False if args.no_sim_time else None, quiet=args.quiet)
+        sim_time=False if args.no_sim_time else None, quiet=args.quiet, foxglove=args.foxglove)
     pipeline = Pipeline(options)
     code = pipeline.run()
     cov = pipeline.coverage()

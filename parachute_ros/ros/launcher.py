@@ -4,9 +4,10 @@
 available as a wheel). Order: the two nodes, then the recorder, then -- once the ROS graph shows
 the nodes' subscriptions and the recorder's, and ``descent_estimator`` says it is ready on its
 latched ``~/ready`` topic (it subscribes to its inputs only after its compiled filter step is
-loaded: a second or so; 30-90 s when numba's cache is cold) -- the player. Shutdown (end of the bag, Ctrl-C,
-SIGTERM, or a node dying): the player first, then the nodes, the recorder last so that it keeps
-everything the nodes published; each gets SIGINT, then SIGTERM after ``grace_s``, then SIGKILL.
+loaded: a second or so; 30-90 s when numba's cache is cold) -- the player. With ``foxglove`` the dashboard node
+(:mod:`.foxglove_server`) starts with the nodes. Shutdown (end of the bag, Ctrl-C, SIGTERM, or a
+node dying): the player first, then the nodes, the recorder and the dashboard last so that they
+keep everything the nodes published; each gets SIGINT, then SIGTERM after ``grace_s``, then SIGKILL.
 Children run in their own sessions (so a terminal's Ctrl-C reaches only the launcher, which
 orders the shutdown); their output is forwarded line by line with a ``[name]`` prefix.
 """
@@ -80,6 +81,7 @@ class PipelineOptions:
     drain_max_s: float = 60.0  # ... or this long at most
     grace_s: float = 5.0
     quiet: bool = False
+    foxglove: int | None = None  # serve the live Foxglove dashboard on this port (foxglove_server)
 
 
 class Child:
@@ -216,6 +218,9 @@ class Pipeline:
                 self._start("record", [*py, "parachute_ros.cli.main", "record", "--out", o.record, "--topics",
                                        *topics, *(["--use-sim-time"] if sim_time else []),
                                        *(["--force"] if o.force else []), "--quiet"])
+            if o.foxglove is not None:
+                self._start("foxglove", [*py, "parachute_ros.ros.foxglove_server", "--ros-args",
+                                         "-p", f"port:={o.foxglove}"])
             probe = Probe(ready_topics=(READY_TOPIC,))
             self._wait_ready(probe)
             if o.bag and not self._stop.is_set():
@@ -267,7 +272,7 @@ class Pipeline:
 
     def shutdown(self) -> None:
         """Player, then both nodes (together), then the recorder."""
-        for group in (("play",), ("descent_estimator", "stability_margins"), ("record",)):
+        for group in (("play",), ("descent_estimator", "stability_margins"), ("record", "foxglove")):
             children = {n: self.children[n] for n in group if n in self.children and n not in self.exit_codes}
             for child in children.values():
                 if child.running():
