@@ -61,3 +61,27 @@ def test_a_later_process_uses_the_cache_the_warm_up_built(fresh: Path) -> None:
     assert again.returncode == 0, again.stdout + again.stderr
     # a cache miss would have deleted (stale fingerprint) or rewritten (new entry) index files
     assert _cache_files(fresh) == built
+
+
+@pytest.mark.ros
+def test_the_live_pipeline_after_a_fresh_install_estimates_every_sample(fresh: Path, tmp_path: Path) -> None:
+    from ros_helpers import ros_env
+
+    from parachute_ros.ros.coverage import coverage, node_counts, played_stamps, recorded_estimate_stamps
+
+    bag, rec = fresh / "bags" / "hemispherical_drop", tmp_path / "rec"
+    env = ros_env(**{k: v for k, v in _env(fresh).items() if k in ("PYTHONPATH", "PYTHONDONTWRITEBYTECODE")})
+    for key in ("NUMBA_CACHE_DIR", "PARACHUTE_ROS_CONFIG"):
+        env.pop(key, None)
+    done = subprocess.run([sys.executable, "-m", "parachute_ros.cli.main", "up", "--bag", str(bag), "--duration", "15",
+                           "--record", str(rec), "--status"], cwd=fresh, env=env, capture_output=True, text=True,
+                          timeout=600)
+    out = done.stdout + done.stderr
+    assert done.returncode == 0, out[-4000:]
+    assert "compiling it now" not in out  # the node found the warm-up's cache
+    cov = coverage(played_stamps(bag, ["/imu/data", "/baro"], duration_s=15.0), recorded_estimate_stamps(rec),
+                   node=node_counts(rec))
+    imu = next(i for i in cov.inputs if i.topic == "/imu/data")
+    assert 5990 <= imu.played <= 6010 and imu.fraction >= 0.99, cov.lines()  # 15 s at 400 Hz
+    assert f"{imu.estimated} of {imu.played}" in done.stdout  # up printed the same coverage
+    assert "\r\x1b[K[up] inputs " in done.stderr  # the live status line (--status)

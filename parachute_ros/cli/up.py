@@ -44,6 +44,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-sim-time", action="store_true",
                         help="run the nodes on system time even with --bag")
     parser.add_argument("--quiet", action="store_true", help="only print the nodes' errors")
+    parser.add_argument("--status", action=argparse.BooleanOptionalAction, default=None,
+                        help="a one-line live status (inputs/s, estimates/s, lost, last estimate, margin) "
+                             "updated in place (default: when stderr is a terminal)")
     parser.add_argument("--foxglove", nargs="?", type=int, const=8765, metavar="PORT",
                         help="serve a live Foxglove dashboard on ws://localhost:PORT (default 8765; "
                              "the 'foxglove' extra)")
@@ -61,7 +64,8 @@ def run(args: argparse.Namespace) -> int:
         bag=args.bag, rate=args.rate, loop=args.loop, record=args.record, duration=args.duration,
         force=args.force, system=args.system,
         estimator_params=args.estimator_params, stability_params=args.stability_params,
-        sim_time=False if args.no_sim_time else None, quiet=args.quiet, foxglove=args.foxglove)
+        sim_time=False if args.no_sim_time else None, quiet=args.quiet, foxglove=args.foxglove,
+        status=args.status)
     pipeline = Pipeline(options)
     code = pipeline.run()
     cov = pipeline.coverage()

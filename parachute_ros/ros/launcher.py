@@ -28,7 +28,9 @@ from typing import TextIO
 from parachute_ros.core.errors import ConfigError
 from parachute_ros.core.paths import config_dir
 
+from . import live_status
 from .coverage import INPUT_TYPES, Coverage, coverage, node_counts, played_stamps, recorded_estimate_stamps
+from .live_status import StatusLine
 from .probe import Probe
 
 READY_TOPIC = "/descent_estimator/ready"  # std_msgs/Bool, latched: true once it subscribed to its inputs
@@ -82,10 +84,12 @@ class PipelineOptions:
     grace_s: float = 5.0
     quiet: bool = False
     foxglove: int | None = None  # serve the live Foxglove dashboard on this port (foxglove_server)
+    status: bool | None = None  # the one-line live status (live_status.py); None: when out is a terminal
+    status_period_s: float = 1.0
 
 
 class Child:
-    def __init__(self, name: str, argv: list[str], out: TextIO, *, quiet: bool) -> None:
+    def __init__(self, name: str, argv: list[str], out: StatusLine, *, quiet: bool) -> None:
         self.name = name
         self.argv = argv
         self.proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
@@ -94,12 +98,12 @@ class Child:
         self._thread = threading.Thread(target=self._pump, args=(out, quiet), daemon=True)
         self._thread.start()
 
-    def _pump(self, out: TextIO, quiet: bool) -> None:
+    def _pump(self, out: StatusLine, quiet: bool) -> None:
         assert self.proc.stdout is not None
         for line in self.proc.stdout:
             self.lines.append(line.rstrip("\n"))
             if not quiet or "error" in line.lower():
-                print(f"[{self.name}] {line.rstrip()}", file=out, flush=True)
+                out.print_line(f"[{self.name}] {line.rstrip()}")
 
     def running(self) -> bool:
         return self.proc.poll() is None
@@ -140,6 +144,9 @@ class Pipeline:
     def __init__(self, options: PipelineOptions, *, out: TextIO | None = None) -> None:
         self.o = options
         self.out = out or sys.stderr
+        tty = bool(getattr(self.out, "isatty", lambda: False)())
+        self.status = StatusLine(self.out, enabled=tty if options.status is None else options.status)
+        self._next_status = 0.0  # monotonic s of the next redraw
         self.children: dict[str, Child] = {}
         self.exit_codes: dict[str, int] = {}
         self.estimates_seen = 0  # estimate/odometry messages the launcher's probe received
@@ -152,12 +159,18 @@ class Pipeline:
         self._stop.set()
 
     def _start(self, name: str, argv: list[str]) -> Child:
-        child = Child(name, argv, self.out, quiet=self.o.quiet)
+        child = Child(name, argv, self.status, quiet=self.o.quiet)
         self.children[name] = child
         return child
 
     def _say(self, text: str) -> None:
-        print(f"[up] {text}", file=self.out, flush=True)
+        self.status.print_line(f"[up] {text}")
+
+    def _draw_status(self, probe: Probe) -> None:
+        now = time.monotonic()
+        if self.status.enabled and now >= self._next_status:
+            self._next_status = now + self.o.status_period_s
+            self.status.draw(live_status.line(probe.figures, probe.figures.estimates_per_s(now, probe.count)))
 
     def _wait_ready(self, probe: Probe) -> None:
         """Until descent_estimator says it is ready and the graph shows the nodes' inputs and outputs
@@ -221,7 +234,7 @@ class Pipeline:
             if o.foxglove is not None:
                 self._start("foxglove", [*py, "parachute_ros.ros.foxglove_server", "--ros-args",
                                          "-p", f"port:={o.foxglove}"])
-            probe = Probe(ready_topics=(READY_TOPIC,))
+            probe = Probe(ready_topics=(READY_TOPIC,), status=self.status.enabled)
             self._wait_ready(probe)
             if o.bag and not self._stop.is_set():
                 from parachute_ros.bag.reader import bag_topics
@@ -245,9 +258,11 @@ class Pipeline:
                 if dead:
                     self._say(f"{dead[0]} exited with status {self.children[dead[0]].proc.returncode}; stopping")
                     break
+                self._draw_status(probe)
                 self._stop.wait(0.1)
         finally:
             self.interrupted = self._stop.is_set()
+            self.status.clear()
             self.shutdown()
             if probe is not None:
                 self.estimates_seen = probe.count

@@ -9,16 +9,22 @@ context, spun in a daemon thread.
 
 from __future__ import annotations
 
+import contextlib
 import functools
+import json
 import threading
 import time
 from typing import Any
 
+from .coverage import FILTER_STATUS
+from .live_status import Figures
 from .runtime import destroy, latched, reliable
 
 
 class Probe:
-    def __init__(self, *, count_topic: str = "/estimate/odometry", ready_topics: tuple[str, ...] = ()) -> None:
+    def __init__(self, *, count_topic: str = "/estimate/odometry", ready_topics: tuple[str, ...] = (),
+                 status: bool = False) -> None:
+        """``status``: also keep the figures of the live status line (:mod:`.live_status`)."""
         import rclpy
         from nav_msgs.msg import Odometry
         from rclpy.context import Context
@@ -37,6 +43,9 @@ class Probe:
         self.ready: dict[str, bool] = {}  # ready topic -> last value (absent: nothing received yet)
         for topic in ready_topics:
             self.node.create_subscription(Bool, topic, functools.partial(self._on_ready, topic), latched())
+        self.figures = Figures()
+        if status:
+            self._status_subscriptions()
         self._executor = SingleThreadedExecutor(context=self.ctx)
         self._executor.add_node(self.node)
         self._stop = threading.Event()
@@ -48,6 +57,29 @@ class Probe:
         st = msg.header.stamp
         self.stamps.append(int(st.sec) * 1_000_000_000 + int(st.nanosec))
         self.last_wall = time.monotonic()
+
+    def _status_subscriptions(self) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import Vector3Stamped
+        from std_msgs.msg import String
+
+        f = self.figures
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, reliable(50))
+        self.node.create_subscription(String, "/stability/report", self._on_report, reliable(10))
+        for topic, name in (("/estimate/altitude", "altitude_m"), ("/estimate/descent_rate", "descent_rate_m_s"),
+                            ("/estimate/pitch", "pitch_rad")):
+            self.node.create_subscription(Vector3Stamped, topic,
+                                          functools.partial(lambda name, m: setattr(f, name, m.vector.x), name),
+                                          reliable(10))
+
+    def _on_diagnostics(self, msg: Any) -> None:
+        for st in msg.status:
+            if st.name == FILTER_STATUS:
+                self.figures.on_filter_status(time.monotonic(), {kv.key: kv.value for kv in st.values})
+
+    def _on_report(self, msg: Any) -> None:
+        with contextlib.suppress(ValueError, TypeError, AttributeError):
+            self.figures.on_report(json.loads(msg.data))
 
     def _on_ready(self, topic: str, msg: Any) -> None:
         self.ready[topic] = bool(msg.data)
