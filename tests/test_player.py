@@ -194,3 +194,34 @@ def test_record_refuses_unknown_types(tmp_path: Path) -> None:
     res = cli("record", "--out", str(tmp_path / "r"), "--topics", "/x", "--types", "/x:=my_pkg/msg/Custom")
     assert res.returncode == 1
     assert "type 'my_pkg/msg/Custom' of '/x' is not a ROS 2 Jazzy message type known to the typestore" in res.stderr
+
+
+def test_play_waits_until_a_latched_ready_topic_says_true(tmp_path: Path) -> None:
+    from nodes_harness import Listener
+    from std_msgs.msg import Bool
+
+    from parachute_ros.ros.runtime import latched
+
+    bag = _bag(tmp_path / "bag", duration=1.0)
+    out = tmp_path / "probe.json"
+    consumer = Listener("fake_consumer")
+    ready = consumer.node.create_publisher(Bool, "/fake_consumer/ready", latched())
+    ready.publish(Bool(data=False))
+    probe = start_probe(["/imu/data", "/baro"], out, expect=sum(len(v) for v in _expected(bag).values()),
+                        timeout=60.0)
+    try:
+        player = cli_popen("play", str(bag), "--topics", "/imu/data", "/baro", "--wait-for-subscribers", "20")
+        consumer.wait_for(lambda: ready.get_subscription_count() > 0, 60, "the player watching the ready topic")
+        time.sleep(3.0)  # the player sees the consumer not ready (it says so after 2 s)
+        switched = time.monotonic()
+        ready.publish(Bool(data=True))
+        _, stderr = player.communicate(timeout=60)
+        probe.wait(timeout=60)
+    finally:
+        if probe.poll() is None:
+            probe.kill()
+        consumer.close()
+    assert player.returncode == 0, stderr
+    assert "waiting for ['/fake_consumer/ready'] to be ready" in stderr and "consumers ready after" in stderr
+    first = min(m["wall"] for m in json.loads(out.read_text())["messages"])
+    assert first > switched  # nothing was published while the consumer was not ready

@@ -14,9 +14,9 @@ an Event) or through ``parachute-ros play``. Behaviour:
   ``queue_depth`` so fast replays do not overwrite queued samples;
 * before starting it waits up to ``wait_for_subscribers_s`` until every played topic has a
   subscriber and every latched ``*/ready`` topic (:mod:`.readiness`; ``ready_topics``, default:
-  all of them in the graph) says true; while one says false (a consumer getting ready, e.g.
-  compiling) it waits up to ``ready_timeout_s``; at the timeout it reports what it waited for and
-  starts anyway;
+  all of them in the graph after ``READY_DISCOVERY_S`` of discovery) says true; while one says
+  false (a consumer getting ready, e.g. compiling) it waits up to ``ready_timeout_s``; at the
+  timeout it reports what it waited for and starts anyway;
 * it prints a progress line every ``progress_interval_s`` of wall time; after the last message it
   waits (bounded) until reliable subscribers acknowledged everything.
 """
@@ -33,6 +33,8 @@ from typing import Any, TextIO
 
 from .errors import BagError
 from .reader import open_bag
+
+READY_DISCOVERY_S = 1.0  # s of graph discovery before an unnamed (auto) set of ready topics is trusted
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -211,7 +213,8 @@ class BagPlayer:
                     if not told and time.monotonic() - t0 > 2.0:
                         self._say(f"waiting for {[t for t, v in values.items() if v is False]} to be ready")
                         told = True
-                if all(p.get_subscription_count() > 0 for p in publishers) and all(values.values()):
+                discovering = watch is not None and watch.auto and time.monotonic() - t0 < READY_DISCOVERY_S
+                if all(p.get_subscription_count() > 0 for p in publishers) and all(values.values()) and not discovering:
                     if told:
                         self._say(f"consumers ready after {time.monotonic() - t0:.1f} s")
                     return
