@@ -39,3 +39,22 @@ def test_the_line_is_redrawn_in_place_and_other_output_goes_above_it() -> None:
     off.draw("[up] one")
     off.print_line("text")
     assert quiet.getvalue() == "text\n"
+
+
+def test_coverage_counts_the_played_samples_an_estimate_carries_the_stamp_of() -> None:
+    import numpy as np
+
+    from parachute_ros.ros.coverage import MAX_LOST_FRACTION, coverage, header_stamps
+
+    imu = np.arange(1000, dtype=np.int64) * 2_500_000 + 10**12
+    baro = imu[::8] + 1
+    est = np.concatenate([imu[5:], imu[5:200], baro[1:]])  # 5 IMU samples and the first baro sample lost
+    cov = coverage({"/imu/data": imu, "/baro": baro}, est, node={"published estimates": "1120"}, recorded=1119)
+    assert [(i.played, i.estimated, i.lost) for i in cov.inputs] == [(1000, 995, 5), (125, 124, 1)]
+    assert cov.estimates == 1119 and cov.lost == 6 and cov.ok and cov.lost_fraction < MAX_LOST_FRACTION
+    assert cov.lines()[-1] == "  the recording holds 1119 of the 1120 estimates published (the recorder fell behind)"
+    assert "lost 6 of 1125 samples (0.53 %): ok" in cov.lines()[3]
+    worse = coverage({"/imu/data": imu}, imu[20:])
+    assert not worse.ok and "FAILED: more than 1 % lost" in worse.lines()[-1]
+    cdr = b"\x00\x01\x00\x00" + (5).to_bytes(4, "little") + (7).to_bytes(4, "little") + b"rest"
+    assert header_stamps([cdr]).tolist() == [5_000_000_007]

@@ -8,7 +8,7 @@ A late barometer sample fused at the filter time carries the stamp of the sample
 filter time, so it counts as not covered: the figure is a lower bound for the barometer.
 
 No rclpy: stamps come from the bag (rosbags) and from the estimates the launcher's probe
-received (or the recording's ``/estimate/odometry``). ``parachute-ros up --bag`` and
+received and the recording's ``/estimate/odometry``. ``parachute-ros up --bag`` and
 ``parachute-ros demo`` print :meth:`Coverage.lines` and fail when more than
 :data:`MAX_LOST_FRACTION` of the played samples yielded no estimate.
 """
@@ -59,8 +59,9 @@ class InputCoverage:
 @dataclass(frozen=True)
 class Coverage:
     inputs: tuple[InputCoverage, ...]
-    estimates: int  # estimates received
+    estimates: int  # distinct estimate stamps received
     node: dict[str, str]  # NODE_KEYS of the estimator's last filter status (when recorded)
+    recorded: int | None = None  # estimates in the recording (None: not recorded)
 
     @property
     def played(self) -> int:
@@ -92,6 +93,11 @@ class Coverage:
         out.append(f"  lost {self.lost} of {self.played} samples ({100 * self.lost_fraction:.2f} %): {verdict}")
         if self.node:
             out.append("  node counts: " + ", ".join(f"{k} {v}" for k, v in self.node.items()))
+        published = self.node.get("published estimates")
+        if self.recorded is not None and published is not None and published.isdigit() \
+                and self.recorded < int(published):
+            out.append(f"  the recording holds {self.recorded} of the {published} estimates published "
+                       "(the recorder fell behind)")
         return out
 
 
@@ -117,20 +123,25 @@ def recorded_estimate_stamps(recording: str | Path) -> NDArray[np.int64]:
     return header_stamps(raw[ODOMETRY][1]) if ODOMETRY in raw else np.zeros(0, dtype=np.int64)
 
 
-def node_counts(recording: str | Path) -> dict[str, str]:
-    """NODE_KEYS of the last filter status of descent_estimator in a recording."""
+def last_values(recording: str | Path, status: str = FILTER_STATUS) -> dict[str, str]:
+    """Key -> value of the last diagnostic status named ``status`` in a recording."""
     raw = read_raw(recording, {"/diagnostics": "diagnostic_msgs/msg/DiagnosticArray"})
     out: dict[str, str] = {}
     for data in raw.get("/diagnostics", (None, []))[1]:
         for st in deserialize(data, "diagnostic_msgs/msg/DiagnosticArray").status:
-            if st.name == FILTER_STATUS:
-                values = {kv.key: kv.value for kv in st.values}
-                out = {k: values[k] for k in NODE_KEYS if k in values}
+            if st.name == status:
+                out = {kv.key: kv.value for kv in st.values}
     return out
 
 
+def node_counts(recording: str | Path) -> dict[str, str]:
+    """NODE_KEYS of the last filter status of descent_estimator in a recording."""
+    values = last_values(recording)
+    return {k: values[k] for k in NODE_KEYS if k in values}
+
+
 def coverage(played: dict[str, NDArray[np.int64]], estimate_stamps: Sequence[int] | NDArray[np.int64], *,
-             node: dict[str, str] | None = None) -> Coverage:
-    est = np.asarray(estimate_stamps, dtype=np.int64)
+             node: dict[str, str] | None = None, recorded: int | None = None) -> Coverage:
+    est = np.unique(np.asarray(estimate_stamps, dtype=np.int64))
     inputs = tuple(InputCoverage(topic, int(st.size), int(np.isin(st, est).sum())) for topic, st in played.items())
-    return Coverage(inputs, int(est.size), node or {})
+    return Coverage(inputs, int(est.size), node or {}, recorded)

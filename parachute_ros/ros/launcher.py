@@ -25,6 +25,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TextIO
 
+import numpy as np
+
 from parachute_ros.core.errors import ConfigError
 from parachute_ros.core.paths import config_dir
 
@@ -182,7 +184,7 @@ class Pipeline:
             warming = probe.ready.get(READY_TOPIC) is False
             if warming:  # up, loading or compiling its filter step: worth waiting longer
                 deadline = max(deadline, t0 + self.o.warm_timeout_s)
-                if not told and time.monotonic() - t0 > 3.0:
+                if not told and time.monotonic() - t0 > 10.0:
                     self._say("descent_estimator is not ready yet: it loads its compiled filter step (30-90 s "
                               "when numba's cache is cold: run `parachute-ros warmup` once after installing)")
                     told = True
@@ -275,14 +277,17 @@ class Pipeline:
 
     def coverage(self) -> Coverage | None:
         """Played samples that yielded an estimate (:mod:`.coverage`), after a complete replay of a
-        bag (not looped, not interrupted); estimates from the recording when recorded."""
+        bag (not looped, not interrupted): the estimates the launcher's probe received and, when
+        recorded, those in the recording (either may miss some on an overloaded machine)."""
         o = self.o
         if not o.bag or o.loop or self.interrupted or "play" not in self.children:
             return None
         played = played_stamps(o.bag, [t for t in o.play_topics if t in INPUT_TYPES], duration_s=o.duration)
         rec = Path(o.record) if o.record else None
         if rec is not None and (rec / "metadata.yaml").is_file():
-            return coverage(played, recorded_estimate_stamps(rec), node=node_counts(rec))
+            recorded = recorded_estimate_stamps(rec)
+            return coverage(played, np.union1d(recorded, np.asarray(self.estimate_stamps, dtype=np.int64)),
+                            node=node_counts(rec), recorded=int(recorded.size))
         return coverage(played, self.estimate_stamps)
 
     def shutdown(self) -> None:
