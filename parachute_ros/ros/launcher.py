@@ -14,9 +14,7 @@ orders the shutdown); their output is forwarded line by line with a ``[name]`` p
 
 from __future__ import annotations
 
-import os
 import signal
-import subprocess
 import sys
 import threading
 import time
@@ -31,6 +29,7 @@ from parachute_ros.core.errors import ConfigError
 from parachute_ros.core.paths import config_dir
 
 from . import live_status
+from .children import Child
 from .coverage import INPUT_TYPES, Coverage, coverage, node_counts, played_stamps, recorded_estimate_stamps
 from .live_status import StatusLine
 from .probe import Probe
@@ -88,46 +87,6 @@ class PipelineOptions:
     foxglove: int | None = None  # serve the live Foxglove dashboard on this port (foxglove_server)
     status: bool | None = None  # the one-line live status (live_status.py); None: when out is a terminal
     status_period_s: float = 1.0
-
-
-class Child:
-    def __init__(self, name: str, argv: list[str], out: StatusLine, *, quiet: bool) -> None:
-        self.name = name
-        self.argv = argv
-        self.proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                                     bufsize=1, start_new_session=True, env=os.environ.copy())
-        self.lines: list[str] = []
-        self._thread = threading.Thread(target=self._pump, args=(out, quiet), daemon=True)
-        self._thread.start()
-
-    def _pump(self, out: StatusLine, quiet: bool) -> None:
-        assert self.proc.stdout is not None
-        for line in self.proc.stdout:
-            self.lines.append(line.rstrip("\n"))
-            if not quiet or "error" in line.lower():
-                out.print_line(f"[{self.name}] {line.rstrip()}")
-
-    def running(self) -> bool:
-        return self.proc.poll() is None
-
-    def stop(self, grace_s: float, *, interrupted: bool = False) -> int:
-        """SIGINT (unless ``interrupted``: already sent; a second one would hit the default
-        handler during the child's shutdown), then SIGTERM after ``grace_s``, then SIGKILL;
-        returns the exit status."""
-        for sig, wait_s in ((signal.SIGINT, grace_s), (signal.SIGTERM, 2.0), (signal.SIGKILL, 2.0)):
-            if self.proc.poll() is not None:
-                break
-            try:
-                if not (interrupted and sig == signal.SIGINT):
-                    self.proc.send_signal(sig)
-                self.proc.wait(timeout=wait_s)
-            except subprocess.TimeoutExpired:
-                continue
-            except ProcessLookupError:
-                break
-        code = self.proc.wait()
-        self._thread.join(timeout=2.0)
-        return code
 
 
 def _ros_args(params: Sequence[str], *, sim_time: bool, system: str | None) -> list[str]:
