@@ -210,7 +210,8 @@ def test_play_waits_until_a_latched_ready_topic_says_true(tmp_path: Path) -> Non
     probe = start_probe(["/imu/data", "/baro"], out, expect=sum(len(v) for v in _expected(bag).values()),
                         timeout=60.0)
     try:
-        player = cli_popen("play", str(bag), "--topics", "/imu/data", "/baro", "--wait-for-subscribers", "20")
+        player = cli_popen("play", str(bag), "--topics", "/imu/data", "/baro", "--wait-for-subscribers", "20",
+                           "--ready-topics", "/fake_consumer/ready")
         consumer.wait_for(lambda: ready.get_subscription_count() > 0, 60, "the player watching the ready topic")
         time.sleep(3.0)  # the player sees the consumer not ready (it says so after 2 s)
         switched = time.monotonic()

@@ -181,3 +181,15 @@ def _statuses(feeder: object) -> list[dict[str, object]]:
     from nodes_harness import statuses
 
     return statuses(feeder.get("/diagnostics"), "descent_estimator: ")  # type: ignore[attr-defined]
+
+
+def test_a_hole_left_by_messages_lost_before_the_node_costs_nothing_more() -> None:
+    stamps = [10.0 + i / 400.0 for i in range(400)]
+    guard, filter_t, refused = LeadGuard(), stamps[0], []
+    for i, t in enumerate(stamps[1:200] + stamps[300:], start=1):
+        dropped = 100 if i >= 200 else 0  # the intake counted 100 messages lost before the one after the hole
+        if guard.admit("imu", t, filter_t, True, dropped=dropped):
+            filter_t = t
+        else:
+            refused.append(t)
+    assert refused == []

@@ -227,8 +227,9 @@ class DescentEstimatorNode(Node):
             if not self.enabled:
                 self._count(stream, "disabled")
                 return
-            est = self.estimator
-            if self.expected[stream] and not self.lead.admit(stream, sample.t, est.t, est.initialized):
+            est, intake = self.estimator, self.intake.streams[stream]
+            if self.expected[stream] and not self.lead.admit(stream, sample.t, est.t, est.initialized,
+                                                             dropped=intake.lost + intake.shed):
                 raise cv.MessageRejectedError("stamp_jump_ahead")  # a lone wild stamp (stamp_lead.py)
             if not self.expected[stream]:  # counted by the estimator as rejected ("mode")
                 self._process([(stream, sample, msg.header.stamp, recv)])

@@ -14,8 +14,10 @@ when only a 50 Hz barometer is left). A sample whose lead exceeds
 sample of the same input lies before it by no more than the limit: the input really continues
 from there (a gap: every sensor was silent), and from that second sample on the filter predicts
 across the gap as before. A real gap costs one sample of each input; a lone wild stamp costs
-itself only. No check before the filter is initialised, nor during the first ``WARM_SAMPLES``
-admitted samples after a (re)start of the bookkeeping.
+itself only. A gap explained by messages of that input lost or shed before the node (the
+caller passes their running count, :mod:`.guards`) is not questioned: the sample is taken. No
+check before the filter is initialised, nor during the first ``WARM_SAMPLES`` admitted samples
+after a (re)start of the bookkeeping.
 """
 
 from __future__ import annotations
@@ -33,22 +35,29 @@ class LeadGuard:
     typical_s: float = 0.0  # running mean of the leads of admitted samples, s
     admitted: int = 0
     refused_at: dict[str, float] = field(default_factory=dict)  # input -> stamp of its last refused sample
+    dropped: dict[str, int] = field(default_factory=dict)  # input -> its lost/shed count at the last call
 
     def clear(self) -> None:
         self.typical_s, self.admitted = 0.0, 0
-        self.refused_at.clear()
+        self.refused_at.clear()  # (dropped: running counts, kept)
 
     @property
     def limit_s(self) -> float:
         return max(MIN_LEAD_S, LEAD_FACTOR * self.typical_s)
 
-    def admit(self, stream: str, t: float, filter_t: float, initialized: bool) -> bool:
+    def admit(self, stream: str, t: float, filter_t: float, initialized: bool, *, dropped: int = 0) -> bool:
         """False: refuse the sample of ``stream`` stamped ``t`` (s) while the filter is at
-        ``filter_t`` (s); True: pass it on."""
+        ``filter_t`` (s); True: pass it on. ``dropped``: running count of the messages of
+        ``stream`` lost or shed before the node."""
+        explained = dropped != self.dropped.get(stream, dropped)
+        self.dropped[stream] = dropped
         if not initialized:
             self.clear()
             return True
         lead = t - filter_t
+        if explained and lead > self.limit_s:  # messages of this input were lost just before: a hole, not a wild stamp
+            self.refused_at.pop(stream, None)
+            return True
         if self.admitted >= WARM_SAMPLES and lead > self.limit_s:
             previous = self.refused_at.get(stream)
             if previous is None or not 0.0 < t - previous <= self.limit_s:
