@@ -8,10 +8,12 @@ descent_estimator:
     system: default                 # system YAML or preset in config/systems (read-only)
     system_overrides: []            # dotted.key=value strings, as --set of the CLI (read-only)
     node:
-      world_frame: world            # Odometry header.frame_id: ENU, z = altitude above MSL
-      child_frame: model_origin     # Odometry child_frame_id: model origin O, store-frame axes (FLU)
-      output_rate_hz: 0.0           # 0: publish every estimate (one per accepted IMU or baro sample)
-      scalar_rate_hz: 50.0          # estimate/* Vector3Stamped at most this often (0: with every odometry)
+      world_frame: odom             # header.frame_id of odometry, estimate, /tf: ENU, z = altitude above MSL (REP-105)
+      child_frame: base_link        # child_frame_id: model origin O, store-frame axes (FLU) (REP-105)
+      publish_tf: true              # world_frame -> child_frame on /tf with each estimate message
+      output_rate_hz: 0.0           # odometry: 0 = every estimate (one per accepted IMU or baro sample)
+      estimate_rate_hz: 50.0        # estimate (DescentEstimate) and /tf at most this often (0: with every odometry)
+      marker_rate_hz: 10.0          # estimate/markers (MarkerArray) at most this often (0: none)
       diagnostics_period_s: 1.0     # /diagnostics period, wall clock
       imu_timeout_s: 0.5            # ERROR after this much silence on imu/data (wall clock)
       baro_timeout_s: 1.0           # ERROR after this much silence on baro (wall clock)

@@ -8,7 +8,7 @@ stability_margins:
     pade_order: 3              # Pade order of the time lag, as --pade-order (used when tau > 0)
     rate_hz: 1.0               # recomputation rate, wall clock (published when a new altitude arrived)
     ground_altitude_m: 0.0     # altitude of the ground-level prediction, m MSL
-    input_timeout_s: 3.0       # WARN when estimate/altitude is silent this long (wall clock)
+    input_timeout_s: 3.0       # WARN when the estimate topic is silent this long (wall clock)
     diagnostics_period_s: 1.0
     # Levels of the "pitch stability" diagnostics. The built-in default (hemispherical canopy)
     # is dynamically unstable about alpha = 0 (growth 0.2 1/s, a bounded limit cycle in the

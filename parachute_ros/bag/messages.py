@@ -7,16 +7,29 @@ serialized to CDR (little endian, with the 4-byte encapsulation header, exactly 
 QoS written to the bag metadata (``offered_qos_profiles``): RELIABLE, KEEP_LAST, VOLATILE. A
 reliable publisher matches both reliable and best-effort subscribers, so a bag played with its
 recorded QoS reaches a sensor-data (best-effort) subscriber as well as a reliable one.
+
+The typestore also knows the types of ``parachute_ros_interfaces`` (``DescentEstimate``,
+``StabilityMargins``), registered from the package's own ``.msg`` text (``get_types_from_msg``),
+so bags written and read here carry them with their definitions. The text is looked up (first
+found) in: ``$PARACHUTE_ROS_INTERFACES_SHARE`` (a ``share/parachute_ros_interfaces`` folder);
+the ament index (``ament_index_python``, optional: the ``AMENT_PREFIX_PATH`` of a ROS
+environment); ``<sys.prefix>/share/parachute_ros_interfaces`` (built into a venv by
+``tools/build_interfaces.py``); the source tree's ``parachute_ros_interfaces/`` next to the
+Python package. Without any, the two types are unknown to the typestore (``interface_share()``
+is None) and everything else works.
 """
 
 from __future__ import annotations
 
+import os
+import sys
 from functools import lru_cache
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
-from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 IMU = "sensor_msgs/msg/Imu"
 FLUID_PRESSURE = "sensor_msgs/msg/FluidPressure"
@@ -25,15 +38,46 @@ VECTOR3_STAMPED = "geometry_msgs/msg/Vector3Stamped"
 NAV_SAT_FIX = "sensor_msgs/msg/NavSatFix"
 STRING = "std_msgs/msg/String"
 CLOCK = "rosgraph_msgs/msg/Clock"
+INTERFACES = "parachute_ros_interfaces"
+DESCENT_ESTIMATE = "parachute_ros_interfaces/msg/DescentEstimate"
+STABILITY_MARGINS = "parachute_ros_interfaces/msg/StabilityMargins"
 
 _ZERO = QosTime(sec=0, nsec=0)
 _INFINITE = QosTime(sec=9223372036, nsec=854775807)  # rmw's "infinite" duration, as rosbag2 stores it
 
 
+def _ament_share(package: str) -> Path | None:
+    try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+    except ImportError:  # no ROS installed: the other places are searched
+        return None
+    try:
+        return Path(get_package_share_directory(package))
+    except (PackageNotFoundError, OSError, ValueError):  # not indexed, or AMENT_PREFIX_PATH unset
+        return None
+
+
+def interface_share() -> Path | None:
+    """The ``share/parachute_ros_interfaces`` folder whose ``msg/*.msg`` the typestore registers
+    (search order in the module docstring), or None."""
+    env = os.environ.get("PARACHUTE_ROS_INTERFACES_SHARE")
+    candidates = [Path(env)] if env else []
+    candidates += [c for c in (_ament_share(INTERFACES),) if c is not None]
+    candidates += [Path(sys.prefix) / "share" / INTERFACES, Path(__file__).resolve().parents[2] / INTERFACES]
+    return next((c for c in candidates if (c / "msg" / "DescentEstimate.msg").is_file()), None)
+
+
 @lru_cache(maxsize=1)
 def typestore() -> Any:
-    """The rosbags typestore of ROS 2 Jazzy (cached)."""
-    return get_typestore(Stores.ROS2_JAZZY)
+    """The rosbags typestore of ROS 2 Jazzy with the parachute_ros_interfaces messages (cached)."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    share = interface_share()
+    if share is not None:
+        types: dict[str, Any] = {}
+        for path in sorted((share / "msg").glob("*.msg")):
+            types.update(get_types_from_msg(path.read_text(), f"{INTERFACES}/msg/{path.stem}"))
+        store.register(types)
+    return store
 
 
 def reliable_qos(depth: int = 100) -> Qos:

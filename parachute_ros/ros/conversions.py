@@ -9,10 +9,10 @@ the counted reason: ``zero_stamp`` (unstamped), ``accel_not_provided`` / ``gyro_
 (``covariance[0] == -1`` on those fields), ``bad_variance`` (negative or non-finite pressure
 variance). Non-finite values and absurd magnitudes are left to the estimator, which counts them.
 
-Outputs: :func:`odometry` and :func:`scalar` (``geometry_msgs/Vector3Stamped`` with x = value,
-y = 1-sigma standard deviation, z = 0). Frame conventions (REP-103/105, msg_docs/topics.md): the
-Odometry pose is the model origin O in the ENU world frame (x east = the model's x_E, z up =
-altitude above MSL); the child frame has the axes of the store frame S (FLU: x = body x,
+Outputs: :func:`odometry` and its pose as a transform (:func:`transform`, for ``/tf``); the typed
+``DescentEstimate`` is built in :mod:`.estimate_message`. Frame conventions (REP-103/105, msg_docs/topics.md): the
+Odometry pose is the model origin O in the ENU world frame (``odom``) (x east = the model's x_E, z up =
+altitude above MSL); the child frame (``base_link``) has the axes of the store frame S (FLU: x = body x,
 y = -body y, z = -body z, up along the axis when hanging). Hence the pose orientation is a
 rotation by -theta about ENU y, the twist (in the child frame) is (u, 0, -w) and (0, -q, 0).
 """
@@ -24,7 +24,7 @@ from collections.abc import Sequence
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Vector3Stamped
+from geometry_msgs.msg import TransformStamped
 from nav_msgs.msg import Odometry
 
 from parachute_ros.core.estimator import Estimate
@@ -156,23 +156,18 @@ def odometry(e: Estimate, stamp: Time, *, world_frame: str, child_frame: str,
     return msg
 
 
-def scalar(stamp: Time, frame_id: str, value: float, std: float, extra: float = 0.0) -> Vector3Stamped:
-    """Vector3Stamped with x = value, y = standard deviation, z = ``extra`` (0 unless documented)."""
-    msg = Vector3Stamped()
-    msg.header.stamp = stamp
-    msg.header.frame_id = frame_id
-    msg.vector.x, msg.vector.y, msg.vector.z = float(value), float(std), float(extra)
-    return msg
+def transform(odom: Odometry) -> TransformStamped:
+    """The ``header.frame_id -> child_frame_id`` transform of an odometry message: its pose."""
+    tf = TransformStamped()
+    tf.header.stamp = odom.header.stamp
+    tf.header.frame_id = odom.header.frame_id
+    tf.child_frame_id = odom.child_frame_id
+    pos, ori = odom.pose.pose.position, odom.pose.pose.orientation
+    tr, rot = tf.transform.translation, tf.transform.rotation
+    tr.x, tr.y, tr.z = pos.x, pos.y, pos.z
+    rot.x, rot.y, rot.z, rot.w = ori.x, ori.y, ori.z, ori.w
+    return tf
 
 
-# estimator output topics (relative names, remappable): topic -> Estimate field
-SCALAR_TOPICS = {
-    "estimate/altitude": "altitude",
-    "estimate/pitch": "theta",
-    "estimate/pitch_rate": "q",
-    "estimate/angle_of_attack": "alpha",
-    "estimate/speed": "speed",
-    "estimate/descent_rate": "descent_rate",
-    "estimate/lateral_velocity": "lateral_velocity",
-}
+# estimator output topic (relative name, remappable)
 ODOMETRY_TOPIC = "estimate/odometry"

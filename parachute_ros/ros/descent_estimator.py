@@ -9,7 +9,8 @@ Callback = convert the message (:mod:`.conversions`) -> order the two inputs (``
 ``stamp``, :mod:`.ordering`) -> ``DescentEstimator.process_imu/process_baro`` -> publish the
 estimate stamped with the measurement's own header stamp (a late barometer sample fused at the
 filter time: the stamp of the sample that set the filter time). Odometry with every estimate (or
-at most ``node.output_rate_hz``), the ``estimate/*`` scalars at most ``node.scalar_rate_hz``.
+at most ``node.output_rate_hz``); ``estimate`` (DescentEstimate) and ``/tf`` at most
+``node.estimate_rate_hz``, markers at most ``node.marker_rate_hz`` (:mod:`.estimator_outputs`).
 Nothing escapes a callback: a failure is logged, counted by reason and shown in ``/diagnostics``.
 Topics, services and parameters: msg_docs/topics.md.
 """
@@ -26,14 +27,13 @@ from dataclasses import replace
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: F401  (documented output type)
-from geometry_msgs.msg import Vector3Stamped
-from nav_msgs.msg import Odometry
+from parachute_ros_interfaces.srv import Reset
 from rclpy.clock import ClockChange, JumpThreshold, TimeJump
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, Imu
-from std_srvs.srv import SetBool, Trigger
+from std_srvs.srv import SetBool
 
 from parachute_ros.core.errors import ConfigError
 from parachute_ros.core.estimator import DescentEstimator, EstimatorConfig
@@ -44,25 +44,23 @@ from . import conversions as cv
 from .arrival import ArrivalOrder, LateBaro
 from .batching import InputBatcher
 from .diagnostics import DiagnosticsPublisher, TopicMonitor
+from .estimator_outputs import EstimateOutputs
 from .estimator_params import ALL_SPECS, CORE_NAMES
 from .estimator_status import HealthTotals, filter_status, topic_status
 from .guards import IntakeGuard
 from .ordering import StampMerger
-from .params import Guard, ParameterError, Value, Values, declare
+from .params import NODE_OPTIONS, Guard, ParameterError, Value, Values, declare
 from .runtime import log, qos, reliable, run_node, steady_clock
 from .warm import warm_up
 
 # deep enough for the estimates of one callback (batching.py: up to 2 x MAX_TAKE samples at once)
 OUTPUT_QOS = reliable(200)
 FLUSH_PERIOD_S = 0.02  # wall s between releases of samples a silent input was holding
-# the scalars go out once 0.9 / node.scalar_rate_hz of measurement time has passed since the last
-# ones (0.9: IMU stamp jitter would otherwise skip to the next sample: 50 Hz from a 100 Hz IMU)
-SCALAR_SPACING = 0.9
 
 
 class DescentEstimatorNode(Node):
     def __init__(self, **kwargs: Any) -> None:
-        super().__init__("descent_estimator", **kwargs)
+        super().__init__("descent_estimator", **{**NODE_OPTIONS, **kwargs})
         values = declare(self, ALL_SPECS)
         self.p = Values(values)
         try:
@@ -78,14 +76,12 @@ class DescentEstimatorNode(Node):
         self.window_counts: dict[str, Counter[str]] = {"imu": Counter(), "baro": Counter()}
         self.published = 0
         self.withheld_non_finite = 0
-        self.last_output_t: float | None = None
         self.last_estimate: Any = None
         self.last_reset: tuple[float, str] | None = None  # (wall s, human-readable text)
         self.latency = {"count": 0, "sum": 0.0, "max": 0.0}
         self.jumps = 0
         self.late_baro = LateBaro(values.number("node.late_baro_tolerance_s"))
         self._filter_stamp: Any = None  # header stamp of the sample that set the filter time
-        self.last_scalar_t: float | None = None
         self._guard = Guard(self, ALL_SPECS, self._validate, self._apply)
 
         depth = values.integer("node.input_queue_depth")
@@ -95,11 +91,9 @@ class DescentEstimatorNode(Node):
         self.sub_baro = self.create_subscription(FluidPressure, "baro", self._on_baro, sensor_qos)  # type: ignore[arg-type]
         self.intake = IntakeGuard(self)  # loss, overload and frame checks (guards.py)
         self.batcher = InputBatcher({"imu": self.sub_imu, "baro": self.sub_baro})  # batching.py
-        self.pub_odom = self.create_publisher(Odometry, cv.ODOMETRY_TOPIC, OUTPUT_QOS)
-        self._odom_msg = Odometry()  # filled and published for every estimate (publish copies it)
-        self.pub_scalar = {topic: self.create_publisher(Vector3Stamped, topic, OUTPUT_QOS)
-                           for topic in cv.SCALAR_TOPICS}
-        self.create_service(Trigger, "~/reset", self._on_reset)
+        self.outputs = EstimateOutputs(self, OUTPUT_QOS.depth)  # odometry, estimate, /tf, markers
+        self.pub_odom = self.outputs.pub_odom
+        self.create_service(Reset, "~/reset", self._on_reset)
         self.create_service(SetBool, "~/enable", self._on_enable)
         self.monitors = {"imu": TopicMonitor(self.sub_imu.topic_name),
                          "baro": TopicMonitor(self.sub_baro.topic_name),
@@ -153,7 +147,7 @@ class DescentEstimatorNode(Node):
         self.estimator.reset(reason)
         self.merger.clear()
         self.late_baro.clear()
-        self.last_output_t = self.last_scalar_t = None
+        self.outputs.clear()
         for m in self.monitors.values():
             m.clear_window()
         self._note_reset(reason, text)
@@ -247,23 +241,10 @@ class DescentEstimatorNode(Node):
         if not cv.estimate_is_finite(est):
             self.withheld_non_finite += 1
             return
-        rate = self.p.number("node.output_rate_hz")
-        if (rate > 0.0 and self.last_output_t is not None
-                and 0.0 <= est.t - self.last_output_t < 1.0 / rate - 1e-9):  # (stamps that went back: publish)
+        if not self.outputs.publish(est, stamp):  # over node.output_rate_hz
             return
-        self.last_output_t = est.t
         self.last_estimate = est
-        child = self.p.text("node.child_frame")
-        self.pub_odom.publish(cv.odometry(est, stamp, world_frame=self.p.text("node.world_frame"),
-                                          child_frame=child, msg=self._odom_msg))
         self.published += 1
-        scalar_rate = self.p.number("node.scalar_rate_hz")
-        if (scalar_rate <= 0.0 or self.last_scalar_t is None
-                or est.t - self.last_scalar_t >= SCALAR_SPACING / scalar_rate or est.t < self.last_scalar_t):
-            self.last_scalar_t = est.t
-            for topic, name in cv.SCALAR_TOPICS.items():
-                self.pub_scalar[topic].publish(cv.scalar(stamp, child, getattr(est, name),
-                                                         getattr(est, f"{name}_std")))
         self.monitors["output"].tick(est.t)
         dt = time.monotonic() - recv
         lat = self.latency
@@ -287,9 +268,10 @@ class DescentEstimatorNode(Node):
         except Exception as err:
             log(self).error(f"time-jump handling failed: {type(err).__name__}: {err}")
 
-    def _on_reset(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+    def _on_reset(self, request: Reset.Request, response: Reset.Response) -> Reset.Response:
         try:
-            self._restart_filter("service", "reset requested on ~/reset")
+            why = str(request.reason).strip()
+            self._restart_filter("service", "reset requested on ~/reset" + (f": {why}" if why else ""))
             response.success = True
             response.message = "filter reset; it re-initialises from the next samples"
         except Exception as err:
@@ -326,7 +308,7 @@ class DescentEstimatorNode(Node):
             warm_up(self.system, self.cfg)
             self.merger = self._new_merger()
             self.late_baro.clear()
-            self.last_output_t = self.last_scalar_t = None
+            self.outputs.clear()
             self.totals.note_reset("parameters_changed")
             self._note_reset("parameters_changed", "estimator restarted with " + ", ".join(
                 f"{k}={v!r}" for k, v in core.items()))

@@ -24,14 +24,19 @@ NODE_SPECS: tuple[Spec, ...] = (
          "the CLI)", None, read_only=True),
     Spec("system_overrides", [], "dotted.key=value overrides of the system file (as --set of the "
          "CLI), e.g. ['store.mass_kg=80']", None, read_only=True, list_kind="str_list"),
-    Spec("node.world_frame", "world", "header.frame_id of the odometry: ENU world frame (REP-103/105)"),
-    Spec("node.child_frame", "model_origin", "child_frame_id of the odometry: the model origin O with "
-         "the axes of the store frame S (FLU)"),
+    Spec("node.world_frame", "odom", "header.frame_id of the odometry, estimate and transform: the ENU "
+         "world frame, z up = altitude above MSL (REP-105 odom)"),
+    Spec("node.child_frame", "base_link", "child_frame_id of the odometry, estimate and transform: the "
+         "model origin O with the FLU axes of the store frame S (REP-105 base_link)"),
+    Spec("node.publish_tf", True, "publish the world_frame -> child_frame transform (the odometry pose) "
+         "on /tf with each estimate message (when tf2_msgs is installed)"),
     Spec("node.output_rate_hz", 0.0, "publish at most this often in measurement time, Hz (0: every "
          "estimate, one per accepted IMU or baro sample)", (0.0, 10000.0)),
-    Spec("node.scalar_rate_hz", 50.0, "the estimate/* Vector3Stamped topics (not the odometry) "
-         "about this often in measurement time: with the first odometry at least 0.9 / rate after "
-         "the last ones, Hz (0: with every published odometry)", (0.0, 10000.0)),
+    Spec("node.estimate_rate_hz", 50.0, "the estimate topic (DescentEstimate) and /tf about this "
+         "often in measurement time: with the first odometry at least 0.9 / rate after the last "
+         "ones, Hz (0: with every published odometry)", (0.0, 10000.0)),
+    Spec("node.marker_rate_hz", 10.0, "estimate/markers (MarkerArray) at most this often in "
+         "measurement time (0.9 / rate apart), Hz (0: no markers)", (0.0, 1000.0)),
     Spec("node.diagnostics_period_s", 1.0, "period of /diagnostics (wall clock), s", (0.05, 60.0)),
     Spec("node.imu_timeout_s", 0.5, "ERROR when imu/data has been silent this long (wall clock), s",
          (0.01, 3600.0)),

@@ -11,6 +11,7 @@ orders the shutdown); their output is forwarded line by line with a ``[name]`` p
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import signal
 import subprocess
@@ -27,31 +28,26 @@ from parachute_ros.core.paths import config_dir
 
 from .probe import Probe
 
-OUTPUT_TOPICS = (
-    "/estimate/odometry", "/estimate/altitude", "/estimate/pitch", "/estimate/pitch_rate",
-    "/estimate/angle_of_attack", "/estimate/speed", "/estimate/descent_rate",
-    "/estimate/lateral_velocity",
-    "/stability/roots_real", "/stability/roots_imag", "/stability/mode", "/stability/cn_alpha",
-    "/stability/routh_hurwitz", "/stability/condition", "/stability/report",
-    "/stability/ground/roots_real", "/stability/ground/roots_imag", "/stability/ground/mode",
-    "/stability/ground/cn_alpha", "/stability/ground/routh_hurwitz", "/stability/ground/condition",
-    "/stability/ground/report", "/diagnostics",
-)
+# every output topic of the two nodes and its message type (the recorder subscribes without discovery)
+OUTPUT_TYPES = {
+    "/estimate/odometry": "nav_msgs/msg/Odometry",
+    "/estimate": "parachute_ros_interfaces/msg/DescentEstimate",
+    "/estimate/markers": "visualization_msgs/msg/MarkerArray",
+    "/tf": "tf2_msgs/msg/TFMessage",
+    "/stability/margins": "parachute_ros_interfaces/msg/StabilityMargins",
+    "/stability/report": "std_msgs/msg/String",
+    "/stability/ground/margins": "parachute_ros_interfaces/msg/StabilityMargins",
+    "/stability/ground/report": "std_msgs/msg/String",
+    "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
+}
+OUTPUT_TOPICS = tuple(OUTPUT_TYPES)
 
 
 def output_types() -> dict[str, str]:
-    """Message type of every output topic (lets the recorder subscribe without discovery)."""
-    out = {}
-    for topic in OUTPUT_TOPICS:
-        if topic == "/estimate/odometry":
-            out[topic] = "nav_msgs/msg/Odometry"
-        elif topic.endswith("/report"):
-            out[topic] = "std_msgs/msg/String"
-        elif topic == "/diagnostics":
-            out[topic] = "diagnostic_msgs/msg/DiagnosticArray"
-        else:
-            out[topic] = "geometry_msgs/msg/Vector3Stamped"
-    return out
+    """Message type of every output topic (lets the recorder subscribe without discovery); /tf
+    only when tf2_msgs is installed (the node publishes no transform without it)."""
+    return {t: m for t, m in OUTPUT_TYPES.items()
+            if importlib.util.find_spec(m.split("/", 1)[0]) is not None}
 
 
 @dataclass(kw_only=True)
@@ -153,7 +149,7 @@ class Pipeline:
         deadline = time.monotonic() + self.o.ready_timeout_s
         while time.monotonic() < deadline and not self._stop.is_set():
             ok = (probe.subscribers("/imu/data") >= 1 and probe.subscribers("/baro") >= 1
-                  and probe.subscribers("/estimate/altitude") >= 1 and probe.publishers("/stability/report") >= 1)
+                  and probe.subscribers("/estimate") >= 1 and probe.publishers("/stability/report") >= 1)
             if self.o.record:
                 ok = ok and probe.subscribers("/estimate/odometry") >= 2  # the probe's and the recorder's
             if ok:
@@ -189,7 +185,7 @@ class Pipeline:
             if o.record:
                 # types come from graph discovery: the nodes' publishers exist before the bag plays
                 # (``--types a:=b`` would be parsed by rcl as remapping rules)
-                topics = [*OUTPUT_TOPICS, *o.record_extra]
+                topics = [*output_types(), *o.record_extra]
                 self._start("record", [*py, "parachute_ros.cli.main", "record", "--out", o.record, "--topics",
                                        *topics, *(["--use-sim-time"] if sim_time else []),
                                        *(["--force"] if o.force else []), "--quiet"])

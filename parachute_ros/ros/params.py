@@ -2,9 +2,12 @@
 
 :func:`declare` declares every :class:`Spec` with a ``ParameterDescriptor`` (description, type,
 ``FloatingPointRange`` / ``IntegerRange``, choices in ``additional_constraints``), taking values from
-``--ros-args --params-file`` / ``-p``. Problems at start (wrong type, out of range, unknown name,
-rejected by the node's own validator) raise :class:`ParameterError` naming parameter, value and
-the allowed range; the node's ``main`` prints it and exits with status 2.
+``--ros-args --params-file`` / ``-p``. Problems at start (wrong type, out of range, rejected by
+the node's own validator) raise :class:`ParameterError` naming parameter, value and the allowed
+range; the node's ``main`` prints it and exits with status 2. A parameter the node does not have
+(a shared ``/**`` file's, or a typo) is logged as a warning with the closest known name and
+ignored, as ROS nodes do. Only public rclpy API is used: the nodes are created with
+``automatically_declare_parameters_from_overrides`` so that the given values are readable.
 
 :class:`Guard` validates changes at runtime (``ros2 param set``, ``SetParameters``): the node's
 ``validate`` callback raises :class:`ConfigError` for a bad set, which is refused with that text as
@@ -40,6 +43,8 @@ from .runtime import log
 Value = bool | int | float | str | list[float] | list[str]
 # parameters every node accepts without declaring them itself
 BUILTIN = ("use_sim_time", "start_type_description_service")
+# keyword arguments of the nodes' ``Node.__init__`` that :func:`declare` relies on
+NODE_OPTIONS: dict[str, Any] = {"automatically_declare_parameters_from_overrides": True}
 
 
 class Values(dict[str, Value]):
@@ -181,62 +186,83 @@ def check_value(spec: Spec, value: Any) -> Value:
     return int(value) if kind == "int" else float(value)
 
 
-def _coerce_overrides(node: Node, specs: Iterable[Spec]) -> None:
-    """Integers given for float parameters become floats (YAML ``1`` for ``1.0``)."""
-    overrides: dict[str, Parameter] = getattr(node, "_parameter_overrides", {})
-    for spec in specs:
-        p = overrides.get(spec.name)
-        if p is None:
-            continue
-        v = p.value
-        if spec.kind == "float" and isinstance(v, int) and not isinstance(v, bool):
-            overrides[spec.name] = Parameter(spec.name, value=float(v))  # type: ignore[no-untyped-call]
-        elif spec.kind == "float_list" and p.type_ == Parameter.Type.INTEGER_ARRAY:
-            overrides[spec.name] = Parameter(spec.name, value=[float(x) for x in v])  # type: ignore[no-untyped-call]
+def _take_given(node: Node, name: str) -> tuple[bool, Any]:
+    """(True, value) of a parameter the node declared from its overrides (``--params-file``,
+    ``-p``), undeclared again so that it can be declared with its descriptor; (False, None)."""
+    if name in BUILTIN or not node.has_parameter(name):
+        return False, None
+    value = plain(node.get_parameter(name).value) if node.get_parameter(name).type_ != Parameter.Type.NOT_SET else None
+    node.undeclare_parameter(name)
+    return True, value
+
+
+def _coerce(spec: Spec, value: Any) -> Any:
+    """Integers given for floating-point parameters become floats (YAML ``1`` for ``1.0``)."""
+    if spec.kind == "float" and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if spec.kind == "float_list" and isinstance(value, list) and all(
+            isinstance(v, int) and not isinstance(v, bool) for v in value):
+        return [float(v) for v in value]
+    return value
 
 
 def declare(node: Node, specs: Sequence[Spec], *, strict: bool = True,
             known: Iterable[str] | None = None) -> Values:
     """Declare ``specs`` on ``node``; returns the values. Raises :class:`ParameterError`.
 
-    With ``strict`` (default) a name given in the parameters file or on the command line that is
-    neither in ``specs`` nor in ``known`` is refused (a typo would otherwise be ignored silently).
+    The node must be created with ``automatically_declare_parameters_from_overrides=True``
+    (:data:`NODE_OPTIONS`): every parameter given in a parameters file or on the command line is
+    then declared by rclpy, and its value read through the public API before the spec's
+    declaration (with descriptor and range) replaces it. With ``strict`` (default) a given name
+    that is neither in ``specs`` nor in ``known`` is logged as a warning (a typo, or a parameter
+    of a shared ``/**`` file meant for another node) and undeclared; the node starts.
     """
-    _coerce_overrides(node, specs)
     values = Values()
     for spec in specs:
-        default: Any = spec.default
+        given, value = _take_given(node, spec.name)
+        if given:
+            value = _coerce(spec, value)
+            try:
+                values[spec.name] = check_value(spec, value)
+            except ConfigError as err:
+                raise ParameterError(str(err)) from err
+            default: Any = values[spec.name]
+        else:
+            default = spec.default
         if isinstance(default, list) and not default:  # an empty list cannot carry its type
             default = (Parameter.Type.STRING_ARRAY if spec.kind == "str_list"
                        else Parameter.Type.DOUBLE_ARRAY)
         try:
             param = node.declare_parameter(spec.name, default, _untyped(descriptor(spec))
                                            if not isinstance(default, list | bool | int | float | str)
-                                           else descriptor(spec))
+                                           else descriptor(spec), ignore_override=True)
         except ParameterException as err:
-            given = getattr(node, "_parameter_overrides", {}).get(spec.name)
-            shown = plain(given.value) if given is not None else spec.default
             kind = "" if isinstance(err, InvalidParameterValueException) else (
-                f" (a {type(shown).__name__} was given)")
-            raise ParameterError(f"parameter {spec.name!r}: got {shown!r}{kind}; allowed: "
+                f" (a {type(default).__name__} was given)")
+            raise ParameterError(f"parameter {spec.name!r}: got {default!r}{kind}; allowed: "
                                  f"{spec.describe_allowed()}") from err
         value = [] if param.type_ == Parameter.Type.NOT_SET else param.value
         try:
             values[spec.name] = check_value(spec, value)
         except ConfigError as err:
             raise ParameterError(str(err)) from err
-    if not strict:
-        return values
-    known = {s.name for s in specs} | set(known or ())
-    overrides = getattr(node, "_parameter_overrides", {})
-    unknown = sorted(n for n in overrides if n not in known and n not in BUILTIN
-                     and not n.startswith("qos_overrides."))
-    if unknown:
-        hints = [f"{n!r}" + (f" (did you mean {difflib.get_close_matches(n, known, n=1)[0]!r}?)"
-                             if difflib.get_close_matches(n, known, n=1) else "") for n in unknown]
-        raise ParameterError(f"unknown parameter(s) for node {node.get_name()!r}: "
-                             + ", ".join(hints))
+    if strict:
+        _drop_unknown(node, {s.name for s in specs} | set(known or ()))
     return values
+
+
+def _drop_unknown(node: Node, known: set[str]) -> None:
+    """Warn about and undeclare the given parameters no spec knows."""
+    names = [n for n in node.list_parameters([], 0).names if n not in known and n not in BUILTIN]
+    if not names:
+        return
+    hints = []
+    for n in sorted(names):
+        node.undeclare_parameter(n)
+        close = difflib.get_close_matches(n, known, n=1)
+        hints.append(f"{n!r}" + (f" (did you mean {close[0]!r}?)" if close else ""))
+    log(node).warning(f"ignoring {len(hints)} parameter(s) node {node.get_name()!r} does not have: "
+                      + ", ".join(hints))
 
 
 class Guard:

@@ -1,7 +1,7 @@
 """Reading a recording of the live pipeline (``parachute-ros up --record``) and scoring it.
 
 No rclpy: the bag is read with :mod:`parachute_ros.bag.reader` (rosbags). Estimates come from the
-``/estimate/*`` Vector3Stamped topics (x = value, y = 1-sigma; msg_docs/topics.md), the stability
+``/estimate`` topic (``parachute_ros_interfaces/msg/DescentEstimate``; msg_docs/topics.md), the stability
 results from ``/stability/report`` (the JSON of ``parachute-ros stability --json``), the truth from
 the source bag's ``/truth/*`` topics (``read_truth``). Errors are evaluated at the estimate stamps,
 the truth interpolated linearly there (truth is written on the simulation grid, the IMU stamps
@@ -18,29 +18,30 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from parachute_ros.bag.messages import deserialize
-from parachute_ros.bag.reader import read_raw, read_vectors
-
-from .conversions import SCALAR_TOPICS
+from parachute_ros.bag.messages import DESCENT_ESTIMATE, deserialize
+from parachute_ros.bag.reader import read_raw
 
 Array = NDArray[np.float64]
 SCORED = ("altitude", "theta", "alpha", "speed", "descent_rate")  # estimate field = truth column
 ANGLES = ("theta", "alpha")
+ESTIMATE_TOPIC = "/estimate"
+# Estimate field (the offline CSV's names) -> DescentEstimate field (value; its sigma: <field>_sigma)
+FIELDS = {"altitude": "altitude", "theta": "pitch", "q": "pitch_rate", "alpha": "angle_of_attack",
+          "u": "u", "w": "w", "speed": "speed", "descent_rate": "descent_rate",
+          "lateral_velocity": "lateral_velocity"}
 
 
-def read_estimates(bag: str | Path) -> dict[str, Array]:
-    """``t`` (s) and, per field of SCALAR_TOPICS, ``<field>`` and ``<field>_std`` at its stamps."""
-    got = {field: g for topic, field in SCALAR_TOPICS.items() if (g := read_vectors(bag, f"/{topic}")) is not None}
-    if not got:
+def read_estimates(bag: str | Path, topic: str = ESTIMATE_TOPIC) -> dict[str, Array]:
+    """``t`` (s, header stamps) and, per entry of FIELDS, ``<field>`` and ``<field>_std`` of the
+    DescentEstimate messages on ``topic``; {} when the bag has none."""
+    raw = read_raw(bag, {topic: DESCENT_ESTIMATE})
+    if topic not in raw or not len(raw[topic][1]):
         return {}
-    # the topics are published together; the shutdown may cut some short by the last few: keep the
-    # common stamps (the shortest topic's), leave out a topic whose stamps differ there
-    n = min(ns.size for ns, _ in got.values())
-    ref = next(iter(got.values()))[0][:n]
-    out: dict[str, Array] = {"t": np.asarray(ref * 1e-9, dtype=np.float64)}
-    for field, (ns, v) in got.items():
-        if np.array_equal(ns[:n], ref):
-            out[field], out[f"{field}_std"] = v[:n, 0], v[:n, 1]
+    msgs = [deserialize(d, DESCENT_ESTIMATE) for d in raw[topic][1]]
+    out: dict[str, Array] = {"t": np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in msgs])}
+    for field, name in FIELDS.items():
+        out[field] = np.array([getattr(m, name) for m in msgs], dtype=np.float64)
+        out[f"{field}_std"] = np.array([getattr(m, f"{name}_sigma") for m in msgs], dtype=np.float64)
     return out
 
 

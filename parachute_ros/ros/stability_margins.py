@@ -1,12 +1,13 @@
 """``stability_margins``: predicted pitch-plane stability at the current flight condition.
 
 Run: ``stability_margins --ros-args --params-file config/stability.yaml`` (or ``python -m
-parachute_ros.ros.stability_margins``). Subscribes ``estimate/altitude`` and ``estimate/speed``
-(``geometry_msgs/Vector3Stamped`` of ``descent_estimator``); at ``rate_hz`` (wall clock) it runs
-:func:`parachute_ros.core.stability.analyze` at the latest altitude (density there, V0 of the
-trim) and publishes the result under ``stability/`` (and, for ``ground_altitude_m``, under
-``stability/ground/``): numeric Vector3Stamped topics (:mod:`.stability_status`), the complete
-``to_json_dict()`` object as ``std_msgs/String`` JSON on ``stability/report`` (identical to
+parachute_ros.ros.stability_margins``). Subscribes ``estimate``
+(``parachute_ros_interfaces/DescentEstimate`` of ``descent_estimator``: altitude and speed); at
+``rate_hz`` (wall clock) it runs :func:`parachute_ros.core.stability.analyze` at the latest
+altitude (density there, V0 of the trim) and publishes the result under ``stability/`` (and, for
+``ground_altitude_m``, under ``stability/ground/``): ``margins``
+(``parachute_ros_interfaces/StabilityMargins``, :mod:`.margins_message`), the complete
+``to_json_dict()`` object as ``std_msgs/String`` JSON on ``report`` (identical to
 ``parachute-ros stability --json`` for the same system and altitude) and ``/diagnostics`` whose
 levels follow the ``thresholds.*`` parameters. Topics and parameters: msg_docs/topics.md.
 """
@@ -20,7 +21,7 @@ from collections import Counter
 from collections.abc import Mapping
 from typing import Any
 
-from geometry_msgs.msg import Vector3Stamped
+from parachute_ros_interfaces.msg import DescentEstimate, StabilityMargins
 from rclpy.node import Node
 from std_msgs.msg import String
 
@@ -29,20 +30,22 @@ from parachute_ros.core.stability import analyze
 
 from . import conversions as cv
 from .diagnostics import DiagnosticsPublisher, Status, TopicMonitor
-from .params import Guard, ParameterError, Value, Values, declare
+from .margins_message import stability_margins
+from .params import NODE_OPTIONS, Guard, ParameterError, Value, Values, declare
 from .runtime import log, reliable, replace_timer, run_node, steady_clock
 from .stability_params import BASE_SPECS, NODE_SPECS, build_system, set_specs
-from .stability_status import margin_status, vectors
+from .stability_status import margin_status
 
 OUTPUT_QOS = reliable(10)
-SUFFIXES = ("roots_real", "roots_imag", "mode", "cn_alpha", "routh_hurwitz", "condition")
+PREFIXES = ("stability/", "stability/ground/")
+ESTIMATE_TOPIC = "estimate"
 THRESHOLDS = ("growth_rate_warn_per_s", "growth_rate_error_per_s", "damping_ratio_warn",
               "cn_alpha_margin_warn")
 
 
 class StabilityMarginsNode(Node):
     def __init__(self, **kwargs: Any) -> None:
-        super().__init__("stability_margins", **kwargs)
+        super().__init__("stability_margins", **{**NODE_OPTIONS, **kwargs})
         base = declare(self, BASE_SPECS + NODE_SPECS, strict=False)
         try:
             file_system, _ = build_system(base)
@@ -65,14 +68,11 @@ class StabilityMarginsNode(Node):
         self.last_error: str | None = None
         self.computations = 0
         self._guard = Guard(self, self.specs, self._validate, self._apply)
-        self.sub_alt = self.create_subscription(Vector3Stamped, "estimate/altitude", self._on_altitude,
-                                                OUTPUT_QOS)
-        self.sub_speed = self.create_subscription(Vector3Stamped, "estimate/speed", self._on_speed,
-                                                  OUTPUT_QOS)
-        self.pubs = {f"{prefix}{s}": self.create_publisher(Vector3Stamped, f"{prefix}{s}", OUTPUT_QOS)
-                     for prefix in ("stability/", "stability/ground/") for s in SUFFIXES}
+        self.sub_alt = self.create_subscription(DescentEstimate, ESTIMATE_TOPIC, self._on_estimate, OUTPUT_QOS)
+        self.pub_margins = {prefix: self.create_publisher(StabilityMargins, f"{prefix}margins", OUTPUT_QOS)
+                            for prefix in PREFIXES}
         self.pub_report = {prefix: self.create_publisher(String, f"{prefix}report", OUTPUT_QOS)
-                           for prefix in ("stability/", "stability/ground/")}
+                           for prefix in PREFIXES}
         self.monitor = TopicMonitor(self.sub_alt.topic_name)
         self.timer = self.create_timer(1.0 / self.p.number("rate_hz"), self._tick, clock=steady_clock())
         name = self.get_name()
@@ -96,20 +96,15 @@ class StabilityMarginsNode(Node):
         return {k: self.p.number(f"thresholds.{k}") for k in THRESHOLDS}
 
     # ---- callbacks -------------------------------------------------------------------------
-    def _on_altitude(self, msg: Vector3Stamped) -> None:
+    def _on_estimate(self, msg: DescentEstimate) -> None:
         try:
-            h = float(msg.vector.x)
+            h = float(msg.altitude)
             if not -1000.0 <= h <= 80000.0:  # the estimator never publishes NaN; absurd values are refused
                 self.failures["absurd_altitude"] += 1
                 return
             self.monitor.tick(cv.stamp_s(msg.header.stamp))
             self.altitude = (h, msg.header.stamp, msg.header.frame_id)
-        except Exception as err:
-            self.failures[f"exception_{type(err).__name__}"] += 1
-
-    def _on_speed(self, msg: Vector3Stamped) -> None:
-        try:
-            self.speed = float(msg.vector.x)
+            self.speed = float(msg.speed)
         except Exception as err:
             self.failures[f"exception_{type(err).__name__}"] += 1
 
@@ -135,11 +130,7 @@ class StabilityMarginsNode(Node):
             log(self).error(f"stability update failed: {self.last_error}", throttle_duration_sec=5.0)
 
     def _publish(self, prefix: str, j: dict[str, Any], stamp: Any, frame: str) -> None:
-        for suffix, (x, y, z) in vectors(j).items():
-            msg = Vector3Stamped()
-            msg.header.stamp, msg.header.frame_id = stamp, frame
-            msg.vector.x, msg.vector.y, msg.vector.z = x, y, z
-            self.pubs[prefix + suffix].publish(msg)
+        self.pub_margins[prefix].publish(stability_margins(j, stamp, frame, ground_level=prefix != PREFIXES[0]))
         self.pub_report[prefix].publish(String(data=json.dumps(j)))
 
     # ---- diagnostics -----------------------------------------------------------------------

@@ -54,7 +54,7 @@ NODE_SPECS: tuple[Spec, ...] = (
          "altitude estimate arrived", (0.01, 50.0)),
     Spec("ground_altitude_m", 0.0, "altitude of the ground-level prediction, m MSL",
          (-500.0, 10000.0)),
-    Spec("input_timeout_s", 3.0, "WARN when estimate/altitude has been silent this long (wall "
+    Spec("input_timeout_s", 3.0, "WARN when the estimate topic has been silent this long (wall "
          "clock), s", (0.01, 3600.0)),
     Spec("diagnostics_period_s", 1.0, "period of /diagnostics (wall clock), s", (0.05, 60.0)),
     Spec("thresholds.growth_rate_warn_per_s", 0.0, "WARN when the largest real part of the pitch "

@@ -1,18 +1,9 @@
-"""Messages and diagnostics of ``stability_margins`` from ``StabilityResult.to_json_dict()``.
+"""Diagnostics of ``stability_margins`` from ``StabilityResult.to_json_dict()``.
 
 Everything published comes from the JSON object that ``parachute-ros stability --json`` prints
 (:func:`parachute_ros.core.stability.analyze` ... ``to_json_dict()``), so the node and the CLI
-agree by construction; nothing is recomputed here. Vector3Stamped layouts (msg_docs/topics.md):
-
-* ``roots_real`` / ``roots_imag``: x, y, z = Re / Im of the three pitch-plane roots in the order of
-  the JSON ``eigenvalues`` (1/s, rad/s);
-* ``mode``: x = damping ratio, y = damping rate (1/s, > 0 decays), z = period (s); not published
-  when no oscillatory pair exists;
-* ``cn_alpha``: x = dCN/dalpha at trim, y = its critical value, z = x - y (1/rad); not published
-  when no slope up to the search limit stabilises;
-* ``routh_hurwitz``: x = 1 if every Routh-Hurwitz condition holds else 0, y = number of failing
-  conditions, z = number of pitch roots with a positive real part;
-* ``condition``: x = altitude analysed (m MSL), y = air density there (kg/m^3), z = V0 (m/s).
+agree by construction; nothing is recomputed here. The typed message is built in
+:mod:`.margins_message`.
 """
 
 from __future__ import annotations
@@ -23,28 +14,6 @@ from typing import Any
 from .diagnostics import ERROR, OK, WARN, Status
 
 
-def vectors(j: dict[str, Any]) -> dict[str, tuple[float, float, float]]:
-    """topic suffix -> (x, y, z); quantities that are undefined (None) are left out."""
-    ev = j["eigenvalues"]
-    out: dict[str, tuple[float, float, float]] = {}
-    if len(ev) == 3 and all(v is not None for z in ev for v in z):
-        out["roots_real"] = (ev[0][0], ev[1][0], ev[2][0])
-        out["roots_imag"] = (ev[0][1], ev[1][1], ev[2][1])
-    if j["damping_ratio"] is not None and j["damping_rate"] is not None and j["period_s"] is not None:
-        out["mode"] = (j["damping_ratio"], j["damping_rate"], j["period_s"])
-    cn, crit = j["derived"]["CN_alpha"], j["critical_CN_alpha"]
-    if cn is not None and crit is not None:
-        out["cn_alpha"] = (cn, crit, cn - crit)
-    rh = j["routh_hurwitz"]
-    failing = sum(1 for v in rh["margins"].values() if v is None or v <= 0.0)
-    rhp = sum(1 for z in ev if z[0] is not None and z[0] > 0.0)
-    out["routh_hurwitz"] = (1.0 if rh["stable"] else 0.0, float(failing), float(rhp))
-    eq, d = j["equilibrium"], j["derived"]
-    if eq["V0"] is not None and d["rho"] is not None:
-        out["condition"] = (j["altitude_m"], d["rho"], eq["V0"])
-    return {k: v for k, v in out.items() if all(math.isfinite(x) for x in v)}
-
-
 def margin_status(name: str, j: dict[str, Any] | None, thresholds: dict[str, float], *,
                   error: str | None = None) -> Status:
     st = Status(name)
@@ -52,7 +21,7 @@ def margin_status(name: str, j: dict[str, Any] | None, thresholds: dict[str, flo
         st.report(ERROR, error)
         return st
     if j is None:
-        st.report(WARN, "no result yet: waiting for estimate/altitude")
+        st.report(WARN, "no result yet: waiting for the estimate topic")
         return st
     ev = j["eigenvalues"]
     growth = max(z[0] for z in ev)

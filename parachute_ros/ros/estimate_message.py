@@ -1,0 +1,82 @@
+"""``parachute_ros_interfaces/msg/DescentEstimate`` of an :class:`Estimate` (field mapping only).
+
+The planar (pitch-plane) filter fills the fields of the 3-D model (msg_docs/topics.md) as:
+
+* ``tilt`` = abs(pitch), ``tilt_sigma`` = ``pitch_sigma``; ``tilt_azimuth`` = 0 for pitch >= 0
+  (body z leans towards ENU +x), pi otherwise, with ``SIGMA_NOT_ESTIMATED`` (the plane is fixed);
+* ``total_angle_of_attack`` = abs(angle_of_attack), same sigma;
+* ``v`` = 0, ``spin_rate`` = 0, ``wind`` = (0, 0, 0): not estimated (``SIGMA_NOT_ESTIMATED``);
+* ``horizontal_air_speed`` = abs(lateral_velocity) (still air), same sigma.
+
+``state_names`` / ``state`` / ``covariance``: the filter's whole state (the kinematic block
+altitude, theta, u, w, q first, then the parameter states of the configuration) and its n x n
+covariance, row-major; the message is built right after the step that produced the estimate, so
+they belong to it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from parachute_ros_interfaces.msg import DescentEstimate
+
+from parachute_ros.core.estimator import Estimate
+
+NOT_ESTIMATED = DescentEstimate.SIGMA_NOT_ESTIMATED
+
+
+def descent_estimate(e: Estimate, stamp: Time, *, world_frame: str, child_frame: str, system_name: str,
+                     mode: str, state_names: Sequence[str], state: Any, covariance: Any, resets: int,
+                     msg: DescentEstimate | None = None) -> DescentEstimate:
+    """The message of ``e``; ``state`` (n,) and ``covariance`` (n, n) over ``state_names`` are the
+    filter's after the step of ``e``. ``msg``: a message to fill in place of a new one."""
+    m = DescentEstimate() if msg is None else msg
+    m.header.stamp = stamp
+    m.header.frame_id = world_frame
+    m.child_frame_id = child_frame
+    m.model = DescentEstimate.MODEL_PITCH_PLANE
+    m.system_name = system_name
+    m.altitude, m.altitude_sigma = float(e.altitude), float(e.altitude_std)
+    m.pitch, m.pitch_sigma = float(e.theta), float(e.theta_std)
+    m.tilt, m.tilt_sigma = abs(float(e.theta)), float(e.theta_std)
+    m.tilt_azimuth, m.tilt_azimuth_sigma = (0.0 if e.theta >= 0.0 else math.pi), NOT_ESTIMATED
+    m.u, m.u_sigma = float(e.u), float(e.u_std)
+    m.v, m.v_sigma = 0.0, NOT_ESTIMATED
+    m.w, m.w_sigma = float(e.w), float(e.w_std)
+    m.speed, m.speed_sigma = float(e.speed), float(e.speed_std)
+    m.descent_rate, m.descent_rate_sigma = float(e.descent_rate), float(e.descent_rate_std)
+    m.lateral_velocity, m.lateral_velocity_sigma = float(e.lateral_velocity), float(e.lateral_velocity_std)
+    m.horizontal_air_speed = abs(float(e.lateral_velocity))
+    m.horizontal_air_speed_sigma = float(e.lateral_velocity_std)
+    m.wind.x = m.wind.y = m.wind.z = 0.0
+    m.wind_sigma.x = m.wind_sigma.y = m.wind_sigma.z = NOT_ESTIMATED
+    m.pitch_rate, m.pitch_rate_sigma = float(e.q), float(e.q_std)
+    m.spin_rate, m.spin_rate_sigma = 0.0, NOT_ESTIMATED
+    m.angle_of_attack, m.angle_of_attack_sigma = float(e.alpha), float(e.alpha_std)
+    m.total_angle_of_attack, m.total_angle_of_attack_sigma = abs(float(e.alpha)), float(e.alpha_std)
+    x = np.asarray(state, dtype=np.float64).ravel()
+    p = np.asarray(covariance, dtype=np.float64).ravel()
+    n = len(state_names)
+    if x.size != n or p.size != n * n:
+        raise ValueError(f"state of {x.size} and covariance of {p.size} values for {n} state names")
+    m.state_names = list(state_names)
+    m.state = x.tolist()
+    m.covariance = p.tolist()
+    m.mode = mode
+    m.source = e.source
+    m.accepted = bool(e.accepted)
+    m.nis_sensors = list(e.nis)
+    m.nis = [float(v) for v in e.nis.values()]
+    m.resets = int(resets)
+    return m
+
+
+def is_finite(m: DescentEstimate) -> bool:
+    """Every floating-point field finite (the node withholds a message that is not)."""
+    scalars = [getattr(m, f) for f, kind in m.get_fields_and_field_types().items() if kind == "double"]
+    vectors = [m.wind.x, m.wind.y, m.wind.z, m.wind_sigma.x, m.wind_sigma.y, m.wind_sigma.z]
+    return math.isfinite(sum(scalars) + sum(vectors) + sum(m.state) + sum(m.covariance) + sum(m.nis))
