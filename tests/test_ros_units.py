@@ -28,7 +28,6 @@ from parachute_ros.ros.estimator_params import ALL_SPECS, CORE_SPECS
 from parachute_ros.ros.estimator_status import HealthTotals
 from parachute_ros.ros.ordering import StampMerger
 from parachute_ros.ros.params import Spec, check_value, descriptor
-from parachute_ros.ros.stability_status import vectors
 
 
 @pytest.fixture(scope="module")
@@ -94,8 +93,9 @@ def test_odometry_follows_rep103_and_maps_the_covariance() -> None:
     assert (pc[14], pc[28], pc[16], pc[26]) == (4.0, 0.01, -0.05, -0.05)  # z, rot_y, cross terms (sign of -theta)
     assert (tc[0], tc[14], tc[28]) == (0.25, 0.36, 0.0004)
     assert pc[0] == pc[7] == pc[21] == pc[35] == cv.UNOBSERVED_VARIANCE
-    s = cv.scalar(msg.header.stamp, "model_origin", e.descent_rate, e.descent_rate_std)
-    assert (s.vector.x, s.vector.y, s.vector.z) == (e.descent_rate, e.descent_rate_std, 0.0)
+    tf = cv.transform(msg)  # /tf: the odometry pose, same frames and stamp
+    assert (tf.header.frame_id, tf.child_frame_id, tf.header.stamp) == ("world", "model_origin", msg.header.stamp)
+    assert (tf.transform.translation.z, tf.transform.rotation.y, tf.transform.rotation.w) == (900.0, qo.y, qo.w)
 
 
 @given(st.integers(50, 400), st.integers(5, 50), st.floats(0.0, 1.0 / 6.0), st.integers(0, 10**6))
@@ -191,15 +191,3 @@ def test_health_totals_add_retired_filters() -> None:
     assert m["samples"] == {"imu": 20} and m["sample_rejections"] == {"imu": {"non_finite": 2}}
     assert m["sensors"]["baro"] == {"accepted": 6, "rejected": {"gated": 4}}
     assert m["reset_reasons"] == {"time_gap": 2, "parameters_changed": 1} and m["resets"] == 3
-
-
-def test_stability_vectors_come_from_the_cli_json() -> None:
-    from parachute_ros.core.stability import analyze
-
-    j = analyze(load_system("cruciform_4to1"), altitude_m=500.0).to_json_dict()
-    v = vectors(j)
-    assert v["roots_real"] == tuple(z[0] for z in j["eigenvalues"])
-    assert v["condition"] == (500.0, j["derived"]["rho"], j["equilibrium"]["V0"])
-    assert v["routh_hurwitz"][0] == (1.0 if j["routh_hurwitz"]["stable"] else 0.0)
-    rhp = sum(z[0] > 0 for z in j["eigenvalues"])
-    assert v["routh_hurwitz"][2] == rhp

@@ -30,7 +30,6 @@ from diagnostic_msgs.msg import DiagnosticArray  # noqa: F401  (documented outpu
 from parachute_ros_interfaces.srv import Reset
 from rclpy.clock import ClockChange, JumpThreshold, TimeJump
 from rclpy.duration import Duration
-from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, Imu
 from std_srvs.srv import SetBool
@@ -49,7 +48,7 @@ from .estimator_params import ALL_SPECS, CORE_NAMES
 from .estimator_status import HealthTotals, filter_status, topic_status
 from .guards import IntakeGuard
 from .ordering import StampMerger
-from .params import NODE_OPTIONS, Guard, ParameterError, Value, Values, declare
+from .params import Guard, ParameterError, ParameterNode, Value, Values, declare
 from .runtime import log, qos, reliable, run_node, steady_clock
 from .warm import warm_up
 
@@ -58,9 +57,9 @@ OUTPUT_QOS = reliable(200)
 FLUSH_PERIOD_S = 0.02  # wall s between releases of samples a silent input was holding
 
 
-class DescentEstimatorNode(Node):
+class DescentEstimatorNode(ParameterNode):
     def __init__(self, **kwargs: Any) -> None:
-        super().__init__("descent_estimator", **{**NODE_OPTIONS, **kwargs})
+        super().__init__("descent_estimator", **kwargs)
         values = declare(self, ALL_SPECS)
         self.p = Values(values)
         try:

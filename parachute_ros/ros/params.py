@@ -6,8 +6,7 @@
 the node's own validator) raise :class:`ParameterError` naming parameter, value and the allowed
 range; the node's ``main`` prints it and exits with status 2. A parameter the node does not have
 (a shared ``/**`` file's, or a typo) is logged as a warning with the closest known name and
-ignored, as ROS nodes do. Only public rclpy API is used: the nodes are created with
-``automatically_declare_parameters_from_overrides`` so that the given values are readable.
+ignored, as ROS nodes do. Only public rclpy API is used (:class:`ParameterNode`).
 
 :class:`Guard` validates changes at runtime (``ros2 param set``, ``SetParameters``): the node's
 ``validate`` callback raises :class:`ConfigError` for a bad set, which is refused with that text as
@@ -43,8 +42,6 @@ from .runtime import log
 Value = bool | int | float | str | list[float] | list[str]
 # parameters every node accepts without declaring them itself
 BUILTIN = ("use_sim_time", "start_type_description_service")
-# keyword arguments of the nodes' ``Node.__init__`` that :func:`declare` relies on
-NODE_OPTIONS: dict[str, Any] = {"automatically_declare_parameters_from_overrides": True}
 
 
 class Values(dict[str, Value]):
@@ -186,14 +183,43 @@ def check_value(spec: Spec, value: Any) -> Value:
     return int(value) if kind == "int" else float(value)
 
 
-def _take_given(node: Node, name: str) -> tuple[bool, Any]:
-    """(True, value) of a parameter the node declared from its overrides (``--params-file``,
-    ``-p``), undeclared again so that it can be declared with its descriptor; (False, None)."""
-    if name in BUILTIN or not node.has_parameter(name):
-        return False, None
-    value = plain(node.get_parameter(name).value) if node.get_parameter(name).type_ != Parameter.Type.NOT_SET else None
-    node.undeclare_parameter(name)
-    return True, value
+_MISSING = object()
+
+
+class ParameterNode(Node):
+    """A ``Node`` that keeps the parameters given at start as :attr:`given_parameters`.
+
+    Given = from ``--params-file`` / ``-p`` (including a shared ``/**`` section) and the
+    ``parameter_overrides`` argument. rclpy's documented
+    ``automatically_declare_parameters_from_overrides`` hands them, during construction, to the
+    public :meth:`declare_parameters` (with ``ignore_override=True``); this class records them
+    there instead of declaring them untyped (an empty list ``[]`` has no type and could not be
+    declared at all), so that :func:`declare` declares each with its descriptor and warns about
+    the ones no spec knows.
+    """
+
+    def __init__(self, node_name: str, **kwargs: Any) -> None:
+        self.given_parameters: dict[str, Any] = {}
+        self._collecting_given = True
+        kwargs["automatically_declare_parameters_from_overrides"] = True
+        try:
+            super().__init__(node_name, **kwargs)
+        finally:
+            self._collecting_given = False
+
+    def declare_parameters(self, namespace: str, parameters: Any, ignore_override: bool = False) -> Any:
+        if getattr(self, "_collecting_given", False) and ignore_override:
+            for name, value, *_ in parameters:
+                self.given_parameters[f"{namespace}.{name}" if namespace else name] = value
+            return []
+        return super().declare_parameters(namespace, parameters, ignore_override)
+
+
+def _given(node: Node, name: str) -> Any:
+    """The value given for ``name`` at start (None for an empty list), or ``_MISSING``."""
+    if name in BUILTIN:
+        return _MISSING
+    return getattr(node, "given_parameters", {}).get(name, _MISSING)
 
 
 def _coerce(spec: Spec, value: Any) -> Any:
@@ -210,17 +236,18 @@ def declare(node: Node, specs: Sequence[Spec], *, strict: bool = True,
             known: Iterable[str] | None = None) -> Values:
     """Declare ``specs`` on ``node``; returns the values. Raises :class:`ParameterError`.
 
-    The node must be created with ``automatically_declare_parameters_from_overrides=True``
-    (:data:`NODE_OPTIONS`): every parameter given in a parameters file or on the command line is
-    then declared by rclpy, and its value read through the public API before the spec's
-    declaration (with descriptor and range) replaces it. With ``strict`` (default) a given name
-    that is neither in ``specs`` nor in ``known`` is logged as a warning (a typo, or a parameter
-    of a shared ``/**`` file meant for another node) and undeclared; the node starts.
+    ``node`` is a :class:`ParameterNode`: a given value is checked against its spec (an integer
+    for a floating-point parameter converted) and declared with the descriptor; one out of range
+    or of the wrong type raises. With ``strict`` (default) a given name that is neither in
+    ``specs`` nor in ``known`` is logged as a warning (a typo, or a parameter of a shared ``/**``
+    file meant for another node) and ignored; the node starts.
     """
     values = Values()
     for spec in specs:
-        given, value = _take_given(node, spec.name)
-        if given:
+        value = _given(node, spec.name)
+        if value is not _MISSING:
+            if value is None and spec.kind in ("str_list", "float_list"):  # YAML []: no type
+                value = []
             value = _coerce(spec, value)
             try:
                 values[spec.name] = check_value(spec, value)
@@ -247,18 +274,18 @@ def declare(node: Node, specs: Sequence[Spec], *, strict: bool = True,
         except ConfigError as err:
             raise ParameterError(str(err)) from err
     if strict:
-        _drop_unknown(node, {s.name for s in specs} | set(known or ()))
+        _warn_unknown(node, {s.name for s in specs} | set(known or ()))
     return values
 
 
-def _drop_unknown(node: Node, known: set[str]) -> None:
-    """Warn about and undeclare the given parameters no spec knows."""
-    names = [n for n in node.list_parameters([], 0).names if n not in known and n not in BUILTIN]
+def _warn_unknown(node: Node, known: set[str]) -> None:
+    """Warn about the given parameters no spec knows (they are not declared)."""
+    names = [n for n in getattr(node, "given_parameters", {}) if n not in known and n not in BUILTIN
+             and not n.startswith("qos_overrides.")]
     if not names:
         return
     hints = []
     for n in sorted(names):
-        node.undeclare_parameter(n)
         close = difflib.get_close_matches(n, known, n=1)
         hints.append(f"{n!r}" + (f" (did you mean {close[0]!r}?)" if close else ""))
     log(node).warning(f"ignoring {len(hints)} parameter(s) node {node.get_name()!r} does not have: "

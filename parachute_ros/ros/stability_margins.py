@@ -22,7 +22,6 @@ from collections.abc import Mapping
 from typing import Any
 
 from parachute_ros_interfaces.msg import DescentEstimate, StabilityMargins
-from rclpy.node import Node
 from std_msgs.msg import String
 
 from parachute_ros.core.errors import ConfigError, ParachuteError
@@ -31,7 +30,7 @@ from parachute_ros.core.stability import analyze
 from . import conversions as cv
 from .diagnostics import DiagnosticsPublisher, Status, TopicMonitor
 from .margins_message import stability_margins
-from .params import NODE_OPTIONS, Guard, ParameterError, Value, Values, declare
+from .params import Guard, ParameterError, ParameterNode, Value, Values, declare
 from .runtime import log, reliable, replace_timer, run_node, steady_clock
 from .stability_params import BASE_SPECS, NODE_SPECS, build_system, set_specs
 from .stability_status import margin_status
@@ -43,9 +42,9 @@ THRESHOLDS = ("growth_rate_warn_per_s", "growth_rate_error_per_s", "damping_rati
               "cn_alpha_margin_warn")
 
 
-class StabilityMarginsNode(Node):
+class StabilityMarginsNode(ParameterNode):
     def __init__(self, **kwargs: Any) -> None:
-        super().__init__("stability_margins", **{**NODE_OPTIONS, **kwargs})
+        super().__init__("stability_margins", **kwargs)
         base = declare(self, BASE_SPECS + NODE_SPECS, strict=False)
         try:
             file_system, _ = build_system(base)
