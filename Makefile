@@ -10,23 +10,28 @@ STAMP   = $(VENV)/.installed-stamp
 
 .PHONY: demo test lint typecheck bench clean venv
 
-$(STAMP): pyproject.toml setup.py setup.cfg
+# the interface packages built into the venv (tools/build_interfaces.py: ~1-2 min, skipped when
+# their sources did not change); tf2_msgs only for the tests (a ROS 2 install has the real one)
+INTERFACES = parachute_ros_interfaces tests/interfaces/tf2_msgs
+
+$(STAMP): pyproject.toml setup.py setup.cfg $(shell find $(INTERFACES) -type f)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e ".[ros,test,fast]"
+	$(BIN)/python -m pip install -q -e ".[ros,test,fast,interfaces]"
+	$(BIN)/python tools/build_interfaces.py $(INTERFACES)
 	$(BIN)/parachute-ros warmup
 	touch $(STAMP)
 
 venv: $(STAMP)
 
 lint: $(STAMP)
-	$(BIN)/ruff check parachute_ros tests benchmarks
+	$(BIN)/ruff check parachute_ros tests benchmarks tools
 
 typecheck: $(STAMP)
 	$(BIN)/mypy parachute_ros
 
 test: $(STAMP)
-	$(BIN)/ruff check parachute_ros tests benchmarks
+	$(BIN)/ruff check parachute_ros tests benchmarks tools
 	$(BIN)/mypy parachute_ros
 	$(BIN)/python -m pytest -q -p no:cacheprovider tests
 

@@ -1,7 +1,8 @@
 """Minimal shim: colcon's ament_python build still calls setup.py; metadata lives in pyproject.toml.
 
 The data files reproduce the ament layout: the package marker in the resource index,
-package.xml, and the shipped configuration under share/parachute_ros/config.
+package.xml, the shipped configuration under share/parachute_ros/config and the launch files
+under share/parachute_ros/launch (where ``ros2 launch parachute_ros <file>`` looks).
 """
 
 from pathlib import Path
@@ -24,6 +25,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/parachute_ros"]),
         ("share/parachute_ros", ["package.xml"]),
+        ("share/parachute_ros/launch", sorted(str(p.relative_to(HERE)) for p in (HERE / "launch").glob("*.launch.*"))),
         *_config_files(),
     ],
 )

@@ -63,7 +63,7 @@ def main() -> int:
         est_yaml.write_text(yaml.safe_dump(EstimatorConfig.defaults().as_ros_parameters()))
     node_yaml = work / "node.yaml"  # the shipped node parameters, without shedding
     doc = yaml.safe_load((config_dir() / "estimator_node.yaml").read_text())
-    doc["descent_estimator"]["ros__parameters"].setdefault("node", {})["max_backlog_s"] = 0.0
+    doc["/**/descent_estimator"]["ros__parameters"].setdefault("node", {})["max_backlog_s"] = 0.0
     node_yaml.write_text(yaml.safe_dump(doc))
     print(f"bag: {args.duration:g} s, IMU {args.imu_hz:g} Hz, baro {args.baro_hz:g} Hz: {samples} samples")
     print(f"{'rate':>5} {'wall s':>7} {'estimates':>10} {'lost':>6} {'lat mean ms':>12} {'lat max ms':>11} "

@@ -1,10 +1,11 @@
 # Parameters of the descent estimator (UKF): the ROS 2 parameter file of the
 # `descent_estimator` node and the --config of `parachute-ros estimate` (the same file).
 # Every value here is the built-in default; names, meanings, units and ranges are in
-# msg_docs/estimator.md and parachute_ros/core/estimator/params.py. Unknown names are refused.
+# msg_docs/estimator.md and parachute_ros/core/estimator/params.py. Unknown names are refused
+# by `parachute-ros estimate`; the node logs a warning and ignores them.
 # Process-noise terms are white-noise densities (std per sqrt(s)): a prediction over dt adds
 # the variance value^2 * dt to that state. Angles in rad unless the name ends in _deg.
-descent_estimator:
+/**/descent_estimator:           # any namespace (a launch file's namespace argument)
   ros__parameters:
     # ---- general -------------------------------------------------------------
     # sensors fused: imu_baro, baro_only (no IMU states), imu_only (no baro-bias state; altitude

@@ -3,7 +3,7 @@
 # Run: descent_estimator --ros-args --params-file config/estimator.yaml \
 #          --params-file config/estimator_node.yaml
 # Every parameter, its unit and range: msg_docs/topics.md (descent_estimator parameters).
-descent_estimator:
+/**/descent_estimator:           # any namespace (a launch file's namespace argument)
   ros__parameters:
     system: default                 # system YAML or preset in config/systems (read-only)
     system_overrides: []            # dotted.key=value strings, as --set of the CLI (read-only)

@@ -10,7 +10,7 @@
       <plot mode="TimeSeries" style="Lines" flip_x="false" flip_y="false">
        <range left="0" right="1" top="1" bottom="0"/>
        <limitY/>
-        <curve name="/estimate/altitude/vector/x" color="#1f77b4"/>
+        <curve name="/estimate/altitude" color="#1f77b4"/>
         <curve name="/truth/odometry/pose/pose/position/z" color="#d62728"/>
       </plot>
      </DockArea>
@@ -18,9 +18,9 @@
       <plot mode="TimeSeries" style="Lines" flip_x="false" flip_y="false">
        <range left="0" right="1" top="1" bottom="0"/>
        <limitY/>
-        <curve name="/estimate/pitch/vector/x" color="#1f77b4"/>
+        <curve name="/estimate/pitch" color="#1f77b4"/>
         <curve name="/truth/pitch/vector/x" color="#d62728"/>
-        <curve name="/estimate/angle_of_attack/vector/x" color="#2ca02c"/>
+        <curve name="/estimate/angle_of_attack" color="#2ca02c"/>
         <curve name="/truth/angle_of_attack/vector/x" color="#ff7f0e"/>
       </plot>
      </DockArea>
@@ -28,16 +28,16 @@
       <plot mode="TimeSeries" style="Lines" flip_x="false" flip_y="false">
        <range left="0" right="1" top="1" bottom="0"/>
        <limitY/>
-        <curve name="/estimate/descent_rate/vector/x" color="#1f77b4"/>
+        <curve name="/estimate/descent_rate" color="#1f77b4"/>
         <curve name="/truth/descent_rate/vector/x" color="#d62728"/>
-        <curve name="/estimate/speed/vector/x" color="#2ca02c"/>
+        <curve name="/estimate/speed" color="#2ca02c"/>
       </plot>
      </DockArea>
      <DockArea name="pitch rate (rad/s), body velocity (m/s)">
       <plot mode="TimeSeries" style="Lines" flip_x="false" flip_y="false">
        <range left="0" right="1" top="1" bottom="0"/>
        <limitY/>
-        <curve name="/estimate/pitch_rate/vector/x" color="#1f77b4"/>
+        <curve name="/estimate/pitch_rate" color="#1f77b4"/>
         <curve name="/estimate/odometry/twist/twist/linear/x" color="#d62728"/>
         <curve name="/estimate/odometry/twist/twist/linear/z" color="#2ca02c"/>
       </plot>
@@ -52,34 +52,34 @@
       <plot mode="TimeSeries" style="Lines" flip_x="false" flip_y="false">
        <range left="0" right="1" top="1" bottom="0"/>
        <limitY/>
-        <curve name="/stability/mode/vector/x" color="#1f77b4"/>
-        <curve name="/stability/ground/mode/vector/x" color="#d62728"/>
+        <curve name="/stability/margins/damping_ratio" color="#1f77b4"/>
+        <curve name="/stability/ground/margins/damping_ratio" color="#d62728"/>
       </plot>
      </DockArea>
      <DockArea name="period (s)">
       <plot mode="TimeSeries" style="Lines" flip_x="false" flip_y="false">
        <range left="0" right="1" top="1" bottom="0"/>
        <limitY/>
-        <curve name="/stability/mode/vector/z" color="#1f77b4"/>
-        <curve name="/stability/ground/mode/vector/z" color="#d62728"/>
+        <curve name="/stability/margins/period" color="#1f77b4"/>
+        <curve name="/stability/ground/margins/period" color="#d62728"/>
       </plot>
      </DockArea>
      <DockArea name="real parts of the pitch roots (1/s)">
       <plot mode="TimeSeries" style="Lines" flip_x="false" flip_y="false">
        <range left="0" right="1" top="1" bottom="0"/>
        <limitY/>
-        <curve name="/stability/roots_real/vector/x" color="#1f77b4"/>
-        <curve name="/stability/roots_real/vector/y" color="#d62728"/>
-        <curve name="/stability/roots_real/vector/z" color="#2ca02c"/>
+        <curve name="/stability/margins/roots_real[0]" color="#1f77b4"/>
+        <curve name="/stability/margins/roots_real[1]" color="#d62728"/>
+        <curve name="/stability/margins/roots_real[2]" color="#2ca02c"/>
       </plot>
      </DockArea>
      <DockArea name="dCN/dalpha, critical, margin (1/rad)">
       <plot mode="TimeSeries" style="Lines" flip_x="false" flip_y="false">
        <range left="0" right="1" top="1" bottom="0"/>
        <limitY/>
-        <curve name="/stability/cn_alpha/vector/x" color="#1f77b4"/>
-        <curve name="/stability/cn_alpha/vector/y" color="#d62728"/>
-        <curve name="/stability/cn_alpha/vector/z" color="#2ca02c"/>
+        <curve name="/stability/margins/cn_alpha" color="#1f77b4"/>
+        <curve name="/stability/margins/critical_cn_alpha" color="#d62728"/>
+        <curve name="/stability/margins/cn_alpha_margin" color="#2ca02c"/>
       </plot>
      </DockArea>
     </DockSplitter>
@@ -96,7 +96,7 @@
    <max_array_size value="100"/>
    <boolean_strings_to_number value="true"/>
    <remove_suffix_from_strings value="true"/>
-   <selected_topics value="/diagnostics;/estimate/altitude;/estimate/angle_of_attack;/estimate/descent_rate;/estimate/odometry;/estimate/pitch;/estimate/pitch_rate;/estimate/speed;/stability/cn_alpha;/stability/ground/mode;/stability/mode;/stability/report;/stability/roots_real;/truth/angle_of_attack;/truth/descent_rate;/truth/odometry;/truth/pitch"/>
+   <selected_topics value="/diagnostics;/estimate;/estimate/odometry;/stability/ground/margins;/stability/margins;/stability/report;/truth/angle_of_attack;/truth/descent_rate;/truth/odometry;/truth/pitch"/>
   </plugin>
  </Plugins>
  <previouslyLoaded_Datafiles/>

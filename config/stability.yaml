@@ -1,7 +1,7 @@
 # Parameters of the stability_margins node.
 # Run: stability_margins --ros-args --params-file config/stability.yaml
 # Every parameter, its unit and range: msg_docs/topics.md (stability_margins parameters).
-stability_margins:
+/**/stability_margins:           # any namespace (a launch file's namespace argument)
   ros__parameters:
     system: default            # system YAML or preset, as --system of `parachute-ros stability` (read-only)
     system_overrides: []       # dotted.key=value strings, as --set (read-only)

@@ -18,7 +18,7 @@ DOC = Path(__file__).resolve().parents[1] / "msg_docs" / "estimator.md"
 
 def test_shipped_yaml_holds_every_parameter_at_its_default() -> None:
     doc = yaml.safe_load(CONFIG.read_text())
-    params = doc["descent_estimator"]["ros__parameters"]
+    params = doc["/**/descent_estimator"]["ros__parameters"]  # the key of any namespace
     assert set(params) == {s.name for s in SPECS}
     assert load_estimator_config(CONFIG).values == EstimatorConfig.defaults().values
 

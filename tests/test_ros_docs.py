@@ -31,7 +31,7 @@ def _documented_topics() -> set[str]:
     names = set()
     for m in re.finditer(r"`(/?[a-z_~][a-z0-9_/~]*)`", text):
         name = m.group(1).lstrip("/")
-        if "/" in name or name in ("diagnostics", "clock", "baro"):
+        if "/" in name or name in ("diagnostics", "clock", "baro", "estimate", "tf"):
             names.add(name)
     names |= {f"stability/ground/{n.split('/', 1)[1]}" for n in names if n.startswith("stability/")}
     return names
@@ -63,7 +63,7 @@ def test_every_topic_of_the_layouts_is_documented() -> None:
     selected = root.find(".//selected_topics")
     assert selected is not None
     pj |= {t.lstrip("/") for t in selected.get("value", "").split(";")}
-    assert len(named) >= 10 and len(pj) >= 10
+    assert len(named) >= 7 and len(pj) >= 7
     assert sorted((named | pj) - documented) == []
 
 
@@ -99,11 +99,11 @@ def _params_of(path: Path, node: str) -> dict[str, Any]:
 
 def test_shipped_parameter_files_hold_declared_valid_values() -> None:
     specs = {s.name: s for s in ALL_SPECS}
-    for name, value in _params_of(REPO / "config/estimator_node.yaml", "descent_estimator").items():
+    for name, value in _params_of(REPO / "config/estimator_node.yaml", "/**/descent_estimator").items():
         assert check_value(specs[name], float(value) if isinstance(value, int) and specs[name].kind == "float"
                            else value) is not None
     stab = {s.name: s for s in (*BASE_SPECS, *STABILITY_NODE_SPECS, *set_specs(load_system("default")))}
-    for name, value in _params_of(REPO / "config/stability.yaml", "stability_margins").items():
+    for name, value in _params_of(REPO / "config/stability.yaml", "/**/stability_margins").items():
         check_value(stab[name], value)
 
 

@@ -24,7 +24,7 @@ from parachute_ros.ros.markers import CANOPY, LINES, STORE, VELOCITY, MarkerSet
 
 REPO = Path(__file__).resolve().parents[1]
 pytest.importorskip("parachute_ros_interfaces.msg", reason="tools/build_interfaces.py has not been run")
-from parachute_ros_interfaces.msg import DescentEstimate, StabilityMargins  # noqa: E402
+from parachute_ros_interfaces.msg import DescentEstimate  # noqa: E402
 
 
 def _filter_step() -> tuple[object, StateLayout, np.ndarray, np.ndarray]:

@@ -50,6 +50,7 @@ from .guards import IntakeGuard
 from .ordering import StampMerger
 from .params import Guard, ParameterError, ParameterNode, Value, Values, declare
 from .runtime import log, qos, reliable, run_node, steady_clock
+from .share import use_installed_config
 from .warm import warm_up
 
 # deep enough for the estimates of one callback (batching.py: up to 2 x MAX_TAKE samples at once)
@@ -320,6 +321,7 @@ class DescentEstimatorNode(ParameterNode):
 
 
 def main(args: list[str] | None = None) -> int:
+    use_installed_config()  # config from the ament index's share/parachute_ros, when indexed
     return run_node(DescentEstimatorNode, "descent_estimator", args)
 
 

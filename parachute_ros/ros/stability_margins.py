@@ -32,6 +32,7 @@ from .diagnostics import DiagnosticsPublisher, Status, TopicMonitor
 from .margins_message import stability_margins
 from .params import Guard, ParameterError, ParameterNode, Value, Values, declare
 from .runtime import log, reliable, replace_timer, run_node, steady_clock
+from .share import use_installed_config
 from .stability_params import BASE_SPECS, NODE_SPECS, build_system, set_specs
 from .stability_status import margin_status
 
@@ -191,6 +192,7 @@ class StabilityMarginsNode(ParameterNode):
 
 
 def main(args: list[str] | None = None) -> int:
+    use_installed_config()  # config from the ament index's share/parachute_ros, when indexed
     return run_node(StabilityMarginsNode, "stability_margins", args)
 
 

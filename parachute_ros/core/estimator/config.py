@@ -145,7 +145,7 @@ def _flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
 
 
 def _parameters_of(doc: Mapping[str, Any], where: str) -> Mapping[str, Any]:
-    for node in (NODE_NAME, f"/{NODE_NAME}", "/**"):
+    for node in (NODE_NAME, f"/{NODE_NAME}", f"/**/{NODE_NAME}", "/**"):  # rcl node keys
         if node in doc:
             section = doc[node]
             if not isinstance(section, Mapping) or "ros__parameters" not in section:
