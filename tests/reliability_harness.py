@@ -150,5 +150,3 @@ def odometry_is_finite(m: Any) -> bool:
     return all(math.isfinite(float(v)) for v in values)
 
 
-def vector_is_finite(m: Any) -> bool:
-    return all(math.isfinite(float(v)) for v in (m.vector.x, m.vector.y, m.vector.z))

@@ -12,9 +12,19 @@ from typing import Any
 import pytest
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
-from nodes_harness import CONFIG, Listener, estimator, play, stability, stability_cli_json, stamp_ns, statuses
+from nodes_harness import (
+    CONFIG,
+    Listener,
+    NodeProcess,
+    estimator,
+    play,
+    stability,
+    stability_cli_json,
+    stamp_ns,
+    statuses,
+)
+from parachute_ros_interfaces.msg import DescentEstimate
 from rcl_interfaces.srv import DescribeParameters
 from ros_helpers import REPO, ros_env
 from std_msgs.msg import String
@@ -52,14 +62,55 @@ def test_bad_values_are_refused_at_start_with_a_reason(tmp_path: Path) -> None:
     assert "parameter 'mode': got 'fast'; allowed: one of ['imu_baro', 'baro_only', 'imu_only']" in res.stderr
     res = _run_to_exit(est, "-p", "node.output_rate_hz:=fast")
     assert res.returncode == 2 and "parameter 'node.output_rate_hz': got 'fast' (a str was given)" in res.stderr
-    bad = tmp_path / "typo.yaml"
-    bad.write_text("descent_estimator:\n  ros__parameters:\n    process_noise:\n      qq: 0.1\n")
-    res = _run_to_exit(est, "--params-file", str(bad))
-    assert res.returncode == 2
-    assert "unknown parameter(s) for node 'descent_estimator': 'process_noise.qq' (did you mean " \
-           "'process_noise.q'?)" in res.stderr
     res = _run_to_exit("parachute_ros.ros.stability_margins", "-p", "set.store.mass_kg:=0.0")
     assert res.returncode == 2 and "store.mass_kg: must be > 0, got 0.0" in res.stderr
+    shared = tmp_path / "shared.yaml"  # a value out of range in a shared file is refused all the same
+    shared.write_text("/**:\n  ros__parameters:\n    node:\n      marker_rate_hz: -1.0\n")
+    res = _run_to_exit(est, "--params-file", str(shared))
+    assert res.returncode == 2
+    assert "parameter 'node.marker_rate_hz': got -1.0; allowed: a number in [0, 1000]" in res.stderr
+
+
+SHARED = """\
+/**:
+  ros__parameters:
+    robot_description: "<robot/>"   # for other nodes of the system
+    publish_frequency: 30
+    empty_list: []
+    process_noise:
+      qq: 0.1                        # a typo
+    node:
+      marker_rate_hz: 4.0            # known: applied
+"""
+
+
+@pytest.mark.parametrize("module", ["parachute_ros.ros.descent_estimator", "parachute_ros.ros.stability_margins"])
+def test_a_shared_params_file_with_unrelated_parameters_starts_the_node(tmp_path: Path, listener: Listener,
+                                                                        module: str) -> None:
+    """A ``/**`` section (the ROS norm for shared files) with parameters of other nodes: warned about
+    by name, with the closest known name for a typo; the node starts and applies the ones it has."""
+    shared = tmp_path / "shared.yaml"
+    shared.write_text(SHARED)
+    name = module.rsplit(".", 1)[1]
+    node = NodeProcess(module, ["--params-file", str(shared)], tmp_path / "node.log")
+    try:
+        node.wait_for_line("system 'default'", 60.0)
+        text = node.text()
+        assert "[WARN]" in text and "ignoring " in text and f"parameter(s) node {name!r} does not have: " in text
+        for unknown in ("'empty_list'", "'publish_frequency'", "'robot_description'"):
+            assert unknown in text
+        if name == "descent_estimator":
+            assert "'process_noise.qq' (did you mean 'process_noise.q'?)" in text
+            assert "'node.marker_rate_hz'" not in text
+            assert lis_value(listener, name, "node.marker_rate_hz") == 4.0
+        else:
+            assert "'node.marker_rate_hz'" in text
+    finally:
+        assert node.stop() == 0, node.text()
+
+
+def lis_value(lis: Listener, node: str, name: str) -> Any:
+    return lis.get_parameters(node, [name])[name]
 
 
 def test_yaml_loads_and_runtime_changes_are_validated_and_take_effect(tmp_path: Path, listener: Listener) -> None:
@@ -74,7 +125,7 @@ def test_yaml_loads_and_runtime_changes_are_validated_and_take_effect(tmp_path: 
         got = lis.get_parameters("descent_estimator", ["process_noise.q", "gating.probability", "mode",
                                                        "node.world_frame", "use_sim_time"])
         assert got == {"process_noise.q": 0.25, "gating.probability": 0.999, "mode": "imu_baro",
-                       "node.world_frame": "world", "use_sim_time": True}
+                       "node.world_frame": "odom", "use_sim_time": True}
         desc = lis.call(DescribeParameters, "/descent_estimator/describe_parameters",
                         DescribeParameters.Request(names=["process_noise.q", "mode", "health.nis_window"]))
         q, mode, window = desc.descriptors
@@ -122,13 +173,13 @@ def test_stability_parameters_change_at_runtime(tmp_path: Path, listener: Listen
     lis.subscribe("/stability/report", String)
     node = stability(tmp_path / "stability.log", "-p", "rate_hz:=5.0")
     try:
-        pub = lis.node.create_publisher(Vector3Stamped, "/estimate/altitude", 10)
+        pub = lis.node.create_publisher(DescentEstimate, "/estimate", 10)
         lis.wait_for(lambda: pub.get_subscription_count() > 0, 10.0, "stability_margins subscribing")
 
         def send(h: float, sec: int) -> None:
-            msg = Vector3Stamped()
-            msg.header.stamp.sec, msg.header.frame_id = sec, "model_origin"
-            msg.vector.x = h
+            msg = DescentEstimate()
+            msg.header.stamp.sec, msg.header.frame_id = sec, "odom"
+            msg.altitude = h
             pub.publish(msg)
 
         send(812.5, 100)

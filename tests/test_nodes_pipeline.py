@@ -1,7 +1,8 @@
 """A synthetic drop bag replayed live over DDS through both nodes (real processes, /clock).
 
 One replay (module fixture) of a 12 s drop of the default system (IMU 100 Hz, baro 25 Hz) at
-rate 1, with ``use_sim_time``; the tests then check the recorded outputs against the offline
+rate 1, with ``use_sim_time``; the tests then check the outputs received in this process (the
+typed ``DescentEstimate`` / ``StabilityMargins``, odometry, /tf, markers) against the offline
 estimator on the same samples, the stability CLI, and the diagnostics.
 """
 
@@ -17,11 +18,13 @@ import numpy as np
 import pytest
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
 from nodes_harness import Listener, estimator, play, stability, stability_cli_json, stamp_ns, statuses
+from parachute_ros_interfaces.msg import DescentEstimate, StabilityMargins
 from ros_helpers import cli
 from std_msgs.msg import String
+from tf2_msgs.msg import TFMessage
+from visualization_msgs.msg import MarkerArray
 
 from parachute_ros.bag import messages
 from parachute_ros.bag.reader import _decode, read_raw, read_samples, read_vectors
@@ -31,11 +34,14 @@ from parachute_ros.core.estimator.offline import run_offline
 from parachute_ros.core.measurements import ImuSample
 from parachute_ros.core.sensors import load_sensor_profile
 from parachute_ros.core.system import load_system
-from parachute_ros.ros.conversions import SCALAR_TOPICS
+from parachute_ros.ros.recording import FIELDS
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
-STAB_VECTORS = ("roots_real", "roots_imag", "mode", "cn_alpha", "routh_hurwitz", "condition")
+# the offline tool's Vector3Stamped topics (x = value, y = sigma) -> the DescentEstimate field
+OFFLINE_TOPICS = {"/estimate/altitude": "altitude", "/estimate/pitch": "pitch", "/estimate/pitch_rate": "pitch_rate",
+                  "/estimate/angle_of_attack": "angle_of_attack", "/estimate/speed": "speed",
+                  "/estimate/descent_rate": "descent_rate", "/estimate/lateral_velocity": "lateral_velocity"}
 
 
 def offline(bag: Path, cfg_path: Path, *, received: dict[str, tuple[float, float]]) -> dict[float, dict[str, float]]:
@@ -61,8 +67,8 @@ def replay(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     cfg.write_text(yaml.safe_dump(EstimatorConfig.defaults().as_ros_parameters()))
     lis = Listener()
     topics = {"/estimate/odometry": Odometry, "/stability/report": String, "/diagnostics": DiagnosticArray,
-              **{f"/{t}": Vector3Stamped for t in SCALAR_TOPICS},
-              **{f"/stability/{s}": Vector3Stamped for s in STAB_VECTORS}}
+              "/estimate": DescentEstimate, "/stability/margins": StabilityMargins,
+              "/stability/ground/margins": StabilityMargins, "/tf": TFMessage, "/estimate/markers": MarkerArray}
     for topic, typ in topics.items():
         lis.subscribe(topic, typ)
     # the node never sheds here (node.max_backlog_s 0) and its input queues hold the whole bag: on a
@@ -132,14 +138,35 @@ def test_an_estimate_for_every_sample_stamped_with_its_measurement(replay: dict[
         assert received[kind][0] - min(ns) * 1e-9 < 0.3 and max(ns) * 1e-9 - received[kind][1] < 0.3
     assert {n * 1e-9 for n in live_ns} == set(expected)
     assert len(odo) >= 0.95 * len(inputs)
-    # the scalar topics: the stamps of odometry messages, 50 Hz (node.scalar_rate_hz) in measurement
-    # time: the first estimate at least 0.9 * 20 ms after the last (IMU every 10 ms: every second)
-    scalar_ns = [stamp_ns(m) for m in replay["msgs"]["/estimate/altitude"]]
+    # estimate (DescentEstimate) and /tf: the stamps of odometry messages, 50 Hz
+    # (node.estimate_rate_hz) in measurement time: the first estimate at least 0.9 * 20 ms after
+    # the last (IMU every 10 ms: every second)
+    scalar_ns = [stamp_ns(m) for m in replay["msgs"]["/estimate"]]
     assert set(scalar_ns) <= set(live_ns) and scalar_ns == sorted(scalar_ns)
     gaps = np.diff(scalar_ns) * 1e-9
     assert gaps.min() >= 0.018 and gaps.max() < 0.03 and abs(np.median(gaps) - 0.02) < 1e-3
-    for topic in SCALAR_TOPICS:
-        assert [stamp_ns(m) for m in replay["msgs"][f"/{topic}"]] == scalar_ns, topic
+    assert [stamp_ns(m.transforms[0]) for m in replay["msgs"]["/tf"]] == scalar_ns
+    # the markers at 10 Hz (node.marker_rate_hz): with the first estimate (IMU or barometer) at
+    # least 0.9 * 0.1 s after the last ones, so 0.09 to 0.1 s apart
+    marker_ns = [stamp_ns(m.markers[0]) for m in replay["msgs"]["/estimate/markers"]]
+    assert set(marker_ns) <= set(live_ns) and len(marker_ns) > 100
+    mgaps = np.diff(marker_ns) * 1e-9
+    assert mgaps.min() >= 0.09 - 1e-9 and mgaps.max() < 0.1 + 0.005, (mgaps.min(), mgaps.max())
+
+
+def test_tf_equals_the_odometry_pose(replay: dict[str, Any]) -> None:
+    """odom -> base_link on /tf received by a subscriber is the odometry pose of the same stamp."""
+    odo = {stamp_ns(m): m for m in replay["msgs"]["/estimate/odometry"]}
+    tfs = replay["msgs"]["/tf"]
+    assert len(tfs) > 400
+    for msg in tfs:
+        (tf,) = msg.transforms
+        o = odo[stamp_ns(tf)]
+        assert (tf.header.frame_id, tf.child_frame_id) == ("odom", "base_link") == (o.header.frame_id,
+                                                                                    o.child_frame_id)
+        p, q = o.pose.pose.position, o.pose.pose.orientation
+        tr, rot = tf.transform.translation, tf.transform.rotation
+        assert (tr.x, tr.y, tr.z, rot.x, rot.y, rot.z, rot.w) == (p.x, p.y, p.z, q.x, q.y, q.z, q.w)
 
 
 def test_live_estimates_equal_the_offline_estimator(replay: dict[str, Any], expected: dict[float, Any]) -> None:
@@ -155,11 +182,23 @@ def test_live_estimates_equal_the_offline_estimator(replay: dict[str, Any], expe
     # offline run is one compiled loop, the node calls the compiled step per sample: last-bit
     # differences, 1e-12 relative)
     assert np.max(np.abs(diffs)) < 1e-9
-    for topic, field in SCALAR_TOPICS.items():
-        for m in replay["msgs"][f"/{topic}"]:
-            e = expected[stamp_ns(m) * 1e-9]
-            assert m.vector.z == 0.0
-            assert np.allclose([m.vector.x, m.vector.y], [e[field], e[f"{field}_std"]], rtol=1e-12, atol=1e-12)
+    estimates = replay["msgs"]["/estimate"]
+    assert len(estimates) > 400
+    for m in estimates:
+        e = expected[stamp_ns(m) * 1e-9]
+        for field, name in FIELDS.items():
+            assert np.allclose([getattr(m, name), getattr(m, f"{name}_sigma")], [e[field], e[f"{field}_std"]],
+                               rtol=1e-12, atol=1e-12), name
+        n = len(m.state_names)
+        cov = np.array(m.covariance).reshape(n, n)
+        assert list(m.state_names[:5]) == ["altitude", "theta", "u", "w", "q"]
+        assert np.allclose(cov, cov.T, rtol=1e-9, atol=1e-12 * np.max(np.diag(cov)))  # the filter's P
+        assert np.allclose(np.sqrt(np.diag(cov)[:5]), [e["altitude_std"], e["theta_std"], e["u_std"], e["w_std"],
+                                                       e["q_std"]], rtol=1e-12, atol=1e-12)
+        assert np.allclose(m.state[:5], [m.altitude, m.pitch, m.u, m.w, m.pitch_rate], rtol=0, atol=0)
+        assert (m.header.frame_id, m.child_frame_id, m.system_name, m.mode) == ("odom", "base_link", "default",
+                                                                                "imu_baro")
+        assert m.resets == 0 and len(m.nis) == len(m.nis_sensors) and all(v >= 0.0 for v in m.nis)
 
 
 def test_live_estimates_equal_the_estimate_cli(replay: dict[str, Any], tmp_path: Path) -> None:
@@ -171,11 +210,11 @@ def test_live_estimates_equal_the_estimate_cli(replay: dict[str, Any], tmp_path:
               "--out", str(tmp_path / "offline"), "--no-plots", timeout=300)
     assert res.returncode == 0, res.stderr
     last = min(hi for _, hi in received.values())  # the node may have missed the player's last messages
-    for topic in SCALAR_TOPICS:
-        got = read_vectors(tmp_path / "offline" / "estimates", f"/{topic}")
+    for topic, name in OFFLINE_TOPICS.items():
+        got = read_vectors(tmp_path / "offline" / "estimates", topic)
         assert got is not None, topic
         ns, values = got
-        live = [m for m in replay["msgs"][f"/{topic}"] if stamp_ns(m) * 1e-9 <= last]
+        live = [m for m in replay["msgs"]["/estimate"] if stamp_ns(m) * 1e-9 <= last]
         offline_rows = [(n, v) for n, v in zip(ns.tolist(), values.tolist(), strict=True) if n * 1e-9 <= last + 1e-6]
         assert len(offline_rows) > 1000 and len(live) > 400, topic  # the live scalars: at most 50 Hz
         # the CLI writes every estimate and rounds float seconds back to ns (< 1 us); on a stamp
@@ -187,7 +226,8 @@ def test_live_estimates_equal_the_estimate_cli(replay: dict[str, Any], tmp_path:
             v = by_us.get(round(stamp_ns(m) * 1e-3))
             if v is None:
                 v = by_us.get(round(stamp_ns(m) * 1e-3) + 1, by_us.get(round(stamp_ns(m) * 1e-3) - 1))
-            assert np.allclose([m.vector.x, m.vector.y, m.vector.z], v, rtol=1e-12, atol=1e-12), topic
+            assert np.allclose([getattr(m, name), getattr(m, f"{name}_sigma"), 0.0], v, rtol=1e-12,
+                               atol=1e-12), topic
 
 
 def test_outputs_are_finite(replay: dict[str, Any]) -> None:
@@ -203,21 +243,23 @@ def test_stability_report_equals_the_cli(replay: dict[str, Any]) -> None:
     assert len(reports) >= 5  # about 1 Hz over 12 s of playback
     last = json.loads(reports[-1].data)
     assert last == stability_cli_json(last["altitude_m"])
-    alt_stamps = {stamp_ns(m): m.vector.x for m in replay["msgs"]["/estimate/altitude"]}
-    vec = {s: replay["msgs"][f"/stability/{s}"][-1] for s in STAB_VECTORS}
-    assert alt_stamps[stamp_ns(vec["condition"])] == last["altitude_m"]  # analysed at that estimate
+    alt_stamps = {stamp_ns(m): m.altitude for m in replay["msgs"]["/estimate"]}
+    margins = replay["msgs"]["/stability/margins"]
+    assert len(margins) == len(reports)
+    m = margins[-1]
+    assert alt_stamps[stamp_ns(m)] == last["altitude_m"] == m.altitude  # analysed at that estimate
     ev = last["eigenvalues"]
-    assert (vec["roots_real"].vector.x, vec["roots_real"].vector.y, vec["roots_real"].vector.z) == tuple(
-        z[0] for z in ev)
-    assert (vec["roots_imag"].vector.x, vec["roots_imag"].vector.y, vec["roots_imag"].vector.z) == tuple(
-        z[1] for z in ev)
-    assert (vec["mode"].vector.x, vec["mode"].vector.y, vec["mode"].vector.z) == (
-        last["damping_ratio"], last["damping_rate"], last["period_s"])
+    assert list(m.roots_real) == [z[0] for z in ev] and list(m.roots_imag) == [z[1] for z in ev]
+    assert (m.damping_ratio, m.damping_rate, m.period) == (last["damping_ratio"], last["damping_rate"],
+                                                           last["period_s"])
     cn, crit = last["derived"]["CN_alpha"], last["critical_CN_alpha"]
-    assert (vec["cn_alpha"].vector.x, vec["cn_alpha"].vector.y, vec["cn_alpha"].vector.z) == (cn, crit, cn - crit)
-    assert (vec["condition"].vector.y, vec["condition"].vector.z) == (last["derived"]["rho"],
-                                                                      last["equilibrium"]["V0"])
-    assert vec["routh_hurwitz"].vector.x == (1.0 if last["routh_hurwitz"]["stable"] else 0.0)
+    assert (m.cn_alpha, m.critical_cn_alpha, m.cn_alpha_margin) == (cn, crit, cn - crit)
+    assert (m.air_density, m.trim_speed) == (last["derived"]["rho"], last["equilibrium"]["V0"])
+    assert m.routh_hurwitz_stable == last["routh_hurwitz"]["stable"]
+    assert list(m.routh_hurwitz_margins) == list(last["routh_hurwitz"]["margins"].values())
+    assert (m.system_name, m.ground_level, m.spin_rate) == ("default", False, 0.0)
+    ground = replay["msgs"]["/stability/ground/margins"][-1]
+    assert ground.ground_level and ground.altitude == 0.0 and stamp_ns(ground) == stamp_ns(m)
 
 
 def test_diagnostics_ok_while_the_bag_plays(replay: dict[str, Any]) -> None:

@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import Vector3Stamped
 from nodes_harness import Listener, estimator, play, stamp_ns, statuses
+from parachute_ros_interfaces.msg import DescentEstimate
 from ros_helpers import REPO, cli
 
 from parachute_ros.bag.reader import read_reference, read_samples
@@ -51,21 +51,21 @@ def test_prometheus_descent_rate_live_equals_offline(tmp_path: Path) -> None:
     cfg_path.write_text(yaml.safe_dump(EstimatorConfig.defaults().with_updates({"mode": "baro_only"})
                                        .as_ros_parameters()))
     lis = Listener()
-    lis.subscribe("/estimate/descent_rate", Vector3Stamped)
+    lis.subscribe("/estimate", DescentEstimate)
     lis.subscribe("/diagnostics", DiagnosticArray)
-    # the scalars with every estimate (node.scalar_rate_hz 0): the logger's stamps are irregular,
+    # the estimate with every odometry (node.estimate_rate_hz 0): the logger's stamps are irregular,
     # some closer than the 20 ms of the default 50 Hz; compared per sample below
     node = estimator(tmp_path / "estimator.log", "-p", f"system_overrides:={SYSTEM_SET!r}",
-                     "-p", "node.scalar_rate_hz:=0.0", estimator_yaml=cfg_path)
+                     "-p", "node.estimate_rate_hz:=0.0", estimator_yaml=cfg_path)
     try:
-        lis.wait_for_publishers(["/estimate/descent_rate"])
+        lis.wait_for_publishers(["/estimate"])
         play(bag, "--rate", "6", "--start", repr(START_S), "--duration", repr(DURATION_S), topics=("/baro",))
-        lis.wait_for(lambda: len(lis.get("/estimate/descent_rate")) > 600, 30.0, "descent-rate estimates")
+        lis.wait_for(lambda: len(lis.get("/estimate")) > 600, 30.0, "descent-rate estimates")
         previous = -1
-        while len(lis.get("/estimate/descent_rate")) != previous:  # let the node's queue drain
-            previous = len(lis.get("/estimate/descent_rate"))
+        while len(lis.get("/estimate")) != previous:  # let the node's queue drain
+            previous = len(lis.get("/estimate"))
             time.sleep(1.0)
-        live = {stamp_ns(m) * 1e-9: (m.vector.x, m.vector.y) for m in lis.get("/estimate/descent_rate")}
+        live = {stamp_ns(m) * 1e-9: (m.descent_rate, m.descent_rate_sigma) for m in lis.get("/estimate")}
         topic = [s for s in statuses(lis.get("/diagnostics"), "descent_estimator: baro topic")
                  if "First message stamp (s)" in s["values"]][-1]["values"]
         first, last = float(topic["First message stamp (s)"]), float(topic["Last message stamp (s)"])

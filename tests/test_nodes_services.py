@@ -11,8 +11,9 @@ import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from nodes_harness import Listener, estimator, stamp_ns, statuses
+from parachute_ros_interfaces.srv import Reset
 from ros_helpers import cli_popen
-from std_srvs.srv import SetBool, Trigger
+from std_srvs.srv import SetBool
 
 from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
 from parachute_ros.core.estimator import EstimatorConfig
@@ -60,14 +61,14 @@ def test_reset_and_enable_services(session: Any, tmp_path: Path) -> None:
                        "--wait-for-subscribers", "20", "--quiet")
     try:
         lis.wait_for(lambda: _count(lis) > 200, 30.0, "estimates before the reset")
-        res = lis.call(Trigger, "/descent_estimator/reset", Trigger.Request())
+        res = lis.call(Reset, "/descent_estimator/reset", Reset.Request(reason="operator: canopy swap"))
         assert res.success and "re-initialises" in res.message
         n = _count(lis)
         lis.wait_for(lambda: _count(lis) > n + 50, 20.0, "estimates after the reset")
         lis.wait_for(lambda: any(s["values"].get("reset_reasons.service") == "1" for s in _filter(lis)), 5.0,
                      "the reset in the diagnostics")
         warned = next(s for s in _filter(lis) if s["values"].get("reset_reasons.service") == "1")
-        assert warned["level"] == 1 and "reset requested on ~/reset" in warned["message"]
+        assert warned["level"] == 1 and "reset requested on ~/reset: operator: canopy swap" in warned["message"]
 
         res = lis.call(SetBool, "/descent_estimator/enable", SetBool.Request(data=False))
         assert res.success and res.message == "estimator disabled: samples are counted and dropped"

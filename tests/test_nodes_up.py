@@ -50,8 +50,8 @@ def test_demo_runs_the_live_pipeline_and_scores_it(tmp_path: Path) -> None:
     assert res.returncode == 0, res.stdout + res.stderr
     assert "RMS error against the truth" in res.stdout and "stability at current altitude" in res.stdout
     summary = json.loads((out / "summary.json").read_text())
-    # 10 s of 100 Hz IMU + 25 Hz baro; the demo records the estimate/* scalars, which the shipped
-    # parameters publish at 50 Hz in measurement time (node.scalar_rate_hz): every second IMU sample,
+    # 10 s of 100 Hz IMU + 25 Hz baro; the demo scores the recorded /estimate, which the shipped
+    # parameters publish at 50 Hz in measurement time (node.estimate_rate_hz): every second IMU sample,
     # 501 over 10 s; the shipped parameters also shed IMU samples when a loaded machine makes the
     # filter lag by more than 1 s (the exact count is test_nodes_pipeline's business)
     samples = len(read_samples(out / "drop"))
@@ -64,3 +64,46 @@ def test_demo_runs_the_live_pipeline_and_scores_it(tmp_path: Path) -> None:
     assert all(code == 0 for code in summary["exit_codes"].values())
     assert (out / "live.png").stat().st_size > 10_000 and (out / "run.png").is_file()
     assert (out / "live" / "metadata.yaml").is_file()
+    _check_typed_recording(out / "live", n_estimates=summary["estimates"])
+
+
+def _check_typed_recording(bag: Path, *, n_estimates: int) -> None:
+    """The recording of ``up --record`` carries DescentEstimate and StabilityMargins with their
+    definitions: rosbags reads every field from the bag's own schema (its default typestore does
+    not know the types), and the package's typestore decodes the same values."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    from parachute_ros.bag import messages
+
+    plain = get_typestore(Stores.ROS2_JAZZY)
+    assert messages.DESCENT_ESTIMATE not in plain.types
+    with AnyReader([bag], default_typestore=plain) as reader:
+        types = {c.topic: c.msgtype for c in reader.connections}
+        assert types["/estimate"] == messages.DESCENT_ESTIMATE
+        assert types["/stability/margins"] == types["/stability/ground/margins"] == messages.STABILITY_MARGINS
+        assert types["/tf"] == "tf2_msgs/msg/TFMessage" and types["/estimate/markers"].endswith("MarkerArray")
+        got: dict[str, list[object]] = {}
+        for conn, _, raw in reader.messages([c for c in reader.connections if c.topic in (
+                "/estimate", "/stability/margins", "/stability/ground/margins")]):
+            msg = reader.deserialize(raw, conn.msgtype)
+            assert messages.deserialize(raw, conn.msgtype) == msg  # the package's typestore agrees
+            got.setdefault(conn.topic, []).append(msg)
+    est = got["/estimate"]
+    assert len(est) == n_estimates
+    ours = messages.typestore().types[messages.DESCENT_ESTIMATE]
+    for m in est:
+        for name in ours.__dataclass_fields__:  # every field present and finite
+            if name.isupper() or name.startswith("__"):
+                continue
+            value = getattr(m, name)
+            if isinstance(value, float):
+                assert math.isfinite(value), name
+        n = len(m.state_names)
+        assert m.covariance.size == n * n and m.state.size == n and m.header.frame_id == "odom"
+        assert m.child_frame_id == "base_link" and m.system_name == "default" and m.mode == "imu_baro"
+    for topic in ("/stability/margins", "/stability/ground/margins"):
+        margins = got[topic]
+        assert margins and all(len(m.roots_real) == len(m.roots_imag) == 3 for m in margins), topic
+        assert all(m.ground_level == (topic == "/stability/ground/margins") for m in margins)
+    assert got["/stability/ground/margins"][-1].altitude == 0.0

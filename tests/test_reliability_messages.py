@@ -24,17 +24,18 @@ import pytest
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from estimator_data import make_drop
-from geometry_msgs.msg import Vector3Stamped
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from nav_msgs.msg import Odometry
 from nodes_harness import estimator, stamp_ns
+from parachute_ros_interfaces.msg import DescentEstimate
 from reliability_faults import ALL_FAULTS, BARO_FAULTS, IMU_FAULTS, NODE_ONLY, Fault
-from reliability_harness import EPOCH_S, Feeder, baro_msg, imu_msg, odometry_is_finite, vector_is_finite
+from reliability_harness import EPOCH_S, Feeder, baro_msg, imu_msg, odometry_is_finite
 
 from parachute_ros.core.estimator import DescentEstimator, EstimatorConfig
 from parachute_ros.core.measurements import BaroSample, ImuSample
 from parachute_ros.ros import conversions as cv
+from parachute_ros.ros.estimate_message import is_finite as estimate_is_finite
 
 Sample = ImuSample | BaroSample
 SNAPSHOT_AT = 250  # good samples before the faults (2 s of a 100 Hz IMU + 25 Hz baro drop: initialised)
@@ -239,8 +240,7 @@ def test_bad_messages_over_dds_are_counted_and_never_reach_the_estimate(tmp_path
     cfg.write_text(yaml.safe_dump(EstimatorConfig.defaults().as_ros_parameters()))
     feeder = Feeder()
     feeder.subscribe("/estimate/odometry", Odometry)
-    feeder.subscribe("/estimate/altitude", Vector3Stamped)
-    feeder.subscribe("/estimate/pitch", Vector3Stamped)
+    feeder.subscribe("/estimate", DescentEstimate)
     feeder.subscribe("/diagnostics", DiagnosticArray)
     node = estimator(tmp_path / "estimator.log", estimator_yaml=cfg)
     last = {"imu": 0.0, "baro": 0.0}
@@ -276,7 +276,7 @@ def test_bad_messages_over_dds_are_counted_and_never_reach_the_estimate(tmp_path
             f.stream == "imu" and f.where == "filter" for f in plan.values())
         odo = feeder.get("/estimate/odometry")
         assert odo and all(odometry_is_finite(m) for m in odo)
-        assert all(vector_is_finite(m) for t in ("/estimate/altitude", "/estimate/pitch") for m in feeder.get(t))
+        assert feeder.get("/estimate") and all(estimate_is_finite(m) for m in feeder.get("/estimate"))
         # the estimates at the good stamps are those of the offline filter on the good samples alone
         offline_est = _new_estimator()
         offline = {}

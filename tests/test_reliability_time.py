@@ -38,9 +38,9 @@ import pytest
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from estimator_data import make_drop
-from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
 from nodes_harness import estimator, no_gc_pauses, stamp_ns, statuses
+from parachute_ros_interfaces.msg import DescentEstimate
 from reliability_harness import EPOCH_S, Feeder
 
 from parachute_ros.core import atmosphere
@@ -169,13 +169,12 @@ def test_gaps_and_timeouts_degrade_warn_and_recover(tmp_path: Path) -> None:
                if not (isinstance(s, ImuSample) and _inside(s.t, IMU_GAP))
                and not (isinstance(s, BaroSample) and _inside(s.t, BARO_GAP)) and not _inside(s.t, ALL_GAP)]
     feeder = Feeder()
-    for topic in ("/estimate/pitch", "/estimate/altitude"):
-        feeder.subscribe(topic, Vector3Stamped)
+    feeder.subscribe("/estimate", DescentEstimate)
     feeder.subscribe("/estimate/odometry", Odometry)
     feeder.subscribe("/diagnostics", DiagnosticArray)
-    # the pitch scalar with every estimate (node.scalar_rate_hz 0): the counts below are per sample
+    # the DescentEstimate with every estimate (node.estimate_rate_hz 0): the counts below are per sample
     node = estimator(tmp_path / "estimator.log", "-p", f"node.diagnostics_period_s:={DIAG_PERIOD_S}", "-p",
-                     "node.reset_report_s:=1.0", "-p", "node.scalar_rate_hz:=0.0", estimator_yaml=_cfg(tmp_path))
+                     "node.reset_report_s:=1.0", "-p", "node.estimate_rate_hz:=0.0", estimator_yaml=_cfg(tmp_path))
     try:
         feeder.wait_for_node()
         # in two parts, so that the silence of everything lasts its full length in wall time
@@ -191,7 +190,7 @@ def test_gaps_and_timeouts_degrade_warn_and_recover(tmp_path: Path) -> None:
         code = node.stop()
         feeder.close()
     assert code == 0, node.text()
-    pitch = {stamp_ns(m) * 1e-9 - EPOCH_S: m.vector.y for m in feeder.get("/estimate/pitch")}
+    pitch = {stamp_ns(m) * 1e-9 - EPOCH_S: m.pitch_sigma for m in feeder.get("/estimate")}
     t = np.array(sorted(pitch))
     std = np.array([pitch[k] for k in t])
 
@@ -227,7 +226,7 @@ def test_gaps_and_timeouts_degrade_warn_and_recover(tmp_path: Path) -> None:
     assert len(after) >= 0.75 * (ALL_GAP[0] - BARO_GAP[1] - 1.0) / RATE / DIAG_PERIOD_S, _show(after)
     assert all(sn.filt["level"] == 0 and sn.baro["level"] == 0 for sn in after), _show(after)
     assert after[-1].filt["values"]["resets"] == "0"
-    alt = {stamp_ns(m) * 1e-9 - EPOCH_S: m.vector.x for m in feeder.get("/estimate/altitude")}
+    alt = {stamp_ns(m) * 1e-9 - EPOCH_S: m.altitude for m in feeder.get("/estimate")}
     k = min(alt, key=lambda x: abs(x - (BARO_GAP[1] + 1.0)))
     assert abs(alt[k] - float(np.interp(k, d.truth["t"], d.truth["altitude"]))) < 25.0  # within the baro bias prior
     # everything silent: both topics ERROR, filter WARN "no input" (_check_consistent); then back:
