@@ -1,11 +1,15 @@
-"""The contract ``ros2 run parachute_ros descent_estimator`` relies on, without ros2cli/colcon.
+"""The contract ``ros2 run`` / ``ros2 launch parachute_ros ...`` rely on, without ros2cli/colcon.
 
 colcon's ament_python build runs ``setup.py egg_info ... install --prefix <install>
 --single-version-externally-managed``; the same command into a temporary prefix must give the
-ament layout (package marker in the resource index, package.xml and config under
-share/parachute_ros, executables in lib/parachute_ros per setup.cfg), ament_index_python must
-find the package through AMENT_PREFIX_PATH, and ``<prefix>/lib/parachute_ros/descent_estimator``
-(what ``ros2 run`` executes) must start the node from the installed copy.
+ament layout (package marker in the resource index, package.xml, config and launch files under
+share/parachute_ros, executables in lib/parachute_ros per setup.cfg), and the interface package
+(built into the same prefix by tools/build_interfaces.py, as colcon's merged install would hold
+it) must be indexed with its messages. ament_index_python must find both through
+AMENT_PREFIX_PATH, ``<prefix>/lib/parachute_ros/descent_estimator`` (what ``ros2 run`` executes)
+must start the node from the installed copy, and the launch files must name only installed
+executables and parameter files and declared parameters (``launch`` is not a wheel: the Python
+launch file runs against stand-ins of the five launch classes it uses, the XML one is parsed).
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ import time
 from pathlib import Path
 
 import pytest
+from launch_check import check_python_launch, check_xml_launch
 from ros_helpers import REPO, ros_env
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -33,19 +38,35 @@ def prefix(tmp_path_factory: pytest.TempPathFactory) -> Path:
                           str(tmp / "files.txt"), "--single-version-externally-managed"],
                          cwd=REPO, capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
+    res = subprocess.run([sys.executable, "tools/build_interfaces.py", "--prefix", str(pfx), "--build-dir",
+                          str(build / "interfaces"), "parachute_ros_interfaces"],
+                         cwd=REPO, capture_output=True, text=True, timeout=900)
+    assert res.returncode == 0, res.stdout + res.stderr
     return pfx
 
 
 def _env(pfx: Path) -> dict[str, str]:
     site = pfx / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}" / "site-packages"
-    return ros_env(AMENT_PREFIX_PATH=str(pfx), PYTHONPATH=str(site), PARACHUTE_ROS_CONFIG="")
+    # what sourcing <prefix>/setup.bash sets for these two packages
+    libs = os.pathsep.join([str(pfx / "lib"), os.environ.get("LD_LIBRARY_PATH", "")])
+    return ros_env(AMENT_PREFIX_PATH=str(pfx), PYTHONPATH=str(site), PARACHUTE_ROS_CONFIG="", LD_LIBRARY_PATH=libs)
 
 
 def test_install_has_the_ament_layout(prefix: Path) -> None:
     assert (prefix / "share/ament_index/resource_index/packages/parachute_ros").is_file()
     assert (prefix / "share/parachute_ros/package.xml").is_file()
-    for name in ("estimator_node.yaml", "stability.yaml", "systems/default.yaml"):
+    for name in ("estimator.yaml", "estimator_node.yaml", "stability.yaml", "systems/default.yaml"):
         assert (prefix / "share/parachute_ros/config" / name).is_file(), name
+    for name in ("parachute.launch.py", "parachute.launch.xml"):  # ros2 launch parachute_ros <name>
+        assert (prefix / "share/parachute_ros/launch" / name).is_file(), name
+    # the interface package: indexed, its definitions and its Python package in the prefix
+    assert (prefix / "share/ament_index/resource_index/packages/parachute_ros_interfaces").is_file()
+    assert (prefix / "share/ament_index/resource_index/rosidl_interfaces/parachute_ros_interfaces").is_file()
+    for name in ("msg/DescentEstimate.msg", "msg/StabilityMargins.msg", "srv/Reset.srv"):
+        assert (prefix / "share/parachute_ros_interfaces" / name).read_text() == (
+            REPO / "parachute_ros_interfaces" / name).read_text(), name
+    site = prefix / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}" / "site-packages"
+    assert (site / "parachute_ros_interfaces/msg/_descent_estimate.py").is_file()
     for exe in ("descent_estimator", "stability_margins"):
         path = prefix / "lib/parachute_ros" / exe
         assert path.is_file() and os.access(path, os.X_OK), exe
@@ -55,18 +76,29 @@ def test_ament_index_resolves_the_installed_package(prefix: Path) -> None:
     code = ("from ament_index_python.packages import get_package_prefix, get_package_share_directory\n"
             "import parachute_ros\n"
             "from parachute_ros.core.paths import config_dir\n"
+            "from parachute_ros.ros.share import package_share, use_installed_config\n"
+            "from parachute_ros.bag.messages import interface_share\n"
+            "import parachute_ros_interfaces.msg as m\n"
             "print(get_package_prefix('parachute_ros'))\n"
             "print(get_package_share_directory('parachute_ros'))\n"
             "print(parachute_ros.__file__)\n"
-            "print(config_dir())\n")
+            "print(config_dir())\n"
+            "print(use_installed_config())\n"
+            "print(get_package_share_directory('parachute_ros_interfaces'))\n"
+            "print(interface_share())\n"
+            "print(m.__file__)\n"
+            "print(m.DescentEstimate(altitude=812.5).altitude)\n")
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=_env(prefix),
                          cwd="/", timeout=60)
     assert res.returncode == 0, res.stderr
-    pkg_prefix, share, module, config = res.stdout.split()
+    pkg_prefix, share, module, config, indexed, iface, iface_share, iface_module, value = res.stdout.split()
     assert Path(pkg_prefix) == prefix
     assert Path(share) == prefix / "share/parachute_ros"
     assert Path(module).is_relative_to(prefix)  # the installed copy, not the source tree
     assert Path(config) == prefix / "share/parachute_ros/config"
+    assert Path(indexed) == prefix / "share/parachute_ros/config"  # the nodes' lookup through the index
+    assert Path(iface) == Path(iface_share) == prefix / "share/parachute_ros_interfaces"
+    assert Path(iface_module).is_relative_to(prefix) and value == "812.5"
 
 
 def test_the_installed_executable_starts_the_node(prefix: Path, tmp_path: Path) -> None:
@@ -110,3 +142,15 @@ def test_the_installed_executable_starts_the_node(prefix: Path, tmp_path: Path) 
     assert code == 0, text
     assert not warmed, f"the cold warm-up ended before 3 diagnostics had been published:\n{text}"
     assert stop_s < 5.0, f"stopped {stop_s:.1f} s after SIGINT:\n{text}"
+
+
+def test_the_launch_files_name_installed_executables_files_and_declared_parameters(prefix: Path) -> None:
+    share = prefix / "share/parachute_ros/launch"
+    nodes = check_python_launch(share / "parachute.launch.py", prefix)
+    assert [n["executable"] for n in nodes] == ["descent_estimator", "stability_margins"]
+    est = nodes[0]
+    assert [Path(f) for f in est["files"]] == [prefix / "share/parachute_ros/config" / n
+                                               for n in ("estimator.yaml", "estimator_node.yaml")]
+    assert est["overrides"] == {"use_sim_time": "false", "system": "default"}
+    assert est["remappings"] == [("imu/data", "imu/data"), ("baro", "baro"), ("estimate", "estimate")]
+    assert check_xml_launch(share / "parachute.launch.xml", prefix) == nodes  # the twin: the same nodes

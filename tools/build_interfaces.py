@@ -14,8 +14,8 @@ does what they would:
    generate step refuses an imported target whose include directory does not exist. Each such
    path that does not exist here is replaced by this interpreter's (``sysconfig``) and numpy's
    (``numpy.get_include()``). Idempotent; files whose paths exist are left alone.
-2. ``cmake`` configure with ``AMENT_PREFIX_PATH`` = the prefix (where the wheels put
-   ``share/<package>``), build and install into the prefix. A package installed into the venv's
+2. ``cmake`` configure with ``AMENT_PREFIX_PATH`` = the prefix and ``sys.prefix`` (where the
+   wheels put ``share/<package>``), build and install into the prefix. A package installed into the venv's
    prefix needs no run-time environment: its Python package lands in site-packages and its
    libraries in ``<prefix>/lib`` next to the wheels' own.
 
@@ -108,9 +108,11 @@ def build(pkg: Path, *, prefix: Path, build_dir: Path, force: bool = False) -> b
     stamp = prefix / "share" / name / ".source_digest"
     if not force and stamp.is_file() and stamp.read_text() == digest:
         return False
-    fix_exports(prefix)
+    underlay = Path(sys.prefix)  # where the wheels put the generators and the message packages
+    for p in dict.fromkeys((prefix, underlay)):
+        fix_exports(p)
     env = dict(os.environ)
-    ament = [str(prefix), *(p for p in env.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p)]
+    ament = [str(prefix), str(underlay), *(p for p in env.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p)]
     env["AMENT_PREFIX_PATH"] = os.pathsep.join(dict.fromkeys(ament))
     env["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), env.get("PATH", "")])
     work = build_dir / name
@@ -119,7 +121,7 @@ def build(pkg: Path, *, prefix: Path, build_dir: Path, force: bool = False) -> b
     work.mkdir(parents=True)
     cmake = _cmake()
     _run([cmake, "-S", str(pkg), "-B", str(work), f"-DCMAKE_INSTALL_PREFIX={prefix}",
-          f"-DCMAKE_PREFIX_PATH={prefix}", f"-DPython3_EXECUTABLE={sys.executable}",
+          f"-DCMAKE_PREFIX_PATH={prefix};{underlay}", f"-DPython3_EXECUTABLE={sys.executable}",
           f"-DPYTHON_EXECUTABLE={sys.executable}", "-DBUILD_TESTING=OFF", "-DCMAKE_BUILD_TYPE=Release"],
          env=env, step="configure", name=name)
     _run([cmake, "--build", str(work), "--parallel", "2"], env=env, step="build", name=name)
