@@ -9,7 +9,8 @@ from pathlib import Path
 
 CORE = Path(__file__).resolve().parents[1] / "parachute_ros" / "core"
 FORBIDDEN = ("rclpy", "sensor_msgs", "nav_msgs", "std_msgs", "geometry_msgs", "diagnostic_msgs",
-             "rosgraph_msgs", "std_srvs", "builtin_interfaces", "rosbags")
+             "rosgraph_msgs", "std_srvs", "builtin_interfaces", "rosbags", "ament_index_python",
+             "parachute_ros_interfaces", "tf2_msgs", "visualization_msgs", "launch", "launch_ros")
 
 
 def test_core_sources_import_no_ros() -> None:

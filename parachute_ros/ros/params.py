@@ -232,6 +232,13 @@ def _coerce(spec: Spec, value: Any) -> Any:
     return value
 
 
+def _of_kind(spec: Spec, value: Any) -> bool:
+    """``value`` has the type of ``spec`` (its range aside)."""
+    if spec.kind in ("int", "float"):
+        return isinstance(value, int | float) and not isinstance(value, bool)
+    return isinstance(value, {"bool": bool, "str": str}.get(spec.kind, list))
+
+
 def declare(node: Node, specs: Sequence[Spec], *, strict: bool = True,
             known: Iterable[str] | None = None) -> Values:
     """Declare ``specs`` on ``node``; returns the values. Raises :class:`ParameterError`.
@@ -252,7 +259,9 @@ def declare(node: Node, specs: Sequence[Spec], *, strict: bool = True,
             try:
                 values[spec.name] = check_value(spec, value)
             except ConfigError as err:
-                raise ParameterError(str(err)) from err
+                hint = "" if _of_kind(spec, value) else f" (a {type(value).__name__} was given)"
+                raise ParameterError(f"parameter {spec.name!r}: got {value!r}{hint}; allowed: "
+                                     f"{spec.describe_allowed()}") from err
             default: Any = values[spec.name]
         else:
             default = spec.default
