@@ -52,6 +52,7 @@ class MarkerSet:
         self.store_z = -float(system.z_store)
         self.skirt = [(r * math.cos(2 * math.pi * k / N_LINES), r * math.sin(2 * math.pi * k / N_LINES), mouth)
                       for k in range(N_LINES)]
+        self._cached: tuple[str, MarkerArray] | None = None
 
     def _marker(self, mid: int, kind: int, stamp: Time, frame: str, color: ColorRGBA) -> Marker:
         m = Marker()
@@ -63,8 +64,8 @@ class MarkerSet:
         m.frame_locked = True
         return m
 
-    def array(self, stamp: Time, frame: str, *, u: float, w: float) -> MarkerArray:
-        """Markers in ``frame`` (the child frame) for the body velocity (u, w) of O, m/s."""
+    def _build(self, frame: str) -> MarkerArray:
+        stamp = Time()
         canopy = self._marker(CANOPY, Marker.SPHERE, stamp, frame, _color(0.95, 0.45, 0.1, 0.8))
         canopy.pose.position.z = self.canopy_z
         canopy.scale.x, canopy.scale.y, canopy.scale.z = self.canopy_scale
@@ -78,5 +79,17 @@ class MarkerSet:
         store.scale.x = store.scale.y = store.scale.z = STORE_SIZE_M
         arrow = self._marker(VELOCITY, Marker.ARROW, stamp, frame, _color(0.1, 0.9, 0.2))
         arrow.scale.x, arrow.scale.y, arrow.scale.z = 0.08, 0.16, 0.2  # shaft, head diameter, head length
-        arrow.points = [Point(x=0.0, y=0.0, z=0.0), Point(x=u, y=0.0, z=-w)]
+        arrow.points = [Point(x=0.0, y=0.0, z=0.0), Point()]
         return MarkerArray(markers=[canopy, lines, store, arrow])
+
+    def array(self, stamp: Time, frame: str, *, u: float, w: float) -> MarkerArray:
+        """Markers in ``frame`` (the child frame) for the body velocity (u, w) of O, m/s. The array
+        is built once per frame and updated in place (publishing copies it)."""
+        if self._cached is None or self._cached[0] != frame:
+            self._cached = (frame, self._build(frame))
+        arr = self._cached[1]
+        for m in arr.markers:
+            m.header.stamp = stamp
+        tip = arr.markers[VELOCITY].points[1]
+        tip.x, tip.y, tip.z = float(u), 0.0, -float(w)
+        return arr
