@@ -67,6 +67,20 @@ def test_demo_runs_the_live_pipeline_and_scores_it(tmp_path: Path) -> None:
     _check_typed_recording(out / "live", n_estimates=summary["estimates"])
 
 
+def _same(a: object, b: object) -> bool:
+    """Field-by-field equality of two messages of different typestores (arrays by value)."""
+    import numpy as np
+
+    if hasattr(a, "__dataclass_fields__"):
+        names = [n for n in a.__dataclass_fields__ if not n.isupper() and not n.startswith("__")]
+        return all(_same(getattr(a, n), getattr(b, n)) for n in names)
+    if isinstance(a, np.ndarray):
+        return bool(np.array_equal(a, b))
+    if isinstance(a, list):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b, strict=True))
+    return a == b
+
+
 def _check_typed_recording(bag: Path, *, n_estimates: int) -> None:
     """The recording of ``up --record`` carries DescentEstimate and StabilityMargins with their
     definitions: rosbags reads every field from the bag's own schema (its default typestore does
@@ -87,7 +101,7 @@ def _check_typed_recording(bag: Path, *, n_estimates: int) -> None:
         for conn, _, raw in reader.messages([c for c in reader.connections if c.topic in (
                 "/estimate", "/stability/margins", "/stability/ground/margins")]):
             msg = reader.deserialize(raw, conn.msgtype)
-            assert messages.deserialize(raw, conn.msgtype) == msg  # the package's typestore agrees
+            assert _same(messages.deserialize(raw, conn.msgtype), msg)  # the package's typestore agrees
             got.setdefault(conn.topic, []).append(msg)
     est = got["/estimate"]
     assert len(est) == n_estimates
