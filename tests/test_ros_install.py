@@ -67,7 +67,7 @@ def test_install_has_the_ament_layout(prefix: Path) -> None:
             REPO / "parachute_ros_interfaces" / name).read_text(), name
     site = prefix / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}" / "site-packages"
     assert (site / "parachute_ros_interfaces/msg/_descent_estimate.py").is_file()
-    for exe in ("descent_estimator", "stability_margins"):
+    for exe in ("descent_estimator", "stability_margins", "managed_descent_estimator"):
         path = prefix / "lib/parachute_ros" / exe
         assert path.is_file() and os.access(path, os.X_OK), exe
 
