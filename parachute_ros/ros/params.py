@@ -2,9 +2,11 @@
 
 :func:`declare` declares every :class:`Spec` with a ``ParameterDescriptor`` (description, type,
 ``FloatingPointRange`` / ``IntegerRange``, choices in ``additional_constraints``), taking values from
-``--ros-args --params-file`` / ``-p``. Problems at start (wrong type, out of range, unknown name,
-rejected by the node's own validator) raise :class:`ParameterError` naming parameter, value and
-the allowed range; the node's ``main`` prints it and exits with status 2.
+``--ros-args --params-file`` / ``-p``. Problems at start (wrong type, out of range, rejected by
+the node's own validator) raise :class:`ParameterError` naming parameter, value and the allowed
+range; the node's ``main`` prints it and exits with status 2. A parameter the node does not have
+(a shared ``/**`` file's, or a typo) is logged as a warning with the closest known name and
+ignored, as ROS nodes do. Only public rclpy API is used (:class:`ParameterNode`).
 
 :class:`Guard` validates changes at runtime (``ros2 param set``, ``SetParameters``): the node's
 ``validate`` callback raises :class:`ConfigError` for a bad set, which is refused with that text as
@@ -181,62 +183,122 @@ def check_value(spec: Spec, value: Any) -> Value:
     return int(value) if kind == "int" else float(value)
 
 
-def _coerce_overrides(node: Node, specs: Iterable[Spec]) -> None:
-    """Integers given for float parameters become floats (YAML ``1`` for ``1.0``)."""
-    overrides: dict[str, Parameter] = getattr(node, "_parameter_overrides", {})
-    for spec in specs:
-        p = overrides.get(spec.name)
-        if p is None:
-            continue
-        v = p.value
-        if spec.kind == "float" and isinstance(v, int) and not isinstance(v, bool):
-            overrides[spec.name] = Parameter(spec.name, value=float(v))  # type: ignore[no-untyped-call]
-        elif spec.kind == "float_list" and p.type_ == Parameter.Type.INTEGER_ARRAY:
-            overrides[spec.name] = Parameter(spec.name, value=[float(x) for x in v])  # type: ignore[no-untyped-call]
+_MISSING = object()
+
+
+class ParameterNode(Node):
+    """A ``Node`` that keeps the parameters given at start as :attr:`given_parameters`.
+
+    Given = from ``--params-file`` / ``-p`` (including a shared ``/**`` section) and the
+    ``parameter_overrides`` argument. rclpy's documented
+    ``automatically_declare_parameters_from_overrides`` hands them, during construction, to the
+    public :meth:`declare_parameters` (with ``ignore_override=True``); this class records them
+    there instead of declaring them untyped (an empty list ``[]`` has no type and could not be
+    declared at all), so that :func:`declare` declares each with its descriptor and warns about
+    the ones no spec knows.
+    """
+
+    def __init__(self, node_name: str, **kwargs: Any) -> None:
+        self.given_parameters: dict[str, Any] = {}
+        self._collecting_given = True
+        kwargs["automatically_declare_parameters_from_overrides"] = True
+        try:
+            super().__init__(node_name, **kwargs)
+        finally:
+            self._collecting_given = False
+
+    def declare_parameters(self, namespace: str, parameters: Any, ignore_override: bool = False) -> Any:
+        if getattr(self, "_collecting_given", False) and ignore_override:
+            for name, value, *_ in parameters:
+                self.given_parameters[f"{namespace}.{name}" if namespace else name] = value
+            return []
+        return super().declare_parameters(namespace, parameters, ignore_override)
+
+
+def _given(node: Node, name: str) -> Any:
+    """The value given for ``name`` at start (None for an empty list), or ``_MISSING``."""
+    if name in BUILTIN:
+        return _MISSING
+    return getattr(node, "given_parameters", {}).get(name, _MISSING)
+
+
+def _coerce(spec: Spec, value: Any) -> Any:
+    """Integers given for floating-point parameters become floats (YAML ``1`` for ``1.0``)."""
+    if spec.kind == "float" and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if spec.kind == "float_list" and isinstance(value, list) and all(
+            isinstance(v, int) and not isinstance(v, bool) for v in value):
+        return [float(v) for v in value]
+    return value
+
+
+def _of_kind(spec: Spec, value: Any) -> bool:
+    """``value`` has the type of ``spec`` (its range aside)."""
+    if spec.kind in ("int", "float"):
+        return isinstance(value, int | float) and not isinstance(value, bool)
+    return isinstance(value, {"bool": bool, "str": str}.get(spec.kind, list))
 
 
 def declare(node: Node, specs: Sequence[Spec], *, strict: bool = True,
             known: Iterable[str] | None = None) -> Values:
     """Declare ``specs`` on ``node``; returns the values. Raises :class:`ParameterError`.
 
-    With ``strict`` (default) a name given in the parameters file or on the command line that is
-    neither in ``specs`` nor in ``known`` is refused (a typo would otherwise be ignored silently).
+    ``node`` is a :class:`ParameterNode`: a given value is checked against its spec (an integer
+    for a floating-point parameter converted) and declared with the descriptor; one out of range
+    or of the wrong type raises. With ``strict`` (default) a given name that is neither in
+    ``specs`` nor in ``known`` is logged as a warning (a typo, or a parameter of a shared ``/**``
+    file meant for another node) and ignored; the node starts.
     """
-    _coerce_overrides(node, specs)
     values = Values()
     for spec in specs:
-        default: Any = spec.default
+        value = _given(node, spec.name)
+        if value is not _MISSING:
+            if value is None and spec.kind in ("str_list", "float_list"):  # YAML []: no type
+                value = []
+            value = _coerce(spec, value)
+            try:
+                values[spec.name] = check_value(spec, value)
+            except ConfigError as err:
+                hint = "" if _of_kind(spec, value) else f" (a {type(value).__name__} was given)"
+                raise ParameterError(f"parameter {spec.name!r}: got {value!r}{hint}; allowed: "
+                                     f"{spec.describe_allowed()}") from err
+            default: Any = values[spec.name]
+        else:
+            default = spec.default
         if isinstance(default, list) and not default:  # an empty list cannot carry its type
             default = (Parameter.Type.STRING_ARRAY if spec.kind == "str_list"
                        else Parameter.Type.DOUBLE_ARRAY)
         try:
             param = node.declare_parameter(spec.name, default, _untyped(descriptor(spec))
                                            if not isinstance(default, list | bool | int | float | str)
-                                           else descriptor(spec))
+                                           else descriptor(spec), ignore_override=True)
         except ParameterException as err:
-            given = getattr(node, "_parameter_overrides", {}).get(spec.name)
-            shown = plain(given.value) if given is not None else spec.default
             kind = "" if isinstance(err, InvalidParameterValueException) else (
-                f" (a {type(shown).__name__} was given)")
-            raise ParameterError(f"parameter {spec.name!r}: got {shown!r}{kind}; allowed: "
+                f" (a {type(default).__name__} was given)")
+            raise ParameterError(f"parameter {spec.name!r}: got {default!r}{kind}; allowed: "
                                  f"{spec.describe_allowed()}") from err
         value = [] if param.type_ == Parameter.Type.NOT_SET else param.value
         try:
             values[spec.name] = check_value(spec, value)
         except ConfigError as err:
             raise ParameterError(str(err)) from err
-    if not strict:
-        return values
-    known = {s.name for s in specs} | set(known or ())
-    overrides = getattr(node, "_parameter_overrides", {})
-    unknown = sorted(n for n in overrides if n not in known and n not in BUILTIN
-                     and not n.startswith("qos_overrides."))
-    if unknown:
-        hints = [f"{n!r}" + (f" (did you mean {difflib.get_close_matches(n, known, n=1)[0]!r}?)"
-                             if difflib.get_close_matches(n, known, n=1) else "") for n in unknown]
-        raise ParameterError(f"unknown parameter(s) for node {node.get_name()!r}: "
-                             + ", ".join(hints))
+    if strict:
+        _warn_unknown(node, {s.name for s in specs} | set(known or ()))
     return values
+
+
+def _warn_unknown(node: Node, known: set[str]) -> None:
+    """Warn about the given parameters no spec knows (they are not declared)."""
+    names = [n for n in getattr(node, "given_parameters", {}) if n not in known and n not in BUILTIN
+             and not n.startswith("qos_overrides.")]
+    if not names:
+        return
+    hints = []
+    for n in sorted(names):
+        close = difflib.get_close_matches(n, known, n=1)
+        hints.append(f"{n!r}" + (f" (did you mean {close[0]!r}?)" if close else ""))
+    log(node).warning(f"ignoring {len(hints)} parameter(s) node {node.get_name()!r} does not have: "
+                      + ", ".join(hints))
 
 
 class Guard:
