@@ -22,7 +22,7 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 websockets_sync = pytest.importorskip("websockets.sync.client")
 pytest.importorskip("foxglove")
 SUBPROTOCOL = "foxglove.sdk.v1"  # the successor of foxglove.websocket.v1 (same operations and frames)
-WATCHED = ("/estimate/altitude", "/estimate/pitch", "/estimate/odometry", "/imu/data", "/stability/report")
+WATCHED = ("/estimate", "/estimate/odometry", "/imu/data", "/stability/report")
 
 
 class FoxgloveClient:
@@ -83,16 +83,15 @@ def _ns(stamp: dict[str, int]) -> int:
 
 
 def test_a_foxglove_client_receives_the_estimates_the_node_published(tmp_path: Path) -> None:
-    from geometry_msgs.msg import Vector3Stamped
     from nav_msgs.msg import Odometry
+    from parachute_ros_interfaces.msg import DescentEstimate
     from reliability_harness import Feeder
 
     d = make_drop("default", duration_s=4.0, imu_rate_hz=100.0)
     cfg = tmp_path / "estimator.yaml"
     cfg.write_text(yaml.safe_dump(EstimatorConfig.defaults().as_ros_parameters()))
     feeder = Feeder()
-    for topic in ("/estimate/altitude", "/estimate/pitch"):
-        feeder.subscribe(topic, Vector3Stamped)
+    feeder.subscribe("/estimate", DescentEstimate)
     feeder.subscribe("/estimate/odometry", Odometry)
     fox = NodeProcess("parachute_ros.ros.foxglove_server", ["-p", "port:=0"], tmp_path / "foxglove.log")
     node = estimator(tmp_path / "estimator.log", sim_time=False, estimator_yaml=cfg)
@@ -102,7 +101,7 @@ def test_a_foxglove_client_receives_the_estimates_the_node_published(tmp_path: P
         port = int(re.search(r"ws://127\.0\.0\.1:(\d+)", fox.text()).group(1))  # type: ignore[union-attr]
         client = FoxgloveClient(f"ws://127.0.0.1:{port}", WATCHED)
         feeder.wait_for_node()
-        feeder.wait_for(lambda: feeder.node.count_subscribers("/estimate/altitude") >= 2, 20, "the dashboard")
+        feeder.wait_for(lambda: feeder.node.count_subscribers("/estimate") >= 2, 20, "the dashboard")
         time.sleep(1.0)
         feeder.replay(d.samples, rate=1.0, clock=False)
         feeder.settle()
@@ -117,14 +116,13 @@ def test_a_foxglove_client_receives_the_estimates_the_node_published(tmp_path: P
     schemas = {c["topic"]: c["schemaName"] for c in client.channels.values()}
     assert schemas["/estimate/odometry"] == "nav_msgs/msg/Odometry"
     assert schemas["/baro"] == "sensor_msgs/msg/FluidPressure"
-    for topic in ("/estimate/altitude", "/estimate/pitch"):
-        published = {stamp_ns(m): (m.vector.x, m.vector.y, m.vector.z) for m in feeder.get(topic)}
-        served = client.messages[topic]
-        assert len(published) >= 100 and len(served) == len(published), (topic, len(served), len(published))
-        for log_time, m in served:
-            assert log_time == _ns(m["header"]["stamp"])
-            v = m["vector"]
-            assert published[log_time] == (v["x"], v["y"], v["z"])  # bit for bit
+    fields = ("altitude", "altitude_sigma", "pitch", "pitch_sigma", "descent_rate", "angle_of_attack")
+    published = {stamp_ns(m): tuple(getattr(m, f) for f in fields) for m in feeder.get("/estimate")}
+    served = client.messages["/estimate"]
+    assert len(published) >= 100 and len(served) == len(published), (len(served), len(published))
+    for log_time, m in served:
+        assert log_time == _ns(m["header"]["stamp"])
+        assert published[log_time] == tuple(m[f] for f in fields)  # bit for bit
     odom = {stamp_ns(m): m.pose.pose.position.z for m in feeder.get("/estimate/odometry")}
     served_odom = client.messages["/estimate/odometry"]
     assert 50 <= len(served_odom) < len(odom)  # throttled to fast_topics_rate_hz (50 Hz)

@@ -60,17 +60,16 @@ class Probe:
 
     def _status_subscriptions(self) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
-        from geometry_msgs.msg import Vector3Stamped
+        from parachute_ros_interfaces.msg import DescentEstimate
         from std_msgs.msg import String
 
-        f = self.figures
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, reliable(50))
         self.node.create_subscription(String, "/stability/report", self._on_report, reliable(10))
-        for topic, name in (("/estimate/altitude", "altitude_m"), ("/estimate/descent_rate", "descent_rate_m_s"),
-                            ("/estimate/pitch", "pitch_rad")):
-            self.node.create_subscription(Vector3Stamped, topic,
-                                          functools.partial(lambda name, m: setattr(f, name, m.vector.x), name),
-                                          reliable(10))
+        self.node.create_subscription(DescentEstimate, "/estimate", self._on_estimate, reliable(10))
+
+    def _on_estimate(self, msg: Any) -> None:
+        f = self.figures
+        f.altitude_m, f.descent_rate_m_s, f.pitch_rad = msg.altitude, msg.descent_rate, msg.pitch
 
     def _on_diagnostics(self, msg: Any) -> None:
         for st in msg.status:
