@@ -5,7 +5,9 @@ alpha, u, w, q, speed, descent_rate, lateral_velocity, SI units and rad, the bia
 states, the NIS per sensor), ``baseline.csv`` (the model-free baseline), ``summary.json`` (RMS
 against truth after the convergence time when the bag has ``/truth/*``, NEES and NIS band
 fractions, rejected-sample and sample counts, the baseline's RMS, the comparison with a
-logger's own speed estimate when the bag has ``/reference/speed``), PNG plots ``plots/*.png``
+logger's own speed estimate when the bag has ``/reference/speed``, the ``descent`` statistics:
+descent rate, its equivalent sea-level rate, tilt and alpha, see
+:mod:`parachute_ros.campaign.statistics`), PNG plots ``plots/*.png``
 and ``estimates/`` (an MCAP bag with the input topics and the estimate topics). Times given on
 the command line (``--start``, ``--end``, ``--switch-system``, ``--window``) are seconds after
 the first sample of the bag.
@@ -16,21 +18,14 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from parachute_ros.bag.errors import BagError
-from parachute_ros.bag.reader import bag_custom_data, read_reference, read_series, read_truth
+from parachute_ros.campaign.bag_estimate import MODES, estimate_bag
 from parachute_ros.core.analysis import format_table
 from parachute_ros.core.errors import ConfigError
-from parachute_ros.core.estimator import load_estimator_config
 from parachute_ros.core.estimator.consistency import chi2_band
-from parachute_ros.core.estimator.draws import conditioning_draws
-from parachute_ros.core.estimator.offline import compare_reference, nees_series, run_offline, summarize
-from parachute_ros.core.estimator.series import BAROMETER, IMU, SampleSeries
+from parachute_ros.core.estimator.offline import nees_series
 from parachute_ros.core.system import load_system
 
 from .common import add_system_arguments, output_path
@@ -43,7 +38,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--param", action="append", default=[], metavar="name=value",
                         help="override an estimator parameter, e.g. --param baro.noise_std=25")
     parser.add_argument("--mode", default="auto",
-                        choices=("auto", "imu_baro", "baro_only", "imu_only"),
+                        choices=MODES,
                         help="sensors fused; auto: from the topics present (default)")
     parser.add_argument("--out", required=True, help="output directory")
     parser.add_argument("--force", action="store_true", help="overwrite existing outputs")
@@ -59,27 +54,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-plots", action="store_true", help="do not write the PNG plots")
 
 
-def _parse_value(text: str) -> Any:
+def parse_params(items: list[str]) -> dict[str, Any]:
+    """``--param name=value`` strings -> {name: YAML value}."""
     import yaml
 
-    return yaml.safe_load(text)
-
-
-def _config(args: argparse.Namespace, series: SampleSeries) -> Any:
-    cfg = load_estimator_config(args.config)
     updates: dict[str, Any] = {}
-    for item in args.param:
+    for item in items:
         if "=" not in item:
             raise ConfigError(f"--param {item!r}: expected name=value, e.g. baro.noise_std=25")
         name, value = item.split("=", 1)
-        updates[name.strip()] = _parse_value(value)
-    mode = args.mode
-    if mode == "auto":
-        has_imu = bool(np.any(series.kind == IMU))
-        has_baro = bool(np.any(series.kind == BAROMETER))
-        mode = "imu_baro" if has_imu and has_baro else "imu_only" if has_imu else "baro_only"
-    updates.setdefault("mode", mode)
-    return cfg.with_updates(updates)
+        updates[name.strip()] = yaml.safe_load(value)
+    return updates
 
 
 def _split(text: str, n: int, what: str) -> list[str]:
@@ -111,34 +96,20 @@ def run(args: argparse.Namespace) -> int:
     for p in targets + extra:  # refuse before anything is written
         output_path(p, force=args.force, what="output")
     system = load_system(args.system, overrides=list(args.overrides))
-    series = read_series(bag, missing="skip")
-    if not len(series):
-        raise ConfigError(f"bag {str(bag)!r}: no /imu/data or /baro samples")
-    stamps = series.t
-    t0 = float(stamps[0])
-    lo = -math.inf if args.start is None else t0 + args.start
-    hi = math.inf if args.end is None else t0 + args.end
-    series = series.select((stamps >= lo) & (stamps <= hi))
-    cfg = _config(args, series)
     switches = []
     for item in args.switch_system:
         t_text, path = _split(item, 2, "--switch-system")
-        switches.append((t0 + _seconds(t_text, "--switch-system"), load_system(path)))
+        switches.append((_seconds(t_text, "--switch-system"), load_system(path)))
     windows = {}
     for item in args.window:
         name, a, b = _split(item, 3, "--window")
-        windows[name] = (t0 + _seconds(a, "--window"), t0 + _seconds(b, "--window"))
-    with tqdm(total=len(series), unit="sample", desc="estimate", leave=False) as bar:
-        res = run_offline(series, system, cfg, switches=switches, progress=bar.update)
-    truth = read_truth(bag)
-    reference = read_reference(bag)
-    draws = _sensor_draws(bag, system, truth) if truth is not None else None
-    summary = summarize(res, truth, convergence_time_s=args.convergence_time,
-                        band_probability=cfg.number("health.band_probability"), draws=draws)
-    summary.update(bag=str(bag), system=system.name, mode=cfg.text("mode"), t0=t0)
-    if reference is not None:
-        summary["reference"] = compare_reference(res, reference, windows)
-    header = [f"parachute-ros estimate {bag} --system {system.name} (mode {cfg.text('mode')})",
+        windows[name] = (_seconds(a, "--window"), _seconds(b, "--window"))
+    with tqdm(unit="sample", desc="estimate", leave=False) as bar:
+        run = estimate_bag(bag, system, config=args.config, params=parse_params(args.param), mode=args.mode,
+                           start_s=args.start, end_s=args.end, switches=switches, windows=windows,
+                           convergence_time_s=args.convergence_time, progress=bar.update)
+    res, summary, truth, reference, t0 = run.result, run.summary, run.truth, run.reference, run.t0
+    header = [f"parachute-ros estimate {bag} --system {system.name} (mode {summary['mode']})",
               "units: SI, angles in rad; altitude of the model origin O, m MSL"]
     write_columns(targets[0], {"t": res.t - t0, **{k: v for k, v in res.columns.items()
                                                    if k != "t"}}, t0, header)
@@ -150,27 +121,14 @@ def run(args: argparse.Namespace) -> int:
         plots.mkdir(parents=True, exist_ok=True)
         plot_estimates(plots, res, t0, truth=truth, reference=reference, title=bag.name)
         if truth is not None:
-            consistency = nees_series(res, truth, convergence_time_s=args.convergence_time, draws=draws)
+            consistency = nees_series(res, truth, convergence_time_s=args.convergence_time, draws=run.draws)
             plot_consistency(plots, consistency, t0, title=bag.name,
-                             band=chi2_band(4, cfg.number("health.band_probability")))
+                             band=chi2_band(4, run.config.number("health.band_probability")))
     if not args.no_mcap:
         write_mcap(bag, out / "estimates", res, force=args.force)
     print(summary_table(summary))
     print(f"wrote {out}")
     return 0
-
-
-def _sensor_draws(bag: Path, system: Any, truth: dict[str, np.ndarray]
-                  ) -> dict[str, float | np.ndarray] | None:
-    """The sensor model's draws a synthetic bag records, as filter state values to condition on
-    (``draws.conditioning_draws``); None if the bag has none; a malformed record is reported and
-    not used."""
-    try:
-        text = bag_custom_data(bag).get("parachute_ros.sensor_draws")
-        return None if text is None else conditioning_draws(json.loads(text), system, truth)
-    except (BagError, ValueError) as err:  # json.JSONDecodeError is a ValueError
-        print(f"warning: bag {str(bag)!r}: sensor draws not used: {err}", file=sys.stderr)
-        return None
 
 
 def summary_table(summary: dict[str, Any]) -> str:
@@ -192,6 +150,12 @@ def summary_table(summary: dict[str, Any]) -> str:
     lines.append("samples: " + ", ".join(f"{k} {v}" for k, v in summary["samples"].items()))
     lines.append("rejected: " + ", ".join(f"{k} {v}" for k, v in summary["rejected"].items()))
     lines.append(f"resets {summary['resets']}, covariance repairs {summary['repairs']}")
+    d = summary.get("descent")
+    if d and d["estimates"]:
+        lines.append(f"descent rate after convergence: median {d['descent_rate_mps']['median']:.3f} m/s, "
+                     f"equivalent sea-level {d['sea_level_descent_rate_mps']['median']:.3f} m/s "
+                     f"(mean altitude {d['altitude_mean_m']:.0f} m); tilt RMS {d['tilt_deg']['rms']:.2f} deg, "
+                     f"alpha mean {d['alpha_deg']['mean']:.2f} deg")
     for name, w in summary.get("reference", {}).get("windows", {}).items():
         if w.get("estimates"):
             lines.append(f"{name}: descent rate median {w['median_estimate_mps']:.3f} m/s vs "
