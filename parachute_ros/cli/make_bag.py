@@ -13,8 +13,9 @@ import argparse
 
 from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
 from parachute_ros.bag.topics import SYNTHETIC_EPOCH_NS
+from parachute_ros.campaign.montecarlo import truth_system
 from parachute_ros.core.sensors import load_sensor_profile
-from parachute_ros.core.system import System, load_system
+from parachute_ros.core.system import System
 
 from .common import add_bag_output_arguments, add_system_arguments, print_bag_written
 
@@ -43,11 +44,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def system_for(args: argparse.Namespace) -> System:
-    system = load_system(args.system, overrides=list(args.overrides))
-    if args.apparent_mass == "table" and not system.apparent_mass.variable:
-        override = f"apparent_mass={{model: table, table: {args.apparent_mass_table}}}"
-        system = load_system(args.system, overrides=[*args.overrides, override])
-    return system
+    return truth_system(args.system, list(args.overrides), apparent_mass=args.apparent_mass,
+                        table=args.apparent_mass_table)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -1,0 +1,78 @@
+"""Running tasks on dask.distributed: a local cluster or an existing scheduler, one code path.
+
+:func:`open_client` yields a ``dask.distributed.Client``: connected to ``scheduler``
+(``tcp://host:8786``, a cluster started with ``dask scheduler`` / ``dask worker``), or to a
+``LocalCluster`` of ``workers`` processes with one thread each (the estimator is single-threaded
+Python and numba; processes, not threads, run it in parallel). :func:`map_tasks` submits one task
+per item and yields ``(index, result, error)`` as tasks complete, with a tqdm progress bar; a task
+that raises (or whose worker dies) yields its exception instead of stopping the others.
+
+The workers import ``parachute_ros`` themselves: on a remote cluster it must be installed in
+the workers' environment (the same version), and every path a task reads must be visible to them.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from typing import Any
+
+from parachute_ros.core.errors import ConfigError
+
+
+def default_workers() -> int:
+    return max(1, os.cpu_count() or 1)
+
+
+@contextmanager
+def open_client(*, workers: int | None = None, scheduler: str | None = None) -> Iterator[Any]:
+    """A dask Client (see the module docstring); ``workers`` defaults to the number of CPUs."""
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError as err:
+        raise ConfigError("campaign: dask.distributed is not installed; "
+                          "pip install 'parachute_ros[campaign]' (or \"dask[distributed]\")") from err
+    if scheduler is not None:
+        try:
+            client = Client(scheduler, timeout=30)
+        except (OSError, TimeoutError, ValueError) as err:
+            raise ConfigError(f"--scheduler {scheduler!r}: cannot connect ({err})") from err
+        try:
+            yield client
+        finally:
+            client.close()
+        return
+    n = default_workers() if workers is None else workers
+    if n < 1:
+        raise ConfigError(f"--workers: must be >= 1, got {n!r}")
+    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                      silence_logs=logging.ERROR) as cluster, \
+            Client(cluster) as client:
+        yield client
+
+
+def map_tasks(client: Any, fn: Callable[[Any], Any], items: Sequence[Any], *, keys: Sequence[str],
+              desc: str, progress: bool = True) -> Iterator[tuple[int, Any, BaseException | None]]:
+    """Run ``fn(item)`` per item on the cluster; yield (index, result or None, exception or None)
+    in completion order. ``keys``: one unique dask key per task (names the task in the dashboard)."""
+    if not items:
+        return
+    from dask.distributed import as_completed
+    from tqdm import tqdm
+
+    futures = [client.submit(fn, item, key=key, pure=False) for item, key in zip(items, keys, strict=True)]
+    index = {f.key: i for i, f in enumerate(futures)}
+    with tqdm(total=len(futures), desc=desc, unit="task", disable=not progress) as bar:
+        for future in as_completed(futures):
+            i = index[future.key]
+            try:
+                result = future.result()
+            except Exception as err:  # the task raised, or its worker was lost
+                yield i, None, err
+            else:
+                yield i, result, None
+            finally:
+                future.release()
+                bar.update(1)
