@@ -45,6 +45,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from estimator_data import Drop, full_states, make_drop
 
+from parachute_ros.campaign.ensemble import ensemble_nees
 from parachute_ros.core.apparent_mass import ConstantApparentMass
 from parachute_ros.core.dynamics import ModelParams, accelerations
 from parachute_ros.core.estimator import EstimatorConfig
@@ -133,13 +134,11 @@ def conditional(t: np.ndarray, x: np.ndarray, P: np.ndarray, names: list[str], d
 
 
 def ensemble(runs: list[tuple[np.ndarray, np.ndarray]]) -> tuple[float, float, int]:
-    """Monte Carlo NEES test over M runs: (fraction of samples whose average NEES lies in the
-    95 % band of chi2(4M) / M, mean of the average NEES, M); runs truncated to a common length."""
-    n = min(e.shape[0] for e, _ in runs)
-    avg = np.mean([nees(e[:n], c[:n]) for e, c in runs], axis=0)
-    m = len(runs)
-    lo, hi = chi2_band(4 * m)
-    return float(np.mean((avg * m >= lo) & (avg * m <= hi))), float(np.mean(avg)), m
+    """Monte Carlo NEES test over M runs (``campaign.ensemble.ensemble_nees``, what
+    ``parachute-ros montecarlo`` reports): (fraction of samples whose average NEES lies in the 95 %
+    band of chi2(4M) / M, mean of the average NEES, M); runs truncated to a common length."""
+    e = ensemble_nees([nees(err, cov) for err, cov in runs], dof=4)
+    return e.in_band_fraction, e.mean, e.runs
 
 
 def learned_k(x: np.ndarray, names: list[str], drop: Drop) -> tuple[float, float]:

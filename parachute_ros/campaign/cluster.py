@@ -47,7 +47,7 @@ def open_client(*, workers: int | None = None, scheduler: str | None = None) -> 
     n = default_workers() if workers is None else workers
     if n < 1:
         raise ConfigError(f"--workers: must be >= 1, got {n!r}")
-    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address="127.0.0.1:0",
                       silence_logs=logging.ERROR) as cluster, \
             Client(cluster) as client:
         yield client
