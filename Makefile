@@ -13,7 +13,7 @@ STAMP   = $(VENV)/.installed-stamp
 $(STAMP): pyproject.toml setup.py setup.cfg
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e ".[ros,test,fast]"
+	$(BIN)/python -m pip install -q -e ".[ros,test,fast,campaign]"
 	$(BIN)/parachute-ros warmup
 	touch $(STAMP)
 

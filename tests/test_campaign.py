@@ -167,7 +167,8 @@ def test_csv_table_round_trips(tables: dict[str, Any], tmp_path: Path) -> None:
 
 def test_sea_level_rate_is_v_sqrt_rho_over_rho0() -> None:
     v = sea_level_rate(np.array([8.0, 8.0, 8.0]), np.array([0.0, 3000.0, math.nan]))
-    assert v[0] == pytest.approx(8.0) and RHO0 == pytest.approx(1.225, abs=1e-3)
+    assert v[0] == pytest.approx(8.0)
+    assert abs(RHO0 - 1.225) < 1e-3
     assert v[1] == pytest.approx(8.0 * math.sqrt(float(atmosphere.density(3000.0)) / 1.225), rel=1e-3)
     assert v[1] == pytest.approx(8.0 * math.sqrt(0.9093 / 1.225), rel=1e-3)  # ISA density at 3 km
     assert math.isnan(v[2])
@@ -186,7 +187,8 @@ def _manifest(tmp_path: Path, doc: dict[str, Any]) -> Path:
     ({"bags": ["b"], "mode": "fast"}, r"mode: must be one of \['auto', .*\], got 'fast'"),
     ({"bags": [{"path": "b", "sytem": "default"}]}, r"bags\[0\]: unknown key 'sytem'"),
     ({"bags": [{"path": "b", "system": "nosuch"}]}, r"bags\[0\]\.system: 'nosuch' .*no preset of that name"),
-    ({"bags": [{"path": "b", "overrides": {"store.mass_kg": -1}}]}, r"bags\[0\]\.system: .*store\.mass_kg: must be > 0"),
+    ({"bags": [{"path": "b", "overrides": {"store.mass_kg": -1}}]},
+     r"bags\[0\]\.system: .*store\.mass_kg: must be > 0"),
     ({"bags": [{"path": "b", "phases": [{"name": "a", "start_s": 5, "end_s": 2}]}]},
      r"bags\[0\]\.phases\[0\]\.end_s: must be > start_s 5, got 2"),
     ({"bags": [{"path": "b", "phases": [{"name": "a"}, {"name": "a"}]}]},

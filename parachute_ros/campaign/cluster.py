@@ -30,13 +30,14 @@ def default_workers() -> int:
 def open_client(*, workers: int | None = None, scheduler: str | None = None) -> Iterator[Any]:
     """A dask Client (see the module docstring); ``workers`` defaults to the number of CPUs."""
     try:
-        from dask.distributed import Client, LocalCluster
+        import dask.distributed
     except ImportError as err:
         raise ConfigError("campaign: dask.distributed is not installed; "
                           "pip install 'parachute_ros[campaign]' (or \"dask[distributed]\")") from err
+    dist: Any = dask.distributed  # untyped library
     if scheduler is not None:
         try:
-            client = Client(scheduler, timeout=30)
+            client = dist.Client(scheduler, timeout=30)
         except (OSError, TimeoutError, ValueError) as err:
             raise ConfigError(f"--scheduler {scheduler!r}: cannot connect ({err})") from err
         try:
@@ -47,9 +48,9 @@ def open_client(*, workers: int | None = None, scheduler: str | None = None) -> 
     n = default_workers() if workers is None else workers
     if n < 1:
         raise ConfigError(f"--workers: must be >= 1, got {n!r}")
-    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address="127.0.0.1:0",
+    with dist.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address="127.0.0.1:0",
                       silence_logs=logging.ERROR) as cluster, \
-            Client(cluster) as client:
+            dist.Client(cluster) as client:
         yield client
 
 
@@ -59,13 +60,15 @@ def map_tasks(client: Any, fn: Callable[[Any], Any], items: Sequence[Any], *, ke
     in completion order. ``keys``: one unique dask key per task (names the task in the dashboard)."""
     if not items:
         return
-    from dask.distributed import as_completed
+    import dask.distributed
     from tqdm import tqdm
+
+    dist: Any = dask.distributed
 
     futures = [client.submit(fn, item, key=key, pure=False) for item, key in zip(items, keys, strict=True)]
     index = {f.key: i for i, f in enumerate(futures)}
     with tqdm(total=len(futures), desc=desc, unit="task", disable=not progress) as bar:
-        for future in as_completed(futures):
+        for future in dist.as_completed(futures):
             i = index[future.key]
             try:
                 result = future.result()

@@ -54,12 +54,12 @@ def run_campaign(bags: list[BagSpec], out: str | Path, client: Any, *, progress:
             todo.append((i, digest, path))
     tasks = [bags[i] for i, _, _ in todo]
     keys = [f"campaign-{result_key(s)}-{d[:12]}" for s, (_, d, _) in zip(tasks, todo, strict=True)]
-    for j, result, err in map_tasks(client, run_bag, tasks, keys=keys, desc="campaign", progress=progress):
+    for j, result, failure in map_tasks(client, run_bag, tasks, keys=keys, desc="campaign", progress=progress):
         i, digest, path = todo[j]
         spec = bags[i]
         run.computed.append(spec.label)
-        if err is not None:
-            per_bag[i] = _error_rows(spec, error_text(err))
+        if failure is not None:
+            per_bag[i] = _error_rows(spec, error_text(failure))
             continue
         rows = result["rows"]
         per_bag[i] = rows

@@ -1,0 +1,96 @@
+"""Campaign speed-up: 8 sample bags on a 2-worker LocalCluster against the same tasks run serially.
+
+The 8 bags are the committed synthetic sample bags (``bags/hemispherical_drop``,
+``bags/cruciform_4to1_drop``: 60 s at 400 Hz + 50 Hz, about 27,000 estimates each), each
+listed four times under its own path (copies in a temporary directory), so every task is one
+full ``estimate`` of a sample bag. Serial: :func:`parachute_ros.campaign.rows.run_bag` in a loop
+in this process. Cluster: :func:`parachute_ros.campaign.runner.run_campaign` on
+``open_client(workers=2)``, timed from submission to the last row (the cluster's start-up, a few
+seconds, is printed separately); both after one untimed warm-up task per process (numba kernels
+loaded from the cache), and the tables are checked to be identical. The machine's load average
+is printed with the figures: on a shared machine the speed-up is bounded by the cores free.
+
+    PYTHONPATH=. .venv/bin/python benchmarks/bench_campaign.py [--smoke] [--workers 2]
+
+``--smoke``: two copies of the small real bag ``bags/prometheus_telemetrum`` (seconds).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+from parachute_ros.campaign.cluster import open_client
+from parachute_ros.campaign.manifest import BagSpec, parse_manifest
+from parachute_ros.campaign.rows import run_bag
+from parachute_ros.campaign.runner import run_campaign
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _warm(spec: BagSpec) -> float:
+    """One untimed task (loads the compiled kernels in the process)."""
+    t = time.perf_counter()
+    run_bag(spec)
+    return time.perf_counter() - t
+
+
+def _same(a: list[dict[str, object]], b: list[dict[str, object]]) -> bool:
+    def eq(x: object, y: object) -> bool:
+        return x == y or (isinstance(x, float) and isinstance(y, float) and math.isnan(x) and math.isnan(y))
+
+    return len(a) == len(b) and all(eq(ra[k], rb[k]) for ra, rb in zip(a, b, strict=True) for k in ra)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--smoke", action="store_true", help="two small bags, seconds")
+    ap.add_argument("--workers", type=int, default=2)
+    args = ap.parse_args()
+    if args.smoke:
+        sources = [("prometheus_telemetrum", {"system": "prometheus_main", "mode": "baro_only"})] * 2
+    else:
+        sources = [("hemispherical_drop", {"system": "default"}),
+                   ("cruciform_4to1_drop", {"system": "cruciform_4to1"})] * 4
+    with tempfile.TemporaryDirectory(prefix="bench_campaign_") as tmp:
+        root = Path(tmp)
+        entries = []
+        for i, (name, settings) in enumerate(sources):
+            shutil.copytree(ROOT / "bags" / name, root / f"{i}_{name}")
+            entries.append({"path": f"{i}_{name}", **settings})
+        bags = parse_manifest({"bags": entries}, root=root)
+        load0 = os.getloadavg()
+        _warm(bags[0])
+        t0, c0 = time.perf_counter(), time.process_time()
+        serial = [row for spec in bags for row in run_bag(spec)["rows"]]
+        t_serial, c_serial = time.perf_counter() - t0, time.process_time() - c0
+        t0 = time.perf_counter()
+        with open_client(workers=args.workers) as client:
+            t_start = time.perf_counter() - t0
+            client.run(_warm, bags[0])  # every worker: one untimed task
+            t0 = time.perf_counter()
+            run = run_campaign(bags, root / "out", client, progress=False)
+            t_cluster = time.perf_counter() - t0
+        load1 = os.getloadavg()
+    errors = [r["error"] for r in serial + run.rows if r["error"]]
+    same = _same(serial, run.rows)
+    task = sum(run.task_seconds.values())
+    print(f"bags: {len(bags)} ({', '.join(sorted({n for n, _ in sources}))}), rows {len(run.rows)}, "
+          f"errors {len(errors)}, tables identical: {same}")
+    print(f"load average before {load0[0]:.2f}, after {load1[0]:.2f} ({os.cpu_count()} CPUs)")
+    print("| run | wall s | note |")
+    print("|---|---|---|")
+    print(f"| serial (this process) | {t_serial:.2f} | CPU {c_serial:.2f} s |")
+    print(f"| {args.workers} workers | {t_cluster:.2f} | tasks' own wall time {task:.2f} s; "
+          f"cluster start-up {t_start:.2f} s (not included) |")
+    print(f"speed-up: {t_serial / t_cluster:.2f}x on {args.workers} workers (target >= 1.7x on 2 free cores)")
+    return 0 if same and not errors else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
