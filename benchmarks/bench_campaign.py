@@ -8,7 +8,11 @@ in this process. Cluster: :func:`parachute_ros.campaign.runner.run_campaign` on
 ``open_client(workers=2)``, timed from submission to the last row (the cluster's start-up, a few
 seconds, is printed separately); both after one untimed warm-up task per process (numba kernels
 loaded from the cache), and the tables are checked to be identical. The machine's load average
-is printed with the figures: on a shared machine the speed-up is bounded by the cores free.
+is printed with the figures: on a shared machine the speed-up is bounded by the cores free (with
+Linux's autogroup scheduling a session's processes share one fair share of the CPUs, so extra
+worker processes gain nothing while other sessions keep the cores busy). The serial CPU time over
+the busiest worker's CPU time during the campaign is printed as well: the speed-up the tasks would
+have with a free core per worker.
 
     PYTHONPATH=. .venv/bin/python benchmarks/bench_campaign.py [--smoke] [--workers 2]
 
@@ -33,11 +37,16 @@ from parachute_ros.campaign.runner import run_campaign
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _warm(spec: BagSpec) -> float:
-    """One untimed task (loads the compiled kernels in the process)."""
+def _warm(specs: list[BagSpec]) -> float:
+    """Untimed tasks, one per kind of bag (loads the compiled kernels in the process)."""
     t = time.perf_counter()
-    run_bag(spec)
+    for spec in specs:
+        run_bag(spec)
     return time.perf_counter() - t
+
+
+def _cpu() -> float:
+    return time.process_time()
 
 
 def _same(a: list[dict[str, object]], b: list[dict[str, object]]) -> bool:
@@ -65,30 +74,38 @@ def main() -> int:
             entries.append({"path": f"{i}_{name}", **settings})
         bags = parse_manifest({"bags": entries}, root=root)
         load0 = os.getloadavg()
-        _warm(bags[0])
+        kinds = bags[: len({n for n, _ in sources})]
+        _warm(kinds)
         t0, c0 = time.perf_counter(), time.process_time()
         serial = [row for spec in bags for row in run_bag(spec)["rows"]]
         t_serial, c_serial = time.perf_counter() - t0, time.process_time() - c0
         t0 = time.perf_counter()
         with open_client(workers=args.workers) as client:
             t_start = time.perf_counter() - t0
-            client.run(_warm, bags[0])  # every worker: one untimed task
+            client.run(_warm, kinds)  # every worker: the untimed tasks
+            cpu0 = client.run(_cpu)
             t0 = time.perf_counter()
             run = run_campaign(bags, root / "out", client, progress=False)
             t_cluster = time.perf_counter() - t0
+            cpu1 = client.run(_cpu)
         load1 = os.getloadavg()
     errors = [r["error"] for r in serial + run.rows if r["error"]]
     same = _same(serial, run.rows)
     task = sum(run.task_seconds.values())
+    task_cpu = sum(run.task_cpu_seconds.values())
+    per_worker = [cpu1[w] - cpu0[w] for w in cpu0]
+    bound = c_serial / max(per_worker)
     print(f"bags: {len(bags)} ({', '.join(sorted({n for n, _ in sources}))}), rows {len(run.rows)}, "
           f"errors {len(errors)}, tables identical: {same}")
     print(f"load average before {load0[0]:.2f}, after {load1[0]:.2f} ({os.cpu_count()} CPUs)")
     print("| run | wall s | note |")
     print("|---|---|---|")
     print(f"| serial (this process) | {t_serial:.2f} | CPU {c_serial:.2f} s |")
-    print(f"| {args.workers} workers | {t_cluster:.2f} | tasks' own wall time {task:.2f} s; "
+    print(f"| {args.workers} workers | {t_cluster:.2f} | tasks' own wall time {task:.2f} s, CPU {task_cpu:.2f} s; "
           f"cluster start-up {t_start:.2f} s (not included) |")
     print(f"speed-up: {t_serial / t_cluster:.2f}x on {args.workers} workers (target >= 1.7x on 2 free cores)")
+    print(f"CPU of each worker process over the campaign: {', '.join(f'{c:.2f}' for c in per_worker)} s; "
+          f"serial CPU / busiest worker's CPU = {bound:.2f}x (the speed-up with a free core per worker)")
     return 0 if same and not errors else 1
 
 

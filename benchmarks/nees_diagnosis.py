@@ -17,7 +17,8 @@ fraction, mean, and the per component nse, i.e. the filter's consistency with th
 With ``--ensemble``, the Monte Carlo test over the seeds of each preset (Bar-Shalom et al. 2001,
 sec. 5.4.2): the average NEES over the M runs at each sample, M times which is chi-square with
 4M dof for a consistent filter; the fraction of samples inside its 95 % band and its mean (plain,
-and given the draws).
+and given the draws). ``parachute-ros montecarlo`` runs the same test as a command, from make-bag
+bags on dask workers (``campaign.ensemble.ensemble_nees``, shared with this script).
 
     PYTHONPATH=. .venv/bin/python benchmarks/nees_diagnosis.py [--seeds 1 2 3 4 5]
         [--presets hemispherical cruciform_4to1] [--set name=value ...]

@@ -142,20 +142,24 @@ def test_an_interrupted_campaign_resumes_with_only_the_missing_bag(tables: dict[
 
 
 @pytest.mark.slow
-def test_a_changed_input_recomputes_the_bag(tables: dict[str, Any], bags: dict[str, Path], scheduler: str) -> None:
-    _, out, rows = tables["w1"]
-    specs = bags_from_arguments([str(bags["hemi"])], system="hemispherical", overrides={}, config=None,
-                                params={}, mode="auto", convergence_time_s=5.0)
-    changed = bags_from_arguments([str(bags["hemi"])], system="hemispherical", overrides={}, config=None,
-                                  params={"baro.noise_std": 20.0}, mode="auto", convergence_time_s=5.0)
+def test_bag_arguments_and_a_changed_input_recomputes_the_bag(tables: dict[str, Any], bags: dict[str, Path],
+                                                              scheduler: str, tmp_path: Path) -> None:
+    out = tmp_path / "args"
+    hemi = str(bags["hemi"])
+    assert main(["campaign", hemi, "--system", "hemispherical", "--out", str(out), "--scheduler", scheduler,
+                 "--quiet", "--no-plots"]) == 0
+    rows = read_table(out / "campaign.parquet")
+    ref = tables["w1"][2][0]  # the same bag through the manifest
+    assert rows[0]["bag"] == hemi and _same([dict(rows[0], bag="hemi")], [ref])
+    specs = bags_from_arguments([hemi], system="hemispherical", overrides={}, config=None, params={},
+                                mode="auto", convergence_time_s=5.0)
+    changed = bags_from_arguments([hemi], system="hemispherical", overrides={}, config=None,
+                                  params={"initial.theta_std_deg": 30.0}, mode="auto", convergence_time_s=5.0)
     with open_client(scheduler=scheduler) as client:
-        first = run_campaign(specs, out, client, progress=False)
         same = run_campaign(specs, out, client, progress=False)
         other = run_campaign(changed, out, client, progress=False)
-    assert first.computed == [str(bags["hemi"])] and same.computed == [] and other.computed == [str(bags["hemi"])]
-    ref = rows[0]
-    assert {k: v for k, v in first.rows[0].items() if k != "bag"} == pytest.approx(
-        {k: v for k, v in ref.items() if k != "bag"}, nan_ok=True)
+    assert same.computed == [] and same.reused == [hemi] and other.computed == [hemi]
+    assert other.rows[0]["rms_pitch_deg"] != ref["rms_pitch_deg"]  # a wider initial pitch std
 
 
 @pytest.mark.slow

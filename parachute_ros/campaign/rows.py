@@ -101,9 +101,10 @@ def error_text(err: BaseException) -> str:
 
 
 def run_bag(spec: BagSpec) -> dict[str, Any]:
-    """The worker task: every phase of one bag -> {"rows": [...], "seconds": wall time}. A phase
-    that raises gives a row with ``error`` set; the other phases still run."""
-    t_start = time.perf_counter()
+    """The worker task: every phase of one bag -> {"rows": [...], "seconds": wall time,
+    "cpu_seconds": CPU time of the worker process}. A phase that raises gives a row with
+    ``error`` set; the other phases still run."""
+    t_start, c_start = time.perf_counter(), time.process_time()
     rows = []
     for phase in spec.phases:
         try:
@@ -113,4 +114,4 @@ def run_bag(spec: BagSpec) -> dict[str, Any]:
             rows.append(summary_row(spec, phase, run.summary))
         except Exception as err:  # a bad bag is reported in its row, never stops the campaign
             rows.append(empty_row(spec, phase, error_text(err)))
-    return {"rows": rows, "seconds": time.perf_counter() - t_start}
+    return {"rows": rows, "seconds": time.perf_counter() - t_start, "cpu_seconds": time.process_time() - c_start}

@@ -27,6 +27,7 @@ class CampaignRun:
     reused: list[str] = field(default_factory=list)  # labels of the bags whose stored result was taken
     failed: list[str] = field(default_factory=list)  # labels of the bags with an error row
     task_seconds: dict[str, float] = field(default_factory=dict)  # label -> wall time of its task
+    task_cpu_seconds: dict[str, float] = field(default_factory=dict)  # label -> CPU time of its task
 
 
 def _error_rows(spec: BagSpec, text: str) -> list[dict[str, Any]]:
@@ -64,6 +65,7 @@ def run_campaign(bags: list[BagSpec], out: str | Path, client: Any, *, progress:
         rows = result["rows"]
         per_bag[i] = rows
         run.task_seconds[spec.label] = float(result["seconds"])
+        run.task_cpu_seconds[spec.label] = float(result["cpu_seconds"])
         if not any(r["error"] for r in rows):
             write_result(path, digest, rows)
     for spec, rows in zip(bags, per_bag, strict=True):
