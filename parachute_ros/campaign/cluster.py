@@ -7,6 +7,13 @@ Python and numba; processes, not threads, run it in parallel). :func:`map_tasks`
 per item and yields ``(index, result, error)`` as tasks complete, with a tqdm progress bar; a task
 that raises (or whose worker dies) yields its exception instead of stopping the others.
 
+The local cluster's workers run without dask's statistical profiler and without its
+``MALLOC_TRIM_THRESHOLD_=65536`` (glibc then returns freed memory to the system at once, and the
+estimator's many small NumPy temporaries cost a third more CPU: 2.0 s instead of 1.5 s for
+``bags/hemispherical_drop``); on a remote cluster set ``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False``
+and leave ``MALLOC_TRIM_THRESHOLD_`` unset in the workers' environment for the same effect. The
+dashboard listens on a free local port (``client.dashboard_link``).
+
 The workers import ``parachute_ros`` themselves: on a remote cluster it must be installed in
 the workers' environment (the same version), and every path a task reads must be visible to them.
 """
@@ -48,9 +55,13 @@ def open_client(*, workers: int | None = None, scheduler: str | None = None) -> 
     n = default_workers() if workers is None else workers
     if n < 1:
         raise ConfigError(f"--workers: must be >= 1, got {n!r}")
-    with dist.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address="127.0.0.1:0",
-                      silence_logs=logging.ERROR) as cluster, \
-            dist.Client(cluster) as client:
+    import dask
+
+    env = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ", {}).items()
+           if k != "MALLOC_TRIM_THRESHOLD_"}
+    with dask.config.set({"distributed.worker.profile.enabled": False, "distributed.nanny.pre-spawn-environ": env}), \
+            dist.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address="127.0.0.1:0",
+                              silence_logs=logging.ERROR) as cluster, dist.Client(cluster) as client:
         yield client
 
 
