@@ -84,9 +84,11 @@ def estimate_bag(bag: str | Path, system: System, *, config: str | Path | Mappin
                  switches: Sequence[tuple[float, System]] = (),
                  windows: Mapping[str, tuple[float, float]] | None = None,
                  convergence_time_s: float = 5.0,
-                 progress: Callable[[int], None] | None = None) -> BagEstimate:
+                 progress: Callable[[int], Callable[[int], None]] | None = None) -> BagEstimate:
     """Run the offline estimator on ``bag`` (see the module docstring); raises
-    :class:`BagError` / :class:`ConfigError` naming the bag on bad input."""
+    :class:`BagError` / :class:`ConfigError` naming the bag on bad input. ``progress``: called
+    once the bag is read with the number of samples to run; returns the callback the filter
+    calls with the number of samples done since its last call."""
     path = Path(bag)
     series = read_series(path, missing="skip")
     if not len(series):
@@ -99,7 +101,8 @@ def estimate_bag(bag: str | Path, system: System, *, config: str | Path | Mappin
     if not len(series):
         raise ConfigError(f"bag {str(path)!r}: no samples between {start_s} and {end_s} s")
     cfg = estimator_config(series, config=config, params=params, mode=mode)
-    res = run_offline(series, system, cfg, switches=[(t0 + t, s) for t, s in switches], progress=progress)
+    update = progress(len(series)) if progress is not None else None
+    res = run_offline(series, system, cfg, switches=[(t0 + t, s) for t, s in switches], progress=update)
     truth = read_truth(path)
     reference = read_reference(path)
     draws = sensor_draws(path, system, truth) if truth is not None else None

@@ -18,6 +18,8 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from collections.abc import Callable
+from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
 
@@ -104,10 +106,15 @@ def run(args: argparse.Namespace) -> int:
     for item in args.window:
         name, a, b = _split(item, 3, "--window")
         windows[name] = (_seconds(a, "--window"), _seconds(b, "--window"))
-    with tqdm(unit="sample", desc="estimate", leave=False) as bar:
+    with ExitStack() as stack:
+        def bar(total: int) -> Callable[[int], None]:  # opened once the bag is read
+            update: Callable[[int], None] = stack.enter_context(
+                tqdm(total=total, unit="sample", desc="estimate", leave=False)).update
+            return update
+
         run = estimate_bag(bag, system, config=args.config, params=parse_params(args.param), mode=args.mode,
                            start_s=args.start, end_s=args.end, switches=switches, windows=windows,
-                           convergence_time_s=args.convergence_time, progress=bar.update)
+                           convergence_time_s=args.convergence_time, progress=bar)
     res, summary, truth, reference, t0 = run.result, run.summary, run.truth, run.reference, run.t0
     header = [f"parachute-ros estimate {bag} --system {system.name} (mode {summary['mode']})",
               "units: SI, angles in rad; altitude of the model origin O, m MSL"]
