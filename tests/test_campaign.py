@@ -20,6 +20,7 @@ from parachute_ros.campaign.cluster import open_client
 from parachute_ros.campaign.inputs import result_key
 from parachute_ros.campaign.manifest import ALL, bags_from_arguments, load_manifest
 from parachute_ros.campaign.montecarlo import truth_system
+from parachute_ros.campaign.rows import run_bag
 from parachute_ros.campaign.runner import run_campaign
 from parachute_ros.campaign.statistics import RHO0, sea_level_rate
 from parachute_ros.campaign.table import read_table, write_table
@@ -123,6 +124,9 @@ def test_a_phase_row_is_the_estimate_over_its_window(tables: dict[str, Any], bag
     assert late["nees_in_band"] == s["nees_in_band_fraction"]
     assert late["descent_rate_median_mps"] == s["descent"]["descent_rate_mps"]["median"]
     assert rows["early"]["estimates"] < rows["late"]["estimates"] + 200  # windows 0-6 s and 4-10 s
+    ratio = late["sea_level_descent_rate_median_mps"] / late["descent_rate_median_mps"]
+    assert ratio == pytest.approx(math.sqrt(float(atmosphere.density(late["altitude_mean_m"])) / RHO0), rel=2e-3)
+    assert 0.94 < ratio < 0.97  # about 950 m MSL
 
 
 @pytest.mark.slow
@@ -216,3 +220,28 @@ def test_manifest_paths_are_relative_to_it_and_bag_settings_override_the_top(tmp
     assert a.phases[0].system.store.mass_kg == 70.0 and a.params == {"baro.noise_std": 20}
     assert b.phases[0].system.store.mass_kg == 70.0 and b.phases[0].system.canopy.diameter_m == 5.0
     assert b.params == {"baro.noise_std": 20, "accel.noise_std": 0.05} and b.mode == "baro_only"
+
+
+def test_the_real_two_canopy_log_gives_one_row_per_phase(tmp_path: Path) -> None:
+    """bags/prometheus_telemetrum (barometer only, drogue then main; msg_docs/estimator.md)."""
+    root = Path(__file__).resolve().parents[1]
+    p = tmp_path / "m.yaml"
+    p.write_text(yaml.safe_dump({"bags": [{
+        "path": str(root / "bags" / "prometheus_telemetrum"),
+        "params": {"baro.noise_std": 30, "initial.drag_scale_std": 0.3, "process_noise.drag_scale": 0.01,
+                   "model.max_step_s": 0.05},
+        "phases": [{"name": "drogue", "start_s": 32.3, "end_s": 159.8, "system": "prometheus_drogue"},
+                   {"name": "main", "start_s": 159.8, "end_s": 222.3, "system": "prometheus_main"}]}]}))
+    (spec,) = load_manifest(p)
+    drogue, main_ = run_bag(spec)["rows"]
+    assert (drogue["phase"], main_["phase"]) == ("drogue", "main") and not drogue["error"] and not main_["error"]
+    assert drogue["mode"] == "baro_only" and drogue["samples_accel"] == 0
+    assert 20.0 < drogue["descent_rate_median_mps"] < 35.0 and 5.0 < main_["descent_rate_median_mps"] < 9.0
+    # the main phase spans 400 m of altitude (Spaceport America, 1.4 km MSL); the drogue 3 km
+    ratio = main_["sea_level_descent_rate_median_mps"] / main_["descent_rate_median_mps"]
+    assert ratio == pytest.approx(math.sqrt(float(atmosphere.density(main_["altitude_mean_m"])) / RHO0), rel=0.01)
+    assert 0.8 < drogue["sea_level_descent_rate_median_mps"] / drogue["descent_rate_median_mps"] < ratio
+    for r in (drogue, main_):
+        assert 1000.0 < r["altitude_mean_m"] < 3500.0
+        assert math.isnan(r["tilt_rms_deg"]) and math.isnan(r["nees_in_band"])
+        assert math.isfinite(r["reference_median_abs_diff_mps"]) and r["stable"] == 1.0 and r["damping_ratio"] > 0

@@ -109,7 +109,8 @@ def estimate_bag(bag: str | Path, system: System, *, config: str | Path | Mappin
     summary = summarize(res, truth, convergence_time_s=convergence_time_s,
                         band_probability=cfg.number("health.band_probability"), draws=draws)
     summary.update(bag=str(path), system=system.name, mode=cfg.text("mode"), t0=t0)
-    summary["descent"] = descent_statistics(res, convergence_time_s=convergence_time_s)
+    summary["descent"] = descent_statistics(res, convergence_time_s=convergence_time_s,
+                                            attitude=cfg.text("mode") != "baro_only")
     if reference is not None:
         spans = {k: (t0 + a, t0 + b) for k, (a, b) in (windows or {}).items()}
         summary["reference"] = compare_reference(res, reference, spans)

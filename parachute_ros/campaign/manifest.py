@@ -15,7 +15,8 @@ the top-level one of the same name (``overrides`` and ``params`` are merged key 
       - path: bags/cruciform_4to1_drop
         system: cruciform_4to1
       - path: bags/prometheus_telemetrum
-        params: {model.max_step_s: 0.05}
+        params: {baro.noise_std: 30, initial.drag_scale_std: 0.3, process_noise.drag_scale: 0.01,
+                 model.max_step_s: 0.05}       # the settings of msg_docs/estimator.md
         phases:                     # time windows, s after the bag's first sample
           - {name: drogue, start_s: 32.3, end_s: 159.8, system: prometheus_drogue}
           - {name: main, start_s: 159.8, end_s: 222.3, system: prometheus_main}

@@ -11,6 +11,7 @@ RMS figures of ``offline.summarize``):
   the rate the same system would fall at on a sea-level drop;
 * ``tilt_deg``: the pitch angle theta (deg from the vertical): mean |theta|, RMS, max |theta|;
 * ``alpha_deg``: the angle of attack of the canopy reference point (deg): mean, std, max |alpha|;
+  tilt and alpha are NaN for a run without attitude states (``baro_only`` mode);
 * ``altitude_mean_m``: mean estimated altitude of O (m MSL), where the stability margins of the
   campaign table are evaluated.
 """
@@ -57,11 +58,15 @@ def _abs_stats(x: Array, *, signed: bool) -> dict[str, float]:
             "max_abs": float(np.max(np.abs(x)))}
 
 
-def descent_statistics(res: OfflineResult, *, convergence_time_s: float = 5.0) -> dict[str, Any]:
-    """The ``descent`` block of an estimate summary (see the module docstring)."""
+def descent_statistics(res: OfflineResult, *, convergence_time_s: float = 5.0,
+                       attitude: bool = True) -> dict[str, Any]:
+    """The ``descent`` block of an estimate summary (see the module docstring); ``attitude``
+    False: the run has no attitude states (tilt and alpha NaN)."""
     t = res.t
     sel = t >= t[0] + convergence_time_s if t.size else np.zeros(0, dtype=bool)
     c = {k: res.columns[k][sel] for k in ("descent_rate", "altitude", "theta", "alpha")}
+    if not attitude:
+        c["theta"] = c["alpha"] = np.full(c["theta"].shape, math.nan)
     deg = math.degrees(1.0)
     alt = c["altitude"][np.isfinite(c["altitude"])]
     return {
