@@ -5,7 +5,8 @@ figures, NaN / null where a figure does not apply). Without ``pyarrow`` the same
 written as ``campaign.csv``. :func:`read_table` reads either back as a list of row mappings.
 Plots (``plots/``): ``descent_rate.png``, the distribution across drops of each phase's median
 descent rate and of its equivalent sea-level rate; ``damping_ratio.png``, the damping ratio of
-the oscillatory pitch mode of each phase's system at its mean altitude.
+the oscillatory pitch mode of each phase's system at its mean altitude (one bar per phase, a
+histogram beyond 30 phases).
 """
 
 from __future__ import annotations
@@ -65,6 +66,7 @@ def read_table(path: Path) -> list[dict[str, Any]]:
     return out
 
 
+MAX_BARS = 30  # damping_ratio.png: one bar per phase up to this many, else a histogram
 PRINTED = (("bag", "bag"), ("phase", "phase"), ("descent_rate_median_mps", "descent m/s"),
            ("sea_level_descent_rate_median_mps", "sea-level m/s"), ("tilt_rms_deg", "tilt rms deg"),
            ("alpha_std_deg", "alpha std deg"), ("nees_in_band", "NEES in band"),
@@ -116,12 +118,18 @@ def plot_summary(rows: list[dict[str, Any]], out_dir: Path) -> list[Path]:
     fig, ax = plt.subplots(figsize=(8, 4))
     named = [(f"{Path(str(r['bag'])).name}:{r['phase']}", r["damping_ratio"]) for r in ok
              if math.isfinite(r["damping_ratio"])]
-    if named:
-        ax.bar(range(len(named)), [v for _, v in named], color="C0")
-        ax.set_xticks(range(len(named)), [n for n, _ in named], rotation=60, ha="right", fontsize=7)
-    ax.axhline(0.0, color="k", lw=0.8)
-    ax.set_ylabel("damping ratio ζ of the pitch mode [-]")
-    ax.grid(True, alpha=0.3, axis="y")
+    if len(named) > MAX_BARS:  # many drops: their distribution
+        ax.hist([v for _, v in named], bins=30, color="C0")
+        ax.axvline(0.0, color="k", lw=0.8)
+        ax.set_xlabel("damping ratio ζ of the pitch mode [-]")
+        ax.set_ylabel("phases")
+    else:
+        if named:
+            ax.bar(range(len(named)), [v for _, v in named], color="C0")
+            ax.set_xticks(range(len(named)), [n for n, _ in named], rotation=60, ha="right", fontsize=7)
+        ax.axhline(0.0, color="k", lw=0.8)
+        ax.set_ylabel("damping ratio ζ of the pitch mode [-]")
+    ax.grid(True, alpha=0.3)
     ax.set_title("damping ratio at each phase's mean altitude (ζ < 0: a growing oscillation)")
     fig.tight_layout()
     paths.append(out_dir / "damping_ratio.png")
