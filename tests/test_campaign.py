@@ -17,8 +17,8 @@ pytest.importorskip("dask.distributed")
 from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
 from parachute_ros.campaign.bag_estimate import estimate_bag
 from parachute_ros.campaign.cluster import open_client
-from parachute_ros.campaign.inputs import result_key
-from parachute_ros.campaign.manifest import ALL, bags_from_arguments, load_manifest
+from parachute_ros.campaign.inputs import input_hash, result_key
+from parachute_ros.campaign.manifest import ALL, bags_from_arguments, load_manifest, parse_manifest
 from parachute_ros.campaign.montecarlo import truth_system
 from parachute_ros.campaign.rows import run_bag
 from parachute_ros.campaign.runner import run_campaign
@@ -245,3 +245,22 @@ def test_the_real_two_canopy_log_gives_one_row_per_phase(tmp_path: Path) -> None
         assert 1000.0 < r["altitude_mean_m"] < 3500.0
         assert math.isnan(r["tilt_rms_deg"]) and math.isnan(r["nees_in_band"])
         assert math.isfinite(r["reference_median_abs_diff_mps"]) and r["stable"] == 1.0 and r["damping_ratio"] > 0
+
+
+def test_the_input_hash_follows_every_input(tmp_path: Path) -> None:
+    (tmp_path / "b").mkdir()
+    data = tmp_path / "b" / "b.mcap"
+    data.write_bytes(b"not parsed by the hash")
+
+    def digest(**bag: Any) -> str:
+        (spec,) = parse_manifest({"bags": [{"path": "b", **bag}]}, root=tmp_path)
+        return input_hash(spec)
+
+    base = digest()
+    assert digest() == base and len(base) == 64
+    changed = [digest(system="cruciform_4to1"), digest(overrides={"store.mass_kg": 61}),
+               digest(params={"initial.theta_std_deg": 11}), digest(mode="imu_baro"),
+               digest(convergence_time_s=4.0), digest(phases=[{"name": "all", "end_s": 100.0}])]
+    assert len(set(changed)) == len(changed) and base not in changed
+    data.write_bytes(b"not parsed by the hash!")
+    assert digest() != base

@@ -57,6 +57,13 @@ def _feed(h: Any, obj: Any) -> None:
         h.update(repr(obj).encode())
 
 
+def digest_of(obj: Any) -> str:
+    """SHA-256 hex digest of the canonical bytes of ``obj`` (dataclasses, mappings, arrays...)."""
+    h = hashlib.sha256()
+    _feed(h, obj)
+    return h.hexdigest()
+
+
 def bag_files(path: Path) -> list[Path]:
     """The files of a bag (a directory's files, or the file itself)."""
     if path.is_dir():

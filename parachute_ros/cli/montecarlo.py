@@ -118,6 +118,7 @@ def plot_ensemble(results: list[dict[str, Any]], doc: dict[str, Any], path: Path
 
 def run(args: argparse.Namespace) -> int:
     from parachute_ros.campaign.cluster import map_tasks, open_client
+    from parachute_ros.campaign.inputs import digest_of
     from parachute_ros.campaign.manifest import parse_assignments
     from parachute_ros.campaign.montecarlo import DropSettings, SeedTask, report, run_seed, settings_dict, truth_system
     from parachute_ros.core.estimator import load_estimator_config
@@ -142,8 +143,9 @@ def run(args: argparse.Namespace) -> int:
                       params=params, keep_dir=keep) for s in seeds]
     results: list[dict[str, Any] | None] = [None] * len(tasks)
     with open_client(workers=args.workers, scheduler=args.scheduler) as client:
-        for i, result, err in map_tasks(client, run_seed, tasks, keys=[f"montecarlo-seed-{s}" for s in seeds],
-                                        desc="montecarlo", progress=not args.quiet):
+        keys = [f"montecarlo-seed-{t.seed}-{digest_of(t)[:12]}" for t in tasks]  # unique on a shared scheduler
+        for i, result, err in map_tasks(client, run_seed, tasks, keys=keys, desc="montecarlo",
+                                        progress=not args.quiet):
             results[i] = result if err is None else {"seed": seeds[i], "error": f"{type(err).__name__}: {err}"}
     done = [r for r in results if r is not None]
     doc = report(done, settings=settings_dict(system=args.system, overrides=args.overrides, sensors=args.sensors,
