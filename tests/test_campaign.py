@@ -264,3 +264,14 @@ def test_the_input_hash_follows_every_input(tmp_path: Path) -> None:
     assert len(set(changed)) == len(changed) and base not in changed
     data.write_bytes(b"not parsed by the hash!")
     assert digest() != base
+
+
+@pytest.mark.slow
+def test_a_task_that_raises_is_yielded_with_its_error_and_the_others_complete(scheduler: str) -> None:
+    from parachute_ros.campaign.cluster import map_tasks
+
+    with open_client(scheduler=scheduler) as client:
+        out = sorted(map_tasks(client, math.sqrt, [4.0, -1.0, 9.0], keys=["t-sqrt-a", "t-sqrt-b", "t-sqrt-c"],
+                               desc="test", progress=False), key=lambda r: r[0])
+    assert [(i, r) for i, r, _ in out] == [(0, 2.0), (1, None), (2, 3.0)]
+    assert isinstance(out[1][2], ValueError) and out[0][2] is None
