@@ -17,7 +17,7 @@ INTERFACES = parachute_ros_interfaces tests/interfaces/tf2_msgs
 $(STAMP): pyproject.toml setup.py setup.cfg $(shell find $(INTERFACES) -type f)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e ".[ros,test,fast,foxglove,interfaces]"
+	$(BIN)/python -m pip install -q -e ".[ros,test,fast,foxglove,interfaces,campaign]"
 	$(BIN)/python tools/build_interfaces.py $(INTERFACES)
 	$(BIN)/parachute-ros warmup
 	touch $(STAMP)
