@@ -34,7 +34,7 @@ AVAILABLE: bool = _numba is not None and os.environ.get("PARACHUTE_ROS_NUMBA", "
 
 
 #: modules of this package that define @jit functions (they call each other)
-JIT_MODULES = ("kernel", "fastpath", "dop853")
+JIT_MODULES = ("kernel", "fastpath", "dop853", "wind", "kernel3d", "dop853_3d")
 _HERE = Path(__file__).resolve().parent
 
 

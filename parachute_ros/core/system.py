@@ -18,6 +18,10 @@ Derived quantities (all SI):
   (default 5/12 m_c (D/2)^2, thin hemispherical shell about a transverse axis through its
   centroid);
 * m, z_s and Iyy (about the centre of mass) by summing the three parts with parallel axes;
+* roll inertia I_zz about the axis (the 3-D model, :attr:`System.izz`): canopy
+  ``roll_inertia_kg_m2`` (default 2/3 m_c (D/2)^2), lines m_l r_mouth^2 / 3, store
+  ``roll_inertia_kg_m2`` (default its transverse ``inertia_kg_m2``); ``canopy.roll_damping``
+  (C_lp, default 0) is the 3-D model's roll damping;
 * a11 = k11 rho Vol, a33 = k33 rho Vol, a55 = k55 I_f, a15 = a11 z_a;
 * V0 = sqrt(2 m g / (rho A CT(alpha_trim))) at the trim angle (alpha = 0 unless the canopy trims
   elsewhere, see :mod:`parachute_ros.core.stability`).
@@ -67,6 +71,8 @@ class Canopy:
     cn: CoefficientTable  # CN(alpha [rad]), odd
     ct: CoefficientTable  # CT(alpha [rad]), even
     source: str  # provenance of the aerodynamic tables
+    roll_inertia_kg_m2: float = 0.0  # about the symmetry axis, kg m^2 (3-D model)
+    roll_damping: float = 0.0  # C_lp >= 0: roll moment -C_lp q_bar A D (r D / 2V) (3-D model)
 
 
 @dataclass(frozen=True)
@@ -75,6 +81,7 @@ class Store:
     inertia_kg_m2: float  # Iyy about the store's own CG, kg m^2
     offset_m: float  # store CG below the confluence point, m
     drag_area_m2: float  # CdS of the store, m^2 (0: not modelled)
+    roll_inertia_kg_m2: float = 0.0  # about the symmetry axis through its CG, kg m^2 (3-D model)
 
 
 @dataclass(frozen=True)
@@ -148,6 +155,19 @@ class System:
     def iyy_cm(self) -> float:
         zs = self.z_s
         return sum(p[2] + p[0] * (p[1] - zs) ** 2 for p in self._parts())
+
+    @property
+    def izz(self) -> float:
+        """Roll inertia about the symmetry axis (kg m^2): canopy + lines + store (3-D model).
+
+        Every part's centre of mass lies on the axis, so the parts add without parallel-axis terms:
+        the canopy's ``roll_inertia_kg_m2`` (default 2/3 m_c (D/2)^2, a thin hemispherical shell
+        about its axis), the lines as straight rods from the skirt radius r to the axis
+        (m_lines r^2 / 3) and the store's ``roll_inertia_kg_m2`` (default its transverse inertia,
+        a store with equal principal moments).
+        """
+        r = self.canopy.mouth_diameter_m / 2.0
+        return self.canopy.roll_inertia_kg_m2 + self.line_mass_kg * r * r / 3.0 + self.store.roll_inertia_kg_m2
 
     def with_origin(self, origin_m: float) -> System:
         """The same physical system described from another origin on the axis."""
@@ -321,6 +341,9 @@ def _build(data: dict[str, Any], base_dir: Path) -> System:
         inertia_kg_m2=c.number("inertia_kg_m2", 5.0 / 12.0 * canopy_mass * (d / 2.0) ** 2, minimum=0.0),
         porosity=c.optional_number("porosity", minimum=0.0, maximum=1.0),
         cn=cn, ct=ct, source=c.string("source", "unspecified"),
+        roll_inertia_kg_m2=c.number("roll_inertia_kg_m2", 2.0 / 3.0 * canopy_mass * (d / 2.0) ** 2,
+                                    minimum=0.0),
+        roll_damping=c.number("roll_damping", 0.0, minimum=0.0),
     )
     c.finish()
 
@@ -335,11 +358,13 @@ def _build(data: dict[str, Any], base_dir: Path) -> System:
     lines.finish()
 
     s = top.section("store", required=True)
+    store_iyy = s.number("inertia_kg_m2", 0.0, minimum=0.0)
     store = Store(
         mass_kg=s.number("mass_kg", minimum=0.0, exclusive=True),
-        inertia_kg_m2=s.number("inertia_kg_m2", 0.0, minimum=0.0),
+        inertia_kg_m2=store_iyy,
         offset_m=s.number("offset_m", 0.0),
         drag_area_m2=s.number("drag_area_m2", 0.0, minimum=0.0),
+        roll_inertia_kg_m2=s.number("roll_inertia_kg_m2", store_iyy, minimum=0.0),
     )
     s.finish()
 
