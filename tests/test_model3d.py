@@ -191,7 +191,7 @@ def test_turbulence_is_seeded_with_the_requested_rms() -> None:
 CONING_CASES = {  # preset: (duration s, initial tilt deg)
     "cruciform_2to1": (40.0, 2.0), "cruciform_4to1": (12.0, 2.0), "ringslot": (20.0, 2.0),
     "prometheus_drogue": (5.0, 2.0), "prometheus_main": (8.0, 2.0),
-    "hemispherical": (8.0, 0.3), "flat_circular": (8.0, 0.3), "default": (8.0, 0.3),
+    "hemispherical": (8.0, 0.1), "flat_circular": (8.0, 0.1), "default": (8.0, 0.1),  # growing: start small
 }
 
 
@@ -206,7 +206,8 @@ def coning_check(name: str, spin_dps: float, *, overrides: tuple[str, ...] = ())
     pred = coning_roots(s, spin_rad_s=-math.radians(spin_dps), altitude_m=h_mid)
     if spin_dps == 0.0:  # the planar cubic's roots (core/stability.py) for both planes
         planar = analyze(s, altitude_m=h_mid).eigenvalues
-        np.testing.assert_allclose(np.sort_complex(pred), np.sort_complex(planar), rtol=1e-9)
+        order = (lambda z: np.asarray(sorted(z, key=lambda x: (round(x.imag, 6), x.real))))
+        np.testing.assert_allclose(order(pred), order(planar), rtol=1e-9)
     fit = fit_modes(res["t"], axis_tilt_signal(res.columns), 3)
     out = []
     for lam in (z for z in pred if abs(z.imag) > 0.1):
