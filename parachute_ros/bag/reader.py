@@ -15,7 +15,9 @@ API (all functions take the bag directory, or its ``.mcap`` / ``.db3`` file):
     ground truth of synthetic bags: ``t`` (s, header stamps), ``t_sim`` (s from the simulation
     start), ``x_e``, ``altitude`` (m, model origin O), ``u``, ``w`` (m/s, body axes), ``theta``,
     ``q``, ``q_dot``, ``alpha``, ``descent_rate``, ``lateral_velocity``, ``speed``, ``k11``,
-    ``k33``, ``delta``; ``None`` when the bag has no ``/truth/odometry``.
+    ``k33``, ``delta``; 3-D drops add ``north``, ``orientation_x/y/z/w`` (store frame in ENU), ``v``,
+    ``p``, ``r``, ``alpha_t``, ``tilt``, ``spin_rate``, ``wind_east/north/up``, ``accel_x/y/z`` and
+    ``angular_accel_x/y/z`` (store frame); ``None`` when the bag has no ``/truth/odometry``.
 ``read_reference(path) -> dict[str, ndarray] | None``
     a logger's own estimates (AltOS): ``t``, ``vertical_speed`` (m/s, up +), ``descent_rate``
     (m/s, down +), ``height_agl``, ``altitude_msl`` (m, NaN if absent); ``None`` without
@@ -337,7 +339,8 @@ def read_vectors(path: str | Path, topic: str) -> tuple[NDArray[np.int64], Array
 def read_truth(path: str | Path) -> dict[str, Array] | None:
     """Ground truth of a synthetic bag (see the module docstring), or None if it has none."""
     wanted: dict[str, str | None] = {topics.TRUTH_ODOMETRY: ODOMETRY}
-    wanted.update({topic: VECTOR3_STAMPED for topic in (*topics.TRUTH_VECTORS, *topics.TRUTH_SENSOR_VECTORS)})
+    wanted.update({topic: VECTOR3_STAMPED for topic in (*topics.TRUTH_VECTORS, *topics.TRUTH_SENSOR_VECTORS,
+                                                        *topics.TRUTH_VECTORS_3D, *topics.TRUTH_ACCEL_VECTORS_3D)})
     raw = read_raw(path, wanted)
     if topics.TRUTH_ODOMETRY not in raw:
         return None
@@ -346,7 +349,12 @@ def read_truth(path: str | Path) -> dict[str, Array] | None:
         "t": _sec(ns), "x_e": odo[:, 0], "altitude": odo[:, 2], "u": odo[:, 43], "w": -odo[:, 45],
         "theta": -2.0 * np.arctan2(odo[:, 4], odo[:, 6]),
     }
-    for topic, names in (*topics.TRUTH_VECTORS.items(), *topics.TRUTH_SENSOR_VECTORS.items()):
+    if topics.TRUTH_CONING in raw:  # a 3-D drop: full orientation and twist
+        out.update({"north": odo[:, 1], "orientation_x": odo[:, 3], "orientation_y": odo[:, 4],
+                    "orientation_z": odo[:, 5], "orientation_w": odo[:, 6], "v": -odo[:, 44],
+                    "p": odo[:, 46], "r": -odo[:, 48]})
+    for topic, names in (*topics.TRUTH_VECTORS.items(), *topics.TRUTH_SENSOR_VECTORS.items(),
+                         *topics.TRUTH_VECTORS_3D.items(), *topics.TRUTH_ACCEL_VECTORS_3D.items()):
         if topic not in raw:
             continue
         vns, vec, _ = _decode(raw[topic][1], VECTOR3_STAMPED)

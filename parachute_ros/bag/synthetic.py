@@ -7,6 +7,9 @@ its specific force and angular rate come from the model's own accelerations (``u
 REP-145 specific force). The barometer reads the standard-atmosphere pressure at the IMU point.
 Ground truth is written from the same simulation output, so ``read_truth`` returns exactly the
 ``simulate`` columns at the truth stamps. Topics, frames and units: ``msg_docs/bags.md``.
+
+With a spin, coning, wind or turbulence option the drop is simulated with the 3-D model and
+written with the 3-D truth (:mod:`.synthetic3d`); without, the bag is the planar one.
 """
 
 from __future__ import annotations
@@ -40,9 +43,12 @@ from parachute_ros.core.sensors import (
     simulate_imu,
 )
 from parachute_ros.core.simulate import SimulationOptions, SimulationResult, simulate
+from parachute_ros.core.simulate3d import Options3D, simulate3d
 from parachute_ros.core.system import System
+from parachute_ros.core.wind import WindOptions
 
 from . import topics
+from .synthetic3d import odometry_tail3d, physical_imu3d, sensor_quaternions3d, truth_vectors3d
 from .cdr import encode_series, template_of
 from .messages import (
     FLUID_PRESSURE,
@@ -72,6 +78,16 @@ class DropBagOptions:
     storage: str = "mcap"
     force: bool = False
     compress: bool = True
+    # 3-D drop (any of these given: the 3-D model and the 3-D truth topics; see .synthetic3d)
+    spin_rate_dps: float | None = None  # deg/s about the store's upward axis at release
+    coning_deg: float | None = None  # deg, initial tilt out of the plane of the initial pitch
+    wind_mps: float | None = None  # m/s, steady horizontal wind
+    wind_direction_deg: float = 0.0  # deg, where the wind comes from, clockwise from north
+    turbulence_mps: float | None = None  # m/s rms per axis (Gauss-Markov, seeded by ``seed``)
+
+    @property
+    def three_d(self) -> bool:
+        return any(v is not None for v in (self.spin_rate_dps, self.coning_deg, self.wind_mps, self.turbulence_mps))
 
 
 @dataclass
@@ -163,18 +179,19 @@ def make_drop_bag(system: System, profile: SensorProfile, out: str | Path, optio
     if abs(step - round(step)) > 1e-9 or round(step) < 1:
         raise ConfigError(f"make-bag: truth rate {options.truth_rate_hz:g} Hz must divide the IMU rate {imu_rate:g} Hz")
     dt = 1.0 / imu_rate
-    sim = simulate(system, SimulationOptions(duration_s=options.duration_s, altitude_m=options.altitude_m,
-                                             initial_pitch_deg=options.initial_pitch_deg, output_dt_s=dt))
+    sim_opts = SimulationOptions(duration_s=options.duration_s, altitude_m=options.altitude_m,
+                                 initial_pitch_deg=options.initial_pitch_deg, output_dt_s=dt)
+    sim = simulate3d(system, sim_opts, _options3d(options)) if options.three_d else simulate(system, sim_opts)
     n = _on_grid(sim, dt)
     cols = {k: v[:n] for k, v in sim.columns.items()}
     grid = SimulationResult(cols, sim.derived, sim.system, sim.options, sim.hit_ground, sim.rhs_evaluations, sim.notes)
-    accel, gyro, h_imu = physical_imu(system, grid)
+    accel, gyro, h_imu = physical_imu3d(system, cols) if options.three_d else physical_imu(system, grid)
     t = cols["t"]
     imu = simulate_imu(t, accel, gyro, profile.imu, rate_hz=imu_rate, seed=options.seed)
     quats = None
     if profile.imu.has_orientation:
-        quats = orientation_with_noise(sensor_quaternions(system, cols["theta"]), profile.imu.orientation_noise_rad,
-                                       seed=options.seed)
+        truth_q = sensor_quaternions3d(system, cols) if options.three_d else sensor_quaternions(system, cols["theta"])
+        quats = orientation_with_noise(truth_q, profile.imu.orientation_noise_rad, seed=options.seed)
     t_baro = np.arange(0.0, float(t[-1]) + 1e-12, 1.0 / baro_rate)
     baro = simulate_baro(t, atmosphere.pressure_clamped(h_imu), t_baro, profile.baro, seed=options.seed)
     truth_index = np.arange(0, n, round(step))
@@ -194,12 +211,16 @@ def make_drop_bag(system: System, profile: SensorProfile, out: str | Path, optio
         w.write_many(topics.BARO_TOPIC, ns_baro.tolist(), encode_series(
             template_of(fluid_pressure_message(0, topics.BARO_FRAME)), ns_baro, baro_tail))
         ns_truth = _ns(options.epoch_ns, truth["t"])
+        odo = odometry_tail3d(truth) if options.three_d else _odometry_tail(truth)
         w.write_many(topics.TRUTH_ODOMETRY, ns_truth.tolist(), encode_series(
-            template_of(odometry_message(0, topics.WORLD_FRAME, topics.ORIGIN_FRAME)), ns_truth, _odometry_tail(truth)))
+            template_of(odometry_message(0, topics.WORLD_FRAME, topics.ORIGIN_FRAME)), ns_truth, odo))
         vec_template = template_of(vector3_stamped_message(0, topics.WORLD_FRAME))
-        for topic, values in _truth_vectors(truth).items():
+        origin_template = template_of(vector3_stamped_message(0, topics.ORIGIN_FRAME))
+        vectors = truth_vectors3d(truth) if options.three_d else _truth_vectors(truth)
+        for topic, values in vectors.items():
             w.add_topic(topic, VECTOR3_STAMPED)
-            w.write_many(topic, ns_truth.tolist(), encode_series(vec_template, ns_truth, values))
+            tmpl = origin_template if topic in topics.TRUTH_ACCEL_VECTORS_3D else vec_template
+            w.write_many(topic, ns_truth.tolist(), encode_series(tmpl, ns_truth, values))
         imu_template = template_of(vector3_stamped_message(0, topics.IMU_FRAME))
         for topic, bias in ((topics.TRUTH_ACCEL_BIAS, imu.accel_bias), (topics.TRUTH_GYRO_BIAS, imu.gyro_bias)):
             w.add_topic(topic, VECTOR3_STAMPED)
@@ -208,6 +229,25 @@ def make_drop_bag(system: System, profile: SensorProfile, out: str | Path, optio
     path = Path(out)
     return DropBag(path=path, counts=counts, size_bytes=bag_size_bytes(path), simulation=grid, imu=imu, baro=baro,
                    truth_index=truth_index)
+
+
+_OPTIONS_3D = ("spin_rate_dps", "coning_deg", "wind_mps", "wind_direction_deg", "turbulence_mps")
+
+
+def _options_dict(options: DropBagOptions) -> dict[str, object]:
+    """The options as recorded in the metadata; a planar bag's record is the one without the
+    3-D fields (unchanged from before the 3-D model)."""
+    out = asdict(options)
+    if not options.three_d:
+        for key in _OPTIONS_3D:
+            out.pop(key)
+    return out
+
+
+def _options3d(options: DropBagOptions) -> Options3D:
+    wind = WindOptions(speed_mps=options.wind_mps or 0.0, direction_deg=options.wind_direction_deg,
+                       turbulence_mps=options.turbulence_mps or 0.0, seed=options.seed)
+    return Options3D(spin_rate_dps=options.spin_rate_dps or 0.0, coning_deg=options.coning_deg or 0.0, wind=wind)
 
 
 def _metadata(w: BagWriter, system: System, profile: SensorProfile, options: DropBagOptions, imu: ImuMeasurements,
@@ -223,7 +263,7 @@ def _metadata(w: BagWriter, system: System, profile: SensorProfile, options: Dro
         "baro_device": profile.baro.name, "seed": str(options.seed), "imu_rate_hz": f"{imu_rate:g}",
         "baro_rate_hz": f"{baro_rate:g}", "imu_position_m": json.dumps(list(system.imu.position_m)),
         "imu_mounting_rpy_deg": json.dumps(list(system.imu.mounting_rpy_deg)),
-        "options": json.dumps(asdict(options)), "sensor_draws": json.dumps(draws),
+        "options": json.dumps(_options_dict(options)), "sensor_draws": json.dumps(draws),
     }
     for key, value in entries.items():
         w.set_custom_data(f"parachute_ros.{key}", value)

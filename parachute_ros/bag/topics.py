@@ -49,3 +49,18 @@ REFERENCE_VECTORS: dict[str, tuple[str | None, str | None, str | None]] = {
     REFERENCE_SPEED: ("vertical_speed", None, None),  # m/s, positive up (logger's own estimate)
     REFERENCE_HEIGHT: ("height_agl", "altitude_msl", None),  # m, m (logger's barometric values)
 }
+
+# Topics of 3-D drops only (make-bag with a spin, coning or wind option; docs in msg_docs/bags.md)
+TRUTH_CONING = "/truth/coning"
+TRUTH_WIND = "/truth/wind"
+TRUTH_ACCELERATION = "/truth/acceleration"
+TRUTH_ANGULAR_ACCELERATION = "/truth/angular_acceleration"
+TRUTH_VECTORS_3D: dict[str, tuple[str, str, str]] = {
+    TRUTH_CONING: ("alpha_t", "tilt", "spin_rate"),  # rad, rad, rad/s (about the store's upward axis)
+    TRUTH_WIND: ("wind_east", "wind_north", "wind_up"),  # m/s, ENU, frame world
+}
+# inertial acceleration of the origin O and angular acceleration, in the store frame S (model_origin)
+TRUTH_ACCEL_VECTORS_3D: dict[str, tuple[str, str, str]] = {
+    TRUTH_ACCELERATION: ("accel_x", "accel_y", "accel_z"),  # m/s^2
+    TRUTH_ANGULAR_ACCELERATION: ("angular_accel_x", "angular_accel_y", "angular_accel_z"),  # rad/s^2
+}

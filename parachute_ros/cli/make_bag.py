@@ -17,6 +17,7 @@ from parachute_ros.core.sensors import load_sensor_profile
 from parachute_ros.core.system import System, load_system
 
 from .common import add_bag_output_arguments, add_system_arguments, print_bag_written
+from .simulate import add_3d_arguments
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -40,6 +41,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "as-is: the system file's model (default table)")
     parser.add_argument("--apparent-mass-table", default="illustrative_hemispherical",
                         help="table used with --apparent-mass table (config/apparent_mass)")
+    add_3d_arguments(parser)
 
 
 def system_for(args: argparse.Namespace) -> System:
@@ -57,6 +59,8 @@ def run(args: argparse.Namespace) -> int:
         duration_s=args.duration, altitude_m=args.altitude, initial_pitch_deg=args.initial_pitch_deg,
         imu_rate_hz=args.imu_rate, baro_rate_hz=args.baro_rate, truth_rate_hz=args.truth_rate, seed=args.seed,
         epoch_ns=round(args.epoch * 1e9), storage=args.storage, force=args.force, compress=not args.no_compress,
+        spin_rate_dps=args.spin_rate_dps, coning_deg=args.coning_deg, wind_mps=args.wind_mps,
+        wind_direction_deg=args.wind_direction_deg, turbulence_mps=args.turbulence_mps,
     )
     bag = make_drop_bag(system, profile, args.out, options)
     sim = bag.simulation

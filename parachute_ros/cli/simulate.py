@@ -9,6 +9,8 @@ from pathlib import Path
 from parachute_ros.core.analysis import summarize
 from parachute_ros.core.io import write_csv
 from parachute_ros.core.simulate import COLUMNS, SimulationOptions, SimulationResult, simulate
+from parachute_ros.core.simulate3d import ALL_COLUMNS, Options3D, simulate3d
+from parachute_ros.core.wind import WindOptions
 
 from .common import add_system_arguments, output_path, system_from_args
 
@@ -25,6 +27,31 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--through-tables", action="store_true",
                         help="keep integrating when |alpha| leaves the CN/CT tables (the system tumbled; by "
                              "default the run ends there with a note, since the tables hold their end values)")
+    add_3d_arguments(parser)
+
+
+def add_3d_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options that select the 3-D model (any of them given; without, the planar model)."""
+    g = parser.add_argument_group("3-D drop (any of these selects the axisymmetric 3-D model)")
+    g.add_argument("--spin-rate-dps", type=float, help="spin about the store's upward axis at release, deg/s")
+    g.add_argument("--coning-deg", type=float,
+                   help="initial angle of the axis from the air-relative velocity out of the plane of the "
+                        "initial tilt, deg")
+    g.add_argument("--wind-mps", type=float, help="steady horizontal wind, m/s")
+    g.add_argument("--wind-direction-deg", type=float, default=0.0,
+                   help="direction the wind comes from, deg clockwise from north (default 0)")
+    g.add_argument("--turbulence-mps", type=float,
+                   help="turbulence rms per axis, m/s (first-order Gauss-Markov, a Dryden stand-in)")
+
+
+def options3d_from(args: argparse.Namespace) -> Options3D | None:
+    """The 3-D options of the command line, or None when none was given (planar model)."""
+    given = (args.spin_rate_dps, args.coning_deg, args.wind_mps, args.turbulence_mps)
+    if all(v is None for v in given):
+        return None
+    wind = WindOptions(speed_mps=args.wind_mps or 0.0, direction_deg=args.wind_direction_deg,
+                       turbulence_mps=args.turbulence_mps or 0.0)
+    return Options3D(spin_rate_dps=args.spin_rate_dps or 0.0, coning_deg=args.coning_deg or 0.0, wind=wind)
 
 
 def header_lines(result: SimulationResult) -> list[str]:
@@ -74,8 +101,9 @@ def run(args: argparse.Namespace) -> int:
     opts = SimulationOptions(duration_s=args.duration, altitude_m=args.altitude,
                              initial_pitch_deg=args.initial_pitch_deg, output_dt_s=args.dt,
                              stop_beyond_tables=not args.through_tables)
-    result = simulate(system, opts)
-    write_csv(out, result.columns, header_lines=header_lines(result), order=COLUMNS)
+    o3 = options3d_from(args)
+    result = simulate(system, opts) if o3 is None else simulate3d(system, opts, o3)
+    write_csv(out, result.columns, header_lines=header_lines(result), order=COLUMNS if o3 is None else ALL_COLUMNS)
     s = summarize(result)
     print(s.table())
     for note in result.notes:

@@ -7,7 +7,8 @@ equations, :mod:`.dop853_3d` the compiled DOP853 with the method of steps. From 
 (tests/test_model3d.py).
 
 Release state (:func:`initial_state3d`): the air-relative velocity of O is vertical, downwards,
-at ``initial_speed_mps`` (default V0), so over the ground the system drifts with the wind; the
+at ``initial_speed_mps`` (default V0), so over the ground the system moves with the wind at t = 0
+(steady plus turbulence); the
 axis is tilted by ``initial_pitch_deg`` in the x_E-z_E plane (as the planar model) and by
 ``coning_deg`` out of it (about the east axis, towards north for a positive angle), so the
 initial total angle of attack is acos(cos(pitch) cos(coning)); the body spins at
@@ -21,7 +22,6 @@ Columns: those of :data:`.simulate.COLUMNS` (``theta`` = tilt of the axis from t
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -112,7 +112,7 @@ def simulate3d(system: System, options: SimulationOptions | None = None, o3: Opt
     wind = wind_series(o3.wind, duration_s=opts.duration_s, airspeed_mps=derived.V0)
     k3 = kernel3d_data(system, wind, gravity=gravity, aero=aero)
     tau = system.time_lag_s if opts.time_lag_s is None else opts.time_lag_s
-    y0 = initial_state3d(opts, o3, derived.V0, wind.steady)
+    y0 = initial_state3d(opts, o3, derived.V0, wind.steady + wind.c[:, 3, 0])  # the wind at t = 0
     ground = opts.ground_altitude_m
     if ground is not None and y0[2] <= ground:
         raise ConfigError(f"simulation.altitude_m: start altitude {y0[2]:g} m is at or below the ground ({ground:g} m)")
@@ -203,8 +203,3 @@ def columns(ts: Array, ys: Array, acc: Array) -> dict[str, Array]:
                 "north_velocity": -vel_e[:, 1]})
     return out
 
-
-def sampler(run: dop853.Run, y0: Array) -> Callable[[Array], Array]:
-    """States at an array of times from a run's dense output (rows)."""
-    return lambda ts: dop853.sample(np.ascontiguousarray(ts, dtype=float), 0.0, y0, run.n_steps, run.t_old,
-                                    run.t_new, run.y_old, run.F)
