@@ -195,6 +195,10 @@ CONING_CASES = {  # preset: (duration s, initial tilt deg)
 }
 
 
+def _ordered(z: np.ndarray) -> np.ndarray:
+    return np.asarray(sorted(z, key=lambda x: (round(x.imag, 6), x.real)))
+
+
 def coning_check(name: str, spin_dps: float, *, overrides: tuple[str, ...] = ()) -> list[tuple[complex, complex]]:
     """(predicted, fitted) exponents of the two whirl modes of a small coning motion."""
     s = load_system(name, overrides=list(overrides))
@@ -206,8 +210,7 @@ def coning_check(name: str, spin_dps: float, *, overrides: tuple[str, ...] = ())
     pred = coning_roots(s, spin_rad_s=-math.radians(spin_dps), altitude_m=h_mid)
     if spin_dps == 0.0:  # the planar cubic's roots (core/stability.py) for both planes
         planar = analyze(s, altitude_m=h_mid).eigenvalues
-        order = (lambda z: np.asarray(sorted(z, key=lambda x: (round(x.imag, 6), x.real))))
-        np.testing.assert_allclose(order(pred), order(planar), rtol=1e-9)
+        np.testing.assert_allclose(_ordered(pred), _ordered(planar), rtol=1e-9)
     fit = fit_modes(res["t"], axis_tilt_signal(res.columns), 3)
     out = []
     for lam in (z for z in pred if abs(z.imag) > 0.1):

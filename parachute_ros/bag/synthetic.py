@@ -48,7 +48,6 @@ from parachute_ros.core.system import System
 from parachute_ros.core.wind import WindOptions
 
 from . import topics
-from .synthetic3d import odometry_tail3d, physical_imu3d, sensor_quaternions3d, truth_vectors3d
 from .cdr import encode_series, template_of
 from .messages import (
     FLUID_PRESSURE,
@@ -60,6 +59,7 @@ from .messages import (
     odometry_message,
     vector3_stamped_message,
 )
+from .synthetic3d import odometry_tail3d, physical_imu3d, sensor_quaternions3d, truth_vectors3d
 from .writer import BagWriter, bag_size_bytes
 
 Array = NDArray[np.float64]

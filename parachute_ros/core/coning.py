@@ -67,7 +67,7 @@ def coning_polynomials(d: Derived, *, izz: float, spin_rad_s: float) -> tuple[CA
         return out
 
     k0 = det(0.0)
-    k1 = np.polysub(det(1.0), k0)
+    k1: CArray = np.asarray(np.polysub(det(1.0), k0), dtype=complex)
     return k0, k1, n
 
 
@@ -86,7 +86,8 @@ def coning_roots(system: System, *, spin_rad_s: float, altitude_m: float = 0.0, 
         return base
 
     def roots_at(t: float) -> CArray:
-        poly = lag_polynomial(k0, k1, np.array([n]), tau_s=t, pade_order=pade_order)[0]
+        # lag_polynomial's arithmetic is the same for complex coefficients
+        poly = lag_polynomial(k0, k1, np.array([n]), tau_s=t, pade_order=pade_order)[0]  # type: ignore[arg-type]
         return np.roots(poly).astype(complex)
 
     return track_roots(roots_at, base, tau)
@@ -120,7 +121,7 @@ def fit_modes(t: Array, z: CArray, n_modes: int) -> CArray:
 
     def amplitudes(s: CArray) -> CArray:
         basis = np.exp(np.outer(tt, s))
-        return np.linalg.lstsq(basis, z, rcond=None)[0]
+        return np.asarray(np.linalg.lstsq(basis, z, rcond=None)[0], dtype=complex)
 
     def residual(x: Array) -> Array:
         s = x[:n_modes] + 1j * x[n_modes:]
@@ -128,5 +129,5 @@ def fit_modes(t: Array, z: CArray, n_modes: int) -> CArray:
         return np.concatenate([r.real, r.imag])
 
     sol = least_squares(residual, np.concatenate([s0.real, s0.imag]), xtol=1e-12, ftol=1e-12)
-    out: CArray = sol.x[:n_modes] + 1j * sol.x[n_modes:]
+    out: CArray = np.asarray(sol.x[:n_modes] + 1j * sol.x[n_modes:], dtype=complex)
     return out

@@ -20,17 +20,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .dop853 import (
+    _ERROR_EXPONENT,
     _MAX_FACTOR,
     _MIN_FACTOR,
     _SAFETY,
-    _ERROR_EXPONENT,
+    GROUND,
     N_POWER,
     N_STAGES_ALL,
     NON_FINITE,
     STALLED,
     STEP_TOO_SMALL,
     TUMBLED,
-    GROUND,
     Run,
     Tableau,
     _error_norm,

@@ -38,8 +38,8 @@ from numpy.typing import NDArray
 from .jit import jit
 from .kernel import (
     _RTOL_BRENT,
-    ALTITUDE_RANGE,
     AERO,
+    ALTITUDE_RANGE,
     AREA,
     CDS,
     DIAM,

@@ -32,7 +32,7 @@ from . import dop853, dop853_3d
 from .dynamics import ModelParams
 from .errors import ConfigError, ConvergenceError, SolverError
 from .kernel import ALTITUDE_RANGE, NO_CONVERGENCE, NO_FIXED_POINT, OK, pack
-from .kernel3d import IZZ, N_P3, CLP, Kernel3D, rotation, state_alpha
+from .kernel3d import CLP, IZZ, N_P3, Kernel3D, rotation, state_alpha
 from .kinematics import quaternion_from_matrix, rpy_matrix
 from .simulate import COLUMNS, SimulationOptions, SimulationResult
 from .system import System

@@ -81,7 +81,7 @@ def wind_series(opts: WindOptions, *, duration_s: float, airspeed_mps: float) ->
         raise ConfigError(f"wind: the mean air speed must be > 0 for turbulence, got {airspeed_mps!r}")
     t_corr = opts.length_scale_m / airspeed_mps
     dt = min(t_corr / 10.0, MAX_GRID_STEP_S)
-    n = int(math.ceil(max(duration_s, dt) / dt)) + 2
+    n = math.ceil(max(duration_s, dt) / dt) + 2
     x = dt * np.arange(n)
     rng = np.random.default_rng(np.random.SeedSequence(opts.seed).spawn(1)[0])
     a = math.exp(-dt / t_corr)
