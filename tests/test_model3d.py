@@ -13,7 +13,7 @@ from parachute_ros.core import fastpath
 from parachute_ros.core.coning import axis_tilt_signal, coning_roots, fit_modes, mass_matrix3d
 from parachute_ros.core.dynamics import ModelParams
 from parachute_ros.core.kernel import pack
-from parachute_ros.core.kernel3d import N_OUT3, accel3, derivatives
+from parachute_ros.core.kernel3d import N_OUT3, N_WK, accel3, derivatives
 from parachute_ros.core.simulate import SimulationOptions, simulate
 from parachute_ros.core.simulate3d import Options3D, initial_state3d, kernel3d_data, simulate3d
 from parachute_ros.core.stability import analyze
@@ -63,7 +63,7 @@ def test_right_hand_side_equals_the_planar_kernel_on_random_planar_states(name: 
         ref = fastpath.accelerations(pack(p), th, u, w, q, h, aero_velocity=(uc, wc) if lag else None)
         y = np.array([0.0, 0.0, h, math.cos(th / 2), 0.0, math.sin(th / 2), 0.0, u, 0.0, w, 0.0, q, 0.0, 0.0])
         va[:] = (uc, 0.0, wc)
-        assert accel3(k3, 0.0, y, lag, va, 0.0, math.nan, out) == 0
+        assert accel3(k3, 0.0, y, lag, va, 0.0, math.nan, out, np.zeros(N_WK)) == 0
         scale = 1.0 + abs(float(ref.u_dot)) + abs(float(ref.w_dot))
         for got, want in ((out[0], ref.u_dot), (out[2], ref.w_dot), (out[4], ref.q_dot)):
             assert got == pytest.approx(float(want), abs=1e-12 * scale)
@@ -73,11 +73,11 @@ def test_right_hand_side_equals_the_planar_kernel_on_random_planar_states(name: 
 
 
 def _free_rhs(k3: object, rho: float):  # type: ignore[no-untyped-def]
-    out, va, dy = np.zeros(N_OUT3), np.zeros(3), np.zeros(14)
+    out, va, dy, wk = np.zeros(N_OUT3), np.zeros(3), np.zeros(14), np.zeros(N_WK)
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
-        assert accel3(k3, t, np.ascontiguousarray(y), False, va, 0.0, rho, out) == 0
-        derivatives(np.ascontiguousarray(y), out, dy)
+        assert accel3(k3, t, np.ascontiguousarray(y), False, va, 0.0, rho, out, wk) == 0
+        derivatives(np.ascontiguousarray(y), out, dy, wk)
         return dy.copy()
 
     return rhs

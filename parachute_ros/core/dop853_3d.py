@@ -43,7 +43,7 @@ from .dop853 import (
 )
 from .jit import jit
 from .kernel import OK
-from .kernel3d import N_OUT3, Kernel3D, accel3, derivatives, lagged_air_velocity, state_alpha
+from .kernel3d import N_OUT3, N_WK, Kernel3D, accel3, derivatives, lagged_air_velocity, state_alpha
 
 Array = NDArray[np.float64]
 
@@ -51,17 +51,17 @@ Array = NDArray[np.float64]
 @jit
 def _rhs3(k3: Kernel3D, t: float, y: Array, dy: Array, warm: Array, tau: float, t0: float,
           y0: Array, n: int, t_old: Array, t_new: Array, y_old: Array, F: Array,
-          acc: Array, lagged: Array, va: Array) -> int:
+          acc: Array, lagged: Array, va: Array, wk: Array) -> int:
     """dy/dt of the 3-D state (:mod:`.kernel3d` layout); updates the delta warm start."""
     lag = tau > 0.0
     if lag:
         history_eval(t - tau, t0, y0, n, t_old, t_new, y_old, F, lagged)
-        lagged_air_velocity(k3, t - tau, lagged, y[13], va)
-    status = accel3(k3, t, y, lag, va, warm[0], math.nan, acc)
+        lagged_air_velocity(k3, t - tau, lagged, y[13], va, wk)
+    status = accel3(k3, t, y, lag, va, warm[0], math.nan, acc, wk)
     if status != OK:
         return status
     warm[0] = acc[7]
-    derivatives(y, acc, dy)
+    derivatives(y, acc, dy, wk)
     return OK
 
 
@@ -77,7 +77,7 @@ def integrate3(k3: Kernel3D, tab: Tableau, y0: Array, t0: float, t_end: float, r
     y_old, F = np.empty((cap, ny)), np.empty((cap, N_POWER, ny))
     n = 0
     K = np.empty((N_STAGES_ALL, ny))
-    acc, lagged, warm, va = np.zeros(N_OUT3), np.empty(ny), np.zeros(1), np.zeros(3)
+    acc, lagged, warm, va, wk = np.zeros(N_OUT3), np.empty(ny), np.zeros(1), np.zeros(3), np.zeros(N_WK)
     ys, y, f1 = y0.copy(), y0.copy(), np.empty(ny)
     y_new = np.empty(ny)
     nfev, status, fail_t = 0, OK, math.nan
@@ -115,7 +115,7 @@ def integrate3(k3: Kernel3D, tab: Tableau, y0: Array, t0: float, t_end: float, r
         if nfev > max_evals:
             status, fail_t = STALLED, t
             break
-        status = _rhs3(k3, t_s, ys, row, warm, tau, t0, y0, n, t_old, t_new, y_old, F, acc, lagged, va)
+        status = _rhs3(k3, t_s, ys, row, warm, tau, t0, y0, n, t_old, t_new, y_old, F, acc, lagged, va, wk)
         if status != OK:
             fail_t = t_s
             break
@@ -189,7 +189,7 @@ def integrate3(k3: Kernel3D, tab: Tableau, y0: Array, t0: float, t_end: float, r
         if use_ground and y[2] <= ground:
             status = GROUND
             break
-        if state_alpha(k3, t, y) > alpha_max:
+        if state_alpha(k3, t, y, wk) > alpha_max:
             status = TUMBLED
             break
         if t - t_end >= 0.0:
@@ -208,13 +208,13 @@ def evaluate3(k3: Kernel3D, ts: Array, ys: Array, tau: float, t0: float, y0: Arr
     lagged canopy velocity from its history; (rows, status, failing index)."""
     m = ts.size
     out = np.zeros((m, N_OUT3))
-    lagged, va = np.empty(y0.size), np.zeros(3)
+    lagged, va, wk = np.empty(y0.size), np.zeros(3), np.zeros(N_WK)
     lag = tau > 0.0
     for j in range(m):
         if lag:
             history_eval(ts[j] - tau, t0, y0, n, t_old, t_new, y_old, F, lagged)
-            lagged_air_velocity(k3, ts[j] - tau, lagged, ys[j, 13], va)
-        status = accel3(k3, ts[j], ys[j], lag, va, 0.0, math.nan, out[j])
+            lagged_air_velocity(k3, ts[j] - tau, lagged, ys[j, 13], va, wk)
+        status = accel3(k3, ts[j], ys[j], lag, va, 0.0, math.nan, out[j], wk)
         if status != OK:
             return out, status, j
     return out, OK, -1

@@ -75,10 +75,17 @@ N_P3 = 2
 # output row of accel3d: 0-5 (u', v', w', p', q', r'), then alpha_t, delta, k11, k33,
 # iterations, canopy air speed, wind in E (3)
 N_OUT3 = 15
-# context array of one evaluation (frozen during the apparent-mass loop)
-(C_RHO, C_U, C_V, C_W, C_P, C_Q, C_R, C_UR, C_VR, C_WR, C_CDX, C_CDY, C_CDZ,
- C_FX, C_FY, C_FZ, C_MX, C_MY, C_MZ, C_ALPHA) = range(20)
-N_CTX = 20
+# scratch array of one evaluation (caller-allocated, so that the kernel allocates nothing):
+# the rotation B -> E (row-major), the wind and its rate in E, the air velocities and the
+# context frozen during the apparent-mass loop
+R0 = 0  # 9 entries, c[i, j] = wk[R0 + 3 i + j]
+W0 = 9  # wind (3) and its rate (3) in E
+(C_U, C_V, C_W, C_P, C_Q, C_R, C_UR, C_VR, C_WR, C_CDX, C_CDY, C_CDZ,
+ C_FX, C_FY, C_FZ, C_MX, C_MY, C_MZ, C_ALPHA, C_RHO) = range(15, 35)  # ground and air velocity, c'
+C_VC = 35  # canopy-point air velocity (3)
+C_VA = 38  # canopy-point air velocity used for the force (3)
+C_CB = 41  # body-axis wind c (3)
+N_WK = 44
 
 
 class Kernel3D(NamedTuple):
@@ -90,38 +97,39 @@ class Kernel3D(NamedTuple):
 
 
 @jit
-def rotation(y: Array, c: Array) -> None:
-    """Rotation matrix B -> E (3x3 into ``c``) of the normalised quaternion y[3:7]."""
+def rotation(y: Array, wk: Array) -> None:
+    """Rotation matrix B -> E of the normalised quaternion y[3:7] into wk[R0:R0 + 9]."""
     q0, q1, q2, q3 = y[3], y[4], y[5], y[6]
     n = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
     q0, q1, q2, q3 = q0 / n, q1 / n, q2 / n, q3 / n
-    c[0, 0] = 1.0 - 2.0 * (q2 * q2 + q3 * q3)
-    c[0, 1] = 2.0 * (q1 * q2 - q0 * q3)
-    c[0, 2] = 2.0 * (q1 * q3 + q0 * q2)
-    c[1, 0] = 2.0 * (q1 * q2 + q0 * q3)
-    c[1, 1] = 1.0 - 2.0 * (q1 * q1 + q3 * q3)
-    c[1, 2] = 2.0 * (q2 * q3 - q0 * q1)
-    c[2, 0] = 2.0 * (q1 * q3 - q0 * q2)
-    c[2, 1] = 2.0 * (q2 * q3 + q0 * q1)
-    c[2, 2] = 1.0 - 2.0 * (q1 * q1 + q2 * q2)
+    wk[R0 + 0] = 1.0 - 2.0 * (q2 * q2 + q3 * q3)
+    wk[R0 + 1] = 2.0 * (q1 * q2 - q0 * q3)
+    wk[R0 + 2] = 2.0 * (q1 * q3 + q0 * q2)
+    wk[R0 + 3] = 2.0 * (q1 * q2 + q0 * q3)
+    wk[R0 + 4] = 1.0 - 2.0 * (q1 * q1 + q3 * q3)
+    wk[R0 + 5] = 2.0 * (q2 * q3 - q0 * q1)
+    wk[R0 + 6] = 2.0 * (q1 * q3 - q0 * q2)
+    wk[R0 + 7] = 2.0 * (q2 * q3 + q0 * q1)
+    wk[R0 + 8] = 1.0 - 2.0 * (q1 * q1 + q2 * q2)
 
 
 @jit
-def air_velocity(k: Kernel3D, t: float, y: Array, c: Array, wbuf: Array, out: Array) -> None:
-    """Air-relative velocity of the canopy point in B (out[0:3], m/s) and of O (out[3:6]), the
-    body-axis wind c (out[6:9]) and its rate c' (out[9:12]); ``c`` the rotation of ``y``."""
-    wind_eval(k.w_steady, k.w_x, k.w_c, t, wbuf)
+def air_velocity(k: Kernel3D, t: float, y: Array, wk: Array) -> None:
+    """Wind (wk[W0:W0 + 6]), body-axis wind c (wk[C_CB:]), its rate c' = -omega x c + C^T w_E'
+    (wk[C_CDX:]), air velocity of O (wk[C_UR:]) and of the canopy point (wk[C_VC:]) at time t,
+    with the rotation of ``y`` already in wk."""
+    wind_eval(k.w_steady, k.w_x, k.w_c, t, wk[W0:W0 + 6])
     zc = k.d.prm[ZC]
     p, q, r = y[10], y[11], y[12]
     for i in range(3):
-        out[6 + i] = c[0, i] * wbuf[0] + c[1, i] * wbuf[1] + c[2, i] * wbuf[2]
-        out[9 + i] = c[0, i] * wbuf[3] + c[1, i] * wbuf[4] + c[2, i] * wbuf[5]
-    cx, cy, cz = out[6], out[7], out[8]
-    out[9] -= q * cz - r * cy  # c' = -omega x c + C^T w_E'
-    out[10] -= r * cx - p * cz
-    out[11] -= p * cy - q * cx
-    out[3], out[4], out[5] = y[7] - cx, y[8] - cy, y[9] - cz
-    out[0], out[1], out[2] = out[3] + q * zc, out[4] - p * zc, out[5]
+        wk[C_CB + i] = wk[R0 + i] * wk[W0] + wk[R0 + 3 + i] * wk[W0 + 1] + wk[R0 + 6 + i] * wk[W0 + 2]
+        wk[C_CDX + i] = wk[R0 + i] * wk[W0 + 3] + wk[R0 + 3 + i] * wk[W0 + 4] + wk[R0 + 6 + i] * wk[W0 + 5]
+    cx, cy, cz = wk[C_CB], wk[C_CB + 1], wk[C_CB + 2]
+    wk[C_CDX] -= q * cz - r * cy
+    wk[C_CDY] -= r * cx - p * cz
+    wk[C_CDZ] -= p * cy - q * cx
+    wk[C_UR], wk[C_VR], wk[C_WR] = y[7] - cx, y[8] - cy, y[9] - cz
+    wk[C_VC], wk[C_VC + 1], wk[C_VC + 2] = wk[C_UR] + q * zc, wk[C_VR] - p * zc, wk[C_WR]
 
 
 @jit
@@ -131,22 +139,23 @@ def total_alpha(vx: float, vy: float, vz: float) -> float:
 
 
 @jit
-def forces3(k: Kernel3D, rho: float, c: Array, ctx: Array, va: Array) -> None:
-    """Gravity, canopy force (air velocity ``va`` of the canopy point in B), store drag and roll
-    damping into ctx[C_FX:C_MZ + 1] (N, N m about O, body axes)."""
-    prm = k.d.prm
+def forces3(prm: Array, p3: Array, cn_x: Array, cn_c: Array, ct_x: Array, ct_c: Array,
+            ctx: Array) -> None:
+    """Gravity, canopy force (air velocity ctx[C_VA:] of the canopy point in B), store drag and
+    roll damping into ctx[C_FX:C_MZ + 1] (N, N m about O, body axes)."""
+    rho = ctx[C_RHO]
     fx, fy, fz, mx, my, mz = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     if prm[GRAVITY] != 0.0:
         mg = prm[M] * prm[GRAV]
-        fx, fy, fz = mg * c[2, 0], mg * c[2, 1], mg * c[2, 2]
+        fx, fy, fz = mg * ctx[R0 + 6], mg * ctx[R0 + 7], mg * ctx[R0 + 8]
         mx, my = -prm[ZS] * fy, prm[ZS] * fx
     if prm[AERO] != 0.0:
-        vx, vy, vz = va[0], va[1], va[2]
+        vx, vy, vz = ctx[C_VA], ctx[C_VA + 1], ctx[C_VA + 2]
         perp = math.hypot(vx, vy)
         alpha = math.atan2(perp, vz)
         qa = 0.5 * rho * (vx * vx + vy * vy + vz * vz) * prm[AREA]
-        n = qa * pchip(k.d.cn_x, k.d.cn_c, alpha)
-        t = qa * pchip(k.d.ct_x, k.d.ct_c, alpha)
+        n = qa * pchip(cn_x, cn_c, alpha)
+        t = qa * pchip(ct_x, ct_c, alpha)
         nx, ny = (n * vx / perp, n * vy / perp) if perp > 0.0 else (0.0, 0.0)
         fx, fy, fz = fx - nx, fy - ny, fz - t
         mx, my = mx + prm[ZC] * ny, my - prm[ZC] * nx
@@ -156,19 +165,18 @@ def forces3(k: Kernel3D, rho: float, c: Array, ctx: Array, va: Array) -> None:
             kd = 0.5 * rho * prm[CDS] * math.sqrt(sx * sx + sy * sy + sz * sz)
             fx, fy, fz = fx - kd * sx, fy - kd * sy, fz - kd * sz
             mx, my = mx + zst * kd * sy, my - zst * kd * sx
-        if k.p3[CLP] > 0.0:
+        if p3[CLP] > 0.0:
             zc = prm[ZC]
             ux, uy, uz = ctx[C_UR] + ctx[C_Q] * zc, ctx[C_VR] - ctx[C_P] * zc, ctx[C_WR]
             speed = math.sqrt(ux * ux + uy * uy + uz * uz)
-            mz = mz - 0.25 * k.p3[CLP] * rho * speed * prm[AREA] * prm[DIAM] ** 2 * ctx[C_R]
+            mz = mz - 0.25 * p3[CLP] * rho * speed * prm[AREA] * prm[DIAM] ** 2 * ctx[C_R]
     ctx[C_FX], ctx[C_FY], ctx[C_FZ] = fx, fy, fz
     ctx[C_MX], ctx[C_MY], ctx[C_MZ] = mx, my, mz
 
 
 @jit
-def solve3(k: Kernel3D, ctx: Array, k11: float, k33: float, acc: Array) -> None:
+def solve3(prm: Array, p3: Array, ctx: Array, k11: float, k33: float, acc: Array) -> None:
     """(u', v', w', p', q', r') into acc[0:6] from the momenta with apparent masses k11, k33."""
-    prm = k.d.prm
     rho, m, zs, za = ctx[C_RHO], prm[M], prm[ZS], prm[ZA]
     a11 = k11 * rho * prm[VOL]
     a33 = k33 * rho * prm[VOL]
@@ -182,7 +190,7 @@ def solve3(k: Kernel3D, ctx: Array, k11: float, k33: float, acc: Array) -> None:
     px, py, pz = pbx + pax, pby + pay, pbz + paz
     hx = ib * p - m * zs * v - a11 * za * (vr - p * za) + a55 * p
     hy = ib * q + m * zs * u + a11 * za * (ur + q * za) + a55 * q
-    hz = k.p3[IZZ] * r
+    hz = p3[IZZ] * r
     rfx = ctx[C_FX] - (q * pz - r * py) + a11 * cdx
     rfy = ctx[C_FY] - (r * px - p * pz) + a11 * cdy
     rfz = ctx[C_FZ] - (p * py - q * px) + a33 * cdz
@@ -200,38 +208,38 @@ def solve3(k: Kernel3D, ctx: Array, k11: float, k33: float, acc: Array) -> None:
     acc[1] = (i_o * rfy + s * rmx) / det
     acc[3] = (m11 * rmx + s * rfy) / det
     acc[2] = rfz / (m + a33)
-    acc[5] = rmz / k.p3[IZZ]
+    acc[5] = rmz / p3[IZZ]
 
 
 @jit
-def implied_delta3(k: Kernel3D, ctx: Array, acc: Array) -> float:
+def implied_delta3(prm: Array, ctx: Array, acc: Array) -> float:
     """Acceleration modulus dV/dt D / V^2 of the canopy point relative to the air."""
-    zc = k.d.prm[ZC]
+    zc = prm[ZC]
     vx, vy, vz = ctx[C_UR] + ctx[C_Q] * zc, ctx[C_VR] - ctx[C_P] * zc, ctx[C_WR]
     dx = acc[0] - ctx[C_CDX] + acc[4] * zc
     dy = acc[1] - ctx[C_CDY] - acc[3] * zc
     dz = acc[2] - ctx[C_CDZ]
     v2 = max(vx * vx + vy * vy + vz * vz, 1e-12)
     vdot = (vx * dx + vy * dy + vz * dz) / math.sqrt(v2)
-    return float(vdot * k.d.prm[DIAM] / v2)
+    return float(vdot * prm[DIAM] / v2)
 
 
 @jit
-def _residual3(k: Kernel3D, ctx: Array, acc: Array, delta: float) -> float:
-    k11, k33 = coefficients(k.d, delta, ctx[C_ALPHA])
-    solve3(k, ctx, k11, k33, acc)
-    return implied_delta3(k, ctx, acc) - delta
+def _residual3(d: KernelData, p3: Array, ctx: Array, acc: Array, delta: float) -> float:
+    k11, k33 = coefficients(d, delta, ctx[C_ALPHA])
+    solve3(d.prm, p3, ctx, k11, k33, acc)
+    return implied_delta3(d.prm, ctx, acc) - delta
 
 
 @jit
-def _brent3(k: Kernel3D, ctx: Array, acc: Array, xa: float, xb: float, xtol: float,
+def _brent3(d: KernelData, p3: Array, ctx: Array, acc: Array, xa: float, xb: float, xtol: float,
             maxiter: int) -> tuple[float, bool]:
     """Brent's method on the delta residual (the transcription of SciPy's brentq in
     :func:`.fastpath._brent_root`, with the 3-D residual)."""
     xpre, xcur = xa, xb
     xblk, fblk, spre, scur = 0.0, 0.0, 0.0, 0.0
-    fpre = _residual3(k, ctx, acc, xpre)
-    fcur = _residual3(k, ctx, acc, xcur)
+    fpre = _residual3(d, p3, ctx, acc, xpre)
+    fcur = _residual3(d, p3, ctx, acc, xcur)
     if fpre == 0.0:
         return xpre, True
     if fcur == 0.0:
@@ -267,55 +275,51 @@ def _brent3(k: Kernel3D, ctx: Array, acc: Array, xa: float, xb: float, xtol: flo
             xcur += scur
         else:
             xcur += tol if sbis > 0.0 else -tol
-        fcur = _residual3(k, ctx, acc, xcur)
+        fcur = _residual3(d, p3, ctx, acc, xcur)
     return xcur, False
 
 
 @jit
 def accel3(k: Kernel3D, t: float, y: Array, lag: bool, va_lag: Array, guess: float,
-           rho_given: float, out: Array) -> int:
+           rho_given: float, out: Array, wk: Array) -> int:
     """Accelerations of one state at time t (s) into ``out`` (layout N_OUT3); a status code.
 
     ``lag``: the canopy force uses ``va_lag`` (air velocity of the canopy point at t - tau, in
     current body axes); otherwise the current one. The density is taken at the canopy point
-    unless ``rho_given`` (kg/m^3) is finite.
+    unless ``rho_given`` (kg/m^3) is finite. ``wk``: scratch (N_WK), left holding the rotation,
+    wind and forces of this state.
     """
     d = k.d
     prm = d.prm
-    c = np.empty((3, 3))
-    rotation(y, c)
+    p3 = k.p3
+    ctx = wk
+    rotation(y, wk)
     rho = rho_given
     if not math.isfinite(rho):
-        rho = density(d.atm_h, d.atm_lr, y[2] - prm[ZC] * c[2, 2])
+        rho = density(d.atm_h, d.atm_lr, y[2] - prm[ZC] * wk[R0 + 8])
         if not math.isfinite(rho):
             return ALTITUDE_RANGE
-    wbuf = np.empty(6)
-    av = np.empty(12)
-    air_velocity(k, t, y, c, wbuf, av)
-    ctx = np.empty(N_CTX)
+    air_velocity(k, t, y, wk)
     ctx[C_RHO] = rho
     for i in range(6):
         ctx[C_U + i] = y[7 + i]
-    ctx[C_UR], ctx[C_VR], ctx[C_WR] = av[3], av[4], av[5]
-    ctx[C_CDX], ctx[C_CDY], ctx[C_CDZ] = av[9], av[10], av[11]
-    alpha = total_alpha(av[0], av[1], av[2])
+    alpha = total_alpha(wk[C_VC], wk[C_VC + 1], wk[C_VC + 2])
     ctx[C_ALPHA] = alpha
-    va = np.empty(3)
     for i in range(3):
-        va[i] = va_lag[i] if lag else av[i]
-    forces3(k, rho, c, ctx, va)
+        wk[C_VA + i] = va_lag[i] if lag else wk[C_VC + i]
+    forces3(prm, k.p3, d.cn_x, d.cn_c, d.ct_x, d.ct_c, ctx)
     iterations = 1
     if prm[VARIABLE] == 0.0:
         delta = 0.0
     else:
         tol = prm[TOL]
         d0 = guess
-        g0 = _residual3(k, ctx, out, d0)
+        g0 = _residual3(d, p3, ctx, out, d0)
         d1 = d0 + g0
         converged = abs(g0) <= tol * (1.0 + abs(d1))
         while not converged and iterations < int(prm[MAXIT]):
             iterations += 1
-            g1 = _residual3(k, ctx, out, d1)
+            g1 = _residual3(d, p3, ctx, out, d1)
             denom = g1 - g0
             step = -g1 * (d1 - d0) / denom if abs(denom) > 1e-300 else g1
             d0, g0 = d1, g1
@@ -323,64 +327,59 @@ def accel3(k: Kernel3D, t: float, y: Array, lag: bool, va_lag: Array, guess: flo
             converged = abs(g1) <= tol * (1.0 + abs(d1))
         delta = d1
         if not converged or not math.isfinite(delta):
-            r0 = _residual3(k, ctx, out, 0.0)
+            r0 = _residual3(d, p3, ctx, out, 0.0)
             if not math.isfinite(r0):
                 return NO_CONVERGENCE
             bound = 1.0 + abs(r0) * 4.0 + 10.0
-            delta, ok = _brent3(k, ctx, out, -bound, bound, tol, 200)
+            delta, ok = _brent3(d, p3, ctx, out, -bound, bound, tol, 200)
             if not ok:
                 return NO_CONVERGENCE
-            if abs(_residual3(k, ctx, out, delta)) > 1e3 * tol * (1 + abs(delta)):
+            if abs(_residual3(d, p3, ctx, out, delta)) > 1e3 * tol * (1 + abs(delta)):
                 return NO_FIXED_POINT
     k11, k33 = coefficients(d, delta, alpha)
-    solve3(k, ctx, k11, k33, out)
+    solve3(prm, k.p3, ctx, k11, k33, out)
     out[6] = alpha
-    out[7] = implied_delta3(k, ctx, out) if prm[VARIABLE] == 0.0 else delta
+    out[7] = implied_delta3(prm, ctx, out) if prm[VARIABLE] == 0.0 else delta
     out[8], out[9], out[10] = k11, k33, float(iterations)
-    out[11] = math.sqrt(av[0] * av[0] + av[1] * av[1] + av[2] * av[2])
-    out[12], out[13], out[14] = wbuf[0], wbuf[1], wbuf[2]
+    vx, vy, vz = wk[C_VC], wk[C_VC + 1], wk[C_VC + 2]
+    out[11] = math.sqrt(vx * vx + vy * vy + vz * vz)
+    out[12], out[13], out[14] = wk[W0], wk[W0 + 1], wk[W0 + 2]
     return OK
 
 
 @jit
 def lagged_air_velocity(k: Kernel3D, t_lag: float, y_lag: Array, phi_now: float,
-                        out: Array) -> None:
+                        out: Array, wk: Array) -> None:
     """Canopy-point air velocity of the state ``y_lag`` at t_lag, in B at t, rotated back by the
-    roll accumulated since (phi_now - phi_lag about z): the lag acts in a non-rolling frame."""
-    c = np.empty((3, 3))
-    rotation(y_lag, c)
-    wbuf = np.empty(6)
-    av = np.empty(12)
-    air_velocity(k, t_lag, y_lag, c, wbuf, av)
+    roll accumulated since (phi_now - phi_lag about z): the lag acts in a non-rolling frame.
+    ``wk``: scratch (N_WK)."""
+    rotation(y_lag, wk)
+    air_velocity(k, t_lag, y_lag, wk)
     dphi = phi_now - y_lag[13]
     cs, sn = math.cos(dphi), math.sin(dphi)
-    out[0] = av[0] * cs + av[1] * sn
-    out[1] = -av[0] * sn + av[1] * cs
-    out[2] = av[2]
+    out[0] = wk[C_VC] * cs + wk[C_VC + 1] * sn
+    out[1] = -wk[C_VC] * sn + wk[C_VC + 1] * cs
+    out[2] = wk[C_VC + 2]
 
 
 @jit
-def state_alpha(k: Kernel3D, t: float, y: Array) -> float:
-    """alpha_t (rad) of the canopy point of state ``y`` at time t."""
-    c = np.empty((3, 3))
-    rotation(y, c)
-    wbuf = np.empty(6)
-    av = np.empty(12)
-    air_velocity(k, t, y, c, wbuf, av)
-    return total_alpha(av[0], av[1], av[2])
+def state_alpha(k: Kernel3D, t: float, y: Array, wk: Array) -> float:
+    """alpha_t (rad) of the canopy point of state ``y`` at time t; ``wk``: scratch (N_WK)."""
+    rotation(y, wk)
+    air_velocity(k, t, y, wk)
+    return total_alpha(wk[C_VC], wk[C_VC + 1], wk[C_VC + 2])
 
 
 @jit
-def derivatives(y: Array, acc: Array, dy: Array) -> None:
+def derivatives(y: Array, acc: Array, dy: Array, wk: Array) -> None:
     """dy/dt from the state and the accelerations acc[0:6] (kinematics of position, quaternion
-    q' = 1/2 q (0, omega), roll angle)."""
-    c = np.empty((3, 3))
-    rotation(y, c)
+    q' = 1/2 q (0, omega), roll angle); ``wk``: scratch (N_WK)."""
+    rotation(y, wk)
     u, v, w = y[7], y[8], y[9]
     p, q, r = y[10], y[11], y[12]
-    dy[0] = c[0, 0] * u + c[0, 1] * v + c[0, 2] * w
-    dy[1] = c[1, 0] * u + c[1, 1] * v + c[1, 2] * w
-    dy[2] = -(c[2, 0] * u + c[2, 1] * v + c[2, 2] * w)
+    dy[0] = wk[R0 + 0] * u + wk[R0 + 1] * v + wk[R0 + 2] * w
+    dy[1] = wk[R0 + 3] * u + wk[R0 + 4] * v + wk[R0 + 5] * w
+    dy[2] = -(wk[R0 + 6] * u + wk[R0 + 7] * v + wk[R0 + 8] * w)
     q0, q1, q2, q3 = y[3], y[4], y[5], y[6]
     dy[3] = 0.5 * (-q1 * p - q2 * q - q3 * r)
     dy[4] = 0.5 * (q0 * p + q2 * r - q3 * q)

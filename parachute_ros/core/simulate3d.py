@@ -32,7 +32,7 @@ from . import dop853, dop853_3d
 from .dynamics import ModelParams
 from .errors import ConfigError, ConvergenceError, SolverError
 from .kernel import ALTITUDE_RANGE, NO_CONVERGENCE, NO_FIXED_POINT, OK, pack
-from .kernel3d import CLP, IZZ, N_P3, Kernel3D, rotation, state_alpha
+from .kernel3d import CLP, IZZ, N_P3, N_WK, Kernel3D, state_alpha
 from .kinematics import quaternion_from_matrix, rpy_matrix
 from .simulate import COLUMNS, SimulationOptions, SimulationResult
 from .system import System
@@ -163,14 +163,24 @@ def _raise_for(run: dop853.Run, system: System) -> None:
 
 def _event_time(run: dop853.Run, k3: Kernel3D, stop: str, ground: float, alpha_max: float) -> float:
     i = run.n_steps - 1
-    buf = np.empty(run.y_old.shape[1])
+    buf, wk = np.empty(run.y_old.shape[1]), np.zeros(N_WK)
 
     def f(tt: float) -> float:
         dop853.dense_eval(run.t_old[i], run.t_new[i], run.y_old[i], run.F[i], tt, buf)
-        return float(buf[2]) - ground if stop == "ground" else state_alpha(k3, tt, buf) - alpha_max
+        return float(buf[2]) - ground if stop == "ground" else state_alpha(k3, tt, buf, wk) - alpha_max
 
     lo, hi = float(run.t_old[i]), float(run.t_new[i])
     return lo if f(lo) * f(hi) > 0.0 else float(brentq(f, lo, hi, xtol=1e-9))
+
+
+def rotation_matrices(quats: Array) -> Array:
+    """(N, 3, 3) rotations B -> E of (N, 4) quaternions (scalar first, normalised here)."""
+    q0, q1, q2, q3 = (quats / np.linalg.norm(quats, axis=1)[:, None]).T
+    return np.stack([
+        np.stack([1 - 2 * (q2 * q2 + q3 * q3), 2 * (q1 * q2 - q0 * q3), 2 * (q1 * q3 + q0 * q2)], axis=-1),
+        np.stack([2 * (q1 * q2 + q0 * q3), 1 - 2 * (q1 * q1 + q3 * q3), 2 * (q2 * q3 - q0 * q1)], axis=-1),
+        np.stack([2 * (q1 * q3 - q0 * q2), 2 * (q2 * q3 + q0 * q1), 1 - 2 * (q1 * q1 + q2 * q2)], axis=-1),
+    ], axis=1)
 
 
 def orientation_enu(ys: Array) -> Array:
@@ -182,9 +192,7 @@ def orientation_enu(ys: Array) -> Array:
 
 def columns(ts: Array, ys: Array, acc: Array) -> dict[str, Array]:
     """The result columns (module docstring) from states and accelerations (kernel layouts)."""
-    c = np.empty((ts.size, 3, 3))
-    for j in range(ts.size):
-        rotation(ys[j], c[j])
+    c = rotation_matrices(ys[:, 3:7])
     vel_e = np.einsum("nij,nj->ni", c, ys[:, 7:10])
     u, v, w, p, q, r = ys[:, 7:13].T
     out: dict[str, Array] = {

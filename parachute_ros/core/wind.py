@@ -12,10 +12,12 @@ frozen-field simplification for the turbulence over a canopy's size.
   ``rms`` (m/s) and correlation time T = L / V (length scale L in m, V the mean air speed of the
   descent), i.e. the exponential autocorrelation exp(-|tau| / T) whose spectrum is the first-order
   (Dryden-like) 2 sigma^2 T / (1 + (omega T)^2). It is drawn exactly on a grid of spacing
-  min(T / 10, 0.05 s) from a seeded generator (stationary start) and interpolated by a C2 cubic
+  min(T / 10, 1 s) from a seeded generator (stationary start) and interpolated by a C2 cubic
   spline, so that the right-hand side of the equations of motion stays smooth for the adaptive
-  integrator and the wind has a time derivative (which the apparent-mass terms need). Beyond the
-  grid the last value is held.
+  integrator and the wind has a time derivative (which the apparent-mass terms need). The grid
+  keeps the spectrum up to its Nyquist frequency pi / dt >= 10 pi / T, which holds 98 % of the
+  variance of the first-order spectrum (1 - 2/pi atan(10 pi)); beyond the grid the last value is
+  held.
 
 :class:`WindSeries` carries the arrays the compiled kernel reads (:func:`wind_eval`).
 """
@@ -34,7 +36,7 @@ from .errors import ConfigError
 from .jit import jit
 
 Array = NDArray[np.float64]
-MAX_GRID_STEP_S = 0.05
+MAX_GRID_STEP_S = 1.0
 
 
 @dataclass(frozen=True, kw_only=True)
