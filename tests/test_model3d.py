@@ -10,7 +10,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from parachute_ros.core import fastpath
-from parachute_ros.core.coning import axis_tilt_signal, coning_roots, fit_modes, mass_matrix3d
+from parachute_ros.core.coning import coning_roots, mass_matrix3d, simulated_coning
 from parachute_ros.core.dynamics import ModelParams
 from parachute_ros.core.kernel import pack
 from parachute_ros.core.kernel3d import N_OUT3, N_WK, accel3, derivatives
@@ -203,19 +203,11 @@ def coning_check(name: str, spin_dps: float, *, overrides: tuple[str, ...] = ())
     """(predicted, fitted) exponents of the two whirl modes of a small coning motion."""
     s = load_system(name, overrides=list(overrides))
     duration, tilt = CONING_CASES[name]
-    res = simulate3d(s, SimulationOptions(duration_s=duration, initial_pitch_deg=tilt, rtol=1e-10, atol=1e-10,
-                                          ground_altitude_m=None, output_dt_s=0.02),
-                     Options3D(spin_rate_dps=spin_dps, coning_deg=0.5 * tilt))
-    h_mid = float(np.mean(res["altitude"]))  # density frozen in the linear model
-    pred = coning_roots(s, spin_rad_s=-math.radians(spin_dps), altitude_m=h_mid)
-    if spin_dps == 0.0:  # the planar cubic's roots (core/stability.py) for both planes
-        planar = analyze(s, altitude_m=h_mid).eigenvalues
-        np.testing.assert_allclose(_ordered(pred), _ordered(planar), rtol=1e-9)
-    fit = fit_modes(res["t"], axis_tilt_signal(res.columns), 3)
-    out = []
-    for lam in (z for z in pred if abs(z.imag) > 0.1):
-        out.append((complex(lam), complex(fit[np.argmin(np.abs(fit - lam))])))
-    return out
+    pred, fit = simulated_coning(s, spin_dps=spin_dps, duration_s=duration, tilt_deg=tilt)
+    if spin_dps == 0.0:  # the roots are the planar cubic's (core/stability.py), in both planes
+        every = coning_roots(s, spin_rad_s=0.0, altitude_m=900.0)
+        np.testing.assert_allclose(_ordered(every), _ordered(analyze(s, altitude_m=900.0).eigenvalues), rtol=1e-9)
+    return [(complex(a), complex(b)) for a, b in zip(pred, fit, strict=True)]
 
 
 @pytest.mark.parametrize("spin_dps", [0.0, 360.0])

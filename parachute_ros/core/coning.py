@@ -131,3 +131,26 @@ def fit_modes(t: Array, z: CArray, n_modes: int) -> CArray:
     sol = least_squares(residual, np.concatenate([s0.real, s0.imag]), xtol=1e-12, ftol=1e-12)
     out: CArray = np.asarray(sol.x[:n_modes] + 1j * sol.x[n_modes:], dtype=complex)
     return out
+
+
+def simulated_coning(system: System, *, spin_dps: float, duration_s: float,
+                     tilt_deg: float) -> tuple[CArray, CArray]:
+    """(predicted, fitted) whirl-mode exponents of a small coning motion (1/s).
+
+    A nonlinear 3-D run from 1000 m (no ground) released with ``tilt_deg`` in the plane,
+    half of it out of the plane and ``spin_dps`` about the store's upward axis; the complex axis
+    tilt is fitted by three exponentials (:func:`fit_modes`) and each oscillatory predicted root
+    (:func:`coning_roots` at the mean altitude of the run, the density being frozen in the linear
+    model) is paired with the nearest fitted one.
+    """
+    from .simulate import SimulationOptions
+    from .simulate3d import Options3D, simulate3d
+
+    res = simulate3d(system, SimulationOptions(duration_s=duration_s, initial_pitch_deg=tilt_deg, rtol=1e-10,
+                                               atol=1e-10, ground_altitude_m=None, output_dt_s=0.02),
+                     Options3D(spin_rate_dps=spin_dps, coning_deg=0.5 * tilt_deg))
+    pred = coning_roots(system, spin_rad_s=-np.radians(spin_dps), altitude_m=float(np.mean(res["altitude"])))
+    fit = fit_modes(res["t"], axis_tilt_signal(res.columns), 3)
+    lams = np.array([z for z in pred if abs(z.imag) > 0.1], dtype=complex)
+    got = np.array([fit[np.argmin(np.abs(fit - lam))] for lam in lams], dtype=complex)
+    return lams, got
