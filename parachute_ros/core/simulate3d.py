@@ -201,13 +201,13 @@ def columns(ts: Array, ys: Array, acc: Array) -> dict[str, Array]:
         "u": u, "w": w, "q": q, "speed": np.linalg.norm(ys[:, 7:10], axis=1), "descent_rate": vel_e[:, 2],
         "k11": acc[:, 8], "k33": acc[:, 9], "delta": acc[:, 7],
         "u_dot": acc[:, 0], "w_dot": acc[:, 2], "q_dot": acc[:, 4],
-        "north": -ys[:, 1], "v": v, "p": p, "r": r, "v_dot": acc[:, 1], "p_dot": acc[:, 3], "r_dot": acc[:, 5],
+        "north": 0.0 - ys[:, 1], "v": v, "p": p, "r": r, "v_dot": acc[:, 1], "p_dot": acc[:, 3], "r_dot": acc[:, 5],
     }
     ori = orientation_enu(ys)
     for k, name in enumerate(("orientation_x", "orientation_y", "orientation_z", "orientation_w")):
         out[name] = ori[:, k]
-    out.update({"roll": ys[:, 13], "spin_rate": -r, "airspeed": acc[:, 11], "wind_east": acc[:, 12],
-                "wind_north": -acc[:, 13], "wind_up": -acc[:, 14], "east_velocity": vel_e[:, 0],
-                "north_velocity": -vel_e[:, 1]})
+    out.update({"roll": ys[:, 13], "spin_rate": 0.0 - r, "airspeed": acc[:, 11], "wind_east": acc[:, 12],
+                "wind_north": 0.0 - acc[:, 13], "wind_up": 0.0 - acc[:, 14], "east_velocity": vel_e[:, 0],
+                "north_velocity": 0.0 - vel_e[:, 1]})
     return out
 
