@@ -30,6 +30,13 @@ def run(args: argparse.Namespace) -> int:
     sim = simulate(system, SimulationOptions(duration_s=2.0, altitude_m=1000.0))
     t1 = time.perf_counter()
     print(f"simulator ({sim.engine} engine) ready in {t1 - t0:.1f} s", flush=True)
+    from parachute_ros.core.simulate3d import Options3D, simulate3d
+
+    simulate3d(system, SimulationOptions(duration_s=1.0, altitude_m=1000.0, time_lag_s=0.1),
+               Options3D(spin_rate_dps=90.0, coning_deg=5.0))
+    t1b = time.perf_counter()
+    print(f"3-D simulator ready in {t1b - t1:.1f} s", flush=True)
+    t1 = t1b
     from parachute_ros.bag.reader import read_samples
 
     bag = args.bag or str(config_dir().parent / "bags" / "hemispherical_drop")
