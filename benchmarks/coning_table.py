@@ -26,6 +26,7 @@ def main() -> int:
     ap.add_argument("--spin", type=float, action="append", help="spin rate, deg/s (repeatable; default 0 90 360)")
     ap.add_argument("--system", action="append", help="preset(s) (default: all)")
     ap.add_argument("--override", action="append", default=[], help="system override key=value (repeatable)")
+    ap.add_argument("--duration", type=float, help="s, instead of the preset's run length")
     args = ap.parse_args()
 
     from parachute_ros.core.coning import simulated_coning
@@ -39,6 +40,7 @@ def main() -> int:
     for name in args.system or sorted(CASES):
         system = load_system(name, overrides=args.override)
         duration, tilt = CASES.get(name, (12.0, 2.0))
+        duration = args.duration or duration
         for spin in spins:
             pred, fit = simulated_coning(system, spin_dps=spin, duration_s=duration, tilt_deg=tilt)
             for lam, got in sorted(zip(pred, fit, strict=True), key=lambda pr: pr[0].imag):

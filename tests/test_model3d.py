@@ -199,10 +199,12 @@ def _ordered(z: np.ndarray) -> np.ndarray:
     return np.asarray(sorted(z, key=lambda x: (round(x.imag, 6), x.real)))
 
 
-def coning_check(name: str, spin_dps: float, *, overrides: tuple[str, ...] = ()) -> list[tuple[complex, complex]]:
+def coning_check(name: str, spin_dps: float, *, overrides: tuple[str, ...] = (),
+                 duration_s: float | None = None) -> list[tuple[complex, complex]]:
     """(predicted, fitted) exponents of the two whirl modes of a small coning motion."""
     s = load_system(name, overrides=list(overrides))
     duration, tilt = CONING_CASES[name]
+    duration = duration_s or duration
     pred, fit = simulated_coning(s, spin_dps=spin_dps, duration_s=duration, tilt_deg=tilt)
     if spin_dps == 0.0:  # the roots are the planar cubic's (core/stability.py), in both planes
         every = coning_roots(s, spin_rad_s=0.0, altitude_m=900.0)
@@ -230,3 +232,15 @@ def test_spin_splits_the_whirl_frequencies_as_the_gyroscopic_term_predicts() -> 
     for lam, got in pairs:
         assert -got.real == pytest.approx(-lam.real, rel=0.03)
         assert got.imag == pytest.approx(lam.imag, rel=0.03)
+
+
+@pytest.mark.parametrize(("name", "duration_s"), [("cruciform_4to1", 30.0), ("ringslot", 20.0)])
+def test_spinning_coning_with_the_time_lag_follows_the_pade_linearisation(name: str, duration_s: float) -> None:
+    pairs = coning_check(name, 360.0, overrides=("time_lag.tau_s=0.3",), duration_s=duration_s)
+    free = coning_roots(load_system(name), spin_rad_s=-2.0 * math.pi, altitude_m=900.0)
+    assert len(pairs) == 2
+    for lam, got in pairs:
+        assert -got.real == pytest.approx(-lam.real, rel=0.03)
+        assert got.imag == pytest.approx(lam.imag, rel=0.03)
+        # the lag really moved the root (the check is not the lag-free one in disguise)
+        assert np.min(np.abs(free - lam)) > 0.1
