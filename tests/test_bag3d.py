@@ -75,3 +75,14 @@ def test_planar_bag_has_no_3d_topics_nor_options(tmp_path: Path) -> None:
     truth = read_truth(out)
     assert truth is not None and "alpha_t" not in truth and "orientation_w" not in truth
     assert "spin_rate_dps" not in bag_custom_data(out)["parachute_ros.options"]
+
+
+def test_make_bag_refuses_bad_3d_options_naming_them(tmp_path: Path) -> None:
+    base = ("make-bag", "--system", "default", "--sensors", "ideal", "--duration", "1")
+    res = cli(*base, "--out", str(tmp_path / "a"), "--wind-mps", "-1")
+    assert res.returncode == 1
+    assert "wind.speed_mps: must be a finite number >= 0, got -1.0" in res.stderr
+    res = cli(*base, "--out", str(tmp_path / "b"), "--coning-deg", "95")
+    assert res.returncode == 1
+    assert "simulation.coning_deg: must be within (-90, 90), got 95.0" in res.stderr
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
