@@ -4,7 +4,8 @@
     .venv/bin/python benchmarks/bench_simulate3d.py --smoke    # 10 s, one repeat (CI smoke path)
     .venv/bin/python benchmarks/bench_simulate3d.py --planar   # also the planar model on the same cases
 
-Prints the first call (numba compilation or cache load) and the median of repeated calls:
+Prints the first call (numba compilation or cache load) and the median of repeated calls, wall
+time and the process's CPU time (on a shared machine the wall time includes waiting for a core):
 
 * ``cruciform_4to1`` with the variable apparent-mass table, tau = 0.3 s, spin 360 deg/s,
   coning 15 deg, 5 m/s wind and 1 m/s turbulence (the requested case, full 120 s);
@@ -63,17 +64,19 @@ def main() -> int:
             first_done = True
         labels = ["3-D"] + (["planar"] if args.planar and spin == coning == wind == turb == 0.0 else [])
         for label in labels:
-            times = []
+            times, cpu = [], []
             for _ in range(repeat):
-                t = time.perf_counter()
+                t, c = time.perf_counter(), time.process_time()
                 result = simulate3d(system, opts, o3) if label == "3-D" else simulate(system, opts)
                 times.append(time.perf_counter() - t)
+                cpu.append(time.process_time() - c)
             med = statistics.median(times)
             n = result.rhs_evaluations
             end = f"ended at t = {float(result.t[-1]):.1f} s" + (" (ground)" if result.hit_ground else "")
             print(f"{label} {name} ({system.apparent_mass.label}), tau {tau:g} s, spin {spin:g} deg/s, coning "
                   f"{coning:g} deg, wind {wind:g} m/s, turbulence {turb:g} m/s: median {med:.4f} s over "
-                  f"{len(times)} calls; {end}; {n} RHS evaluations, {1e6 * med / n:.2f} us each")
+                  f"{len(times)} calls (CPU time of this process: median {statistics.median(cpu):.4f} s, "
+                  f"min {min(cpu):.4f} s); {end}; {n} RHS evaluations, {1e6 * med / n:.2f} us each")
     return 0
 
 
