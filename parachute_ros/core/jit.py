@@ -35,7 +35,7 @@ AVAILABLE: bool = _numba is not None and os.environ.get("PARACHUTE_ROS_NUMBA", "
 
 
 #: modules of this package that define @jit functions (they call each other)
-JIT_MODULES = ("kernel", "fastpath", "dop853")
+JIT_MODULES = ("kernel", "fastpath", "dop853", "wind", "kernel3d", "dop853_3d")
 _HERE = Path(__file__).resolve().parent
 #: their cache entries are kept or dropped together (:mod:`.jit_cache`)
 CACHE_GROUP = CacheGroup(anchor=_HERE / "kernel.py", modules=JIT_MODULES, marker="parachute_ros_jit.sha256",
