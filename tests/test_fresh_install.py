@@ -9,6 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from parachute_ros.core import jit
@@ -73,17 +74,19 @@ def test_the_live_pipeline_after_a_fresh_install_estimates_every_sample(fresh: P
     env = ros_env(**{k: v for k, v in _env(fresh).items() if k in ("PYTHONPATH", "PYTHONDONTWRITEBYTECODE")})
     for key in ("NUMBA_CACHE_DIR", "PARACHUTE_ROS_CONFIG"):
         env.pop(key, None)
-    # rate 0.5 (200 IMU samples/s): headroom on a shared 2-core machine, where 400 Hz at rate 1 makes a
-    # starved node shed samples; what is tested is the start (cache, readiness), not the throughput
-    done = subprocess.run([sys.executable, "-m", "parachute_ros.cli.main", "up", "--bag", str(bag), "--duration", "10",
-                           "--rate", "0.5", "--record", str(rec), "--status"], cwd=fresh, env=env,
+    # rate 0.25 (100 IMU + 12.5 barometer samples/s): headroom on a shared 2-core machine, where 400 Hz at
+    # rate 1 makes a starved node shed samples; what is tested is the start (cache, readiness), not throughput
+    done = subprocess.run([sys.executable, "-m", "parachute_ros.cli.main", "up", "--bag", str(bag), "--duration", "8",
+                           "--rate", "0.25", "--record", str(rec), "--status"], cwd=fresh, env=env,
                           capture_output=True, text=True, timeout=600)
     out = done.stdout + done.stderr
-    assert done.returncode == 0, out[-4000:]
     assert "compiling it now" not in out  # the node found the warm-up's cache
-    cov = coverage(played_stamps(bag, ["/imu/data", "/baro"], duration_s=10.0), recorded_estimate_stamps(rec),
-                   node=node_counts(rec))
+    played = played_stamps(bag, ["/imu/data", "/baro"], duration_s=8.0)
+    est = recorded_estimate_stamps(rec)
+    cov = coverage(played, est, node=node_counts(rec))
     imu = next(i for i in cov.inputs if i.topic == "/imu/data")
-    assert 3990 <= imu.played <= 4010 and imu.fraction >= 0.99, cov.lines()  # 10 s at 400 Hz
+    lost_at = (played["/imu/data"][~np.isin(played["/imu/data"], est)] - played["/imu/data"][0]) * 1e-9
+    assert 3190 <= imu.played <= 3210 and imu.fraction >= 0.99, (cov.lines(), np.round(lost_at, 2).tolist()[:50])
+    assert done.returncode == 0, out[-4000:]
     assert "/imu/data " in done.stdout and ": ok" in done.stdout  # up printed its coverage
     assert "\r\x1b[K[up] inputs " in done.stderr  # the live status line (--status)
