@@ -6,3 +6,5 @@ models, compiled), :mod:`.ukf` (compiled USQUE), :mod:`.reference` (the plain fi
 :mod:`.outputs` (tilt, alpha_t, spin, descent rate, ...), :mod:`.synthetic` (3-D drops with
 sensor errors), :mod:`.offline` (runs over bags and series), :mod:`.baseline` (AHRS baseline).
 """
+
+from . import _cache as _cache  # drops stale numba cache entries before the compiled modules load

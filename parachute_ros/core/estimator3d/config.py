@@ -21,8 +21,9 @@ from ..kinematics import imu_point_body, sensor_from_body
 from ..simulate3d import kernel3d_data
 from ..system import System
 from ..wind import WindOptions, wind_series
-from .model import N_MPRM, P_H_MAX, P_H_MIN, P_MAX_STEP, P_RK4, P_TAU_W, FilterModel
-from .state import IBA, IBG, IBP, IH, IV, IW, IWUP, N_E
+from ..kernel import VARIABLE
+from .model import N_MPRM, P_FREEZE, P_H_MAX, P_H_MIN, P_MAX_STEP, P_RK4, P_TAU_A, P_TAU_W, P_VARIABLE, FilterModel
+from .state import IAW, IBA, IBG, IBP, IH, IV, IW, IWUP, N_E
 
 Array = NDArray[np.float64]
 
@@ -34,6 +35,7 @@ class Config3D:
     kappa: float = 0.0
     integrator: str = "rk4"  # rk4 | heun
     max_step_s: float = 0.011  # s, largest substep
+    freeze_apparent_mass: bool = True  # k11, k33 held over an IMU interval (model.py)
     # process noise densities
     attitude_psd: float = 1e-4  # rad/sqrt(s)
     rate_psd: float = 0.3  # rad/s^2/sqrt(Hz), model error of the angular acceleration
@@ -41,6 +43,8 @@ class Config3D:
     altitude_psd: float = 0.02  # m/sqrt(s)
     wind_up_std: float = 0.7  # m/s, stationary std of the vertical wind
     wind_tau_s: float = 10.0  # s, its correlation time
+    gust_accel_std: float = 1.5  # m/s^2, stationary std of the air's acceleration a_w per axis
+    gust_tau_s: float = 0.1  # s, its correlation time
     gyro_bias_rw: float = 2e-4  # rad/s/sqrt(s)
     accel_bias_rw: float = 2e-3  # m/s^2/sqrt(s)
     baro_bias_rw: float = 0.5  # Pa/sqrt(s)
@@ -59,7 +63,7 @@ class Config3D:
     def validate(self) -> None:
         if self.integrator not in ("rk4", "heun"):
             raise ConfigError(f"estimator3d.integrator: expected 'rk4' or 'heun', got {self.integrator!r}")
-        for name in ("alpha", "max_step_s", "wind_tau_s", "tilt_std", "yaw_std", "rate_std",
+        for name in ("alpha", "max_step_s", "wind_tau_s", "gust_accel_std", "gust_tau_s", "tilt_std", "yaw_std", "rate_std",
                      "velocity_std", "gyro_bias_std", "accel_bias_std", "baro_bias_std"):
             v = getattr(self, name)
             if not math.isfinite(v) or v <= 0.0:
@@ -75,6 +79,7 @@ class Config3D:
         q[IV - 1:IV + 2] = self.velocity_psd**2
         q[IH - 1] = self.altitude_psd**2
         q[IWUP - 1] = 2.0 * self.wind_up_std**2 / self.wind_tau_s
+        q[IAW - 1:IAW + 2] = 2.0 * self.gust_accel_std**2 / self.gust_tau_s
         q[IBG - 1:IBG + 2] = self.gyro_bias_rw**2
         q[IBA - 1:IBA + 2] = self.accel_bias_rw**2
         q[IBP - 1] = self.baro_bias_rw**2
@@ -88,9 +93,12 @@ def filter_model(system: System, cfg: Config3D) -> FilterModel:
     h, _, lp = atmosphere._grid()
     prm = np.zeros(N_MPRM)
     prm[P_TAU_W] = cfg.wind_tau_s
+    prm[P_TAU_A] = cfg.gust_tau_s
     prm[P_MAX_STEP] = cfg.max_step_s
     prm[P_RK4] = 1.0 if cfg.integrator == "rk4" else 0.0
     prm[P_H_MIN], prm[P_H_MAX] = float(h[0]) + 1.0, float(h[-1]) - 1.0
+    prm[P_FREEZE] = 1.0 if cfg.freeze_apparent_mass else 0.0
+    prm[P_VARIABLE] = k.d.prm[VARIABLE]
     return FilterModel(k, np.ascontiguousarray(imu_point_body(system), dtype=float),
                        np.ascontiguousarray(sensor_from_body(system), dtype=float),
                        np.ascontiguousarray(h), np.ascontiguousarray(lp), prm)

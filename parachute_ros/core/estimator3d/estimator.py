@@ -22,7 +22,8 @@ from ..estimator.consistency import chi2_gate
 from ..system import System
 from . import ukf
 from .config import Config3D, filter_model
-from .state import IBA, IBG, IBP, IH, IQ, IV, IW, IWUP, N_E, N_X, rotation
+from .reference import ReferenceUKF
+from .state import IAW, IBA, IBG, IBP, IH, IQ, IV, IW, IWUP, N_E, N_X, rotation
 
 Array = NDArray[np.float64]
 
@@ -53,10 +54,10 @@ class Estimator3D:
         self.pressure: float | None = None
         self.counts = Counts()
         self.nis: dict[str, list[float]] = {"imu": [], "baro": []}
-        self._ref = None
+        self._ref: ReferenceUKF | None = None
         if reference:
-            from .reference import ReferenceUKF
-            self._ref = ReferenceUKF(self.model, self.wm, self.wc, self.lam, self.cfg.floor)
+            self._ref = ReferenceUKF(self.model, alpha=self.cfg.alpha, beta=self.cfg.beta, kappa=self.cfg.kappa,
+                                     floor=self.cfg.floor)
 
     @property
     def ready(self) -> bool:
@@ -89,6 +90,7 @@ class Estimator3D:
         dpdh = float(atmosphere.density_clamped(x[IH])) * self.system.gravity_mps2  # Pa/m
         sd[IH - 1] = math.hypot(cfg.baro_bias_std / dpdh, 1.0)
         sd[IWUP - 1] = cfg.wind_up_std
+        sd[IAW - 1:IAW + 2] = cfg.gust_accel_std
         sd[IBG - 1:IBG + 2] = cfg.gyro_bias_std
         sd[IBA - 1:IBA + 2] = cfg.accel_bias_std
         sd[IBP - 1] = cfg.baro_bias_std

@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..jit import jit
-from .model import FilterModel, baro_pressure, imu_add_bias, imu_dynamic, propagate
+from .model import N_WORK, FilterModel, baro_pressure, freeze_apparent_mass, imu_add_bias, imu_dynamic, propagate
 from .state import IQ, N_DYN_E, N_DYN_X, N_E, N_X, from_error, to_error
 
 Array = NDArray[np.float64]
@@ -115,10 +115,11 @@ def predict(m: FilterModel, x: Array, P: Array, Q: Array, dt: float, wm: Array, 
     place, + Q). Returns 0 or a model status of a failed evaluation."""
     n = N_E
     sigma_states(x, P, lam, X, E)
-    status = propagate(m, X[0], dt)
+    work, c = np.empty(N_WORK), np.empty((3, 3))
+    status = propagate(m, X[0], dt, work, c)
     for i in range(1, 2 * n + 1):
         if _column(i) < N_DYN_E:
-            s = propagate(m, X[i], dt)
+            s = propagate(m, X[i], dt, work, c)
             status = status if status != 0 else s
         else:
             for k in range(N_DYN_X):
@@ -126,14 +127,33 @@ def predict(m: FilterModel, x: Array, P: Array, Q: Array, dt: float, wm: Array, 
     q_ref[:] = X[0, IQ:IQ + 4]
     for i in range(2 * n + 1):
         to_error(X[i], q_ref, E[i])
-    em[:] = 0.0
-    for i in range(2 * n + 1):
-        em += wm[i] * E[i]
-    P[:, :] = Q
-    for i in range(2 * n + 1):
-        d = E[i] - em
-        P += wc[i] * np.outer(d, d)
+    _mean_cov(E, wm, wc, em, P)
+    for a in range(n):
+        for b in range(n):
+            P[a, b] += Q[a, b]
     return status
+
+
+@jit
+def _mean_cov(E: Array, wm: Array, wc: Array, em: Array, P: Array) -> None:
+    """Weighted mean em and covariance P (overwritten) of the rows of E."""
+    n_s, n = E.shape
+    for k in range(n):
+        acc = 0.0
+        for i in range(n_s):
+            acc += wm[i] * E[i, k]
+        em[k] = acc
+    D = np.empty((n_s, n))
+    for i in range(n_s):
+        for k in range(n):
+            D[i, k] = E[i, k] - em[k]
+    for a in range(n):
+        for b in range(a, n):
+            acc = 0.0
+            for i in range(n_s):
+                acc += wc[i] * D[i, a] * D[i, b]
+            P[a, b] = acc
+            P[b, a] = acc
 
 
 @jit
@@ -142,16 +162,18 @@ def update(x: Array, P: Array, E: Array, em: Array, q_ref: Array, Z: Array, z: A
     """Fuse measurement z (R its covariance) with the sigma-point predictions Z; the new
     nominal state into x, covariance into P. Returns (NIS, accepted); a NIS above ``gate`` (if
     > 0) leaves the prediction (em, P) as the estimate."""
-    n_s = Z.shape[0]
-    zm = np.zeros(z.size)
+    n_s, nz, n = Z.shape[0], z.size, E.shape[1]
+    zm = np.empty(nz)
+    S = np.empty((nz, nz))
+    _mean_cov(Z, wm, wc, zm, S)
+    S += R
+    Pxz = np.zeros((n, nz))
     for i in range(n_s):
-        zm += wm[i] * Z[i]
-    S = R.copy()
-    Pxz = np.zeros((E.shape[1], z.size))
-    for i in range(n_s):
-        dz = Z[i] - zm
-        S += wc[i] * np.outer(dz, dz)
-        Pxz += wc[i] * np.outer(E[i] - em, dz)
+        w = wc[i]
+        for a in range(n):
+            da = w * (E[i, a] - em[a])
+            for b in range(nz):
+                Pxz[a, b] += da * (Z[i, b] - zm[b])
     y = z - zm
     Si = np.linalg.inv(S)
     nis = float(y @ Si @ y)
@@ -173,13 +195,16 @@ def imu_step(m: FilterModel, x: Array, P: Array, Q: Array, dt: float, z: Array, 
     n_s = 2 * N_E + 1
     X, E = np.empty((n_s, N_X)), np.empty((n_s, N_E))
     em, q_ref = np.empty(N_E), np.empty(4)
+    s0 = freeze_apparent_mass(m, x)
     status = predict(m, x, P, Q, dt, wm, wc, lam, X, E, em, q_ref)
+    status = status if status != 0 else s0
     Z = np.empty((n_s, 6))
-    s = imu_dynamic(m, X[0], Z[0])
+    work, c = np.empty(N_WORK), np.empty((3, 3))
+    s = imu_dynamic(m, X[0], Z[0], work, c)
     status = status if status != 0 else s
     for i in range(1, n_s):
         if _column(i) < N_DYN_E:
-            s = imu_dynamic(m, X[i], Z[i])
+            s = imu_dynamic(m, X[i], Z[i], work, c)
             status = status if status != 0 else s
         else:
             Z[i, :] = Z[0]
@@ -201,8 +226,9 @@ def baro_step(m: FilterModel, x: Array, P: Array, dt: float, pressure: float, va
     for i in range(n_s):
         em += wm[i] * E[i]
     Z = np.empty((n_s, 1))
+    c = np.empty((3, 3))
     for i in range(n_s):
-        Z[i, 0] = baro_pressure(m, X[i], dt)
+        Z[i, 0] = baro_pressure(m, X[i], dt, c)
     z = np.array([pressure])
     R = np.array([[var]])
     return update(x, P, E, em, q_ref, Z, z, R, wm, wc, gate, floor)
