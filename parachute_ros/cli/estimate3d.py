@@ -22,8 +22,14 @@ from parachute_ros.bag.reader import read_baro_arrays, read_imu_arrays, read_tru
 from parachute_ros.cli.common import add_system_arguments, output_path, system_from_args
 from parachute_ros.core.errors import ConfigError
 from parachute_ros.core.estimator3d.config import Config3D
-from parachute_ros.core.estimator3d.offline import (CSV_COLUMNS, FALLBACK_STD, Inputs3D, estimate, truth_from_bag,
-                                                    variance_from_cov)
+from parachute_ros.core.estimator3d.offline import (
+    CSV_COLUMNS,
+    FALLBACK_STD,
+    Inputs3D,
+    estimate,
+    truth_from_bag,
+    variance_from_cov,
+)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -16,12 +16,11 @@ from numpy.typing import NDArray
 
 from .. import atmosphere
 from ..errors import ConfigError
-from ..kernel import ZC
+from ..kernel import VARIABLE, ZC
 from ..kinematics import imu_point_body, sensor_from_body
 from ..simulate3d import kernel3d_data
 from ..system import System
 from ..wind import WindOptions, wind_series
-from ..kernel import VARIABLE
 from .model import N_MPRM, P_FREEZE, P_H_MAX, P_H_MIN, P_MAX_STEP, P_RK4, P_TAU_A, P_TAU_W, P_VARIABLE, FilterModel
 from .state import IAW, IBA, IBG, IBP, IH, IV, IW, IWUP, N_E
 
@@ -38,8 +37,8 @@ class Config3D:
     freeze_apparent_mass: bool = True  # k11, k33 held over an IMU interval (model.py)
     # process noise densities
     attitude_psd: float = 1e-4  # rad/sqrt(s)
-    rate_psd: float = 0.3  # rad/s^2/sqrt(Hz), model error of the angular acceleration
-    velocity_psd: float = 0.15  # m/s^2/sqrt(Hz), model error + turbulence acceleration
+    rate_psd: float = 0.1  # rad/s^2/sqrt(Hz), model error of the angular acceleration
+    velocity_psd: float = 0.1  # m/s^2/sqrt(Hz), model error + turbulence acceleration
     altitude_psd: float = 0.02  # m/sqrt(s)
     wind_up_std: float = 0.7  # m/s, stationary std of the vertical wind
     wind_tau_s: float = 10.0  # s, its correlation time
@@ -48,7 +47,7 @@ class Config3D:
     gyro_bias_rw: float = 2e-4  # rad/s/sqrt(s)
     accel_bias_rw: float = 2e-3  # m/s^2/sqrt(s)
     baro_bias_rw: float = 0.5  # Pa/sqrt(s)
-    accel_model_std: float = 0.15  # m/s^2 per axis, added to the accelerometer variance
+    accel_model_std: float = 0.03  # m/s^2 per axis, added to the accelerometer variance
     # initial standard deviations
     tilt_std: float = 0.15  # rad, about the two horizontal axes
     yaw_std: float = 0.6  # rad (heading is unobservable without a heading sensor)
@@ -63,7 +62,8 @@ class Config3D:
     def validate(self) -> None:
         if self.integrator not in ("rk4", "heun"):
             raise ConfigError(f"estimator3d.integrator: expected 'rk4' or 'heun', got {self.integrator!r}")
-        for name in ("alpha", "max_step_s", "wind_tau_s", "gust_accel_std", "gust_tau_s", "tilt_std", "yaw_std", "rate_std",
+        for name in ("alpha", "max_step_s", "wind_tau_s", "gust_accel_std", "gust_tau_s", "tilt_std", "yaw_std",
+                     "rate_std",
                      "velocity_std", "gyro_bias_std", "accel_bias_std", "baro_bias_std"):
             v = getattr(self, name)
             if not math.isfinite(v) or v <= 0.0:

@@ -81,8 +81,9 @@ def evaluate(t: Array, x: Array, P: Array, truth: dict[str, Array], z_c: float, 
     e, c = nees_errors(x[sel], P[sel], tr)
     ns = nees(e, c)
     lo, hi = chi2_band(NEES_DOF)
-    return {"rms": rms, "nees_mean": float(np.mean(ns)), "nees_in_band_fraction": float(np.mean((ns >= lo) & (ns <= hi))),
-            "nees_dof": NEES_DOF, "nees": ns, "nees_components": np.mean(e**2 / np.diagonal(c, axis1=1, axis2=2), axis=0)}
+    return {"rms": rms, "nees_mean": float(np.mean(ns)),
+            "nees_in_band_fraction": float(np.mean((ns >= lo) & (ns <= hi))), "nees_dof": NEES_DOF, "nees": ns,
+            "nees_components": np.mean(e**2 / np.diagonal(c, axis1=1, axis2=2), axis=0)}
 
 
 def monte_carlo_nees(series: list[Array]) -> dict[str, float]:

@@ -8,7 +8,8 @@ acceleration a_w (gust state). The kernel's v' is then the inertial (ground) vel
 the air-relative one is v_r' = v' - C^T a_w. A steady wind leaves the equations unchanged (they
 are Galilean invariant; it only moves the frame); a gust acts on the apparent mass (the
 kernel's A_T c' term), which the accelerometer sees. Kinematics: q' = q (x) (0, omega) / 2,
-h' = -(C v_r)_z + w_up, w_up' = -a_w,z(up) - w_up / tau_w, a_w' = -a_w / tau_a. Integration: classical RK4 (or Heun) with ceil(dt / max_step) substeps.
+h' = -(C v_r)_z + w_up, w_up' = -a_w,z(up) - w_up / tau_w, a_w' = -a_w / tau_a. Integration:
+classical RK4 (or Heun) with ceil(dt / max_step) substeps.
 
 Measurements, in the IMU's own axes (R = sensor-from-body rotation, r = IMU point in B from O):
 
@@ -21,7 +22,8 @@ so a spinning body's centripetal specific force at the lever arm is predicted, n
 With ``freeze`` (the default, :class:`.config.Config3D`) the apparent-mass coefficients k11, k33
 are evaluated once per IMU interval at the posterior mean (the apparent-mass loop) and held over
 that interval's sigma points and substeps: they vary on the time scale of the descent, not of one
-2.5-10 ms interval, and the loop is most of the model's cost. A failed model evaluation (status of :mod:`..kernel`) is reported; the accelerations are then
+2.5-10 ms interval, and the loop is most of the model's cost. A failed model evaluation (status
+of :mod:`..kernel`) is reported; the accelerations are then
 those of free fall (forces left out), and the caller counts it.
 """
 
@@ -35,8 +37,21 @@ from numpy.typing import NDArray
 
 from ..jit import jit
 from ..kernel import GRAV, K11C, K33C, OK, VARIABLE, ZC, density
-from ..kernel3d import (C_ALPHA, C_CDX, C_P, C_RHO, C_U, C_UR, N_CTX, N_OUT3, Kernel3D, accel3,
-                        forces3, solve3, total_alpha)
+from ..kernel3d import (
+    C_ALPHA,
+    C_CDX,
+    C_P,
+    C_RHO,
+    C_U,
+    C_UR,
+    N_CTX,
+    N_OUT3,
+    Kernel3D,
+    accel3,
+    forces3,
+    solve3,
+    total_alpha,
+)
 from .state import IAW, IBA, IBG, IBP, IH, IV, IW, IWUP, N_DYN_X, rotation
 
 Array = NDArray[np.float64]
@@ -88,7 +103,8 @@ def _fallback(m: FilterModel, x: Array, c: Array, acc: Array) -> None:
 @jit
 def accelerations(m: FilterModel, x: Array, acc: Array, c: Array, ctx: Array) -> int:
     """Model accelerations of nominal (or dynamic-part) state ``x`` into ``acc`` (N_OUT3 layout:
-    v' (inertial, in B), omega', alpha_t; k11, k33 at 8, 9; the gust a_w included) and its rotation B -> E into ``c``; ``ctx`` (N_CTX) scratch.
+    v' (inertial, in B), omega', alpha_t; k11, k33 at 8, 9; the gust a_w included) and its
+    rotation B -> E into ``c``; ``ctx`` (N_CTX) scratch.
     Returns the kernel's status (99: non-finite accelerations)."""
     rotation(x[0:4], c)
     d = m.k.d.prm
@@ -130,7 +146,7 @@ def accelerations(m: FilterModel, x: Array, acc: Array, c: Array, ctx: Array) ->
 @jit
 def climb_rate(x: Array, c: Array) -> float:
     """h' (m/s, up) of nominal state ``x`` with its rotation ``c``."""
-    return -(c[2, 0] * x[IV] + c[2, 1] * x[IV + 1] + c[2, 2] * x[IV + 2]) + x[IWUP]
+    return float(-(c[2, 0] * x[IV] + c[2, 1] * x[IV + 1] + c[2, 2] * x[IV + 2]) + x[IWUP])
 
 
 @jit
@@ -157,7 +173,7 @@ def propagate(m: FilterModel, x: Array, dt: float, work: Array, c: Array) -> int
     """Integrate the dynamic part of nominal ``x`` over ``dt`` (s) in place; 0 or the first
     failing status. The quaternion is renormalised after each substep. ``work`` (N_WORK) and
     ``c`` (3, 3) are scratch."""
-    n_sub = max(1, int(math.ceil(dt / m.prm[P_MAX_STEP] - 1e-9)))
+    n_sub = max(1, math.ceil(dt / m.prm[P_MAX_STEP] - 1e-9))
     h = dt / n_sub
     n = N_DYN_X
     k1, k2, k3, k4, y = work[0:n], work[n:2 * n], work[2 * n:3 * n], work[3 * n:4 * n], work[4 * n:5 * n]
@@ -227,4 +243,4 @@ def baro_pressure(m: FilterModel, x: Array, dt: float, c: Array) -> float:
     dz = c[2, 0] * m.r_imu[0] + c[2, 1] * m.r_imu[1] + c[2, 2] * m.r_imu[2]
     h = x[IH] - dz + climb_rate(x, c) * dt
     h = min(max(h, m.prm[P_H_MIN]), m.prm[P_H_MAX])
-    return density(m.atm_h, m.atm_lp, h) + x[IBP]
+    return float(density(m.atm_h, m.atm_lp, h) + x[IBP])

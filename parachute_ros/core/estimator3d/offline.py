@@ -77,7 +77,8 @@ def truth_from_bag(tr: dict[str, Array]) -> dict[str, Array] | None:
 
 
 def estimate(system: System, inputs: Inputs3D, *, cfg: Config3D | None = None, reference: bool = False,
-             truth: dict[str, Array] | None = None, after_s: float = 5.0) -> tuple[dict[str, Array], dict[str, Any], Run3D]:
+             truth: dict[str, Array] | None = None,
+             after_s: float = 5.0) -> tuple[dict[str, Array], dict[str, Any], Run3D]:
     """Run the filter (and the baseline); (CSV columns, summary, run)."""
     est = Estimator3D(system, cfg or Config3D(), reference=reference)
     t0 = time.perf_counter()
@@ -113,11 +114,13 @@ def estimate(system: System, inputs: Inputs3D, *, cfg: Config3D | None = None, r
         "resets": run.counts.resets, "model_failures": run.counts.model_failures, "gated": dict(run.counts.gated),
         "nis": {k: {"mean": float(np.nanmean(v)) if v.size else math.nan,
                     "in_band_fraction": fraction_in_band(v, 6 if k == "imu" else 1)} for k, v in run.nis.items()},
-        "baseline": {"median_tilt_difference_deg": float(np.median(cols["tilt_deg"][ok_b] - np.degrees(tilt_b_at[ok_b])))
+        "baseline": {"median_tilt_difference_deg":
+                     float(np.median(cols["tilt_deg"][ok_b] - np.degrees(tilt_b_at[ok_b])))
                      if ok_b.any() else math.nan,
                      "median_descent_rate_difference_mps": float(np.median(o["descent_rate"][ok_b] - rate_b_at[ok_b]))
                      if ok_b.any() else math.nan},
-        "wall_s": wall, "real_time_factor": float((inputs.t_imu[-1] - inputs.t_imu[0]) / wall) if wall > 0 else math.nan,
+        "wall_s": wall,
+        "real_time_factor": float((inputs.t_imu[-1] - inputs.t_imu[0]) / wall) if wall > 0 else math.nan,
         "wind_estimated": "vertical wind and gust acceleration only (horizontal wind unobservable without GNSS)",
     }
     if truth is not None:
@@ -129,7 +132,8 @@ def estimate(system: System, inputs: Inputs3D, *, cfg: Config3D | None = None, r
         sel = run.t >= run.t[0] + after_s
         tr = truth_at(truth, run.t[sel])
         summary["baseline"]["rms_tilt_deg"] = float(np.degrees(np.sqrt(np.nanmean((tilt_b_at[sel] - tr["tilt"]) ** 2))))
-        summary["baseline"]["rms_descent_rate_mps"] = float(np.sqrt(np.nanmean((rate_b_at[sel] - tr["descent_rate"]) ** 2)))
+        err_b = rate_b_at[sel] - tr["descent_rate"]
+        summary["baseline"]["rms_descent_rate_mps"] = float(np.sqrt(np.nanmean(err_b**2)))
     return cols, summary, run
 
 

@@ -87,8 +87,8 @@ def sigma_states(x: Array, P: Array, lam: float, X: Array, E: Array) -> None:
     n = N_E
     L = np.empty((n, n))
     S = (n + lam) * P
-    if not cholesky_lower(S, L):
-        L = np.linalg.cholesky(S)
+    if not cholesky_lower(S, L):  # P was conditioned: only rounding can get here
+        L[:, :] = np.linalg.cholesky(S)
     q_hat = x[IQ:IQ + 4].copy()
     e0 = np.empty(n)
     to_error(x, q_hat, e0)

@@ -1,0 +1,68 @@
+"""Compiled 3-D quaternion UKF step: median time per IMU sample (target <= 100 us, issue 17).
+
+Times :func:`parachute_ros.core.estimator3d.ukf.imu_step` (predict over one IMU interval + fuse
+accelerometer and gyro) on the states of a synthetic spinning drop, one call per sample, after
+a warm-up; prints the median, the 90th and 99th percentiles, and the offline real-time factor
+of the whole run (IMU + barometer, Python loop included).
+
+    PYTHONPATH=$PWD python benchmarks/bench_ukf3d.py            # 400 Hz, 10 s drop, RK4 and Heun
+    PYTHONPATH=$PWD python benchmarks/bench_ukf3d.py --smoke    # 100 Hz, 2 s, RK4 only
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from parachute_ros.core.estimator3d import ukf
+from parachute_ros.core.estimator3d.config import Config3D
+from parachute_ros.core.estimator3d.estimator import Estimator3D
+from parachute_ros.core.estimator3d.run import run_arrays
+from parachute_ros.core.estimator3d.synthetic import drop3d
+from parachute_ros.core.sensors import load_sensor_profile
+from parachute_ros.core.system import load_system
+
+
+def bench(rate: float, duration: float, integrator: str) -> None:
+    system = load_system("default")
+    d = drop3d(system, load_sensor_profile("consumer"), rate_hz=rate, spin_dps=360.0, coning_deg=15.0,
+               duration_s=duration, seed=1)
+    cfg = Config3D(integrator=integrator)
+    est = Estimator3D(system, cfg)
+    t0 = time.perf_counter()
+    r = run_arrays(est, d.imu.stamps_s, d.imu.accel, d.imu.gyro, d.imu.accel_variance, d.imu.gyro_variance,
+                   d.baro.stamps_s, d.baro.pressure_pa, d.baro.variance_pa2)
+    wall = time.perf_counter() - t0
+    dt = 1.0 / rate
+    Q = cfg.process_noise(dt)
+    R = np.diag([d.imu.accel_variance + cfg.accel_model_std**2] * 3 + [d.imu.gyro_variance] * 3)
+    times = []
+    for k in range(1, r.t.size):
+        x, P = r.x[k - 1].copy(), r.P[k - 1].copy()
+        z = np.concatenate([d.imu.accel[k], d.imu.gyro[k]])
+        t1 = time.perf_counter_ns()
+        ukf.imu_step(est.model, x, P, Q, dt, z, R, est.wm, est.wc, est.lam, 0.0, cfg.floor)
+        times.append(time.perf_counter_ns() - t1)
+    us = np.asarray(times[10:], dtype=float) / 1e3
+    print(f"{rate:g} Hz, {integrator}: compiled imu_step median {np.median(us):.1f} us, "
+          f"p90 {np.percentile(us, 90):.1f}, "
+          f"p99 {np.percentile(us, 99):.1f} us ({us.size} samples); whole run {duration / wall:.1f}x real time "
+          f"({1e6 * wall / r.t.size:.1f} us per IMU sample incl. barometer and Python loop)", flush=True)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--smoke", action="store_true")
+    a = ap.parse_args()
+    if a.smoke:
+        bench(100.0, 2.0, "rk4")
+        return
+    for integrator in ("rk4", "heun"):
+        bench(400.0, 10.0, integrator)
+        bench(100.0, 10.0, integrator)
+
+
+if __name__ == "__main__":
+    main()
