@@ -55,7 +55,7 @@ class Config3D:
     velocity_std: float = 2.0  # m/s
     gyro_bias_std: float = 0.01  # rad/s
     accel_bias_std: float = 0.2  # m/s^2
-    baro_bias_std: float = 30.0  # Pa
+    baro_bias_std: float = 150.0  # Pa (the MS5611 accuracy +-1.5 mbar as 1 sigma)
     gate_probability: float = 0.0  # NIS gate (0: none)
     floor: float = 1e-12  # eigenvalue clipping floor (relative)
 
