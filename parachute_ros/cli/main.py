@@ -28,6 +28,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "estimate": ("estimate", "run the UKF offline on a bag; CSV, MCAP, plots, summary"),
     "campaign": ("campaign", "estimate many bags on dask.distributed; one table per (bag, phase)"),
     "montecarlo": ("montecarlo", "seeded synthetic drops on dask.distributed: ensemble NEES, RMS spread"),
+    "estimate3d": ("estimate3d", "run the 3-D quaternion UKF offline on a (spinning) bag; CSV, summary"),
     "up": ("up", "start both nodes, optionally play a bag through them and record"),
     "demo": ("demo", "the main job on the built-in default"),
     "warmup": ("warmup", "compile and cache the numba kernels (make runs it after installing)"),
