@@ -26,6 +26,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "play": ("play", "publish a bag over ROS 2 with /clock"),
     "record": ("record", "record live ROS 2 topics into a bag"),
     "estimate": ("estimate", "run the UKF offline on a bag; CSV, MCAP, plots, summary"),
+    "identify": ("identify", "identify CN_alpha, CT0, k11, k33, tau from drop bags, with errors and margins"),
     "up": ("up", "start both nodes, optionally play a bag through them and record"),
     "demo": ("demo", "the main job on the built-in default"),
     "warmup": ("warmup", "compile and cache the numba kernels (make runs it after installing)"),

@@ -1,0 +1,130 @@
+"""``parachute-ros identify``: the canopy's dCN/dalpha, CT0, k11, k33, tau (and z_c) from drop bags.
+
+A prediction-error method (``parachute_ros.core.identification``): the parameters set the
+system, the UKF runs over the bag(s), and the sum of the innovations' NIS is minimised (bounded
+trust-region least squares); standard errors, correlations and the identifiability statement
+come from the Fisher information of the innovations. Writes into ``--out DIR``:
+``identified.yaml`` (a system file for simulate / stability / estimate), ``identification.json``
+(``parameters`` {name: {value, std, identifiable}}, ``correlation``, ``log_likelihood``,
+``samples``, margins, slices), ``report.md`` and PNG plots.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from parachute_ros.core.errors import ConfigError
+
+from .common import add_system_arguments, output_path
+
+OUTPUTS = ("identified.yaml", "identification.json", "report.md")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("bags", nargs="+", metavar="BAG", help="input bag(s) of the same canopy")
+    add_system_arguments(parser)
+    parser.add_argument("--config", help="estimator parameters (config/estimator.yaml layout)")
+    parser.add_argument("--params", default="cn_alpha,ct0,k11,k33,tau",
+                        help="parameters to identify, comma-separated from cn_alpha, ct0, k11, k33, "
+                             "tau, z_c (default cn_alpha,ct0,k11,k33,tau)")
+    parser.add_argument("--start", type=float, help="ignore samples before this time, s after the first")
+    parser.add_argument("--end", type=float, help="ignore samples after this time, s after the first")
+    parser.add_argument("--phase", help="a named phase of the bag (not available: bags carry no phases yet)")
+    parser.add_argument("--decimate", type=int, default=8,
+                        help="IMU samples averaged per filter step (default 8: 400 Hz -> 50 Hz)")
+    parser.add_argument("--tau-per-segment", action="store_true",
+                        help="also identify tau per segment of different oscillation amplitude")
+    parser.add_argument("--margin-samples", type=int, default=100,
+                        help="parameter draws for the sampled margin uncertainty (default 100)")
+    parser.add_argument("--altitude", type=float,
+                        help="altitude of the stability margins, m MSL (default: mean of the bag)")
+    parser.add_argument("--out", required=True, help="output directory")
+    parser.add_argument("--force", action="store_true", help="overwrite existing outputs")
+    parser.add_argument("--no-plots", action="store_true", help="do not write the PNG plots")
+
+
+def _window(series: Any, args: argparse.Namespace) -> Any:
+    t = series.t
+    if not t.size:
+        return series
+    t0 = float(t[0])
+    lo = -math.inf if args.start is None else t0 + args.start
+    hi = math.inf if args.end is None else t0 + args.end
+    if args.start is not None and args.end is not None and args.end <= args.start:
+        raise ConfigError(f"--end {args.end!r} must be after --start {args.start!r}")
+    return series.select((t >= lo) & (t <= hi))
+
+
+def run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from parachute_ros.bag.reader import read_series, read_truth
+    from parachute_ros.core.estimator import load_estimator_config
+    from parachute_ros.core.identification.parameters import parse_parameters
+    from parachute_ros.core.identification.run import identify
+    from parachute_ros.core.system import load_system
+
+    from .identify_report import write_outputs
+
+    if args.phase is not None:
+        raise ConfigError(f"--phase {args.phase!r}: bags carry no named phases yet; select the "
+                          "window with --start/--end (s after the first sample)")
+    if args.decimate < 1:
+        raise ConfigError(f"--decimate: must be >= 1, got {args.decimate!r}")
+    names = parse_parameters(args.params)
+    out = Path(args.out)
+    for n in OUTPUTS:
+        output_path(out / n, force=args.force)
+    system = load_system(args.system, overrides=list(args.overrides))
+    cfg = load_estimator_config(args.config)
+    series = [_window(read_series(Path(b), missing="skip"), args) for b in args.bags]
+    truth = read_truth(Path(args.bags[0]))
+    truth_pitch = (truth["t"], truth["theta"]) if truth is not None else None
+    with tqdm(desc="identify", unit="filter run", leave=False) as bar:
+        def progress(what: str) -> None:
+            bar.set_postfix_str(what)
+            bar.update(1)
+        ident = identify(series, system, cfg, names=names, decimation=args.decimate,
+                         progress=progress, truth_pitch=truth_pitch)
+        altitude = ident.extra["mean_altitude_m"] if args.altitude is None else args.altitude
+        from parachute_ros.core.identification.margins import margins_with_uncertainty
+        margins = margins_with_uncertainty(system, ident.values, ident.fit.fisher.covariance, names,
+                                           altitude_m=altitude, samples=args.margin_samples,
+                                           progress=lambda: progress("margins"))
+        segments = None
+        if args.tau_per_segment:
+            from parachute_ros.core.identification.segments import tau_per_segment
+            segments = tau_per_segment(series[0], system, cfg, ident, progress=progress)
+    doc = write_outputs(out, ident, margins, altitude, segments=segments, plots=not args.no_plots,
+                        bags=[str(b) for b in args.bags])
+    for name, p in doc["parameters"].items():
+        v, s = p["value"], p["std"]
+        txt = (f"{v:.5g} +- {s:.2g}" if p["identifiable"] else "not identifiable: " + p["reason"])
+        print(f"{name:9s} {txt}")
+    print(f"log-likelihood {doc['log_likelihood']:.6g} over {sum(doc['samples'].values())} innovations")
+    print(f"wrote {out}")
+    return 0
+
+
+def to_json(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {str(k): to_json(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [to_json(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return to_json(x.tolist())
+    if isinstance(x, float | np.floating):
+        return float(x) if math.isfinite(float(x)) else None
+    if isinstance(x, np.integer):
+        return int(x)
+    return x
+
+
+def dump(path: Path, doc: dict[str, Any]) -> None:
+    path.write_text(json.dumps(to_json(doc), indent=2) + "\n")

@@ -1,0 +1,134 @@
+"""The prediction-error fit: start values, a coarse profile in tau, bounded least squares.
+
+1. Start: the nominal system's values, with dCN/dalpha, CT0, k11 and k33 replaced by what the
+   filter itself learns with its random-walk states (``log_drag_scale`` scales the canopy
+   force, i.e. CN and CT; ``log_k11``, ``log_k33``) over the samples, when the filter carries
+   them (:func:`learned_start`).
+2. tau: the criterion on a coarse grid (:data:`TAU_GRID`, other parameters at the start); the
+   best point starts the fit.
+3. :func:`scipy.optimize.least_squares` (trust-region reflective, bounds of
+   :data:`.parameters.PARAMETERS`) on the pseudo-residuals; its Jacobian at the solution gives
+   the Fisher information (:mod:`.fisher`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import least_squares
+
+from ..estimator.config import EstimatorConfig
+from ..estimator.offline import run_offline
+from ..estimator.series import SampleSeries
+from ..system import System
+from .fisher import FisherResult, analyze_information, block_scores, information
+from .likelihood import Criterion
+from .parameters import (
+    PARAMETERS,
+    coordinate_bounds,
+    from_coordinates,
+    nominal_values,
+    to_coordinates,
+)
+
+Array = NDArray[np.float64]
+TAU_GRID = (0.0, 0.15, 0.3, 0.45, 0.6)  # s
+DIFF_STEP = 1e-3
+START_RANGE = (0.7, 1.4)
+BLOCK_S = 4.0  # s, blocks of the score sums of the sandwich covariance (fisher.block_scores)  # learned factors used as start values  # relative finite-difference step of the optimiser coordinates
+
+
+@dataclass
+class FitResult:
+    names: tuple[str, ...]
+    start: dict[str, float]
+    values: dict[str, float]
+    cost: float  # J = sum NIS / 2 at the estimate
+    nis_sum: float
+    dimensions: int  # sum of the measurement dimensions in J
+    fisher: FisherResult
+    tau_profile: list[tuple[float, float]]  # (tau s, J) of the coarse start profile
+    evaluations: int
+    counts: dict[str, int]
+    optimizer: dict[str, Any] = field(default_factory=dict)
+
+
+def learned_start(system: System, cfg: EstimatorConfig, series: Sequence[SampleSeries]
+                  ) -> dict[str, float]:
+    """Nominal values with the filter's own learned factors applied: CT0 times the final
+    drag scale (``log_drag_scale`` scales the canopy force), k11 and k33 times theirs (mean of the
+    final values over the series), each only when it lies within :data:`START_RANGE` (a
+    learned factor beyond is the random walk soaking up another model error, not a start).
+
+    ``cfg`` is the filter's ordinary configuration (gating on): its constant apparent mass is
+    set to the system's coefficients and the learned states are switched on."""
+    nom = nominal_values(system)
+    k11, k33, _ = system.apparent_mass.reference_coefficients()
+    learn = cfg.with_updates({"model.apparent_mass": "constant", "model.k11": k11, "model.k33": k33,
+                              "model.estimate_drag_scale": True, "model.estimate_apparent_mass": True})
+    logs: dict[str, list[float]] = {"log_drag_scale": [], "log_k11": [], "log_k33": []}
+    for s in series:
+        res = run_offline(s, system, learn)
+        for k in logs:
+            col = res.columns.get(k)
+            if col is not None and col.size and math.isfinite(float(col[-1])):
+                logs[k].append(float(col[-1]))
+    out = dict(nom)
+    for name, key in (("ct0", "log_drag_scale"), ("k11", "log_k11"), ("k33", "log_k33")):
+        if logs[key]:
+            f = math.exp(float(np.mean(logs[key])))
+            if START_RANGE[0] <= f <= START_RANGE[1]:
+                out[name] *= f
+    return out
+
+
+def fit(crit: Criterion, start: Mapping[str, float], *, tau_grid: Sequence[float] = TAU_GRID,
+        max_evaluations: int = 80, block_s: float = BLOCK_S, progress: Callable[[str], None] | None = None) -> FitResult:
+    names = crit.names
+    fixed = {k: v for k, v in start.items() if k not in names}
+    values0 = dict(start)
+
+    def full(theta: Array) -> dict[str, float]:
+        return {**fixed, **from_coordinates(names, theta)}
+
+    profile: list[tuple[float, float]] = []
+    if "tau" in names and tau_grid:
+        for tau in tau_grid:
+            e, _, _ = crit.residuals({**values0, "tau": tau})
+            profile.append((float(tau), 0.5 * float(e @ e)))
+            if progress:
+                progress(f"tau profile {tau:.2f} s")
+        values0["tau"] = min(profile, key=lambda p: p[1])[0]
+    theta0 = to_coordinates(names, values0)
+    lo, hi = coordinate_bounds(names)
+    theta0 = np.clip(theta0, lo + 1e-9, hi - 1e-9)
+    weights: list[Array] = []
+
+    def fun(theta: Array) -> Array:
+        e, w, _ = crit.residuals(full(theta))
+        weights[:] = [w]
+        if progress:
+            progress("fit")
+        return e
+
+    sol = least_squares(fun, theta0, bounds=(lo, hi), method="trf", diff_step=DIFF_STEP,
+                        x_scale="jac", max_nfev=max_evaluations, xtol=1e-4, ftol=1e-5)
+    values = full(sol.x)
+    e = np.asarray(sol.fun)
+    nis_sum = float(e @ e)
+    w = weights[0]
+    dims = int(np.sum(w))  # 2 per accelerometer pair, 1 otherwise
+    F = information(np.asarray(sol.jac), w)
+    scale = max(1.0, nis_sum / dims)
+    B = block_scores(np.asarray(sol.jac), e, crit.times, block_s)
+    fisher = analyze_information(names, F, values, scale=scale, scores=B)
+    return FitResult(names=names, start=dict(start), values={n: values[n] for n in names},
+                     cost=0.5 * nis_sum, nis_sum=nis_sum, dimensions=dims, fisher=fisher,
+                     tau_profile=profile, evaluations=crit.evaluations, counts=crit.counts(),
+                     optimizer={"status": int(sol.status), "message": str(sol.message),
+                                "nfev": int(sol.nfev), "njev": int(sol.njev or 0)})

@@ -1,0 +1,155 @@
+"""Prediction-error criterion: parameters -> system -> the filter over the samples -> innovations.
+
+The filter (:class:`~parachute_ros.core.estimator.DescentEstimator` through
+:func:`~parachute_ros.core.estimator.offline.run_offline`) runs with the identification
+settings of :data:`FILTER_SETTINGS`: the system's own apparent mass and time lag (Pade states),
+no learned drag or apparent-mass random walks (they would absorb the parameters), a fixed
+model-error budget (so that the noise does not depend on the parameters), no consider gyro
+scale and no gating (a wrong start model must not have its data gated away or the filter reset).
+
+Its per-sample NIS nu' S^-1 nu (accelerometer 2-D, gyro and barometer 1-D) give the criterion
+J = sum NIS / 2, the innovations' Gaussian negative log-likelihood without the log det S term:
+the compiled filter step reports the NIS but not S, and with the noise held fixed S is set by
+the sensor noise (log det S varies little with the parameters; see the report of issue 19).
+The pseudo-residuals e = sqrt(NIS) (|whitened innovation|, its norm for the accelerometer) have
+sum e^2 = 2 J, for :func:`scipy.optimize.least_squares`.
+
+IMU samples are averaged in blocks (``decimate``, default 8: 400 Hz -> 50 Hz) with their noise
+covariance divided by the block length: the pitch oscillation (periods of seconds) is kept, the
+filter runs 6-8 times fewer steps.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import ConfigError
+from ..estimator.config import EstimatorConfig
+from ..estimator.offline import OfflineResult, run_offline
+from ..estimator.series import BAROMETER, IMU, ImuColumns, SampleSeries
+from ..system import System
+from .parameters import PARAMETERS, SystemBuilder, system_with
+
+Array = NDArray[np.float64]
+SENSORS = ("accel", "gyro", "baro")
+DIMENSION = {"accel": 2, "gyro": 1, "baro": 1}
+FILTER_SETTINGS: dict[str, Any] = {
+    "model.apparent_mass": "system", "model.time_lag": "pade",
+    "model.estimate_drag_scale": False, "model.estimate_apparent_mass": False,
+    "model.consider_gyro_scale": False, "disturbance.budget": "fixed", "gating.enabled": False,
+}
+
+
+def decimate(series: SampleSeries, factor: int) -> SampleSeries:
+    """IMU samples averaged over blocks of ``factor`` consecutive samples (stamp, specific force,
+    rate: means; covariances / factor; orientations dropped), barometer samples kept; merged in
+    stamp order. ``factor`` 1 returns the series unchanged."""
+    if factor < 1:
+        raise ConfigError(f"decimate: factor must be >= 1, got {factor!r}")
+    if factor == 1:
+        return series
+    rows = series.index[series.kind == IMU]
+    n = rows.size // factor * factor
+    if n == 0:
+        return series
+    imu = series.imu
+
+    def mean(a: Array) -> Array:
+        return np.asarray(a[rows[:n]].reshape(n // factor, factor, *a.shape[1:]).mean(axis=1))
+
+    m = n // factor
+    cols = ImuColumns(t=mean(imu.t), accel=mean(imu.accel), gyro=mean(imu.gyro),
+                      accel_cov=mean(imu.accel_cov) / factor, gyro_cov=mean(imu.gyro_cov) / factor,
+                      orientation=np.full((m, 4), np.nan),
+                      orientation_cov=np.concatenate([np.full((m, 1), -1.0), np.zeros((m, 8))], 1))
+    baro_rows = series.index[series.kind == BAROMETER]
+    b = series.baro
+    from ..estimator.series import BaroColumns
+    baro = BaroColumns(b.t[baro_rows], b.pressure_pa[baro_rows], b.variance_pa2[baro_rows])
+    return SampleSeries.in_stamp_order(cols, baro)
+
+
+def identification_config(cfg: EstimatorConfig, *, decimation: int = 1) -> EstimatorConfig:
+    """``cfg`` with :data:`FILTER_SETTINGS`; default sensor noises scaled for the decimation."""
+    updates = dict(FILTER_SETTINGS)
+    if decimation > 1:
+        s = 1.0 / math.sqrt(decimation)
+        updates["accel.noise_std"] = max(cfg.number("accel.noise_std") * s, 1e-6)
+        updates["gyro.noise_std"] = max(cfg.number("gyro.noise_std") * s, 1e-7)
+    return cfg.with_updates(updates)
+
+
+@dataclass
+class Evaluation:
+    values: dict[str, float]  # physical parameter values
+    result: OfflineResult
+    nis: dict[str, Array]  # per sensor, at the estimate rows (NaN: no such measurement)
+
+
+@dataclass
+class Criterion:
+    """J(values) over one or more series (bags) of the same canopy."""
+
+    system: System
+    cfg: EstimatorConfig
+    series: Sequence[SampleSeries]
+    names: tuple[str, ...]
+    skip_s: float = 1.0  # innovations of the first seconds after the first estimate are left out
+    builder: SystemBuilder = system_with
+    evaluations: int = 0
+    #: time of each pseudo-residual of the last call, s after the series' first estimate (+1e6 s
+    #: per further series, so that blocks never span two bags)
+    times: Array = field(default_factory=lambda: np.zeros(0))
+    _masks: list[dict[str, NDArray[np.bool_]]] | None = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        for n in self.names:
+            if n not in PARAMETERS:
+                raise ConfigError(f"parameter {n!r}: unknown; choose from " + ", ".join(PARAMETERS))
+
+    def evaluate(self, values: Mapping[str, float]) -> list[Evaluation]:
+        system = self.builder(self.system, values)
+        out = []
+        for s in self.series:
+            res = run_offline(s, system, self.cfg)
+            nis = {k: np.asarray(res.columns[f"nis_{k}"], dtype=float) for k in SENSORS}
+            out.append(Evaluation(dict(values), res, nis))
+        self.evaluations += 1
+        return out
+
+    def residuals(self, values: Mapping[str, float]) -> tuple[Array, Array, list[Evaluation]]:
+        """(e, weights, evaluations): pseudo-residuals sqrt(NIS) over the fixed set of
+        measurements of the first call, and the Fisher weight of each (2 for the accelerometer:
+        the Gauss-Newton information of the norm of a 2-D whitened innovation is half of it in
+        expectation)."""
+        evs = self.evaluate(values)
+        if self._masks is None:
+            self._masks = []
+            for ev in evs:
+                t = ev.result.t
+                keep = t >= (t[0] + self.skip_s if t.size else 0.0)
+                self._masks.append({k: keep & np.isfinite(v) for k, v in ev.nis.items()})
+        parts, weights, times = [], [], []
+        for b, (ev, mask) in enumerate(zip(evs, self._masks)):
+            if ev.result.t.size != mask["accel"].size:
+                raise ConfigError("identification: the filter produced a different number of "
+                                  "estimates for another parameter value (a reset); cannot compare")
+            for k in SENSORS:
+                v = ev.nis[k][mask[k]]
+                parts.append(np.sqrt(np.where(np.isfinite(v), np.maximum(v, 0.0), 1e6)))
+                weights.append(np.full(v.size, 2.0 if DIMENSION[k] == 2 else 1.0))
+                times.append(ev.result.t[mask[k]] - ev.result.t[0] + 1e6 * b)
+        self.times = np.concatenate(times)
+        return np.concatenate(parts), np.concatenate(weights), evs
+
+    def counts(self) -> dict[str, int]:
+        """Measurements per sensor in the criterion (after the first evaluation)."""
+        if self._masks is None:
+            return {}
+        return {k: int(sum(int(np.count_nonzero(m[k])) for m in self._masks)) for k in SENSORS}

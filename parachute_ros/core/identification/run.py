@@ -1,0 +1,144 @@
+"""identify(): the whole identification of one canopy from one or more sample series.
+
+Steps: checks (an IMU is needed for the parameters seen through the pitch oscillation), the IMU
+decimated (:func:`.likelihood.decimate`), start values from the filter's learned states
+(:func:`.fit.learned_start`), the prediction-error fit with its Fisher information
+(:func:`.fit.fit`), the identified system, criterion slices through tau and k33, the pitch
+history re-simulated with the identified and with the nominal constants, and optionally tau per
+segment (:mod:`.segments`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import ConfigError
+from ..estimator.config import EstimatorConfig
+from ..estimator.series import BAROMETER, IMU, SampleSeries
+from ..simulate import SimulationOptions, simulate
+from ..system import System
+from .fit import FitResult, fit, learned_start
+from .likelihood import Criterion, decimate, identification_config
+from .parameters import DEFAULT_PARAMETERS, PARAMETERS, system_with
+
+Array = NDArray[np.float64]
+Progress = Callable[[str], None]
+
+
+@dataclass
+class Identification:
+    names: tuple[str, ...]
+    nominal: dict[str, float]
+    fit: FitResult
+    system: System  # identified (unidentifiable parameters at their start values)
+    values: dict[str, float]  # every parameter of the identified system
+    slices: dict[str, list[tuple[float, float]]]  # parameter -> (value, J) with the others fixed
+    pitch: dict[str, Array]  # t (s from the first estimate), measured, identified, nominal
+    decimation: int
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def check_series(series: Sequence[SampleSeries], names: Sequence[str]) -> None:
+    for i, s in enumerate(series):
+        if not len(s):
+            raise ConfigError(f"bag {i + 1}: no /imu/data or /baro samples in the selected window")
+        has_imu = bool(np.any(s.kind == IMU))
+        if not has_imu:
+            need = [n for n in names if PARAMETERS[n].needs_oscillation or n == "k33"]
+            if need:
+                raise ConfigError(f"bag {i + 1}: no IMU samples, but {', '.join(need)} can only be "
+                                  "identified from the pitch motion the IMU measures; use --params ct0")
+        if not np.any(s.kind == BAROMETER) and "ct0" in names:
+            raise ConfigError(f"bag {i + 1}: no barometer samples, but ct0 (the drag) is identified "
+                              "from the descent rate the barometer measures")
+
+
+def identify(series: Sequence[SampleSeries], system: System, cfg: EstimatorConfig, *,
+             names: Sequence[str] = DEFAULT_PARAMETERS, decimation: int = 8,
+             slice_points: int = 5, progress: Progress | None = None,
+             truth_pitch: tuple[Array, Array] | None = None) -> Identification:
+    names = tuple(names)
+    check_series(series, names)
+    dec = [decimate(s, decimation) for s in series]
+    start = learned_start(system, cfg, dec)
+    if progress:
+        progress("start values")
+    crit = Criterion(system, identification_config(cfg, decimation=decimation), dec, names)
+    result = fit(crit, start, progress=progress)
+    values = dict(start)
+    for n in names:
+        if result.fisher.identifiable[n]:
+            values[n] = result.values[n]
+    identified = system_with(system, values)
+    slices: dict[str, list[tuple[float, float]]] = {}
+    for n in ("tau", "k33"):
+        if n not in names or slice_points < 2:
+            continue
+        v = result.values[n]
+        sd = result.fisher.std[n]
+        half = 3.0 * sd if math.isfinite(sd) and sd > 0 else 0.2 * max(abs(v), 0.1)
+        half = max(half, 0.02 if n == "tau" else 0.01 * v)
+        pts = []
+        for x in np.linspace(v - half, v + half, slice_points):
+            lo = PARAMETERS[n].lower
+            x = max(float(x), lo if not PARAMETERS[n].log else lo * 1.001)
+            e, _, _ = crit.residuals({**start, **result.values, n: x})
+            pts.append((x, 0.5 * float(e @ e)))
+            if progress:
+                progress(f"slice {n}")
+        slices[n] = pts
+    _, _, evs = crit.residuals(values)
+    pitch = resimulate(evs[0].result.columns, system, identified, skip_s=crit.skip_s,
+                       truth=truth_pitch)
+    cols = evs[0].result.columns
+    extra: dict[str, Any] = {
+        "mean_altitude_m": float(np.mean(cols["altitude"])) if cols["t"].size else 1000.0,
+        "nis": {k: (cols["t"] - cols["t"][0], v) for k, v in evs[0].nis.items()},
+        "skip_s": crit.skip_s}
+    return Identification(names, dict(start), result, identified, values, slices, pitch,
+                          decimation, extra)
+
+
+def resimulate(cols: dict[str, Array], nominal: System, identified: System, *, skip_s: float,
+               truth: tuple[Array, Array] | None = None) -> dict[str, Array]:
+    """Pitch history re-simulated from the filter's state ``skip_s`` after its first estimate
+    with the identified and with the nominal system, next to the measured pitch (the bag's
+    truth when given — stamps in the same clock as ``cols['t']`` —, else the filter's estimate)."""
+    t = cols["t"]
+    if t.size == 0:
+        return {}
+    i0 = int(np.searchsorted(t, t[0] + skip_s))
+    i0 = min(i0, t.size - 1)
+    y0 = (0.0, float(cols["altitude"][i0]), float(cols["theta"][i0]), float(cols["u"][i0]),
+          float(cols["w"][i0]), float(cols["q"][i0]))
+    dur = float(t[-1] - t[i0])
+    out: dict[str, Array] = {}
+    grid = t[i0] + np.arange(0.0, dur, 0.02)
+    out["t"] = grid - t[0]
+    if truth is not None:
+        out["measured"] = np.interp(grid, truth[0], truth[1])
+        out["measured_source"] = np.array([1.0])
+    else:
+        out["measured"] = np.interp(grid, t, cols["theta"])
+        out["measured_source"] = np.array([0.0])
+    for key, sys_k in (("identified", identified), ("nominal", nominal)):
+        if dur <= 0.05:
+            out[key] = np.full(grid.size, math.nan)
+            continue
+        opts = SimulationOptions(duration_s=dur, initial_state=y0, output_dt_s=0.02,
+                                 ground_altitude_m=None)
+        sim = simulate(sys_k, opts)
+        out[key] = np.interp(grid - t[i0], sim.t, sim["theta"])
+    return out
+
+
+def pitch_rms(pitch: dict[str, Array], key: str) -> float:
+    d = pitch[key] - pitch["measured"]
+    d = d[np.isfinite(d)]
+    return float(np.sqrt(np.mean(d * d))) if d.size else math.nan
