@@ -36,8 +36,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--start", type=float, help="ignore samples before this time, s after the first")
     parser.add_argument("--end", type=float, help="ignore samples after this time, s after the first")
     parser.add_argument("--phase", help="a named phase of the bag (not available: bags carry no phases yet)")
-    parser.add_argument("--decimate", type=int, default=8,
-                        help="IMU samples averaged per filter step (default 8: 400 Hz -> 50 Hz)")
+    parser.add_argument("--decimate", type=int, default=16,
+                        help="IMU samples averaged per filter step (default 16: 400 Hz -> 25 Hz; "
+                             "the barometer is averaged to about the same rate)")
     parser.add_argument("--tau-per-segment", action="store_true",
                         help="also identify tau per segment of different oscillation amplitude")
     parser.add_argument("--margin-samples", type=int, default=100,

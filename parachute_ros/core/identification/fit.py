@@ -117,7 +117,7 @@ def fit(crit: Criterion, start: Mapping[str, float], *, tau_grid: Sequence[float
         return e
 
     sol = least_squares(fun, theta0, bounds=(lo, hi), method="trf", diff_step=DIFF_STEP,
-                        x_scale="jac", max_nfev=max_evaluations, xtol=1e-4, ftol=1e-5)
+                        x_scale="jac", max_nfev=max_evaluations, xtol=1e-3, ftol=1e-4)
     values = full(sol.x)
     e = np.asarray(sol.fun)
     nis_sum = float(e @ e)

@@ -14,9 +14,10 @@ the sensor noise (log det S varies little with the parameters; see the report of
 The pseudo-residuals e = sqrt(NIS) (|whitened innovation|, its norm for the accelerometer) have
 sum e^2 = 2 J, for :func:`scipy.optimize.least_squares`.
 
-IMU samples are averaged in blocks (``decimate``, default 8: 400 Hz -> 50 Hz) with their noise
-covariance divided by the block length: the pitch oscillation (periods of seconds) is kept, the
-filter runs 6-8 times fewer steps.
+IMU samples are averaged in blocks (``decimate``; the command's default 16: 400 Hz -> 25 Hz) and
+the barometer samples to about the same rate, with their noise covariances divided by the block
+lengths: the pitch oscillation (periods of 2 s and more) is kept, the filter runs about 9 times
+fewer steps.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ from numpy.typing import NDArray
 from ..errors import ConfigError
 from ..estimator.config import EstimatorConfig
 from ..estimator.offline import OfflineResult, run_offline
-from ..estimator.series import BAROMETER, IMU, ImuColumns, SampleSeries
+from ..estimator.series import BAROMETER, IMU, BaroColumns, ImuColumns, SampleSeries
 from ..system import System
 from .parameters import PARAMETERS, SystemBuilder, system_with
 
@@ -46,42 +47,57 @@ FILTER_SETTINGS: dict[str, Any] = {
 }
 
 
+def baro_factor(series: SampleSeries, factor: int) -> int:
+    """Barometer samples averaged per step with IMU ``factor``: about the decimated IMU rate."""
+    n_imu = int(np.count_nonzero(series.kind == IMU)) // max(factor, 1)
+    n_baro = int(np.count_nonzero(series.kind == BAROMETER))
+    return max(1, round(n_baro / n_imu)) if n_imu and factor > 1 else 1
+
+
+def _block_mean(a: Array, rows: NDArray[np.int64], k: int) -> Array:
+    n = rows.size // k * k
+    return np.asarray(a[rows[:n]].reshape(n // k, k, *a.shape[1:]).mean(axis=1))
+
+
 def decimate(series: SampleSeries, factor: int) -> SampleSeries:
     """IMU samples averaged over blocks of ``factor`` consecutive samples (stamp, specific force,
-    rate: means; covariances / factor; orientations dropped), barometer samples kept; merged in
-    stamp order. ``factor`` 1 returns the series unchanged."""
+    rate: means; covariances / factor; orientations dropped), barometer samples over blocks of
+    :func:`baro_factor` (variances / that factor); merged in stamp order. ``factor`` 1 returns the
+    series unchanged."""
     if factor < 1:
         raise ConfigError(f"decimate: factor must be >= 1, got {factor!r}")
     if factor == 1:
         return series
+    kb = baro_factor(series, factor)
     rows = series.index[series.kind == IMU]
-    n = rows.size // factor * factor
-    if n == 0:
-        return series
     imu = series.imu
-
-    def mean(a: Array) -> Array:
-        return np.asarray(a[rows[:n]].reshape(n // factor, factor, *a.shape[1:]).mean(axis=1))
-
-    m = n // factor
-    cols = ImuColumns(t=mean(imu.t), accel=mean(imu.accel), gyro=mean(imu.gyro),
-                      accel_cov=mean(imu.accel_cov) / factor, gyro_cov=mean(imu.gyro_cov) / factor,
+    m = rows.size // factor
+    if m == 0:
+        return series
+    cols = ImuColumns(t=_block_mean(imu.t, rows, factor), accel=_block_mean(imu.accel, rows, factor),
+                      gyro=_block_mean(imu.gyro, rows, factor),
+                      accel_cov=_block_mean(imu.accel_cov, rows, factor) / factor,
+                      gyro_cov=_block_mean(imu.gyro_cov, rows, factor) / factor,
                       orientation=np.full((m, 4), np.nan),
                       orientation_cov=np.concatenate([np.full((m, 1), -1.0), np.zeros((m, 8))], 1))
-    baro_rows = series.index[series.kind == BAROMETER]
+    brows = series.index[series.kind == BAROMETER]
     b = series.baro
-    from ..estimator.series import BaroColumns
-    baro = BaroColumns(b.t[baro_rows], b.pressure_pa[baro_rows], b.variance_pa2[baro_rows])
+    baro = BaroColumns(_block_mean(b.t, brows, kb), _block_mean(b.pressure_pa, brows, kb),
+                       _block_mean(b.variance_pa2, brows, kb) / kb)
     return SampleSeries.in_stamp_order(cols, baro)
 
 
-def identification_config(cfg: EstimatorConfig, *, decimation: int = 1) -> EstimatorConfig:
-    """``cfg`` with :data:`FILTER_SETTINGS`; default sensor noises scaled for the decimation."""
+def identification_config(cfg: EstimatorConfig, *, decimation: int = 1, baro: int = 1
+                          ) -> EstimatorConfig:
+    """``cfg`` with :data:`FILTER_SETTINGS`; default sensor noises scaled for the decimation
+    (IMU ``decimation``, barometer ``baro`` samples per step)."""
     updates = dict(FILTER_SETTINGS)
     if decimation > 1:
         s = 1.0 / math.sqrt(decimation)
         updates["accel.noise_std"] = max(cfg.number("accel.noise_std") * s, 1e-6)
         updates["gyro.noise_std"] = max(cfg.number("gyro.noise_std") * s, 1e-7)
+    if baro > 1:
+        updates["baro.noise_std"] = max(cfg.number("baro.noise_std") / math.sqrt(baro), 1e-3)
     return cfg.with_updates(updates)
 
 

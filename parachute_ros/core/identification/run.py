@@ -24,8 +24,8 @@ from ..estimator.series import BAROMETER, IMU, SampleSeries
 from ..simulate import SimulationOptions, simulate
 from ..system import System
 from .fit import FitResult, fit, learned_start
-from .likelihood import Criterion, decimate, identification_config
-from .parameters import DEFAULT_PARAMETERS, PARAMETERS, system_with
+from .likelihood import Criterion, baro_factor, decimate, identification_config
+from .parameters import DEFAULT_PARAMETERS, PARAMETERS, nominal_values, system_with
 
 Array = NDArray[np.float64]
 Progress = Callable[[str], None]
@@ -60,7 +60,7 @@ def check_series(series: Sequence[SampleSeries], names: Sequence[str]) -> None:
 
 
 def identify(series: Sequence[SampleSeries], system: System, cfg: EstimatorConfig, *,
-             names: Sequence[str] = DEFAULT_PARAMETERS, decimation: int = 8,
+             names: Sequence[str] = DEFAULT_PARAMETERS, decimation: int = 16,
              slice_points: int = 5, progress: Progress | None = None,
              truth_pitch: tuple[Array, Array] | None = None) -> Identification:
     names = tuple(names)
@@ -69,7 +69,8 @@ def identify(series: Sequence[SampleSeries], system: System, cfg: EstimatorConfi
     start = learned_start(system, cfg, dec)
     if progress:
         progress("start values")
-    crit = Criterion(system, identification_config(cfg, decimation=decimation), dec, names)
+    kb = baro_factor(series[0], decimation)
+    crit = Criterion(system, identification_config(cfg, decimation=decimation, baro=kb), dec, names)
     result = fit(crit, start, progress=progress)
     values = dict(start)
     for n in names:
@@ -100,8 +101,8 @@ def identify(series: Sequence[SampleSeries], system: System, cfg: EstimatorConfi
     extra: dict[str, Any] = {
         "mean_altitude_m": float(np.mean(cols["altitude"])) if cols["t"].size else 1000.0,
         "nis": {k: (cols["t"] - cols["t"][0], v) for k, v in evs[0].nis.items()},
-        "skip_s": crit.skip_s}
-    return Identification(names, dict(start), result, identified, values, slices, pitch,
+        "skip_s": crit.skip_s, "criterion": crit}
+    return Identification(names, nominal_values(system), result, identified, values, slices, pitch,
                           decimation, extra)
 
 

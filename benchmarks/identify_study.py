@@ -1,0 +1,180 @@
+"""Acceptance study of ``parachute-ros identify`` (issue 19) on synthetic drops with known truth.
+
+Cases: the cruciform 4:1 and ringslot presets, constant apparent mass in truth and filter,
+tau in {0, 0.2, 0.4} s, 60 s at 400 + 50 Hz, consumer sensors, seeds 1..N. The truth differs
+from the nominal system given to ``identify``: dCN/dalpha x 1.08, CT0 x 0.97, k11 = 1.15,
+k33 = 2.3 (set by system overrides, as ``make-bag --set`` does: the equivalent command is printed).
+Each drop is simulated and written as a bag (``make_drop_bag``, what ``make-bag`` runs), read
+back and identified with the nominal preset as ``--system``. Per run one JSON line
+(``runs.jsonl`` in ``--out``; an existing file is resumed). The summary table: median absolute
+error (relative for dCN/dalpha, CT0, k33; s for tau) and the fraction of runs whose 1-sigma
+interval covers the truth, per case and parameter.
+
+``--variable``: the same presets with the variable apparent-mass table in truth (make-bag's
+default); the identified constants and the paper's constants (k11 = 1.3, k33 = 2.0, with the
+identified dCN/dalpha, CT0, tau) re-simulate the pitch, and their residual RMS against the true
+pitch is reported.
+
+    PYTHONPATH=$PWD python benchmarks/identify_study.py --seeds 20 --out /tmp/study
+    PYTHONPATH=$PWD python benchmarks/identify_study.py --smoke --out /tmp/study_smoke
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+PRESETS = ("cruciform_4to1", "ringslot")
+TAUS = (0.0, 0.2, 0.4)
+TOLERANCE = {"cn_alpha": ("rel", 0.10), "k33": ("rel", 0.15), "ct0": ("rel", 0.03), "tau": ("abs", 0.05)}
+
+
+def truth_values(nominal: dict[str, float], tau: float) -> dict[str, float]:
+    return {"cn_alpha": nominal["cn_alpha"] * 1.08, "ct0": nominal["ct0"] * 0.97, "k11": 1.15,
+            "k33": 2.3, "tau": tau}
+
+
+def one_run(preset: str, tau: float, seed: int, *, duration: float, variable: bool,
+            workdir: Path) -> dict[str, Any]:
+    from parachute_ros.bag.reader import read_series, read_truth
+    from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
+    from parachute_ros.core.estimator import load_estimator_config
+    from parachute_ros.core.identification.parameters import nominal_values, overrides, system_with
+    from parachute_ros.core.identification.run import identify, pitch_rms, resimulate
+    from parachute_ros.core.sensors import load_sensor_profile
+    from parachute_ros.core.system import load_system
+
+    nominal = load_system(preset)
+    nom = nominal_values(nominal)
+    truth = truth_values(nom, tau)
+    true_system = system_with(nominal, truth)
+    ov = overrides(nominal, truth)
+    if variable:
+        true_system = load_system(true_system.raw, overrides={
+            "apparent_mass": {"model": "table", "table": "illustrative_hemispherical"}})
+    bag = workdir / f"{preset}_{tau:g}_{seed}{'_var' if variable else ''}.mcap"
+    t0 = time.perf_counter()
+    bag = make_drop_bag(true_system, load_sensor_profile("consumer"), bag,
+                        DropBagOptions(duration_s=duration, seed=seed, force=True)).path
+    t_bag = time.perf_counter() - t0
+    series = read_series(bag, missing="skip")
+    tr = read_truth(bag)
+    assert tr is not None
+    t0 = time.perf_counter()
+    ident = identify([series], nominal, load_estimator_config(None), slice_points=0,
+                     truth_pitch=(tr["t"], tr["theta"]))
+    t_id = time.perf_counter() - t0
+    fi = ident.fit.fisher
+    row: dict[str, Any] = {
+        "preset": preset, "tau": tau, "seed": seed, "variable": variable, "truth": truth,
+        "make_bag_set": [f"{k}={json.dumps(v)}" for k, v in ov.items()],
+        "estimate": ident.fit.values, "std": fi.std, "identifiable": fi.identifiable,
+        "nis_per_dimension": ident.fit.nis_sum / ident.fit.dimensions,
+        "evaluations": ident.fit.evaluations, "seconds_identify": t_id, "seconds_bag": t_bag,
+        "pitch_rms_identified": pitch_rms(ident.pitch, "identified"),
+        "pitch_rms_nominal": pitch_rms(ident.pitch, "nominal"),
+    }
+    if variable:
+        paper = system_with(ident.system, {"k11": 1.3, "k33": 2.0})
+        _, _, evs = ident.extra["criterion"].residuals(ident.values)
+        p2 = resimulate(evs[0].result.columns, paper, ident.system, skip_s=1.0,
+                        truth=(tr["t"], tr["theta"]))
+        row["pitch_rms_paper_constants"] = pitch_rms(p2, "identified")
+    shutil.rmtree(bag, ignore_errors=True)
+    return row
+
+
+def summarize(rows: list[dict[str, Any]]) -> str:
+    lines = ["| preset | tau s | runs | dCN/da med|rel err| | cover | CT0 | cover | k33 | cover | "
+             "k11 | cover | tau med|err| s | cover |", "|---" * 14 + "|"]
+    for preset in PRESETS:
+        for tau in TAUS:
+            sel = [r for r in rows if r["preset"] == preset and r["tau"] == tau and not r["variable"]]
+            if not sel:
+                continue
+            cells = [preset, f"{tau:g}", str(len(sel))]
+            for n in ("cn_alpha", "ct0", "k33", "k11", "tau"):
+                err, cov = [], []
+                for r in sel:
+                    t, e, s = r["truth"][n], r["estimate"][n], r["std"][n]
+                    if not r["identifiable"][n]:
+                        err.append(math.nan)
+                        cov.append(False)
+                        continue
+                    err.append(abs(e - t) if n == "tau" else abs(e - t) / t)
+                    cov.append(abs(e - t) <= s)
+                med = float(np.nanmedian(err)) if np.any(np.isfinite(err)) else math.nan
+                cells += [f"{med:.4f}" if n == "tau" else f"{100 * med:.2f} %", f"{np.mean(cov):.2f}"]
+            lines.append("| " + " | ".join(cells) + " |")
+    var = [r for r in rows if r["variable"]]
+    if var:
+        lines += ["", "| variable apparent mass in truth | seed | pitch RMS identified deg | paper constants "
+                  "deg | nominal system deg |", "|---|---|---|---|---|"]
+        for r in var:
+            lines.append(f"| {r['preset']} tau {r['tau']:g} | {r['seed']} | "
+                         f"{math.degrees(r['pitch_rms_identified']):.4f} | "
+                         f"{math.degrees(r['pitch_rms_paper_constants']):.4f} | "
+                         f"{math.degrees(r['pitch_rms_nominal']):.4f} |")
+    t = [r["seconds_identify"] for r in rows]
+    lines.append(f"\nidentify wall time per 60 s bag: median {np.median(t):.1f} s, max {np.max(t):.1f} s "
+                 f"({len(rows)} runs)")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    from tqdm import tqdm
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", required=True, help="directory of runs.jsonl and summary.md")
+    ap.add_argument("--seeds", type=int, default=20, help="seeds per case (default 20)")
+    ap.add_argument("--first-seed", type=int, default=1)
+    ap.add_argument("--duration", type=float, default=60.0, help="drop length, s (default 60)")
+    ap.add_argument("--variable", type=int, default=1,
+                    help="seeds of the variable-apparent-mass comparison per preset (default 1)")
+    ap.add_argument("--smoke", action="store_true", help="one short cruciform drop, tau 0.2 s")
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    log = out / "runs.jsonl"
+    rows = [json.loads(x) for x in log.read_text().splitlines()] if log.exists() else []
+    done = {(r["preset"], r["tau"], r["seed"], r["variable"]) for r in rows}
+    if args.smoke:
+        jobs = [("cruciform_4to1", 0.2, 1, False)]
+        args.duration = 20.0
+    else:
+        jobs = [(p, 0.2, s, True) for s in range(args.first_seed, args.first_seed + args.variable)
+                for p in PRESETS]
+        jobs += [(p, tau, s, False) for s in range(args.first_seed, args.first_seed + args.seeds)
+                 for p in PRESETS for tau in TAUS]
+    jobs = [j for j in jobs if j not in done]
+    with tempfile.TemporaryDirectory() as tmp, tqdm(total=len(jobs), desc="study", unit="drop") as bar:
+        for preset, tau, seed, variable in jobs:
+            try:
+                row = one_run(preset, tau, seed, duration=args.duration, variable=variable,
+                              workdir=Path(tmp))
+            except Exception as err:  # a failed drop is recorded, the study goes on
+                print(f"{preset} tau {tau} seed {seed}: {type(err).__name__}: {err}", file=sys.stderr)
+                bar.update(1)
+                continue
+            rows.append(row)
+            with log.open("a") as fh:
+                fh.write(json.dumps(row) + "\n")
+            bar.update(1)
+            bar.set_postfix_str(f"{preset} tau {tau:g} seed {seed}: {row['seconds_identify']:.0f} s")
+    text = summarize(rows) if rows else "no runs"
+    (out / "summary.md").write_text(text + "\n")
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
