@@ -31,8 +31,12 @@ from .parameters import PARAMETERS
 
 Array = NDArray[np.float64]
 RANK_TOLERANCE = 1e-9
-MAX_RELATIVE_STD = 0.5
-MAX_STD = {"tau": 0.1, "z_c": 0.5}  # s, m
+# a parameter counts as identified when the bag determines it to better than these (a weak
+# information that a noise-level motion carries is not an identification: measured on a 10 s
+# drop without oscillation, dCN/dalpha 19 % and tau 0.06 s; with a 2 deg oscillation 0.3 % and
+# 0.4 ms)
+MAX_RELATIVE_STD = 0.1
+MAX_STD = {"tau": 0.025, "z_c": 0.1}  # s, m
 
 
 @dataclass

@@ -1,0 +1,136 @@
+"""Identification (issue 19): parameters -> system, Fisher identifiability, recovery, outputs."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from parachute_ros.bag.reader import read_series
+from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
+from parachute_ros.core.errors import ConfigError
+from parachute_ros.core.estimator import load_estimator_config
+from parachute_ros.core.estimator.series import BAROMETER
+from parachute_ros.core.identification.fisher import analyze_information
+from parachute_ros.core.identification.parameters import nominal_values, parse_parameters, system_with
+from parachute_ros.core.identification.run import check_series, identify
+from parachute_ros.core.sensors import load_sensor_profile
+from parachute_ros.core.stability import analyze
+from parachute_ros.core.system import load_system
+
+TRUTH = {"k33": 2.3, "tau": 0.2}
+
+
+@pytest.fixture(scope="module")
+def oscillating_bag(tmp_path_factory: pytest.TempPathFactory):
+    truth = system_with(load_system("cruciform_4to1"), TRUTH)
+    path = tmp_path_factory.mktemp("ident") / "osc.mcap"
+    return make_drop_bag(truth, load_sensor_profile("consumer"), path,
+                         DropBagOptions(duration_s=15.0, seed=3)).path
+
+
+@pytest.fixture(scope="module")
+def steady_bag(tmp_path_factory: pytest.TempPathFactory):
+    """Released upright at the steady speed: no pitch oscillation at all."""
+    path = tmp_path_factory.mktemp("ident") / "steady.mcap"
+    return make_drop_bag(load_system("cruciform_4to1"), load_sensor_profile("consumer"), path,
+                         DropBagOptions(duration_s=10.0, seed=2, initial_pitch_deg=0.0)).path
+
+
+def test_system_with_sets_every_parameter_and_keeps_the_rest():
+    base = load_system("ringslot")
+    values = {"cn_alpha": 0.7, "ct0": 0.55, "k11": 1.1, "k33": 2.4, "tau": 0.3, "z_c": 0.2}
+    got = nominal_values(system_with(base, values))
+    for k, v in values.items():
+        assert got[k] == pytest.approx(v, rel=1e-9), k
+    s = system_with(base, {"k33": 2.4})
+    assert s.mass_kg == base.mass_kg and nominal_values(s)["cn_alpha"] == nominal_values(base)["cn_alpha"]
+    assert system_with(base, {"tau": 0.01}).time_lag_s == 0.0  # below MIN_TAU_S: no lag
+
+
+def test_unknown_and_repeated_parameter_names_are_refused():
+    with pytest.raises(ConfigError, match=r"unknown parameter 'cd0'"):
+        parse_parameters("cn_alpha,cd0")
+    with pytest.raises(ConfigError, match="named twice"):
+        parse_parameters("k33,k33")
+    assert parse_parameters(" ct0 , tau ") == ("ct0", "tau")
+
+
+def test_fisher_statement_nil_and_collinear_information():
+    # parameter b carries no information, c and d enter only through their sum
+    F = np.array([[4.0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 1.0, 1.0], [0, 0, 1.0, 1.0]]) * 1e6
+    vals = {"cn_alpha": 1.0, "ct0": 0.6, "k11": 1.3, "k33": 2.0}
+    r = analyze_information(("cn_alpha", "ct0", "k11", "k33"), F, vals)
+    assert r.identifiable == {"cn_alpha": True, "ct0": False, "k11": False, "k33": False}
+    assert r.rank == 2
+    assert r.std["cn_alpha"] == pytest.approx(1.0 * 1.0 / math.sqrt(4e6))  # ln coordinate: rel. std
+    assert math.isnan(r.std["ct0"]) and "no information" in r.reasons["ct0"]
+    assert "rank 2 of 4" in r.reasons["k11"]
+
+
+def test_bag_without_imu_refuses_pitch_parameters(oscillating_bag):
+    s = read_series(oscillating_bag, missing="skip")
+    baro_only = s.select(s.kind == BAROMETER)
+    with pytest.raises(ConfigError, match=r"no IMU samples, but cn_alpha, tau"):
+        check_series([baro_only], ("cn_alpha", "ct0", "tau"))
+    check_series([baro_only], ("ct0",))  # the drag alone needs only the barometer
+
+
+def test_no_oscillation_cn_alpha_and_tau_not_identifiable(steady_bag):
+    s = read_series(steady_bag, missing="skip")
+    ident = identify([s], load_system("cruciform_4to1"), load_estimator_config(None),
+                     names=("cn_alpha", "ct0", "tau"), slice_points=0)
+    fi = ident.fit.fisher
+    assert fi.identifiable["cn_alpha"] is False and fi.identifiable["tau"] is False
+    assert fi.identifiable["ct0"] is True
+    assert abs(ident.fit.values["ct0"] / 0.65 - 1.0) < 0.03
+    # the identified system keeps the nominal values of what the bag cannot identify
+    assert ident.values["tau"] == 0.0 and ident.values["cn_alpha"] == nominal_values(
+        load_system("cruciform_4to1"))["cn_alpha"]
+
+
+def test_recovery_on_a_short_oscillating_bag(oscillating_bag):
+    s = read_series(oscillating_bag, missing="skip")
+    nominal = load_system("cruciform_4to1")
+    ident = identify([s], nominal, load_estimator_config(None), slice_points=0)
+    v, fi = ident.fit.values, ident.fit.fisher
+    truth = nominal_values(system_with(nominal, TRUTH))
+    assert all(fi.identifiable.values())
+    assert abs(v["cn_alpha"] / truth["cn_alpha"] - 1) < 0.10
+    assert abs(v["ct0"] / truth["ct0"] - 1) < 0.03
+    assert abs(v["k33"] / truth["k33"] - 1) < 0.15
+    assert abs(v["tau"] - truth["tau"]) < 0.05
+    assert ident.fit.nis_sum / ident.fit.dimensions < 2.0  # the fit explains the data
+
+
+def test_cli_outputs_load_and_follow_the_schema(oscillating_bag, tmp_path, capsys):
+    from parachute_ros.cli.main import main
+    from parachute_ros.core.simulate import SimulationOptions, simulate
+
+    out = tmp_path / "ident"
+    rc = main(["identify", str(oscillating_bag), "--system", "cruciform_4to1", "--out", str(out),
+               "--params", "cn_alpha,ct0,k33,tau", "--margin-samples", "4"])
+    assert rc == 0
+    doc = json.loads((out / "identification.json").read_text())
+    assert set(doc) >= {"parameters", "correlation", "log_likelihood", "samples"}
+    assert set(doc["parameters"]) == {"cn_alpha", "ct0", "k33", "tau"}
+    for p in doc["parameters"].values():
+        assert set(p) >= {"value", "std", "identifiable"}
+        assert p["identifiable"] is True and p["std"] > 0.0
+    assert doc["correlation"]["k33"]["k33"] == pytest.approx(1.0)
+    assert doc["log_likelihood"] < 0.0 and doc["samples"]["gyro"] > 0
+    assert doc["margins"]["damping_ratio"]["std_linearized"] > 0.0
+    system = load_system(out / "identified.yaml")
+    assert nominal_values(system)["k33"] == pytest.approx(doc["parameters"]["k33"]["value"])
+    assert analyze(system, altitude_m=900.0).stable
+    assert simulate(system, SimulationOptions(duration_s=2.0)).t[-1] == pytest.approx(2.0)
+    for png in ("estimates.png", "likelihood_profiles.png", "residuals.png", "pitch.png"):
+        assert (out / png).stat().st_size > 1000
+    assert "| k33 (-) |" in (out / "report.md").read_text()
+    # refuses to overwrite, and names an unknown parameter
+    assert main(["identify", str(oscillating_bag), "--system", "cruciform_4to1", "--out", str(out)]) != 0
+    assert main(["identify", str(oscillating_bag), "--out", str(tmp_path / "x"), "--params", "cd"]) != 0
+    err = capsys.readouterr().err
+    assert "already exists" in err and "unknown parameter 'cd'" in err
