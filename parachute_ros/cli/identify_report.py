@@ -20,7 +20,7 @@ def document(ident: Identification, margins: dict[str, Any], altitude_m: float, 
     f = ident.fit
     fi = f.fisher
     params = {}
-    for i, n in enumerate(ident.names):
+    for n in ident.names:
         ok = fi.identifiable[n]
         params[n] = {"value": f.values[n] if ok else None, "std": fi.std[n] if ok else None,
                      "identifiable": ok, "unit": PARAMETERS[n].unit, "start": f.start[n],
@@ -135,7 +135,7 @@ def _plots(out: Path, ident: Identification, doc: dict[str, Any]) -> list[str]:
     if ident.slices:
         fig, axes = plt.subplots(1, len(ident.slices), figsize=(5 * len(ident.slices), 3.6))
         axes = np.atleast_1d(axes)
-        for ax, (n, pts) in zip(axes, ident.slices.items()):
+        for ax, (n, pts) in zip(axes, ident.slices.items(), strict=False):
             x = np.array([p[0] for p in pts])
             j = np.array([p[1] for p in pts])
             ax.plot(x, j - j.min(), "o-")
@@ -152,7 +152,7 @@ def _plots(out: Path, ident: Identification, doc: dict[str, Any]) -> list[str]:
     nis = ident.extra.get("nis", {})
     if nis:
         fig, axes = plt.subplots(len(nis), 1, figsize=(9, 2.2 * len(nis)), sharex=True)
-        for ax, (k, (t, v)) in zip(np.atleast_1d(axes), nis.items()):
+        for ax, (k, (t, v)) in zip(np.atleast_1d(axes), nis.items(), strict=False):
             ok = np.isfinite(v)
             ax.plot(t[ok], np.sqrt(v[ok]), ".", ms=1.5)
             ax.set_ylabel(f"|nu|_S {k}")

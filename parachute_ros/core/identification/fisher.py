@@ -129,6 +129,6 @@ def analyze_information(names: Sequence[str], F: Array, values: Mapping[str, flo
     for i, n in enumerate(names):
         s = math.sqrt(cov[i, i]) if ident[n] else math.nan
         std[n] = s * values[n] if PARAMETERS[n].log else s
-    sd = np.sqrt(np.diag(cov))
-    corr = cov / np.outer(sd, sd)
+    sdiag = np.sqrt(np.diag(cov))
+    corr = cov / np.outer(sdiag, sdiag)
     return FisherResult(names, F, scale, cov, ident, reasons, rank, cond, std, corr)

@@ -29,7 +29,6 @@ from ..system import System
 from .fisher import FisherResult, analyze_information, block_scores, information
 from .likelihood import Criterion
 from .parameters import (
-    PARAMETERS,
     coordinate_bounds,
     from_coordinates,
     nominal_values,
@@ -38,9 +37,9 @@ from .parameters import (
 
 Array = NDArray[np.float64]
 TAU_GRID = (0.0, 0.15, 0.3, 0.45, 0.6)  # s
-DIFF_STEP = 1e-3
-START_RANGE = (0.7, 1.4)
-BLOCK_S = 4.0  # s, blocks of the score sums of the sandwich covariance (fisher.block_scores)  # learned factors used as start values  # relative finite-difference step of the optimiser coordinates
+DIFF_STEP = 1e-3  # relative finite-difference step of the optimiser coordinates
+START_RANGE = (0.7, 1.4)  # learned factors used as start values
+BLOCK_S = 4.0  # s, blocks of the score sums of the sandwich covariance (fisher.block_scores)
 
 
 @dataclass
@@ -88,7 +87,8 @@ def learned_start(system: System, cfg: EstimatorConfig, series: Sequence[SampleS
 
 
 def fit(crit: Criterion, start: Mapping[str, float], *, tau_grid: Sequence[float] = TAU_GRID,
-        max_evaluations: int = 80, block_s: float = BLOCK_S, progress: Callable[[str], None] | None = None) -> FitResult:
+        max_evaluations: int = 80, block_s: float = BLOCK_S,
+        progress: Callable[[str], None] | None = None) -> FitResult:
     names = crit.names
     fixed = {k: v for k, v in start.items() if k not in names}
     values0 = dict(start)

@@ -152,7 +152,7 @@ class Criterion:
                 keep = t >= (t[0] + self.skip_s if t.size else 0.0)
                 self._masks.append({k: keep & np.isfinite(v) for k, v in ev.nis.items()})
         parts, weights, times = [], [], []
-        for b, (ev, mask) in enumerate(zip(evs, self._masks)):
+        for b, (ev, mask) in enumerate(zip(evs, self._masks, strict=True)):
             if ev.result.t.size != mask["accel"].size:
                 raise ConfigError("identification: the filter produced a different number of "
                                   "estimates for another parameter value (a reset); cannot compare")

@@ -141,7 +141,7 @@ def to_coordinates(names: Sequence[str], values: Mapping[str, float]) -> np.ndar
 
 
 def from_coordinates(names: Sequence[str], theta: np.ndarray) -> dict[str, float]:
-    return {n: float(math.exp(v)) if PARAMETERS[n].log else float(v) for n, v in zip(names, theta)}
+    return {n: float(math.exp(v)) if PARAMETERS[n].log else float(v) for n, v in zip(names, theta, strict=True)}
 
 
 def coordinate_bounds(names: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
