@@ -88,7 +88,7 @@ def one_run(preset: str, tau: float, seed: int, *, duration: float, variable: bo
         _, _, evs = ident.extra["criterion"].residuals(ident.values)
         p2 = resimulate(evs[0].result.columns, paper, ident.system, skip_s=1.0,
                         truth=(tr["t"], tr["theta"]))
-        row["pitch_rms_paper_constants"] = pitch_rms(p2, "identified")
+        row["pitch_rms_paper_constants"] = pitch_rms(p2, "nominal")
     shutil.rmtree(bag, ignore_errors=True)
     return row
 

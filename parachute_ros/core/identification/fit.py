@@ -7,7 +7,8 @@
 2. tau: the criterion on a coarse grid (:data:`TAU_GRID`, other parameters at the start); the
    best point starts the fit.
 3. :func:`scipy.optimize.least_squares` (trust-region reflective, bounds of
-   :data:`.parameters.PARAMETERS`) on the pseudo-residuals; its Jacobian at the solution gives
+   :data:`.parameters.PARAMETERS`, at most ``max_iterations`` criterion evaluations besides
+   those of the forward-difference Jacobians) on the pseudo-residuals; its Jacobian at the solution gives
    the Fisher information (:mod:`.fisher`).
 """
 
@@ -87,7 +88,7 @@ def learned_start(system: System, cfg: EstimatorConfig, series: Sequence[SampleS
 
 
 def fit(crit: Criterion, start: Mapping[str, float], *, tau_grid: Sequence[float] = TAU_GRID,
-        max_evaluations: int = 80, block_s: float = BLOCK_S,
+        max_iterations: int = 15, block_s: float = BLOCK_S,
         progress: Callable[[str], None] | None = None) -> FitResult:
     names = crit.names
     fixed = {k: v for k, v in start.items() if k not in names}
@@ -117,7 +118,7 @@ def fit(crit: Criterion, start: Mapping[str, float], *, tau_grid: Sequence[float
         return e
 
     sol = least_squares(fun, theta0, bounds=(lo, hi), method="trf", diff_step=DIFF_STEP,
-                        x_scale="jac", max_nfev=max_evaluations, xtol=1e-3, ftol=1e-4)
+                        x_scale="jac", max_nfev=max_iterations, xtol=1e-3, ftol=1e-4)
     values = full(sol.x)
     e = np.asarray(sol.fun)
     nis_sum = float(e @ e)
