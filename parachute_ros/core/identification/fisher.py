@@ -7,7 +7,9 @@ sum dnu' S^-1 dnu. The covariance of theta is s^2 F^-1, s^2 = max(1, sum NIS / s
 observed innovation scale (a model error that inflates the NIS inflates the covariance with it),
 or the sandwich F^-1 B F^-1 with B the block sums of the scores (:func:`block_scores`) when that
 is larger: model error makes the innovations correlated over seconds, and the per-sample F
-alone then claims far too small errors (measured: tau to 0.4 ms when it is off by 7 ms).
+alone then claims far too small errors (measured: tau to 0.4 ms when it is off by 7 ms). The
+consider terms (:func:`.fit.consider_shifts`: the shift of the estimate by one std of each IMU
+scale-factor error, a per-drop draw no innovation reveals) are added to it.
 
 Identifiability: F is normalised to unit diagonal (a correlation-like matrix) and
 eigen-decomposed. Its rank counts eigenvalues above ``RANK_TOLERANCE`` times the largest; a
@@ -76,7 +78,8 @@ def block_scores(jac: Array, e: Array, times: Array, block_s: float) -> Array:
 
 
 def analyze_information(names: Sequence[str], F: Array, values: Mapping[str, float], *,
-                        scale: float = 1.0, scores: Array | None = None) -> FisherResult:
+                        scale: float = 1.0, scores: Array | None = None,
+                        consider: Sequence[Array] = ()) -> FisherResult:
     names = tuple(names)
     p = len(names)
     diag = np.diag(F).copy()
@@ -108,6 +111,9 @@ def analyze_information(names: Sequence[str], F: Array, values: Mapping[str, flo
             robust = fi @ scores[np.ix_(keep, keep)] @ fi
             if np.trace(robust / np.outer(np.sqrt(np.diag(sub)), np.sqrt(np.diag(sub)))) > len(keep):
                 sub = np.asarray(robust)
+        for d in consider:  # shifts by one std of an unmodelled error, with the others held
+            dk = np.asarray(d)[keep]
+            sub = sub + np.outer(dk, dk)
         worst = None
         for a, i in enumerate(keep):
             n = names[i]

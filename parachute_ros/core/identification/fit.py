@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -40,6 +40,10 @@ Array = NDArray[np.float64]
 TAU_GRID = (0.0, 0.15, 0.3, 0.45, 0.6)  # s
 DIFF_STEP = 1e-3  # relative finite-difference step of the optimiser coordinates
 START_RANGE = (0.7, 1.4)  # learned factors used as start values
+#: scale-factor errors (fraction, 1 sigma) of the IMU taken as consider terms: the ICM-42688-P
+#: data-sheet tolerance of +-0.5 % for both (config/sensors/icm42688p.yaml; the filter's
+#: gyro.scale_error_std is the same value)
+CONSIDER = {"gyro": 0.005, "accel": 0.005}
 BLOCK_S = 4.0  # s, blocks of the score sums of the sandwich covariance (fisher.block_scores)
 
 
@@ -56,6 +60,8 @@ class FitResult:
     evaluations: int
     counts: dict[str, int]
     optimizer: dict[str, Any] = field(default_factory=dict)
+    #: unmodelled sensor errors: {sensor: {std, shift: {parameter: d theta per unit error}}}
+    consider: dict[str, Any] = field(default_factory=dict)
 
 
 def learned_start(system: System, cfg: EstimatorConfig, series: Sequence[SampleSeries]
@@ -89,8 +95,10 @@ def learned_start(system: System, cfg: EstimatorConfig, series: Sequence[SampleS
 
 def fit(crit: Criterion, start: Mapping[str, float], *, tau_grid: Sequence[float] = TAU_GRID,
         max_iterations: int = 15, block_s: float = BLOCK_S,
+        consider: Mapping[str, float] | None = None,
         progress: Callable[[str], None] | None = None) -> FitResult:
     names = crit.names
+    consider = CONSIDER if consider is None else consider
     fixed = {k: v for k, v in start.items() if k not in names}
     values0 = dict(start)
 
@@ -127,9 +135,43 @@ def fit(crit: Criterion, start: Mapping[str, float], *, tau_grid: Sequence[float
     F = information(np.asarray(sol.jac), w)
     scale = max(1.0, nis_sum / dims)
     B = block_scores(np.asarray(sol.jac), e, crit.times, block_s)
-    fisher = analyze_information(names, F, values, scale=scale, scores=B)
+    shifts = consider_shifts(crit, values, np.asarray(sol.jac), e, consider)
+    fisher = analyze_information(names, F, values, scale=scale, scores=B,
+                                 consider=[d for d, _ in shifts.values()])
     return FitResult(names=names, start=dict(start), values={n: values[n] for n in names},
                      cost=0.5 * nis_sum, nis_sum=nis_sum, dimensions=dims, fisher=fisher,
                      tau_profile=profile, evaluations=crit.evaluations, counts=crit.counts(),
                      optimizer={"status": int(sol.status), "message": str(sol.message),
-                                "nfev": int(sol.nfev), "njev": int(sol.njev or 0)})
+                                "nfev": int(sol.nfev), "njev": int(sol.njev or 0)},
+                     consider={k: {"std": sd, "shift": dict(zip(names, (d / sd).tolist(), strict=True))}
+                               for k, (d, sd) in shifts.items()})
+
+
+def scaled_series(series: SampleSeries, sensor: str, factor: float) -> SampleSeries:
+    """``series`` with the IMU's specific force (``accel``) or rate (``gyro``) times ``factor``."""
+    imu = series.imu
+    imu = replace(imu, **{sensor: getattr(imu, sensor) * factor})
+    return replace(series, imu=imu)
+
+
+def consider_shifts(crit: Criterion, values: Mapping[str, float], jac: Array, e: Array,
+                    consider: Mapping[str, float]) -> dict[str, tuple[Array, float]]:
+    """Per unmodelled sensor error (``consider``: {"gyro" | "accel": std of the scale-factor
+    error, a fraction}) the shift of the estimate (optimiser coordinates) that one std of it
+    causes, linearised: d theta = -(J'J)^-1 J' de/ds sd, with de/ds from one evaluation on the
+    scaled data. The scale factors are one draw per drop that no innovation reveals; their
+    shifts enter the covariance as consider terms (:func:`.fisher.analyze_information`)."""
+    out: dict[str, tuple[Array, float]] = {}
+    jtj = jac.T @ jac
+    if not consider or np.linalg.matrix_rank(jtj) < jtj.shape[0]:
+        return out
+    h = 1e-3
+    for sensor, sd in consider.items():
+        if sd <= 0.0:
+            continue
+        c = crit.with_series([scaled_series(s, sensor, 1.0 + h) for s in crit.series])
+        es, _, _ = c.residuals(values)
+        crit.evaluations += c.evaluations
+        d = -np.linalg.solve(jtj, jac.T @ ((es - e) / h)) * sd
+        out[sensor] = (np.asarray(d), float(sd))
+    return out

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -35,7 +35,7 @@ from ..estimator.config import EstimatorConfig
 from ..estimator.offline import OfflineResult, run_offline
 from ..estimator.series import BAROMETER, IMU, BaroColumns, ImuColumns, SampleSeries
 from ..system import System
-from .parameters import PARAMETERS, SystemBuilder, system_with
+from .parameters import MIN_TAU_S, PARAMETERS, SystemBuilder, system_with
 
 Array = NDArray[np.float64]
 SENSORS = ("accel", "gyro", "baro")
@@ -139,7 +139,25 @@ class Criterion:
         self.evaluations += 1
         return out
 
+    def with_series(self, series: Sequence[SampleSeries]) -> Criterion:
+        """The same criterion (same measurement set) over other series of the same samples."""
+        c = replace(self, series=list(series), evaluations=0)
+        c._masks = self._masks
+        return c
+
     def residuals(self, values: Mapping[str, float]) -> tuple[Array, Array, list[Evaluation]]:
+        """:meth:`raw_residuals`, with a lag 0 < tau < MIN_TAU_S taken to first order in tau:
+        the pseudo-residuals interpolated linearly between tau = 0 and MIN_TAU_S (the filter
+        models no lag below MIN_TAU_S; this keeps the criterion smooth down to tau = 0)."""
+        tau = values.get("tau", 0.0) if "tau" in self.names else 0.0
+        if not 0.0 < tau < MIN_TAU_S:
+            return self.raw_residuals(values)
+        e0, w, _ = self.raw_residuals({**values, "tau": 0.0})
+        e1, w, evs = self.raw_residuals({**values, "tau": MIN_TAU_S})
+        f = tau / MIN_TAU_S
+        return (1.0 - f) * e0 + f * e1, w, evs
+
+    def raw_residuals(self, values: Mapping[str, float]) -> tuple[Array, Array, list[Evaluation]]:
         """(e, weights, evaluations): pseudo-residuals sqrt(NIS) over the fixed set of
         measurements of the first call, and the Fisher weight of each (2 for the accelerometer:
         the Gauss-Newton information of the norm of a 2-D whitened innovation is half of it in
