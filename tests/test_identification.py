@@ -134,3 +134,32 @@ def test_cli_outputs_load_and_follow_the_schema(oscillating_bag, tmp_path, capsy
     assert main(["identify", str(oscillating_bag), "--out", str(tmp_path / "x"), "--params", "cd"]) != 0
     err = capsys.readouterr().err
     assert "already exists" in err and "unknown parameter 'cd'" in err
+
+
+def test_criterion_is_first_order_in_tau_below_the_smallest_modelled_lag(steady_bag):
+    from parachute_ros.core.identification.likelihood import Criterion, decimate, identification_config
+    from parachute_ros.core.identification.parameters import MIN_TAU_S
+
+    s = decimate(read_series(steady_bag, missing="skip"), 16)
+    crit = Criterion(load_system("cruciform_4to1"), identification_config(
+        load_estimator_config(None), decimation=16, baro=2), [s], ("ct0", "tau"))
+    e0, _, _ = crit.residuals({"tau": 0.0})
+    e1, _, _ = crit.residuals({"tau": MIN_TAU_S})
+    eh, _, _ = crit.residuals({"tau": 0.25 * MIN_TAU_S})
+    np.testing.assert_allclose(eh, 0.75 * e0 + 0.25 * e1, rtol=1e-12)
+    assert not np.allclose(e0, e1)  # the lag changes the innovations
+
+
+def test_cli_refuses_phase_and_an_empty_window(oscillating_bag, tmp_path, capsys):
+    from parachute_ros.cli.main import main
+
+    assert main(["identify", str(oscillating_bag), "--system", "cruciform_4to1", "--out",
+                 str(tmp_path / "a"), "--phase", "main"]) == 1
+    assert main(["identify", str(oscillating_bag), "--system", "cruciform_4to1", "--out",
+                 str(tmp_path / "b"), "--start", "5", "--end", "2"]) == 1
+    assert main(["identify", str(oscillating_bag), "--system", "cruciform_4to1", "--out",
+                 str(tmp_path / "c"), "--start", "100"]) == 1
+    err = capsys.readouterr().err
+    assert "--phase 'main': bags carry no named phases" in err
+    assert "--end 2.0 must be after --start 5.0" in err
+    assert "no /imu/data or /baro samples in the selected window" in err

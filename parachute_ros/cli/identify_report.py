@@ -38,6 +38,7 @@ def document(ident: Identification, margins: dict[str, Any], altitude_m: float, 
         "fisher": {"rank": fi.rank, "condition_number": fi.condition_number,
                    "information": fi.information.tolist(), "coordinates":
                    {n: "ln" if PARAMETERS[n].log else "value" for n in ident.names}},
+        "consider": f.consider,
         "tau_start_profile": f.tau_profile, "slices": ident.slices,
         "margins": {"altitude_m": altitude_m, **margins},
         "pitch_residual_rms_rad": pitch,
