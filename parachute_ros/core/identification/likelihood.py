@@ -101,6 +101,18 @@ def identification_config(cfg: EstimatorConfig, *, decimation: int = 1, baro: in
     return cfg.with_updates(updates)
 
 
+# NIS counted for a measurement of the first evaluation that another one does not innovate (the
+# filter reset and was re-initialising there): a large, finite penalty
+MISSING_NIS = 100.0
+
+
+def _aligned(ref: Array, t: Array) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """(rows of ``ref``, rows of ``t``) of the stamps the two have in common."""
+    idx = np.clip(np.searchsorted(ref, t), 0, max(ref.size - 1, 0))
+    ok = (ref.size > 0) & (ref[idx] == t) if ref.size else np.zeros(t.size, dtype=bool)
+    return idx[ok], np.flatnonzero(ok)
+
+
 @dataclass
 class Evaluation:
     values: dict[str, float]  # physical parameter values
@@ -123,6 +135,7 @@ class Criterion:
     #: per further series, so that blocks never span two bags)
     times: Array = field(default_factory=lambda: np.zeros(0))
     _masks: list[dict[str, NDArray[np.bool_]]] | None = field(default=None, repr=False)
+    _stamps: list[Array] = field(default_factory=list, repr=False)
 
     def __post_init__(self) -> None:
         for n in self.names:
@@ -142,7 +155,7 @@ class Criterion:
     def with_series(self, series: Sequence[SampleSeries]) -> Criterion:
         """The same criterion (same measurement set) over other series of the same samples."""
         c = replace(self, series=list(series), evaluations=0)
-        c._masks = self._masks
+        c._masks, c._stamps = self._masks, self._stamps
         return c
 
     def residuals(self, values: Mapping[str, float]) -> tuple[Array, Array, list[Evaluation]]:
@@ -164,21 +177,22 @@ class Criterion:
         expectation)."""
         evs = self.evaluate(values)
         if self._masks is None:
-            self._masks = []
+            self._masks, self._stamps = [], []
             for ev in evs:
                 t = ev.result.t
                 keep = t >= (t[0] + self.skip_s if t.size else 0.0)
                 self._masks.append({k: keep & np.isfinite(v) for k, v in ev.nis.items()})
+                self._stamps.append(t)
         parts, weights, times = [], [], []
-        for b, (ev, mask) in enumerate(zip(evs, self._masks, strict=True)):
-            if ev.result.t.size != mask["accel"].size:
-                raise ConfigError("identification: the filter produced a different number of "
-                                  "estimates for another parameter value (a reset); cannot compare")
+        for b, (ev, mask, ref) in enumerate(zip(evs, self._masks, self._stamps, strict=True)):
+            aligned = _aligned(ref, ev.result.t)
             for k in SENSORS:
-                v = ev.nis[k][mask[k]]
-                parts.append(np.sqrt(np.where(np.isfinite(v), np.maximum(v, 0.0), 1e6)))
+                full = np.full(ref.size, np.nan)
+                full[aligned[0]] = ev.nis[k][aligned[1]]
+                v = full[mask[k]]
+                parts.append(np.sqrt(np.where(np.isfinite(v), np.maximum(v, 0.0), MISSING_NIS)))
                 weights.append(np.full(v.size, 2.0 if DIMENSION[k] == 2 else 1.0))
-                times.append(ev.result.t[mask[k]] - ev.result.t[0] + 1e6 * b)
+                times.append(ref[mask[k]] - ref[0] + 1e6 * b)
         self.times = np.concatenate(times)
         return np.concatenate(parts), np.concatenate(weights), evs
 
