@@ -125,7 +125,8 @@ def _with_explicit_aero(system: System) -> dict[str, Any]:
     xt, ct = _half(system.canopy.ct)
     if not np.array_equal(x, xt):
         raise ConfigError("canopy.aero: CN and CT tables on different alpha grids cannot be rescaled")
-    canopy["aero"] = {"alpha_deg": [math.degrees(a) for a in x], "CN": [float(v) for v in cn],
+    canopy["aero"] = {"alpha_deg": [float(f"{math.degrees(a):.12g}") for a in x],
+                      "CN": [float(v) for v in cn],
                       "CT": [float(v) for v in ct]}
     return canopy
 
