@@ -176,12 +176,15 @@ class Criterion:
         the Gauss-Newton information of the norm of a 2-D whitened innovation is half of it in
         expectation)."""
         evs = self.evaluate(values)
-        if self._masks is None:
-            self._masks, self._stamps = [], []
-            for ev in evs:
-                t = ev.result.t
-                keep = t >= (t[0] + self.skip_s if t.size else 0.0)
-                self._masks.append({k: keep & np.isfinite(v) for k, v in ev.nis.items()})
+        if self._masks is None:  # every measurement of the series from skip_s after the first
+            self._masks, self._stamps = [], []  # estimate on, whatever this evaluation did
+            for ev, series in zip(evs, self.series, strict=True):
+                t = series.t
+                t0 = ev.result.t[0] if ev.result.t.size else (t[0] if t.size else 0.0)
+                keep = t >= t0 + self.skip_s
+                imu = series.kind == IMU
+                self._masks.append({"accel": keep & imu, "gyro": keep & imu,
+                                    "baro": keep & (series.kind == BAROMETER)})
                 self._stamps.append(t)
         parts, weights, times = [], [], []
         for b, (ev, mask, ref) in enumerate(zip(evs, self._masks, self._stamps, strict=True)):
