@@ -1,0 +1,206 @@
+"""Prediction-error criterion: parameters -> system -> the filter over the samples -> innovations.
+
+The filter (:class:`~parachute_ros.core.estimator.DescentEstimator` through
+:func:`~parachute_ros.core.estimator.offline.run_offline`) runs with the identification
+settings of :data:`FILTER_SETTINGS`: the system's own apparent mass and time lag (Pade states),
+no learned drag or apparent-mass random walks (they would absorb the parameters), a fixed
+model-error budget (so that the noise does not depend on the parameters), no consider gyro
+scale and no gating (a wrong start model must not have its data gated away or the filter reset).
+
+Its per-sample NIS nu' S^-1 nu (accelerometer 2-D, gyro and barometer 1-D) give the criterion
+J = sum NIS / 2, the innovations' Gaussian negative log-likelihood without the log det S term:
+the compiled filter step reports the NIS but not S, and with the noise held fixed S is set by
+the sensor noise (log det S varies little with the parameters; see the report of issue 19).
+The pseudo-residuals e = sqrt(NIS) (|whitened innovation|, its norm for the accelerometer) have
+sum e^2 = 2 J, for :func:`scipy.optimize.least_squares`.
+
+IMU samples are averaged in blocks (``decimate``; the command's default 16: 400 Hz -> 25 Hz) and
+the barometer samples to about the same rate, with their noise covariances divided by the block
+lengths: the pitch oscillation (periods of 2 s and more) is kept, the filter runs about 9 times
+fewer steps.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import ConfigError
+from ..estimator.config import EstimatorConfig
+from ..estimator.offline import OfflineResult, run_offline
+from ..estimator.series import BAROMETER, IMU, BaroColumns, ImuColumns, SampleSeries
+from ..system import System
+from .parameters import MIN_TAU_S, PARAMETERS, SystemBuilder, system_with
+
+Array = NDArray[np.float64]
+SENSORS = ("accel", "gyro", "baro")
+DIMENSION = {"accel": 2, "gyro": 1, "baro": 1}
+FILTER_SETTINGS: dict[str, Any] = {
+    "model.apparent_mass": "system", "model.time_lag": "pade",
+    "model.estimate_drag_scale": False, "model.estimate_apparent_mass": False,
+    "model.consider_gyro_scale": False, "disturbance.budget": "fixed", "gating.enabled": False,
+}
+
+
+def baro_factor(series: SampleSeries, factor: int) -> int:
+    """Barometer samples averaged per step with IMU ``factor``: about the decimated IMU rate."""
+    n_imu = int(np.count_nonzero(series.kind == IMU)) // max(factor, 1)
+    n_baro = int(np.count_nonzero(series.kind == BAROMETER))
+    return max(1, round(n_baro / n_imu)) if n_imu and factor > 1 else 1
+
+
+def _block_mean(a: Array, rows: NDArray[np.int64], k: int) -> Array:
+    n = rows.size // k * k
+    return np.asarray(a[rows[:n]].reshape(n // k, k, *a.shape[1:]).mean(axis=1))
+
+
+def decimate(series: SampleSeries, factor: int) -> SampleSeries:
+    """IMU samples averaged over blocks of ``factor`` consecutive samples (stamp, specific force,
+    rate: means; covariances / factor; orientations dropped), barometer samples over blocks of
+    :func:`baro_factor` (variances / that factor); merged in stamp order. ``factor`` 1 returns the
+    series unchanged."""
+    if factor < 1:
+        raise ConfigError(f"decimate: factor must be >= 1, got {factor!r}")
+    if factor == 1:
+        return series
+    kb = baro_factor(series, factor)
+    rows = series.index[series.kind == IMU]
+    imu = series.imu
+    m = rows.size // factor
+    if m == 0:
+        return series
+    cols = ImuColumns(t=_block_mean(imu.t, rows, factor), accel=_block_mean(imu.accel, rows, factor),
+                      gyro=_block_mean(imu.gyro, rows, factor),
+                      accel_cov=_block_mean(imu.accel_cov, rows, factor) / factor,
+                      gyro_cov=_block_mean(imu.gyro_cov, rows, factor) / factor,
+                      orientation=np.full((m, 4), np.nan),
+                      orientation_cov=np.concatenate([np.full((m, 1), -1.0), np.zeros((m, 8))], 1))
+    brows = series.index[series.kind == BAROMETER]
+    b = series.baro
+    baro = BaroColumns(_block_mean(b.t, brows, kb), _block_mean(b.pressure_pa, brows, kb),
+                       _block_mean(b.variance_pa2, brows, kb) / kb)
+    return SampleSeries.in_stamp_order(cols, baro)
+
+
+def identification_config(cfg: EstimatorConfig, *, decimation: int = 1, baro: int = 1
+                          ) -> EstimatorConfig:
+    """``cfg`` with :data:`FILTER_SETTINGS`; default sensor noises scaled for the decimation
+    (IMU ``decimation``, barometer ``baro`` samples per step)."""
+    updates = dict(FILTER_SETTINGS)
+    if decimation > 1:
+        s = 1.0 / math.sqrt(decimation)
+        updates["accel.noise_std"] = max(cfg.number("accel.noise_std") * s, 1e-6)
+        updates["gyro.noise_std"] = max(cfg.number("gyro.noise_std") * s, 1e-7)
+    if baro > 1:
+        updates["baro.noise_std"] = max(cfg.number("baro.noise_std") / math.sqrt(baro), 1e-3)
+    return cfg.with_updates(updates)
+
+
+# NIS counted for a measurement of the first evaluation that another one does not innovate (the
+# filter reset and was re-initialising there): a large, finite penalty
+MISSING_NIS = 100.0
+
+
+def _aligned(ref: Array, t: Array) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """(rows of ``ref``, rows of ``t``) of the stamps the two have in common."""
+    idx = np.clip(np.searchsorted(ref, t), 0, max(ref.size - 1, 0))
+    ok = (ref.size > 0) & (ref[idx] == t) if ref.size else np.zeros(t.size, dtype=bool)
+    return idx[ok], np.flatnonzero(ok)
+
+
+@dataclass
+class Evaluation:
+    values: dict[str, float]  # physical parameter values
+    result: OfflineResult
+    nis: dict[str, Array]  # per sensor, at the estimate rows (NaN: no such measurement)
+
+
+@dataclass
+class Criterion:
+    """J(values) over one or more series (bags) of the same canopy."""
+
+    system: System
+    cfg: EstimatorConfig
+    series: Sequence[SampleSeries]
+    names: tuple[str, ...]
+    skip_s: float = 1.0  # innovations of the first seconds after the first estimate are left out
+    builder: SystemBuilder = system_with
+    evaluations: int = 0
+    #: time of each pseudo-residual of the last call, s after the series' first estimate (+1e6 s
+    #: per further series, so that blocks never span two bags)
+    times: Array = field(default_factory=lambda: np.zeros(0))
+    _masks: list[dict[str, NDArray[np.bool_]]] | None = field(default=None, repr=False)
+    _stamps: list[Array] = field(default_factory=list, repr=False)
+
+    def __post_init__(self) -> None:
+        for n in self.names:
+            if n not in PARAMETERS:
+                raise ConfigError(f"parameter {n!r}: unknown; choose from " + ", ".join(PARAMETERS))
+
+    def evaluate(self, values: Mapping[str, float]) -> list[Evaluation]:
+        system = self.builder(self.system, values)
+        out = []
+        for s in self.series:
+            res = run_offline(s, system, self.cfg)
+            nis = {k: np.asarray(res.columns[f"nis_{k}"], dtype=float) for k in SENSORS}
+            out.append(Evaluation(dict(values), res, nis))
+        self.evaluations += 1
+        return out
+
+    def with_series(self, series: Sequence[SampleSeries]) -> Criterion:
+        """The same criterion (same measurement set) over other series of the same samples."""
+        c = replace(self, series=list(series), evaluations=0)
+        c._masks, c._stamps = self._masks, self._stamps
+        return c
+
+    def residuals(self, values: Mapping[str, float]) -> tuple[Array, Array, list[Evaluation]]:
+        """:meth:`raw_residuals`, with a lag 0 < tau < MIN_TAU_S taken to first order in tau:
+        the pseudo-residuals interpolated linearly between tau = 0 and MIN_TAU_S (the filter
+        models no lag below MIN_TAU_S; this keeps the criterion smooth down to tau = 0)."""
+        tau = values.get("tau", 0.0) if "tau" in self.names else 0.0
+        if not 0.0 < tau < MIN_TAU_S:
+            return self.raw_residuals(values)
+        e0, w, _ = self.raw_residuals({**values, "tau": 0.0})
+        e1, w, evs = self.raw_residuals({**values, "tau": MIN_TAU_S})
+        f = tau / MIN_TAU_S
+        return (1.0 - f) * e0 + f * e1, w, evs
+
+    def raw_residuals(self, values: Mapping[str, float]) -> tuple[Array, Array, list[Evaluation]]:
+        """(e, weights, evaluations): pseudo-residuals sqrt(NIS) over the fixed set of
+        measurements of the first call, and the Fisher weight of each (2 for the accelerometer:
+        the Gauss-Newton information of the norm of a 2-D whitened innovation is half of it in
+        expectation)."""
+        evs = self.evaluate(values)
+        if self._masks is None:  # every measurement of the series from skip_s after the first
+            self._masks, self._stamps = [], []  # estimate on, whatever this evaluation did
+            for ev, series in zip(evs, self.series, strict=True):
+                t = series.t
+                t0 = ev.result.t[0] if ev.result.t.size else (t[0] if t.size else 0.0)
+                keep = t >= t0 + self.skip_s
+                imu = series.kind == IMU
+                self._masks.append({"accel": keep & imu, "gyro": keep & imu,
+                                    "baro": keep & (series.kind == BAROMETER)})
+                self._stamps.append(t)
+        parts, weights, times = [], [], []
+        for b, (ev, mask, ref) in enumerate(zip(evs, self._masks, self._stamps, strict=True)):
+            aligned = _aligned(ref, ev.result.t)
+            for k in SENSORS:
+                full = np.full(ref.size, np.nan)
+                full[aligned[0]] = ev.nis[k][aligned[1]]
+                v = full[mask[k]]
+                parts.append(np.sqrt(np.where(np.isfinite(v), np.maximum(v, 0.0), MISSING_NIS)))
+                weights.append(np.full(v.size, 2.0 if DIMENSION[k] == 2 else 1.0))
+                times.append(ref[mask[k]] - ref[0] + 1e6 * b)
+        self.times = np.concatenate(times)
+        return np.concatenate(parts), np.concatenate(weights), evs
+
+    def counts(self) -> dict[str, int]:
+        """Measurements per sensor in the criterion (after the first evaluation)."""
+        if self._masks is None:
+            return {}
+        return {k: int(sum(int(np.count_nonzero(m[k])) for m in self._masks)) for k in SENSORS}
