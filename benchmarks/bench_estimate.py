@@ -2,6 +2,7 @@
 
     .venv/bin/python benchmarks/bench_estimate.py              # 300 s bag (issue 7 case)
     .venv/bin/python benchmarks/bench_estimate.py --duration 60
+    .venv/bin/python benchmarks/bench_estimate.py --smoke       # 5 s bag (CI)
 
 Writes a synthetic bag with ``parachute-ros make-bag`` (default system, consumer sensors, not
 timed as part of the estimate), then times the ``estimate`` command end to end as a separate
@@ -101,7 +102,10 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--duration", type=float, default=300.0, help="bag length, s")
     ap.add_argument("--bag", type=Path, help="use this bag instead of writing one")
+    ap.add_argument("--smoke", action="store_true", help="seconds-long run on small inputs (CI)")
     args = ap.parse_args()
+    if args.smoke:
+        args.duration = min(args.duration, 5.0)
     with tempfile.TemporaryDirectory() as tmp:
         bag = args.bag
         if bag is None:

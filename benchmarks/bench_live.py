@@ -1,6 +1,6 @@
 """Benchmark: the live ``descent_estimator`` node at 400 Hz IMU + 50 Hz baro for 60 s.
 
-    .venv/bin/python benchmarks/bench_live.py [--duration 60] [--rate 1]
+    .venv/bin/python benchmarks/bench_live.py [--duration 60] [--rate 1] [--smoke]
 
 A synthetic bag (``make-bag``, default system, consumer sensors) is played by
 ``parachute-ros play`` (own process, /clock) into ``descent_estimator`` (own process, shipped
@@ -102,7 +102,10 @@ def main() -> int:
                     help="extra node parameter, e.g. node.output_rate_hz:=50 (repeatable)")
     ap.add_argument("--profile", type=Path, help="run the node under cProfile, stats to this file"
                     " (a summary is printed)")
+    ap.add_argument("--smoke", action="store_true", help="seconds-long run on small inputs (CI)")
     args = ap.parse_args()
+    if args.smoke:
+        args.duration = min(args.duration, 3.0)
     os.environ.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(101, 200)))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     work = Path(tempfile.mkdtemp(prefix="bench_live_"))
@@ -183,7 +186,7 @@ def main() -> int:
 
         print("cProfile of the node (tottime order):")
         pstats.Stats(str(args.profile)).sort_stats("tottime").print_stats(18)
-    return 0
+    return 1 if node_died or n_out == 0 else 0
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """Live replay through both nodes (issue 6): counts, latency, stability recomputation time.
 
-    .venv/bin/python benchmarks/bench_nodes_replay.py [--duration 20] [--rates 1 2] [--imu-hz 100]
+    .venv/bin/python benchmarks/bench_nodes_replay.py [--duration 20] [--rates 1 2] [--imu-hz 100] [--smoke]
 
 For each rate: a synthetic drop of the default system (consumer sensors) is played with /clock
 through ``descent_estimator`` and ``stability_margins`` (``parachute-ros up`` machinery, own
@@ -49,7 +49,10 @@ def main() -> int:
     ap.add_argument("--rates", type=float, nargs="+", default=[1.0, 2.0], help="replay rates (default 1 2)")
     ap.add_argument("--imu-hz", type=float, default=100.0)
     ap.add_argument("--baro-hz", type=float, default=25.0)
+    ap.add_argument("--smoke", action="store_true", help="seconds-long run on small inputs (CI)")
     args = ap.parse_args()
+    if args.smoke:
+        args.duration, args.rates = min(args.duration, 3.0), [4.0]
     os.environ.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(1, 100)))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     work = Path(tempfile.mkdtemp(prefix="bench_nodes_"))

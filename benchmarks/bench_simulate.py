@@ -3,6 +3,7 @@
     .venv/bin/python benchmarks/bench_simulate.py            # compiled engine (numba)
     .venv/bin/python benchmarks/bench_simulate.py --cold     # force a fresh numba compilation
     .venv/bin/python benchmarks/bench_simulate.py --numpy    # also time the NumPy/SciPy engine
+    .venv/bin/python benchmarks/bench_simulate.py --smoke    # 5 s descents, one timed call (CI)
 
 Prints the time of the first call (numba compilation, or loading the compiled code from its
 cache) and the median of repeated calls for each case:
@@ -37,7 +38,10 @@ def main() -> int:
     ap.add_argument("--repeat", type=int, default=5, help="timed calls after the first (default 5)")
     ap.add_argument("--cold", action="store_true", help="compile into an empty numba cache")
     ap.add_argument("--numpy", action="store_true", help="also time the NumPy engine (slow, once)")
+    ap.add_argument("--smoke", action="store_true", help="seconds-long run on small inputs (CI)")
     args = ap.parse_args()
+    if args.smoke:
+        args.duration, args.repeat = min(args.duration, 5.0), 1
     if args.cold:
         os.environ["NUMBA_CACHE_DIR"] = tempfile.mkdtemp(prefix="numba-cold-")
 

@@ -1,6 +1,6 @@
 """Soak: a long 400 Hz IMU + 50 Hz baro drop bag played fast into ``descent_estimator`` (issue 8).
 
-    .venv/bin/python benchmarks/bench_soak.py [--minutes 10] [--rate 10] [--imu-hz 400] [--baro-hz 50]
+    .venv/bin/python benchmarks/bench_soak.py [--minutes 10] [--rate 10] [--imu-hz 400] [--baro-hz 50] [--smoke]
 
 Generates the bag (cached under ``--workdir``), starts the node (own process, ``use_sim_time``) and
 the player (``parachute-ros play --rate R``) on a random ROS_DOMAIN_ID with LOCALHOST discovery,
@@ -282,7 +282,11 @@ def main() -> int:
     ap.add_argument("--rss-limit-mb", type=float, default=10.0)
     ap.add_argument("--workdir", default=str(Path(tempfile.gettempdir()) / "parachute_ros_soak"))
     ap.add_argument("--param", action="append", default=[], metavar="name:=value", help="node parameter")
+    ap.add_argument("--smoke", action="store_true", help="seconds-long run on small inputs (CI)")
     args = ap.parse_args()
+    if args.smoke:  # a fresh work dir: the cached long bag is not reused
+        args.minutes, args.warmup = min(args.minutes, 0.1), min(args.warmup, 2.0)
+        args.workdir = tempfile.mkdtemp(prefix="parachute_ros_soak_smoke_")
     sys.path.insert(0, str(REPO))
     work = Path(args.workdir)
     work.mkdir(parents=True, exist_ok=True)

@@ -1,6 +1,6 @@
 """Benchmark: cubic roots over a (k33, CN_alpha) grid of 100,000 points (issue 7 target <= 1 s).
 
-    .venv/bin/python benchmarks/bench_stability.py [--system cruciform_2to1] [--points 100000]
+    .venv/bin/python benchmarks/bench_stability.py [--system cruciform_2to1] [--points 100000] [--smoke]
 
 Times :func:`parachute_ros.core.stability_sweep.sweep_k33_cn_alpha` (batched companion matrices,
 ``numpy.linalg.eigvals``) and the scalar path (section-5 table, ``numpy.roots``) on a sample of the
@@ -21,7 +21,10 @@ def main() -> int:
     ap.add_argument("--system", default="cruciform_2to1", help="preset or YAML (default: cruciform_2to1)")
     ap.add_argument("--points", type=int, default=100_000, help="grid points (default 100000)")
     ap.add_argument("--repeat", type=int, default=5, help="timed calls (default 5)")
+    ap.add_argument("--smoke", action="store_true", help="seconds-long run on small inputs (CI)")
     args = ap.parse_args()
+    if args.smoke:
+        args.points, args.repeat = min(args.points, 2000), 1
 
     import numpy as np
 
@@ -46,7 +49,7 @@ def main() -> int:
     rng = np.random.default_rng(0)
     worst = 0.0
     t = time.perf_counter()
-    picks = [(int(rng.integers(k33.size)), int(rng.integers(cn.size))) for _ in range(200)]
+    picks = [(int(rng.integers(k33.size)), int(rng.integers(cn.size))) for _ in range(20 if args.smoke else 200)]
     for i, j in picks:
         dk = load_system(args.system, overrides={"apparent_mass.k33": float(k33[i])}).derived()
         scalar = PaperCubic.from_derived(dk, cn_alpha=float(cn[j])).roots()
@@ -54,7 +57,7 @@ def main() -> int:
         worst = max(worst, float(np.max(diff)) / (1.0 + float(np.max(np.abs(scalar)))))
     per = (time.perf_counter() - t) / len(picks)
     print(f"scalar path (load + table + numpy.roots): {1e3 * per:.2f} ms/point; "
-          f"largest relative difference on 200 samples: {worst:.2e}")
+          f"largest relative difference on {len(picks)} samples: {worst:.2e}")
     return 0 if worst < 1e-9 else 1
 
 

@@ -2,6 +2,7 @@
 
     .venv/bin/python benchmarks/bench_ukf.py             # everything below
     .venv/bin/python benchmarks/bench_ukf.py --quick     # fewer repetitions
+    .venv/bin/python benchmarks/bench_ukf.py --smoke     # a few repetitions, no compile runs (CI)
 
 Same model and inputs for every backend: a default-configuration filter (hemispherical preset)
 warmed up on 1 s of a seeded synthetic 400 Hz drop; its state (x, P), the next IMU sample's
@@ -49,6 +50,7 @@ from parachute_ros.core.measurements import ImuSample  # noqa: E402
 from parachute_ros.core.system import load_system  # noqa: E402
 
 BACKENDS = ("compiled", "fast", "reference")
+SMOKE = {"on": False}  # --smoke: a few repetitions of the slow backends
 LAYOUTS = [  # (label, estimator options); each adds states to the previous one
     ("kinematic + IMU/baro biases", {"model.disturbance_states": False,
                                      "model.estimate_apparent_mass": False,
@@ -83,7 +85,7 @@ class Case:
         nxt = next(s for s in imu if s.t > warm.t)
         self.dt = 1.0 / rate_hz  # nominal IMU period (the stamps jitter)
         self.x, self.P = warm.x, warm.P
-        self.Q = process_noise(warm.layout, warm._densities(), self.dt)
+        self.Q = process_noise(warm.layout, warm._noise.densities(warm.x), self.dt)
         self.meas = imu_measurements(nxt, warm.frames, self.cfg)
         self.n = warm.layout.n
         self.samples = drop.samples
@@ -134,7 +136,7 @@ def per_sample(reps: int) -> None:
     print(f"{'backend':10s} {'median us':>9s} {'p90 us':>9s} {'reps':>6s}")
     med = {}
     for name in BACKENDS:
-        ts = case.time(name, reps if name != "reference" else max(50, reps // 20))
+        ts = case.time(name, reps if name != "reference" else 3 if SMOKE["on"] else max(50, reps // 20))
         med[name] = statistics.median(ts)
         print(f"{name:10s} {_us(med[name])} {_us(float(np.percentile(ts, 90)))} {len(ts):6d}")
     r = med["reference"] / med["compiled"]
@@ -173,7 +175,7 @@ def scaling_state(reps: int) -> None:
     for label, options in LAYOUTS:
         case = Case(options)
         med = {name: statistics.median(case.time(name, reps if name != "reference"
-                                                 else max(30, reps // 30)))
+                                                 else 3 if SMOKE["on"] else max(30, reps // 30)))
                for name in BACKENDS}
         print(f"{case.n:6d} {2 * case.n + 1:5d} {_us(med['compiled'])} {_us(med['fast'])}"
               f" {_us(med['reference'])} {med['reference'] / med['compiled']:7.1f}x  {label}")
@@ -186,19 +188,18 @@ def scaling_rate(reps: int) -> None:
     for rate in (50.0, 100.0, 200.0, 400.0, 1000.0):
         case = Case({}, rate_hz=rate)
         c = statistics.median(case.time("compiled", reps))
-        f = statistics.median(case.time("fast", max(50, reps // 5)))
+        f = statistics.median(case.time("fast", 3 if SMOKE["on"] else max(50, reps // 5)))
         sub = max(1, int(np.ceil(case.dt / 0.01 - 1e-9)))
         print(f"{rate:7.0f} {sub:8d} {c * 1e6:11.1f} {100 * c * rate:6.2f}% {f * 1e6:9.1f}"
               f" {100 * f * rate:6.2f}%")
 
 
-def end_to_end(quick: bool) -> None:
+def end_to_end(duration_s: float, reference_samples: int = 600) -> None:
     print("\nend to end: DescentEstimator.process_imu / process_baro over a 400 Hz + 50 Hz stream"
           " (sample checks, gating, P repair, outputs included)")
-    drop = make_drop("hemispherical", duration_s=3.0 if quick else 10.0, imu_rate_hz=400.0,
-                     seed=3)
+    drop = make_drop("hemispherical", duration_s=duration_s, imu_rate_hz=400.0, seed=3)
     for name in BACKENDS:
-        samples = drop.samples if name != "reference" else drop.samples[:600]
+        samples = drop.samples if name != "reference" else drop.samples[:reference_samples]
         est = DescentEstimator(drop.filter_system, EstimatorConfig.defaults().with_updates(
             {"backend": name}))
         ts: dict[str, list[float]] = {"imu": [], "baro": []}
@@ -262,15 +263,19 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="fewer repetitions")
     ap.add_argument("--no-first-call", action="store_true", help="skip the compile-time runs")
+    ap.add_argument("--smoke", action="store_true", help="a few repetitions, short stream, no"
+                    " compile-time runs (CI)")
     args = ap.parse_args()
-    reps = 300 if args.quick else 3000
+    reps = 30 if args.smoke else 300 if args.quick else 3000
+    if args.smoke:
+        SMOKE["on"] = True
     load = os.getloadavg()[0]
     print(f"load average (1 min) at start: {load:.2f} on {os.cpu_count()} cores")
     per_sample(reps)
     scaling_state(reps // 3)
     scaling_rate(reps // 3)
-    end_to_end(args.quick)
-    if not args.no_first_call:
+    end_to_end(2.0 if args.smoke else 3.0 if args.quick else 10.0, 60 if args.smoke else 600)
+    if not (args.no_first_call or args.smoke):
         first_call()
     print(f"load average (1 min) at end: {os.getloadavg()[0]:.2f}")
     return 0

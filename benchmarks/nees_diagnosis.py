@@ -22,7 +22,7 @@ and given the draws).
     PYTHONPATH=. .venv/bin/python benchmarks/nees_diagnosis.py [--seeds 1 2 3 4 5]
         [--presets hemispherical cruciform_4to1] [--set name=value ...]
         [--components] [--model-error] [--gyro-scale] [--conditional] [--ensemble]
-        [--start S] [--imu-rate HZ]
+        [--start S] [--imu-rate HZ] [--smoke]
 
 ``--start S`` feeds the filter from S seconds after the release (a bag that begins mid-descent,
 or a reset of the live node); the drop then lasts S + duration and the statistics start 5 s
@@ -195,7 +195,12 @@ def main() -> int:
     ap.add_argument("--ensemble", action="store_true", help="Monte Carlo NEES over the seeds")
     ap.add_argument("--start", type=float, default=0.0, help="s after release")
     ap.add_argument("--imu-rate", type=float, default=100.0, help="Hz")
+    ap.add_argument("--smoke", action="store_true", help="one seed, one preset, 5 s (CI)")
     args = ap.parse_args()
+    if args.smoke:  # every analysis once, on one short drop
+        args.seeds, args.presets, args.duration = args.seeds[:1], args.presets[:1], 8.0
+        args.components = args.model_error = args.gyro_scale = args.conditional = True
+        args.ensemble = True
     updates = {}
     for item in args.set:
         k, v = item.split("=", 1)

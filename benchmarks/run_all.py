@@ -1,7 +1,9 @@
 """Run every ``benchmarks/bench_*.py`` script in turn and print its figures.
 
-Usage: ``python benchmarks/run_all.py [name-substring ...]``. Each script prints its own table;
-this runner adds the machine description once at the top.
+Usage: ``python benchmarks/run_all.py [--smoke] [name-substring ...]``. Each script prints its
+own table; this runner adds the machine description once at the top. ``--smoke`` passes
+``--smoke`` to every script (seconds each, small inputs: what CI runs so that a broken benchmark
+fails); the exit status is 1 if any script failed, and the failing scripts are named.
 """
 
 from __future__ import annotations
@@ -28,14 +30,19 @@ def machine() -> str:
 
 def main() -> int:
     here = Path(__file__).resolve().parent
-    wanted = sys.argv[1:]
+    args = sys.argv[1:]
+    smoke = "--smoke" in args
+    wanted = [a for a in args if a != "--smoke"]
     scripts = sorted(p for p in here.glob("bench_*.py") if not wanted or any(w in p.name for w in wanted))
     print(f"machine: {machine()}")
-    failed = 0
+    failed = []
     for script in scripts:
-        print(f"\n=== {script.name} ===", flush=True)
-        rc = subprocess.call([sys.executable, str(script)])
-        failed += rc != 0
+        print(f"\n=== {script.name}{' --smoke' if smoke else ''} ===", flush=True)
+        rc = subprocess.call([sys.executable, str(script), *(["--smoke"] if smoke else [])])
+        if rc != 0:
+            failed.append(f"{script.name} (exit status {rc})")
+    if failed:
+        print(f"\nfailed: {', '.join(failed)}")
     return 1 if failed else 0
 
 
