@@ -124,7 +124,11 @@ def main() -> int:
     listener = Listener()
     proc = psutil.Process(node.pid)
     try:
-        time.sleep(3.0)  # node start-up (imports, numba cache load) and DDS discovery
+        # node start-up (imports, numba cache load) and DDS discovery: its first diagnostics
+        deadline = time.monotonic() + 60.0
+        while not listener.diag and node.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.2)
+        time.sleep(1.0)
         cpu0, t0 = proc.cpu_times(), time.monotonic()
         play = subprocess.Popen([*PY, "parachute_ros.cli.main", "play", str(bag), "--rate",
                                  str(args.rate), "--topics", "/imu/data", "/baro",
