@@ -10,8 +10,8 @@ process (interpreter start, imports, numba cache load, reading and decoding the 
 the baseline filter over every sample, CSV + summary; with and without the MCAP output; plots
 off) and reads its peak RSS from the kernel (``wait4`` rusage). Printed as x real time
 (target >= 100x). Then, in process: the split between reading the bag and the filter loop, the
-peak Python allocation (tracemalloc) of each, the per-sample cost of the compiled (runs of
-samples in one compiled call, core/estimator/stream.py) and the numpy backends, and a cProfile
+peak Python allocation (tracemalloc) of each, the per-sample cost of the filter (runs of
+samples in one compiled call, core/estimator/stream.py), and a cProfile
 of the filter loop (where the time goes).
 """
 
@@ -63,16 +63,13 @@ def in_process(bag: Path, duration: float) -> None:
     k = len(series)
     print(f"\nin process: read_series {t_read:.2f} s for {k} samples"
           f" ({t_read / k * 1e6:.1f} us/sample), peak Python allocation {peak_read / 2**20:.0f} MiB")
-    for backend, part in (("compiled", 1.0), ("fast", 0.02)):
-        cfg = EstimatorConfig.defaults().with_updates({"backend": backend})
-        sub = series.part(0, int(k * part))
-        run_offline(series.part(0, 200), system, cfg)  # load the compiled code
-        t0 = time.perf_counter()
-        res = run_offline(sub, system, cfg)
-        dt = time.perf_counter() - t0
-        print(f"  run_offline backend={backend:8s} {dt:7.2f} s for {len(sub)} samples"
-              f" ({dt / len(sub) * 1e6:6.1f} us/sample, UKF + baseline) ="
-              f" {duration * part / dt:6.1f} x real time")
+    cfg = EstimatorConfig.defaults()
+    run_offline(series.part(0, 200), system, cfg)  # load the compiled code
+    t0 = time.perf_counter()
+    res = run_offline(series, system, cfg)
+    dt = time.perf_counter() - t0
+    print(f"  run_offline {dt:7.2f} s for {k} samples ({dt / k * 1e6:6.1f} us/sample, UKF +"
+          f" baseline) = {duration / dt:6.1f} x real time")
     t0 = time.perf_counter()
     truth = read_truth(bag)
     summarize(res, truth)

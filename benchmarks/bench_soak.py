@@ -285,7 +285,7 @@ def main() -> int:
     ap.add_argument("--smoke", action="store_true", help="seconds-long run on small inputs (CI)")
     args = ap.parse_args()
     if args.smoke:  # a fresh work dir: the cached long bag is not reused
-        args.minutes, args.warmup = min(args.minutes, 0.2), min(args.warmup, 2.0)
+        args.minutes, args.warmup, args.rate = min(args.minutes, 0.2), min(args.warmup, 2.0), 1.0
         args.rss_limit_mb = math.inf  # too short for a growth figure; the other checks hold
         args.workdir = tempfile.mkdtemp(prefix="parachute_ros_soak_smoke_")
     sys.path.insert(0, str(REPO))

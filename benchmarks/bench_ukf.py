@@ -76,7 +76,7 @@ class Case:
         self.cfg = EstimatorConfig.defaults().with_updates(options)
         drop = make_drop("hemispherical", duration_s=1.2, imu_rate_hz=rate_hz, seed=2)
         self.system = _system(options)
-        warm = DescentEstimator(self.system, self.cfg.with_updates({"backend": warm_backend}))
+        warm = DescentEstimator(self.system, self.cfg, backend=warm_backend)
         imu = [s for s in drop.samples if isinstance(s, ImuSample)]
         for s in drop.samples:
             if s.t > 1.0:
@@ -97,10 +97,10 @@ class Case:
         self.codes = np.array([SENSOR_CODES[m.sensor] for m in self.meas], dtype=np.int64)
         self.qdiag, self.gates, self.limits = warm._qdiag(), warm._gates, warm._limits
         self.consecutive = np.zeros(4, dtype=np.int64)
-        self.max_consecutive = self.cfg.integer("gating.max_consecutive_rejections")
+        self.max_consecutive = self.cfg.gating.max_consecutive_rejections
 
     def backend(self, name: str) -> Any:
-        est = DescentEstimator(self.system, self.cfg.with_updates({"backend": name}))
+        est = DescentEstimator(self.system, self.cfg, backend=name)
         return est.backend
 
     def step(self, b: Any) -> None:
@@ -200,8 +200,7 @@ def end_to_end(duration_s: float, reference_samples: int = 600) -> None:
     drop = make_drop("hemispherical", duration_s=duration_s, imu_rate_hz=400.0, seed=3)
     for name in BACKENDS:
         samples = drop.samples if name != "reference" else drop.samples[:reference_samples]
-        est = DescentEstimator(drop.filter_system, EstimatorConfig.defaults().with_updates(
-            {"backend": name}))
+        est = DescentEstimator(drop.filter_system, EstimatorConfig.defaults(), backend=name)
         ts: dict[str, list[float]] = {"imu": [], "baro": []}
         for s in samples:
             t0 = time.perf_counter()

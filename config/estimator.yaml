@@ -6,16 +6,11 @@
 # the variance value^2 * dt to that state. Angles in rad unless the name ends in _deg.
 descent_estimator:
   ros__parameters:
-    # ---- general -------------------------------------------------------------
+    # ---- general -----------------------------------------------------------
     # sensors fused: imu_baro, baro_only (no IMU states), imu_only (no baro-bias state; altitude
     # from initial.altitude_m) [imu_baro | baro_only | imu_only]
     mode: imu_baro
-    # compiled: numba kernel (core/estimator/kernel.py; fast when numba is missing); fast: sigma
-    # points propagated as one numpy array; reference: plain filterpy UnscentedKalmanFilter with
-    # per-sigma-point fx/hx (identical results, see docs/performance.md) [compiled | fast |
-    # reference]
-    backend: compiled
-    # ---- model ---------------------------------------------------------------
+    # ---- model -------------------------------------------------------------
     # apparent mass used by the filter: paper (constant k11=1.3, k33=2.0, Yavuz Fig. 4),
     # potential_flow (k11=0.81, k33=2.14), constant (model.k11, model.k33) or system (as in the
     # system file, variable tables iterate per sigma point) [paper | potential_flow | constant |
@@ -31,28 +26,65 @@ descent_estimator:
     # largest substep of the prediction, s [0.0001 .. 0.2]
     model.max_step_s: 0.01
     # integrator of the prediction: rk4 (classical, 4 model evaluations per substep) or heun (2nd
-    # order, 2 evaluations: half the prediction cost; see docs/performance.md for the difference
-    # it makes) [rk4 | heun]
+    # order, 2 evaluations: half the prediction cost; see docs/performance.md for the difference it
+    # makes) [rk4 | heun]
     model.integrator: rk4
     # estimate a multiplicative scale on the canopy force (state log_drag_scale) to absorb a wrong
     # drag area
     model.estimate_drag_scale: true
-    # model-error accelerations dist_u, dist_w, dist_q as Gauss-Markov states, in the prediction
-    # and the accelerometer model
+    # model-error accelerations dist_u, dist_w, dist_q as Gauss-Markov states, in the prediction and
+    # the accelerometer model
     model.disturbance_states: true
-    # estimate ln(k11/k11_config) and ln(k33/k33_config) as random-walk states (constant-
-    # coefficient model with learned coefficients)
+    # estimate ln(k11/k11_config) and ln(k33/k33_config) as random-walk states (constant-coefficient
+    # model with learned coefficients)
     model.estimate_apparent_mass: true
     # carry the gyro scale-factor error as a consider (Schmidt) state gyro_scale: std
     # gyro.scale_error_std, never updated, so its correlation over time enters the covariance
     # without the state soaking up model error; replaces the per-sample scale-error variance
     model.consider_gyro_scale: true
-    # ---- initial -------------------------------------------------------------
+    # ---- initial -----------------------------------------------------------
     # initial std of log_k11 and log_k33 [0.0001 .. 3]
     initial.apparent_mass_std: 0.3
-    # ---- process_noise -------------------------------------------------------
+    # altitude used in imu_only mode, m MSL [-1000 .. 32000]
+    initial.altitude_m: 1000.0
+    # its standard deviation (imu_only), m [0.1 .. 10000]
+    initial.altitude_std_m: 200.0
+    # pitch std after initialisation (accelerometer tilt, or 0 without IMU): covers the angle of
+    # attack at release [0.1 .. 90]
+    initial.theta_std_deg: 10.0
+    # std of the initial velocity direction of O from the vertical (the steady-descent assumption
+    # holds it at 0): covers a start in a swinging descent [0 .. 90]
+    initial.flight_path_std_deg: 10.0
+    # std of the initial speed as a fraction of V0 [0.001 .. 2]
+    initial.speed_std_fraction: 0.15
+    # pitch-rate std when no gyro sample is at hand, rad/s [0.0001 .. 10]
+    initial.q_std: 0.05
+    # initial gyro bias std, rad/s [1e-06 .. 1]
+    initial.gyro_bias_std: 0.01
+    # initial accelerometer bias std, m/s^2 [1e-05 .. 10]
+    initial.accel_bias_std: 0.2
+    # initial barometer bias std, Pa [0.01 .. 10000]
+    initial.baro_bias_std: 200.0
+    # initial std of log_drag_scale [0.0001 .. 2]
+    initial.drag_scale_std: 0.1
+    # an IMU sample at most this old seeds theta and q at initialisation, s [0 .. 10]
+    initial.imu_window_s: 0.5
+    # ---- process_noise -----------------------------------------------------
     # random walk of log_k11 and log_k33, 1/sqrt(s) [0 .. 10]
     process_noise.apparent_mass: 0.01
+    # altitude rate noise, m/s/sqrt(Hz) [0 .. 100]
+    process_noise.altitude: 0.02
+    # gyro bias random walk, rad/s/sqrt(s); the bias_random_walk of the ICM-42688-P profile
+    # (config/sensors/icm42688p.yaml; assumed there, the data sheet gives no bias instability) [0 ..
+    # 1]
+    process_noise.gyro_bias: 2.0e-05
+    # accelerometer bias random walk (body x and z), m/s^2/sqrt(s); the bias_random_walk of the
+    # ICM-42688-P profile (config/sensors/icm42688p.yaml; assumed there) [0 .. 10]
+    process_noise.accel_bias: 0.0001
+    # barometer bias random walk, Pa/sqrt(s) [0 .. 1000]
+    process_noise.baro_bias: 0.5
+    # random walk of log_drag_scale, 1/sqrt(s) [0 .. 1]
+    process_noise.drag_scale: 0.005
     # ---- disturbance -------------------------------------------------------
     # correlation time of the model-error accelerations, s [0.01 .. 1000]
     disturbance.tau_s: 0.05
@@ -82,110 +114,42 @@ descent_estimator:
     # own q' error 0.0004: below 0.002 an imu_only filter's descent rate is overconfident, its speed
     # being seen through the model's swing only), rad/s^2 [0 .. 100]
     disturbance.q_std: 0.002
-    # assumed relative variation of the true apparent mass about the filter's constants: the std of
-    # dist_i is sqrt(budget_i^2 + d11_i^2 + d33_i^2), d_i the change of acceleration i at the
-    # current estimate when k11 (k33) changes by this fraction [0 .. 5]
-    disturbance.apparent_mass_variation: 0.0
-    # ---- ukf -----------------------------------------------------------------
-    # Merwe sigma-point spread alpha (1 with kappa 0 keeps every weight positive) [0.001 .. 1]
-    ukf.alpha: 1.0
-    # Merwe beta (2 is optimal for Gaussian priors) [0 .. 10]
-    ukf.beta: 2.0
-    # Merwe kappa [0 .. 10]
-    ukf.kappa: 0.0
-    # ---- process_noise -------------------------------------------------------
-    # altitude rate noise, m/s/sqrt(Hz) [0 .. 100]
-    process_noise.altitude: 0.02
-    # pitch rate noise on theta' = q, rad/s/sqrt(Hz); 0: theta' = q is exact in the pitch-plane
-    # model (q is measured and its model error is dist_q); a random walk here has no source and
-    # made the pitch covariance conservative (msg_docs/estimator.md) [0 .. 10]
-    process_noise.theta: 0.0
-    # model-error acceleration on u (surge, body x), m/s^2/sqrt(Hz) [0 .. 100]
-    process_noise.u: 0.0
-    # model-error acceleration on w (heave, body z), m/s^2/sqrt(Hz) [0 .. 100]
-    process_noise.w: 0.0
-    # model-error angular acceleration on q, rad/s^2/sqrt(Hz) [0 .. 100]
-    process_noise.q: 0.0
-    # gyro bias random walk, rad/s/sqrt(s); the bias_random_walk of the ICM-42688-P profile
-    # (config/sensors/icm42688p.yaml; assumed there, the data sheet gives no bias instability)
-    # [0 .. 1]
-    process_noise.gyro_bias: 2.0e-05
-    # accelerometer bias random walk (body x and z), m/s^2/sqrt(s); the bias_random_walk of the
-    # ICM-42688-P profile (config/sensors/icm42688p.yaml; assumed there) [0 .. 10]
-    process_noise.accel_bias: 0.0001
-    # barometer bias random walk, Pa/sqrt(s) [0 .. 1000]
-    process_noise.baro_bias: 0.5
-    # random walk of log_drag_scale, 1/sqrt(s) [0 .. 1]
-    process_noise.drag_scale: 0.005
-    # noise on the Pade lag states, m/s/sqrt(Hz) [0 .. 100]
-    process_noise.lag: 0.0
-    # ---- accel ---------------------------------------------------------------
+    # ---- accel -------------------------------------------------------------
     # fuse the accelerometer
     accel.enabled: true
     # accelerometer noise per sample when the message gives no covariance, m/s^2 [1e-06 .. 100]
     accel.noise_std: 0.05
-    # added to the accelerometer noise: error of the model's specific force, m/s^2; 0 because
-    # the model error is carried by the dist_u, dist_w, dist_q states, which the accelerometer
-    # model includes (a value here counts it twice); for model.disturbance_states false
-    # [0 .. 100]
-    accel.model_error_std: 0.0
-    # ---- gyro ----------------------------------------------------------------
+    # ---- gyro --------------------------------------------------------------
     # fuse the gyro (pitch axis only)
     gyro.enabled: true
     # gyro noise per sample when the message gives no covariance, rad/s [1e-07 .. 10]
     gyro.noise_std: 0.003
-    # gyro scale-factor error (fraction): adds (value * measured pitch rate)^2 to the gyro
-    # variance; 0.005 = the +-0.5 % tolerance of consumer MEMS gyros (ICM-42688-P data sheet) [0
-    # .. 0.5]
+    # gyro scale-factor error (fraction): adds (value * measured pitch rate)^2 to the gyro variance;
+    # 0.005 = the +-0.5 % tolerance of consumer MEMS gyros (ICM-42688-P data sheet) [0 .. 0.5]
     gyro.scale_error_std: 0.005
-    # ---- baro ----------------------------------------------------------------
+    # ---- baro --------------------------------------------------------------
     # fuse the barometer
     baro.enabled: true
     # barometer noise per sample when the message gives no (or zero) variance, Pa [0.001 .. 10000]
     baro.noise_std: 3.0
-    # ---- orientation ---------------------------------------------------------
+    # ---- orientation -------------------------------------------------------
     # fuse the IMU orientation when a sample provides one
     orientation.enabled: true
     # pitch noise of a provided orientation without covariance, rad [1e-06 .. 3]
     orientation.noise_std: 0.02
-    # ---- initial -------------------------------------------------------------
-    # altitude used in imu_only mode, m MSL [-1000 .. 32000]
-    initial.altitude_m: 1000.0
-    # its standard deviation (imu_only), m [0.1 .. 10000]
-    initial.altitude_std_m: 200.0
-    # pitch std after initialisation (accelerometer tilt, or 0 without IMU): covers the angle of
-    # attack at release [0.1 .. 90]
-    initial.theta_std_deg: 10.0
-    # std of the initial velocity direction of O from the vertical (the steady-descent assumption
-    # holds it at 0): covers a start in a swinging descent, deg [0 .. 90]
-    initial.flight_path_std_deg: 10.0
-    # std of the initial speed as a fraction of V0 [0.001 .. 2]
-    initial.speed_std_fraction: 0.15
-    # pitch-rate std when no gyro sample is at hand, rad/s [0.0001 .. 10]
-    initial.q_std: 0.05
-    # initial gyro bias std, rad/s [1e-06 .. 1]
-    initial.gyro_bias_std: 0.01
-    # initial accelerometer bias std, m/s^2 [1e-05 .. 10]
-    initial.accel_bias_std: 0.2
-    # initial barometer bias std, Pa [0.01 .. 10000]
-    initial.baro_bias_std: 200.0
-    # initial std of log_drag_scale [0.0001 .. 2]
-    initial.drag_scale_std: 0.1
-    # an IMU sample at most this old seeds theta and q at initialisation, s [0 .. 10]
-    initial.imu_window_s: 0.5
-    # ---- gating --------------------------------------------------------------
+    # ---- gating ------------------------------------------------------------
     # reject measurements whose NIS exceeds the chi-square quantile
     gating.enabled: true
     # chi-square quantile of the gate (per measurement dimension) [0.5 .. 1]
     gating.probability: 0.9999
     # reset after this many gated samples of one sensor in a row [1 .. 1e+09]
     gating.max_consecutive_rejections: 200
-    # ---- health --------------------------------------------------------------
+    # ---- health ------------------------------------------------------------
     # length of the NIS ring buffer per sensor [1 .. 1e+07]
     health.nis_window: 1000
     # two-sided chi-square band for the NIS fraction-in-band statistic [0.5 .. 0.9999]
     health.band_probability: 0.95
-    # ---- limits --------------------------------------------------------------
+    # ---- limits ------------------------------------------------------------
     # larger specific force is rejected as absurd, m/s^2 [1 .. 100000]
     limits.max_accel_mps2: 500.0
     # larger angular rate is rejected, rad/s [0.1 .. 10000]
@@ -198,11 +162,3 @@ descent_estimator:
     limits.max_gap_s: 2.0
     # a state faster than this is reset, m/s [1 .. 10000]
     limits.max_speed_mps: 400.0
-    # ---- baseline ------------------------------------------------------------
-    # accelerometer tilt noise of the baseline pitch filter, deg [0.01 .. 90]
-    baseline.tilt_std_deg: 5.0
-    # baseline gyro bias random walk, rad/s/sqrt(s) [0 .. 1]
-    baseline.gyro_bias_rw: 0.0001
-    # white vertical acceleration of the baseline constant-velocity baro filter, m/s^2/sqrt(Hz)
-    # [0.0001 .. 100]
-    baseline.vertical_accel_std: 1.0

@@ -126,7 +126,7 @@ def test_the_nees_shortfalls_are_the_draw_of_the_gyro_scale(runs: dict[Any, Any]
     lo, _ = chi2_band(4)
     assert fraction_in_band(plain, 4) == pytest.approx(s["nees_in_band_fraction"], abs=0.01)
     assert fraction_in_band(plain, 4) < 0.8 and np.mean(plain < lo) > 0.2  # cautious, not overconfident
-    assert abs(drop.gyro_scale_pitch) < 0.3 * CFG.number("gyro.scale_error_std")  # a small draw
+    assert abs(drop.gyro_scale_pitch) < 0.3 * CFG.gyro.scale_error_std  # a small draw
     assert fraction_in_band(given, 4) >= 0.8
 
 
@@ -158,7 +158,7 @@ def test_reference_filterpy_path_gives_the_same_estimates() -> None:
     drop = make_drop("hemispherical", duration_s=1.0, seed=4)
     outs = {}
     for backend in ("fast", "reference"):
-        est = DescentEstimator(drop.filter_system, CFG.with_updates({"backend": backend}))
+        est = DescentEstimator(drop.filter_system, CFG, backend=backend)
         outs[backend] = [est.process_imu(s) if isinstance(s, ImuSample) else est.process_baro(s)
                          for s in drop.samples]
         outs[backend + "_x"] = est.x

@@ -31,18 +31,18 @@ def test_every_parameter_is_documented_in_msg_docs() -> None:
 
 def test_layouts_nested_flat_and_wildcard_node_are_equivalent() -> None:
     flat = load_estimator_config({"descent_estimator": {"ros__parameters": {
-        "process_noise.q": 0.5, "mode": "baro_only"}}})
+        "process_noise.altitude": 0.5, "mode": "baro_only"}}})
     nested = load_estimator_config({"/**": {"ros__parameters": {
-        "process_noise": {"q": 0.5}, "mode": "baro_only"}}})
-    bare = load_estimator_config({"process_noise.q": 0.5, "mode": "baro_only"})
+        "process_noise": {"altitude": 0.5}, "mode": "baro_only"}}})
+    bare = load_estimator_config({"process_noise.altitude": 0.5, "mode": "baro_only"})
     assert flat.values == nested.values == bare.values
-    assert flat.number("process_noise.q") == 0.5 and flat.text("mode") == "baro_only"
+    assert flat.process_noise.altitude == 0.5 and flat.mode == "baro_only"
 
 
 def test_yaml_1_1_exponent_strings_are_read_as_numbers(tmp_path: Path) -> None:
     p = tmp_path / "e.yaml"
     p.write_text("descent_estimator:\n  ros__parameters:\n    process_noise.gyro_bias: 1e-4\n")
-    assert load_estimator_config(p).number("process_noise.gyro_bias") == pytest.approx(1e-4)
+    assert load_estimator_config(p).process_noise.gyro_bias == pytest.approx(1e-4)
 
 
 def test_out_of_range_value_names_parameter_value_and_range() -> None:
@@ -68,15 +68,15 @@ def test_wrong_choice_and_wrong_type_are_refused() -> None:
 
 def test_unknown_parameter_suggests_the_close_name() -> None:
     with pytest.raises(ConfigError, match=re.escape(
-            "unknown estimator parameter 'proces_noise.q'; did you mean ['process_noise.q',")):
-        EstimatorConfig.defaults().with_updates({"proces_noise.q": 1.0})
+            "unknown estimator parameter 'proces_noise.altitude'; did you mean ['process_noise.altitude',")):
+        EstimatorConfig.defaults().with_updates({"proces_noise.altitude": 1.0})
 
 
 def test_with_updates_returns_a_new_config_and_keeps_the_old() -> None:
     a = EstimatorConfig.defaults()
     b = a.with_updates({"baro.noise_std": 25})
-    assert b.number("baro.noise_std") == 25.0 and isinstance(b["baro.noise_std"], float)
-    assert a.number("baro.noise_std") == 3.0
+    assert b.baro.noise_std == 25.0 and isinstance(b["baro.noise_std"], float)
+    assert a.baro.noise_std == 3.0
 
 
 def test_parameter_specs_have_ros_declarable_shape() -> None:
@@ -93,7 +93,7 @@ def test_parameter_specs_have_ros_declarable_shape() -> None:
 
 
 def test_ros_parameter_roundtrip(tmp_path: Path) -> None:
-    cfg = EstimatorConfig.defaults().with_updates({"mode": "imu_only", "ukf.beta": 3.0})
+    cfg = EstimatorConfig.defaults().with_updates({"mode": "imu_only", "gating.probability": 0.999})
     p = tmp_path / "round.yaml"
     p.write_text(yaml.safe_dump(cfg.as_ros_parameters()))
     assert load_estimator_config(p).values == cfg.values

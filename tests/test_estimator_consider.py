@@ -26,7 +26,7 @@ CFG = EstimatorConfig.defaults().with_updates({"model.consider_gyro_scale": True
 
 def _run(backend: str) -> DescentEstimator:
     drop = make_drop("hemispherical", duration_s=1.0, seed=4)
-    est = DescentEstimator(drop.filter_system, CFG.with_updates({"backend": backend}))
+    est = DescentEstimator(drop.filter_system, CFG, backend=backend)
     for s in drop.samples:
         est.process_imu(s) if isinstance(s, ImuSample) else est.process_baro(s)
     return est
@@ -37,7 +37,7 @@ def test_consider_state_keeps_its_value_and_variance_through_every_update() -> N
     i = est.layout.index("gyro_scale")
     assert est.health()["resets"] == 0 and est.health()["sensors"]["gyro"]["accepted"] > 90
     assert abs(float(est.x[i])) < 1e-12
-    assert math.sqrt(float(est.P[i, i])) == pytest.approx(CFG.number("gyro.scale_error_std"),
+    assert math.sqrt(float(est.P[i, i])) == pytest.approx(CFG.gyro.scale_error_std,
                                                           rel=1e-5)
 
 
@@ -50,7 +50,7 @@ def test_consider_state_replaces_the_per_sample_scale_variance() -> None:
     plain = imu_measurements(s, est.frames, CFG.with_updates({"model.consider_gyro_scale": False}))[1]
     assert gyro.R[0, 0] == pytest.approx(s.gyro_cov[4])  # type: ignore[index]
     assert plain.R[0, 0] == pytest.approx(s.gyro_cov[4] + (  # type: ignore[index]
-        CFG.number("gyro.scale_error_std") * float(plain.z[0])) ** 2)
+        CFG.gyro.scale_error_std * float(plain.z[0])) ** 2)
 
 
 @pytest.mark.slow

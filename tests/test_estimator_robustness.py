@@ -71,7 +71,7 @@ def test_the_initial_velocity_direction_has_its_own_uncertainty(drop: Drop, std_
     assert gamma_std == pytest.approx(std_deg, abs=0.01)
     # the tilt keeps its own std (the velocity direction is a separate error source)
     assert math.degrees(math.sqrt(P[lay.theta, lay.theta])) == pytest.approx(
-        CFG.number("initial.theta_std_deg"), rel=1e-6)
+        CFG.initial.theta_std_deg, rel=1e-6)
 
 
 def test_bad_samples_are_counted_by_reason_and_never_raise(drop: Drop) -> None:
@@ -176,19 +176,19 @@ def test_measurement_covariance_from_the_sample_or_from_the_configuration(drop: 
     unknown = imu_measurements(dataclasses.replace(s, accel_cov=(0.0,) * 9, gyro_cov=None),
                                est.frames, CFG)
     var = s.accel_cov[0]  # type: ignore[index]
-    model = CFG.number("accel.model_error_std") ** 2
+    model = 0.0  # the model error is carried by the dist states, not the accelerometer noise
     assert given_cov[0].R[0, 0] == pytest.approx(var + model)
-    assert unknown[0].R[0, 0] == pytest.approx(CFG.number("accel.noise_std") ** 2 + model)
+    assert unknown[0].R[0, 0] == pytest.approx(CFG.accel.noise_std ** 2 + model)
     # the scale error is the consider state's (the default), not a per-sample variance ...
-    assert CFG.flag("model.consider_gyro_scale")
-    assert unknown[1].R[0, 0] == pytest.approx(CFG.number("gyro.noise_std") ** 2)
+    assert CFG.model.consider_gyro_scale
+    assert unknown[1].R[0, 0] == pytest.approx(CFG.gyro.noise_std ** 2)
     # ... or, without it, the white term (gyro.scale_error_std * rate)^2
     white = CFG.with_updates({"model.consider_gyro_scale": False})
     plain = imu_measurements(dataclasses.replace(s, accel_cov=(0.0,) * 9, gyro_cov=None),
                              est.frames, white)
     rate = float(plain[1].z[0])
-    assert plain[1].R[0, 0] == pytest.approx(CFG.number("gyro.noise_std") ** 2
-                                             + (CFG.number("gyro.scale_error_std") * rate) ** 2)
+    assert plain[1].R[0, 0] == pytest.approx(CFG.gyro.noise_std ** 2
+                                             + (CFG.gyro.scale_error_std * rate) ** 2)
 
 
 def test_baro_only_mode_ignores_the_imu_and_imu_only_mode_grows_altitude_uncertainty(

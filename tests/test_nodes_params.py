@@ -43,9 +43,9 @@ def listener() -> Any:
 
 def test_bad_values_are_refused_at_start_with_a_reason(tmp_path: Path) -> None:
     est = "parachute_ros.ros.descent_estimator"
-    res = _run_to_exit(est, "-p", "process_noise.q:=-1.0")
+    res = _run_to_exit(est, "-p", "process_noise.altitude:=-1.0")
     assert res.returncode == 2
-    assert "descent_estimator: error: parameter 'process_noise.q': got -1.0; allowed: a number in [0, 100]" \
+    assert "descent_estimator: error: parameter 'process_noise.altitude': got -1.0; allowed: a number in [0, 100]" \
         in res.stderr
     res = _run_to_exit(est, "-p", "mode:=fast")
     assert res.returncode == 2
@@ -53,17 +53,17 @@ def test_bad_values_are_refused_at_start_with_a_reason(tmp_path: Path) -> None:
     res = _run_to_exit(est, "-p", "node.output_rate_hz:=fast")
     assert res.returncode == 2 and "parameter 'node.output_rate_hz': got 'fast' (a str was given)" in res.stderr
     bad = tmp_path / "typo.yaml"
-    bad.write_text("descent_estimator:\n  ros__parameters:\n    process_noise:\n      qq: 0.1\n")
+    bad.write_text("descent_estimator:\n  ros__parameters:\n    process_noise:\n      altitudee: 0.1\n")
     res = _run_to_exit(est, "--params-file", str(bad))
     assert res.returncode == 2
-    assert "unknown parameter(s) for node 'descent_estimator': 'process_noise.qq' (did you mean " \
-           "'process_noise.q'?)" in res.stderr
+    assert "unknown parameter(s) for node 'descent_estimator': 'process_noise.altitudee' (did you mean " \
+           "'process_noise.altitude'?)" in res.stderr
     res = _run_to_exit("parachute_ros.ros.stability_margins", "-p", "set.store.mass_kg:=0.0")
     assert res.returncode == 2 and "store.mass_kg: must be > 0, got 0.0" in res.stderr
 
 
 def test_yaml_loads_and_runtime_changes_are_validated_and_take_effect(tmp_path: Path, listener: Listener) -> None:
-    cfg = EstimatorConfig.defaults().with_updates({"process_noise.q": 0.25, "gating.probability": 0.999})
+    cfg = EstimatorConfig.defaults().with_updates({"process_noise.altitude": 0.25, "gating.probability": 0.999})
     path = tmp_path / "estimator.yaml"
     path.write_text(yaml.safe_dump(cfg.as_ros_parameters()))
     lis = listener
@@ -71,28 +71,28 @@ def test_yaml_loads_and_runtime_changes_are_validated_and_take_effect(tmp_path: 
     lis.subscribe("/diagnostics", DiagnosticArray)
     node = estimator(tmp_path / "estimator.log", estimator_yaml=path)
     try:
-        got = lis.get_parameters("descent_estimator", ["process_noise.q", "gating.probability", "mode",
+        got = lis.get_parameters("descent_estimator", ["process_noise.altitude", "gating.probability", "mode",
                                                        "node.world_frame", "use_sim_time"])
-        assert got == {"process_noise.q": 0.25, "gating.probability": 0.999, "mode": "imu_baro",
+        assert got == {"process_noise.altitude": 0.25, "gating.probability": 0.999, "mode": "imu_baro",
                        "node.world_frame": "world", "use_sim_time": True}
         desc = lis.call(DescribeParameters, "/descent_estimator/describe_parameters",
-                        DescribeParameters.Request(names=["process_noise.q", "mode", "health.nis_window"]))
+                        DescribeParameters.Request(names=["process_noise.altitude", "mode", "health.nis_window"]))
         q, mode, window = desc.descriptors
-        assert q.description.startswith("model-error angular acceleration on q")
+        assert q.description.startswith("altitude rate noise")
         assert (q.floating_point_range[0].from_value, q.floating_point_range[0].to_value) == (0.0, 100.0)
         assert mode.additional_constraints == "one of: imu_baro, baro_only, imu_only"
         assert window.integer_range[0].from_value == 1
         # refused at runtime, with the reason
-        res = lis.set_parameters("descent_estimator", {"process_noise.q": 250.0})  # descriptor range
+        res = lis.set_parameters("descent_estimator", {"process_noise.altitude": 250.0})  # descriptor range
         assert not res[0].successful
-        assert res[0].reason == "Parameter process_noise.q out of range Min: 0.0, Max: 100.0, value: 250.0"
+        assert res[0].reason == "Parameter process_noise.altitude out of range Min: 0.0, Max: 100.0, value: 250.0"
         res = lis.set_parameters("descent_estimator", {"limits.min_pressure_pa": 120000.0})  # the core's check
         assert not res[0].successful
         assert res[0].reason == ("parameter 'limits.min_pressure_pa': got 120000.0; allowed: less than "
                                  "limits.max_pressure_pa = 113000.0")
         res = lis.set_parameters("descent_estimator", {"system": "cruciform_4to1"})
         assert not res[0].successful and res[0].reason == "Trying to set a read-only parameter: system."
-        assert lis.get_parameters("descent_estimator", ["process_noise.q"]) == {"process_noise.q": 0.25}
+        assert lis.get_parameters("descent_estimator", ["process_noise.altitude"]) == {"process_noise.altitude": 0.25}
         # accepted: baro only, every 0.2 s of measurement time
         res = lis.set_parameters("descent_estimator", {"mode": "baro_only", "node.output_rate_hz": 5.0})
         assert all(r.successful for r in res), [r.reason for r in res]

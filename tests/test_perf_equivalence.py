@@ -29,7 +29,7 @@ CFG = EstimatorConfig.defaults()
 
 
 def _run(drop: Any, backend: str, cfg: EstimatorConfig = CFG) -> tuple[list[Any], DescentEstimator]:
-    est = DescentEstimator(drop.filter_system, cfg.with_updates({"backend": backend}))
+    est = DescentEstimator(drop.filter_system, cfg, backend=backend)
     out = [est.process_imu(s) if isinstance(s, ImuSample) else est.process_baro(s)
            for s in drop.samples]
     return out, est
@@ -80,7 +80,7 @@ def test_heun_prediction_equals_across_backends_and_stays_within_rk4_truncation(
     drop = make_drop("hemispherical", duration_s=2.0, seed=11, imu_rate_hz=400.0)
     heun = CFG.with_updates({"model.integrator": "heun"})
     comp, _ = _run(drop, "compiled", heun)
-    ref, _ = _run(drop, "reference", heun.with_updates({"backend": "reference"}))
+    ref, _ = _run(drop, "reference", heun)
     rk4, _ = _run(drop, "compiled")
     assert _worst(comp, ref) < 1e-6
     pairs = [(a, b) for a, b in zip(comp, rk4, strict=True) if a is not None and b is not None]

@@ -186,16 +186,6 @@ def _offline_equals_per_sample(drop: Any, cfg: EstimatorConfig, names: tuple[str
     return res
 
 
-def test_state_dependent_process_noise_takes_the_per_sample_path_and_agrees() -> None:
-    """disturbance.apparent_mass_variation > 0 makes Q depend on the state at every step; the
-    offline run must then give the per-sample estimates (it takes the per-sample path)."""
-    cfg = CFG.with_updates({"disturbance.apparent_mass_variation": 0.2})
-    drop = make_drop("hemispherical", duration_s=2.0, seed=2)
-    res = _offline_equals_per_sample(drop, cfg, ("theta", "theta_std", "w", "w_std", "q_std"), 1e-12)
-    plain = run_offline(drop.samples, drop.filter_system, CFG)
-    assert np.max(np.abs(plain.columns["q_std"] - res.columns["q_std"])) > 1e-6  # Q differs
-
-
 def test_offline_fast_path_with_the_consider_gyro_scale_equals_the_per_sample_path(
         monkeypatch: pytest.MonkeyPatch) -> None:
     """The compiled offline loop (series columns, blocks) carries the consider state like the

@@ -134,11 +134,11 @@ def run(args: argparse.Namespace) -> int:
     reference = read_reference(bag)
     draws = _sensor_draws(bag, system, truth) if truth is not None else None
     summary = summarize(res, truth, convergence_time_s=args.convergence_time,
-                        band_probability=cfg.number("health.band_probability"), draws=draws)
-    summary.update(bag=str(bag), system=system.name, mode=cfg.text("mode"), t0=t0)
+                        band_probability=cfg.health.band_probability, draws=draws)
+    summary.update(bag=str(bag), system=system.name, mode=cfg.mode, t0=t0)
     if reference is not None:
         summary["reference"] = compare_reference(res, reference, windows)
-    header = [f"parachute-ros estimate {bag} --system {system.name} (mode {cfg.text('mode')})",
+    header = [f"parachute-ros estimate {bag} --system {system.name} (mode {cfg.mode})",
               "units: SI, angles in rad; altitude of the model origin O, m MSL"]
     write_columns(targets[0], {"t": res.t - t0, **{k: v for k, v in res.columns.items()
                                                    if k != "t"}}, t0, header)
@@ -152,7 +152,7 @@ def run(args: argparse.Namespace) -> int:
         if truth is not None:
             consistency = nees_series(res, truth, convergence_time_s=args.convergence_time, draws=draws)
             plot_consistency(plots, consistency, t0, title=bag.name,
-                             band=chi2_band(4, cfg.number("health.band_probability")))
+                             band=chi2_band(4, cfg.health.band_probability))
     if not args.no_mcap:
         write_mcap(bag, out / "estimates", res, force=args.force)
     print(summary_table(summary))

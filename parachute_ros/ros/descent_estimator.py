@@ -121,7 +121,7 @@ class DescentEstimatorNode(Node):
             JumpThreshold(min_forward=None, min_backward=threshold, on_clock_change=True),
             post_callback=self._on_jump)
         log(self).info(
-            f"system {self.system.name!r}, mode {self.cfg.text('mode')!r}; inputs "
+            f"system {self.system.name!r}, mode {self.cfg.mode!r}; inputs "
             f"{self.sub_imu.topic_name}, {self.sub_baro.topic_name}; outputs under "
             f"{self.pub_odom.topic_name.rsplit('/', 1)[0]}/")
         # the compiled filter step loaded now (normally before the first message; with a cold
@@ -134,7 +134,7 @@ class DescentEstimatorNode(Node):
     # ---- helpers ---------------------------------------------------------------------------
     @property
     def expected(self) -> dict[str, bool]:
-        mode = self.cfg.text("mode")
+        mode = self.cfg.mode
         return {"imu": mode in ("imu_baro", "imu_only"), "baro": mode in ("imu_baro", "baro_only")}
 
     def _new_merger(self) -> StampMerger | ArrivalOrder:

@@ -96,7 +96,7 @@ def filter_status(node: Any) -> Status:
             node.last_reset = (now, "estimator reset: " + ", ".join(f"{k} x{v}" for k, v in new.items()))
     st.add("enabled", node.enabled)
     st.add("initialized", h.get("initialized", False))
-    st.add("mode", node.cfg.text("mode"))
+    st.add("mode", node.cfg.mode)
     st.add("system", node.system.name)
     for kind, n in h.get("samples", {}).items():
         st.add(f"samples.{kind}", n)

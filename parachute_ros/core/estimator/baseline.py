@@ -3,10 +3,10 @@
 * Pitch: a linear Kalman filter on (theta, gyro bias). Prediction integrates the gyro's pitch
   rate (body y, mounting rotation applied as in the UKF), theta += (omega - b) dt; the
   accelerometer tilt atan2(f_x, -f_z) (body axes) corrects it with noise
-  ``baseline.tilt_std_deg``. That tilt is the direction of the specific force, which equals the
+  ``TILT_STD_DEG``. That tilt is the direction of the specific force, which equals the
   pitch only without acceleration: the limitation the model-based filter removes.
 * Vertical: a constant-velocity Kalman filter on (altitude, climb rate) of the barometer, white
-  vertical acceleration ``baseline.vertical_accel_std``, measurement = standard-atmosphere
+  vertical acceleration ``VERTICAL_ACCEL_STD``, measurement = standard-atmosphere
   altitude of the pressure with noise sigma_p / (rho g). Descent rate = -climb rate of the
   sensor (the baseline knows no geometry, so this is the rate of the barometer point).
 
@@ -30,6 +30,10 @@ from .config import EstimatorConfig
 
 Array = NDArray[np.float64]
 
+TILT_STD_DEG = 5.0  # accelerometer tilt noise of the pitch filter, deg
+GYRO_BIAS_RW = 1e-4  # gyro bias random walk, rad/s/sqrt(s)
+VERTICAL_ACCEL_STD = 1.0  # white vertical acceleration of the baro filter, m/s^2/sqrt(Hz)
+
 
 @dataclass(frozen=True)
 class BaselineEstimate:
@@ -46,13 +50,13 @@ class BaselineEstimator:
     def __init__(self, system: System, cfg: EstimatorConfig) -> None:
         self.r_bs = sensor_from_body(system).T
         self.g = system.gravity_mps2
-        self.tilt_var = math.radians(cfg.number("baseline.tilt_std_deg")) ** 2
-        self.bias_rw2 = cfg.number("baseline.gyro_bias_rw") ** 2
-        self.acc2 = cfg.number("baseline.vertical_accel_std") ** 2
-        self.theta0_var = math.radians(cfg.number("initial.theta_std_deg")) ** 2
-        self.bias0_var = cfg.number("initial.gyro_bias_std") ** 2
-        self.gyro_var = cfg.number("gyro.noise_std") ** 2
-        self.baro_var = cfg.number("baro.noise_std") ** 2
+        self.tilt_var = math.radians(TILT_STD_DEG) ** 2
+        self.bias_rw2 = GYRO_BIAS_RW ** 2
+        self.acc2 = VERTICAL_ACCEL_STD ** 2
+        self.theta0_var = math.radians(cfg.initial.theta_std_deg) ** 2
+        self.bias0_var = cfg.initial.gyro_bias_std ** 2
+        self.gyro_var = cfg.gyro.noise_std ** 2
+        self.baro_var = cfg.baro.noise_std ** 2
         self.xp: Array | None = None  # (theta, bias)
         self.Pp = np.zeros((2, 2))
         self.tp = -math.inf

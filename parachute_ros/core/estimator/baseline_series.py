@@ -17,6 +17,7 @@ from .. import atmosphere
 from ..jit import jit
 from ..kinematics import sensor_from_body
 from ..system import System
+from .baseline import GYRO_BIAS_RW, TILT_STD_DEG, VERTICAL_ACCEL_STD
 from .config import EstimatorConfig
 from .series import BAROMETER, IMU, SampleSeries
 
@@ -102,7 +103,7 @@ def baseline_columns(series: SampleSeries, system: System, cfg: EstimatorConfig
             cov = series.imu.gyro_cov[i].reshape(-1, 3, 3)
             given = np.any(cov != 0.0, axis=(1, 2))
             var_m = np.maximum(np.einsum("j,kjl,l->k", r_bs[1], cov, r_bs[1]), 0.0)
-            gv[imu] = np.where(given, var_m, cfg.number("gyro.noise_std") ** 2)
+            gv[imu] = np.where(given, var_m, cfg.gyro.noise_std ** 2)
             tilt[imu] = np.arctan2(f[:, 0], -f[:, 2])
             w[imu] = wb
             valid[imu] = np.all(np.isfinite(f), axis=1) & np.isfinite(wb) & np.isfinite(t[imu])
@@ -115,15 +116,13 @@ def baseline_columns(series: SampleSeries, system: System, cfg: EstimatorConfig
             ok = np.isfinite(p) & np.isfinite(t[baro]) & (p >= lo) & (p <= hi)
             ok &= np.isnan(var) | (np.isfinite(var) & (var >= 0.0))
             hh = np.asarray(atmosphere.altitude_from_pressure(np.where(ok, p, hi)), dtype=float)
-            var_p = np.where(np.isnan(var) | (var == 0.0), cfg.number("baro.noise_std") ** 2, var)
+            var_p = np.where(np.isnan(var) | (var == 0.0), cfg.baro.noise_std ** 2, var)
             rho_g = np.asarray(atmosphere.density_clamped(hh), dtype=float) * system.gravity_mps2
             h[baro], r[baro] = hh, var_p / rho_g**2
             valid[baro] = ok
-    prm = np.array([math.radians(cfg.number("initial.theta_std_deg")) ** 2,
-                    cfg.number("initial.gyro_bias_std") ** 2,
-                    math.radians(cfg.number("baseline.tilt_std_deg")) ** 2,
-                    cfg.number("baseline.gyro_bias_rw") ** 2,
-                    cfg.number("baseline.vertical_accel_std") ** 2])
+    prm = np.array([math.radians(cfg.initial.theta_std_deg) ** 2,
+                    cfg.initial.gyro_bias_std ** 2,
+                    math.radians(TILT_STD_DEG) ** 2, GYRO_BIAS_RW ** 2, VERTICAL_ACCEL_STD ** 2])
     rows, produced = _recursions(series.kind, np.ascontiguousarray(t), tilt, w, gv, h, r, valid,
                                  prm)
     sel = rows[produced]

@@ -1,9 +1,8 @@
-"""The compiled backend (``backend: compiled``): :class:`.ukf.FastUKF` with numba kernels.
+"""The filter's backend: :class:`.ukf.FastUKF`'s operations as numba kernels.
 
-Same operations and results (to rounding) as the fast and the filterpy reference backends; the
-work is done in :mod:`.kernel`. Without numba (or with ``PARACHUTE_ROS_NUMBA=0``) the estimator
-uses :class:`.ukf.FastUKF` instead (:func:`make_backend`), since the scalar loops would be slow
-as plain Python.
+Same operations and results (to rounding) as the test oracles (the numpy :class:`.ukf.FastUKF`
+and the filterpy :mod:`.reference`); the work is done in :mod:`.kernel` and :mod:`.steps`.
+Without numba (or with ``PARACHUTE_ROS_NUMBA=0``) the same kernels run as plain Python.
 
 ``fx`` stays a replaceable attribute (states (k, n), dt -> states), as in :class:`FastUKF`; while
 it is the compiled propagation, a prediction is one compiled call, and :meth:`CompiledUKF.step`
@@ -19,19 +18,18 @@ import numpy as np
 
 from ..errors import ConvergenceError
 from ..fastpath import failure_message
-from ..jit import AVAILABLE
 from ..kernel import MAXIT, OK, TOL, ZC
 from . import kernel, steps
 from .kernel import IntArray
 from .measurement import MeasurementModel
 from .process import ProcessModel
 from .sensors import Measurement
-from .ukf import Array, Backend, FastUKF, Fx, Hx, Pending, sigma_points
+from .ukf import ALPHA, BETA, KAPPA, Array, Backend, FastUKF, Fx, Hx, Pending, sigma_points
 
 
 class CompiledUKF:
-    def __init__(self, n: int, process: ProcessModel, model: MeasurementModel, *, alpha: float,
-                 beta: float, kappa: float) -> None:
+    def __init__(self, n: int, process: ProcessModel, model: MeasurementModel, *,
+                 alpha: float = ALPHA, beta: float = BETA, kappa: float = KAPPA) -> None:
         self.points = sigma_points(n, alpha, beta, kappa)
         self.process = process
         self.data = kernel.pack_filter(process, model.imu_point)
@@ -124,11 +122,14 @@ class StepResult(NamedTuple):
 
 
 def make_backend(name: str, n: int, process: ProcessModel, model: MeasurementModel, fx: Fx,
-                 hx: Hx, *, alpha: float, beta: float, kappa: float) -> Backend:
-    """The backend called ``name`` (compiled | fast | reference); compiled needs numba."""
-    if name == "compiled" and AVAILABLE:
-        return CompiledUKF(n, process, model, alpha=alpha, beta=beta, kappa=kappa)
+                 hx: Hx) -> Backend:
+    """The backend called ``name``: compiled (the filter; without numba its kernels run as plain
+    Python), or the test oracles fast (numpy) and reference (filterpy)."""
+    if name == "compiled":
+        return CompiledUKF(n, process, model)
     if name == "reference":
         from .reference import ReferenceUKF
-        return ReferenceUKF(n, fx, hx, alpha=alpha, beta=beta, kappa=kappa)
-    return FastUKF(n, fx, hx, alpha=alpha, beta=beta, kappa=kappa)
+        return ReferenceUKF(n, fx, hx)
+    if name not in ("compiled", "fast"):
+        raise ValueError(f"backend: got {name!r}; allowed: compiled, fast, reference")
+    return FastUKF(n, fx, hx)

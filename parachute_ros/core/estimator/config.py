@@ -4,7 +4,8 @@
 ``{descent_estimator: {ros__parameters: {...}}}`` (also under ``/**``), or the parameter mapping
 itself, with flat dotted names or nested mappings (ROS flattens nested keys with dots). Every
 value is checked against :data:`~.params.SPECS`: errors name the parameter, the value and the
-allowed range or choices. Parameters not given keep their defaults.
+allowed range or choices. Parameters not given keep their defaults. The result is the typed
+table of :mod:`.params` (``cfg.gating.probability``).
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from typing import Any
 import yaml
 
 from ..errors import ConfigError
-from .params import SPEC_BY_NAME, SPECS, ParameterSpec, ParamValue
+from .params import SECTIONS, SPEC_BY_NAME, SPECS, Parameters, ParameterSpec, ParamValue
 
 NODE_NAME = "descent_estimator"
 
@@ -55,14 +56,27 @@ def _check(spec: ParameterSpec, value: Any) -> ParamValue:
 
 
 @dataclass(frozen=True)
-class EstimatorConfig:
-    """Validated parameter values (every name of :data:`SPECS` present)."""
-
-    values: Mapping[str, ParamValue]
+class EstimatorConfig(Parameters):
+    """Validated parameter values as the typed table of :mod:`.params` (``cfg.gating.probability``)."""
 
     @classmethod
     def defaults(cls) -> EstimatorConfig:
-        return cls({s.name: s.default for s in SPECS})
+        return cls()
+
+    @classmethod
+    def from_values(cls, values: Mapping[str, ParamValue]) -> EstimatorConfig:
+        """The configuration of flat dotted values (every name of :data:`SPECS`, validated)."""
+        groups: dict[str, dict[str, ParamValue]] = {}
+        for name, value in values.items():
+            section, _, key = name.rpartition(".")
+            groups.setdefault(section, {})[key] = value
+        top = groups.pop("", {})
+        return cls(**top, **{k: SECTIONS[k](**v) for k, v in groups.items()})  # type: ignore[arg-type]
+
+    @property
+    def values(self) -> dict[str, ParamValue]:
+        """Flat dotted name -> value, in table order."""
+        return {s.name: self[s.name] for s in SPECS}
 
     @staticmethod
     def parameter_specs() -> list[ParameterSpec]:
@@ -70,8 +84,9 @@ class EstimatorConfig:
         return list(SPECS)
 
     def with_updates(self, updates: Mapping[str, Any]) -> EstimatorConfig:
-        """A new configuration with ``updates`` applied; raises :class:`ConfigError`."""
-        new = dict(self.values)
+        """A new configuration with ``updates`` (flat dotted names) applied; raises
+        :class:`ConfigError`."""
+        new = self.values
         for name, value in updates.items():
             spec = SPEC_BY_NAME.get(name)
             if spec is None:
@@ -80,38 +95,17 @@ class EstimatorConfig:
                 raise ConfigError(f"unknown estimator parameter {name!r}{hint}")
             new[name] = _check(spec, value)
         _cross_check(new)
-        return EstimatorConfig(new)
+        return EstimatorConfig.from_values(new)
 
     def __getitem__(self, name: str) -> ParamValue:
-        return self.values[name]
-
-    def number(self, name: str) -> float:
-        v = self.values[name]
-        if isinstance(v, bool) or not isinstance(v, int | float):
-            raise ConfigError(f"parameter {name!r} is not numeric: {v!r}")
-        return float(v)
-
-    def integer(self, name: str) -> int:
-        v = self.values[name]
-        if isinstance(v, bool) or not isinstance(v, int):
-            raise ConfigError(f"parameter {name!r} is not an integer: {v!r}")
-        return v
-
-    def flag(self, name: str) -> bool:
-        v = self.values[name]
-        if not isinstance(v, bool):
-            raise ConfigError(f"parameter {name!r} is not a boolean: {v!r}")
-        return v
-
-    def text(self, name: str) -> str:
-        v = self.values[name]
-        if not isinstance(v, str):
-            raise ConfigError(f"parameter {name!r} is not a string: {v!r}")
-        return v
+        """The value of a dotted name (``cfg["gating.probability"]``)."""
+        section, _, key = name.rpartition(".")
+        value: ParamValue = getattr(getattr(self, section) if section else self, key)
+        return value
 
     def as_ros_parameters(self) -> dict[str, dict[str, dict[str, ParamValue]]]:
         """The ``descent_estimator: ros__parameters:`` mapping of these values."""
-        return {NODE_NAME: {"ros__parameters": dict(self.values)}}
+        return {NODE_NAME: {"ros__parameters": self.values}}
 
 
 def _cross_check(values: Mapping[str, ParamValue]) -> None:

@@ -49,12 +49,12 @@ _FAILURES = {steps.NON_FINITE: "non_finite_state", steps.OUT_OF_RANGE: "state_ou
 
 def filter_system(system: System, cfg: EstimatorConfig) -> System:
     """The system with the apparent-mass model the filter uses (``model.apparent_mass``)."""
-    choice = cfg.text("model.apparent_mass")
+    choice = cfg.model.apparent_mass
     if choice == "system":
         return system
     k55 = system.apparent_mass.reference_coefficients()[2]
     if choice == "constant":
-        k11, k33 = cfg.number("model.k11"), cfg.number("model.k33")
+        k11, k33 = cfg.model.k11, cfg.model.k33
     else:
         k11, k33, _ = CONSTANT_PRESETS[choice]
     return replace(system, apparent_mass=ConstantApparentMass(k11=k11, k33=k33, k55=k55,
@@ -62,50 +62,49 @@ def filter_system(system: System, cfg: EstimatorConfig) -> System:
 
 
 class DescentEstimator:
-    def __init__(self, system: System, cfg: EstimatorConfig) -> None:
+    def __init__(self, system: System, cfg: EstimatorConfig, *, backend: str = "compiled") -> None:
+        """``backend``: compiled (the filter) or a test oracle (reference: filterpy; fast: numpy)."""
         self.cfg = cfg
         self.system = filter_system(system, cfg)
-        mode = cfg.text("mode")
+        mode = cfg.mode
         self.use_imu = mode in ("imu_baro", "imu_only")
         self.use_baro = mode in ("imu_baro", "baro_only")
-        tau = system.time_lag_s if cfg.text("model.time_lag") == "pade" else 0.0
+        tau = system.time_lag_s if cfg.model.time_lag == "pade" else 0.0
         self.layout = StateLayout.build(imu=self.use_imu, baro=self.use_baro,
-                                        drag_scale=cfg.flag("model.estimate_drag_scale"),
+                                        drag_scale=cfg.model.estimate_drag_scale,
                                         lag=tau > 0.0,
-                                        disturbance=cfg.flag("model.disturbance_states"),
-                                        apparent_mass=cfg.flag("model.estimate_apparent_mass")
-                                        and cfg.text("model.apparent_mass") != "system",
-                                        gyro_scale=cfg.flag("model.consider_gyro_scale"))
+                                        disturbance=cfg.model.disturbance_states,
+                                        apparent_mass=cfg.model.estimate_apparent_mass
+                                        and cfg.model.apparent_mass != "system",
+                                        gyro_scale=cfg.model.consider_gyro_scale)
         self._consider = self.layout.optional("gyro_scale")  # consider state (no gain), if any
         params = ModelParams.from_system(self.system)
-        tau_d = cfg.number("disturbance.tau_s")
-        self.process = ProcessModel(params, self.layout, cfg.number("model.max_step_s"), tau,
-                                    tau_d, cfg.text("model.integrator"))
+        tau_d = cfg.disturbance.tau_s
+        self.process = ProcessModel(params, self.layout, cfg.model.max_step_s, tau,
+                                    tau_d, cfg.model.integrator)
         self.imu_point = imu_point_body(system)
         self.model = MeasurementModel(self.process, self.imu_point)
         r_sb = sensor_from_body(system)
         self.frames = SensorFrames(r_sb=r_sb, r_s_from_sensor=R_S_FROM_B @ r_sb.T)
-        self._noise = ProcessNoise(cfg, self.layout, self.process, system=self.system, tau_s=tau)
-        self.noise = self._noise.base  # process-noise densities by state (noise.NOISE_NAMES)
+        self._noise = ProcessNoise(cfg, self.layout, system=self.system, tau_s=tau)
+        self.noise = self._noise.densities  # process-noise densities by state name
         #: stationary std of (dist_u m/s^2, dist_w m/s^2, dist_q rad/s^2), see :mod:`.budget`
         self.disturbance_std = self._noise.disturbance_std
         n = self.layout.n
-        ukf_args = {"alpha": cfg.number("ukf.alpha"), "beta": cfg.number("ukf.beta"),
-                    "kappa": cfg.number("ukf.kappa")}
-        self.backend: Backend = make_backend(cfg.text("backend"), n, self.process, self.model,
-                                             self.process.propagate, self._hx, **ukf_args)
-        self._health = Health(window=cfg.integer("health.nis_window"),
-                             band_probability=cfg.number("health.band_probability"))
+        self.backend: Backend = make_backend(backend, n, self.process, self.model,
+                                             self.process.propagate, self._hx)
+        self._health = Health(window=cfg.health.nis_window,
+                             band_probability=cfg.health.band_probability)
         self.initialized = False
         self.t = -math.inf
         self._last = {"imu": -math.inf, "baro": -math.inf}
         self._latest_imu: tuple[float, list[Measurement]] | None = None
         self._latest_baro: tuple[float, Measurement] | None = None
         self._stamps = StampGuard()  # wild stamps refused, backwards jumps reset (guards.py)
-        gating = cfg.flag("gating.enabled")
-        self._gates = np.array([chi2_gate(DIMENSIONS[s], cfg.number("gating.probability"))
+        gating = cfg.gating.enabled
+        self._gates = np.array([chi2_gate(DIMENSIONS[s], cfg.gating.probability)
                                 if gating else math.inf for s in SENSOR_CODES])  # by code
-        self._limits = np.array([cfg.number("limits.max_speed_mps"), atmosphere.H_MIN_M,
+        self._limits = np.array([cfg.limits.max_speed_mps, atmosphere.H_MIN_M,
                                  atmosphere.H_MAX_M, 1e-12])
 
     # ---- public API ----------------------------------------------------------------------
@@ -123,7 +122,7 @@ class DescentEstimator:
 
     def process_baro(self, sample: BaroSample) -> Estimate | None:
         self._health.samples["baro"] += 1
-        if not self.use_baro or not self.cfg.flag("baro.enabled"):
+        if not self.use_baro or not self.cfg.baro.enabled:
             self._health.reject_sample("baro", "mode")
             return None
         try:
@@ -174,7 +173,7 @@ class DescentEstimator:
         return m.orientation(x, meas.theta_measured)
 
     def _process(self, kind: str, t: float, meas: list[Measurement]) -> Estimate | None:
-        if (jump := self._stamps.intercept(self, kind, t, self.cfg.number("limits.max_gap_s"))) is not None:
+        if (jump := self._stamps.intercept(self, kind, t, self.cfg.limits.max_gap_s)) is not None:
             self._reject_all(kind, tuple(m.sensor for m in meas), jump)
             return None
         if t <= self._last[kind] and self.initialized:
@@ -184,7 +183,7 @@ class DescentEstimator:
         if self.initialized and t < self.t:
             self._reject_all(kind, tuple(m.sensor for m in meas), "out_of_order")
             return None
-        if self.initialized and t - self.t > self.cfg.number("limits.max_gap_s"):
+        if self.initialized and t - self.t > self.cfg.limits.max_gap_s:
             self.reset("time_gap")
         if not self.initialized:
             return self._try_initialize(kind, t, meas)
@@ -205,7 +204,7 @@ class DescentEstimator:
             return self._fused_step(self.backend, kind, t, meas)
         dt = t - self.t
         if dt > 0.0:
-            self.backend.predict(dt, process_noise(self.layout, self._noise.densities(self.backend.x), dt))
+            self.backend.predict(dt, process_noise(self.layout, self._noise.densities, dt))
             self.t = t
             if not self._condition():
                 return None
@@ -214,8 +213,8 @@ class DescentEstimator:
         for m in meas:
             pending = self.backend.innovate(m)
             ok = math.isfinite(pending.nis) and pending.nis >= 0.0
-            if ok and self.cfg.flag("gating.enabled"):
-                gate = chi2_gate(DIMENSIONS[m.sensor], self.cfg.number("gating.probability"))
+            if ok and self.cfg.gating.enabled:
+                gate = chi2_gate(DIMENSIONS[m.sensor], self.cfg.gating.probability)
                 ok = pending.nis <= gate
             h = self._health.sensors[m.sensor]
             if math.isfinite(pending.nis):
@@ -228,7 +227,7 @@ class DescentEstimator:
                     return None
             else:
                 accepted = False
-                if h.consecutive_gated >= self.cfg.integer("gating.max_consecutive_rejections"):
+                if h.consecutive_gated >= self.cfg.gating.max_consecutive_rejections:
                     self.reset(f"gating_lockout_{m.sensor}")
                     return None
         return self._output(t, nis, accepted, kind)
@@ -248,7 +247,7 @@ class DescentEstimator:
         thetas = np.array([m.theta_measured for m in meas])
         res = backend.step(dt, self._qdiag(), sensors, z, R, thetas, self._gates,
                            self.consecutive_gated(),
-                           self.cfg.integer("gating.max_consecutive_rejections"), self._limits)
+                           self.cfg.gating.max_consecutive_rejections, self._limits)
         self.t = t  # (a failed step resets the filter: t matters no more)
         self._health.repairs += res.repairs
         nis: dict[str, float] = {}
@@ -275,15 +274,9 @@ class DescentEstimator:
         return np.array([self._health.sensors[s].consecutive_gated for s in SENSOR_CODES],
                         dtype=np.int64)
 
-    @property
-    def constant_process_noise(self) -> bool:
-        """Whether Q per second is the same at every step (it depends on the state when the
-        disturbance std follows the model's apparent-mass sensitivity)."""
-        return self._noise.constant
-
     def _qdiag(self) -> Array:
         """Diagonal of Q per second of prediction (process_noise with dt = 1)."""
-        return self._noise.qdiag(self.backend.x)
+        return self._noise.qdiag
 
     def _commit(self, pending: Pending) -> None:
         """Apply an accepted update; consider states keep their value and variance.
@@ -315,7 +308,7 @@ class DescentEstimator:
         lo = self.layout
         speed = math.hypot(float(x[lo.u]), float(x[lo.w]))
         h = float(x[lo.altitude])
-        if (speed > self.cfg.number("limits.max_speed_mps")
+        if (speed > self.cfg.limits.max_speed_mps
                 or not atmosphere.H_MIN_M <= h <= atmosphere.H_MAX_M):
             self.reset("state_out_of_range")
             return False
@@ -334,7 +327,7 @@ class DescentEstimator:
         """Initialise from a baro sample and the latest IMU sample (mode imu_baro: whichever of
         the two comes second within ``initial.imu_window_s``; baro_only: the first baro sample;
         imu_only: the first IMU sample)."""
-        window = self.cfg.number("initial.imu_window_s")
+        window = self.cfg.initial.imu_window_s
         if kind == "imu":
             self._latest_imu = (t, meas)
             for m in meas:

@@ -85,7 +85,7 @@ def initial_state(system: System, layout: StateLayout, cfg: EstimatorConfig, dat
     g = system.gravity_mps2
     theta = 0.0 if data.accel_body is None else math.atan2(float(data.accel_body[0]),
                                                             -float(data.accel_body[1]))
-    h = cfg.number("initial.altitude_m")
+    h = cfg.initial.altitude_m
     q0 = data.gyro_body if data.gyro_body is not None else 0.0
     for _ in range(2):  # the tilt moves the baro point; the altitude sets V0
         if data.pressure_pa is not None:
@@ -105,32 +105,32 @@ def initial_state(system: System, layout: StateLayout, cfg: EstimatorConfig, dat
                "dist_u", "dist_w", "dist_q", "log_k11", "log_k33"]
     col = {name: k for k, name in enumerate(sources)}
     sd = np.zeros(len(sources))
-    sd[col["theta"]] = math.radians(cfg.number("initial.theta_std_deg"))
-    sd[col["flight_path"]] = math.radians(cfg.number("initial.flight_path_std_deg"))
-    sd[col["speed"]] = cfg.number("initial.speed_std_fraction") * v0
+    sd[col["theta"]] = math.radians(cfg.initial.theta_std_deg)
+    sd[col["flight_path"]] = math.radians(cfg.initial.flight_path_std_deg)
+    sd[col["speed"]] = cfg.initial.speed_std_fraction * v0
     if layout.has("log_drag_scale"):
-        sd[col["drag"]] = cfg.number("initial.drag_scale_std")
+        sd[col["drag"]] = cfg.initial.drag_scale_std
     if data.pressure_pa is None:
-        sd[col["altitude"]] = cfg.number("initial.altitude_std_m")
+        sd[col["altitude"]] = cfg.initial.altitude_std_m
     else:
         sd[col["baro_noise"]] = math.sqrt(data.pressure_var)
         if layout.has("baro_bias"):
-            sd[col["baro_bias"]] = cfg.number("initial.baro_bias_std")
+            sd[col["baro_bias"]] = cfg.initial.baro_bias_std
     if layout.has("gyro_bias"):
-        sd[col["gyro_bias"]] = cfg.number("initial.gyro_bias_std")
-        sd[col["accel_bias_x"]] = cfg.number("initial.accel_bias_std")
-        sd[col["accel_bias_z"]] = cfg.number("initial.accel_bias_std")
+        sd[col["gyro_bias"]] = cfg.initial.gyro_bias_std
+        sd[col["accel_bias_x"]] = cfg.initial.accel_bias_std
+        sd[col["accel_bias_z"]] = cfg.initial.accel_bias_std
     if layout.has("gyro_scale"):
-        sd[col["gyro_scale"]] = cfg.number("gyro.scale_error_std")
+        sd[col["gyro_scale"]] = cfg.gyro.scale_error_std
     if layout.has("dist_u"):
         for axis, std in zip(("u", "w", "q"), disturbance_std, strict=True):  # stationary std
             sd[col[f"dist_{axis}"]] = std
     if layout.has("log_k11"):
-        sd[col["log_k11"]] = sd[col["log_k33"]] = cfg.number("initial.apparent_mass_std")
+        sd[col["log_k11"]] = sd[col["log_k33"]] = cfg.initial.apparent_mass_std
     if data.gyro_body is not None:
         sd[col["gyro_noise"]] = math.sqrt(data.gyro_var)
     else:
-        sd[col["q"]] = cfg.number("initial.q_std")
+        sd[col["q"]] = cfg.initial.q_std
 
     J = np.zeros((layout.n, len(sources)))
     s, c = math.sin(theta), math.cos(theta)

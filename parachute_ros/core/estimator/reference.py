@@ -2,7 +2,7 @@
 
 This is the textbook use of filterpy (``predict(dt, fx=...)``, ``update(z, R, hx=...)``), kept so
 that any faster implementation can be checked against it (``backend: reference`` in the
-configuration; the tests require both paths to agree to 1e-6). The only additions:
+keyword of DescentEstimator, a test oracle; the tests require both paths to agree to 1e-6). The only additions:
 
 * the sigma points of the update are drawn afresh from the current (x, P) (filterpy would reuse
   those drawn at the end of ``predict``, which are stale after a first update of the same step;
@@ -19,11 +19,12 @@ import numpy as np
 from filterpy.kalman import UnscentedKalmanFilter, unscented_transform
 
 from .sensors import Measurement
-from .ukf import Array, Fx, Hx, Pending, sigma_points
+from .ukf import ALPHA, BETA, KAPPA, Array, Fx, Hx, Pending, sigma_points
 
 
 class ReferenceUKF:
-    def __init__(self, n: int, fx: Fx, hx: Hx, *, alpha: float, beta: float, kappa: float) -> None:
+    def __init__(self, n: int, fx: Fx, hx: Hx, *, alpha: float = ALPHA, beta: float = BETA,
+                 kappa: float = KAPPA) -> None:
         self.points = sigma_points(n, alpha, beta, kappa)
         self._fx = fx
         self._hx = hx

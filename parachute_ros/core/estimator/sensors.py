@@ -67,7 +67,7 @@ def _covariance(values: Sequence[float] | None) -> Array | None:
 def white_gyro_scale_std(cfg: EstimatorConfig) -> float:
     """Scale-factor error (fraction) added per sample to the gyro variance as (value * rate)^2:
     ``gyro.scale_error_std``, or 0 when the consider state ``gyro_scale`` carries it."""
-    return 0.0 if cfg.flag("model.consider_gyro_scale") else cfg.number("gyro.scale_error_std")
+    return 0.0 if cfg.model.consider_gyro_scale else cfg.gyro.scale_error_std
 
 
 @functools.lru_cache(maxsize=64)
@@ -105,29 +105,28 @@ def imu_measurements(s: ImuSample, frames: SensorFrames, cfg: EstimatorConfig,
         raise SampleRejectedError("non_finite")
     f_s = _vector(s.accel, 3)
     w_s = _vector(s.gyro, 3)
-    if float(np.linalg.norm(f_s)) > cfg.number("limits.max_accel_mps2"):
+    if float(np.linalg.norm(f_s)) > cfg.limits.max_accel_mps2:
         raise SampleRejectedError("absurd_value")
-    if float(np.linalg.norm(w_s)) > cfg.number("limits.max_gyro_rps"):
+    if float(np.linalg.norm(w_s)) > cfg.limits.max_gyro_rps:
         raise SampleRejectedError("absurd_value")
     ca, cg = _covariance(s.accel_cov), _covariance(s.gyro_cov)
     r_bs = frames.r_sb.T
     out: list[Measurement] = []
-    if cfg.flag("accel.enabled"):
+    if cfg.accel.enabled:
         f_b = r_bs @ f_s
         if ca is None:
-            cov = np.eye(2) * cfg.number("accel.noise_std") ** 2
+            cov = np.eye(2) * cfg.accel.noise_std ** 2
         else:
             cb = r_bs @ ca @ r_bs.T
             cov = cb[np.ix_([0, 2], [0, 2])]
-        cov = cov + np.eye(2) * cfg.number("accel.model_error_std") ** 2
         out.append(Measurement("accel", np.array([f_b[0], f_b[2]]), cov))
-    if cfg.flag("gyro.enabled"):
+    if cfg.gyro.enabled:
         w_b = r_bs @ w_s
-        var = (cfg.number("gyro.noise_std") ** 2 if cg is None
+        var = (cfg.gyro.noise_std ** 2 if cg is None
                else float((r_bs @ cg @ r_bs.T)[1, 1]))
         var += (white_gyro_scale_std(cfg) * float(w_b[1])) ** 2
         out.append(Measurement("gyro", np.array([w_b[1]]), np.array([[max(var, 1e-18)]])))
-    if s.orientation is not None and cfg.flag("orientation.enabled"):
+    if s.orientation is not None and cfg.orientation.enabled:
         out.append(_orientation(s, frames, cfg))
     return out
 
@@ -146,7 +145,7 @@ def _orientation(s: ImuSample, frames: SensorFrames, cfg: EstimatorConfig) -> Me
     r_enu_s = r_enu_sensor @ frames.r_s_from_sensor.T
     theta = math.atan2(float(r_enu_s[2, 0]), float(r_enu_s[0, 0]))
     co = _covariance(s.orientation_cov)
-    var = cfg.number("orientation.noise_std") ** 2 if co is None else float(co[1, 1])
+    var = cfg.orientation.noise_std ** 2 if co is None else float(co[1, 1])
     return Measurement("orientation", np.zeros(1), np.array([[max(var, 1e-18)]]),
                        theta_measured=theta)
 
@@ -154,12 +153,12 @@ def _orientation(s: ImuSample, frames: SensorFrames, cfg: EstimatorConfig) -> Me
 def baro_measurement(s: BaroSample, cfg: EstimatorConfig) -> Measurement:
     if not _finite([s.t, s.pressure_pa]):
         raise SampleRejectedError("non_finite")
-    if not (cfg.number("limits.min_pressure_pa") <= s.pressure_pa
-            <= cfg.number("limits.max_pressure_pa")):
+    if not (cfg.limits.min_pressure_pa <= s.pressure_pa
+            <= cfg.limits.max_pressure_pa):
         raise SampleRejectedError("absurd_value")
     var = s.variance_pa2
     if var is not None and (not math.isfinite(var) or var < 0.0):
         raise SampleRejectedError("bad_covariance")
     if var is None or var == 0.0:
-        var = cfg.number("baro.noise_std") ** 2
+        var = cfg.baro.noise_std ** 2
     return Measurement("baro", np.array([float(s.pressure_pa)]), np.array([[float(var)]]))

@@ -214,10 +214,10 @@ def measurements(series: SampleSeries, frames: SensorFrames, cfg: EstimatorConfi
         b = series.baro
         i = series.index[baro_rows]
         p, t, var = b.pressure_pa[i], b.t[i], b.variance_pa2[i]
-        ok = (np.isfinite(t) & np.isfinite(p) & (p >= cfg.number("limits.min_pressure_pa"))
-              & (p <= cfg.number("limits.max_pressure_pa")) & ~(np.isfinite(var) & (var < 0.0))
+        ok = (np.isfinite(t) & np.isfinite(p) & (p >= cfg.limits.min_pressure_pa)
+              & (p <= cfg.limits.max_pressure_pa) & ~(np.isfinite(var) & (var < 0.0))
               & ~np.isinf(var))
-        var = np.where(np.isnan(var) | (var == 0.0), cfg.number("baro.noise_std") ** 2, var)
+        var = np.where(np.isnan(var) | (var == 0.0), cfg.baro.noise_std ** 2, var)
         slow[baro_rows] = ~ok
         count[baro_rows] = 1
         sensors[baro_rows, 0] = BARO
@@ -233,28 +233,27 @@ def _imu(series: SampleSeries, rows: IntArray, frames: SensorFrames, cfg: Estima
     f_s, w_s, t = a.accel[i], a.gyro[i], a.t[i]
     ok = np.isfinite(t) & np.all(np.isfinite(f_s), axis=1) & np.all(np.isfinite(w_s), axis=1)
     with np.errstate(invalid="ignore"):
-        ok &= np.linalg.norm(f_s, axis=1) <= cfg.number("limits.max_accel_mps2")
-        ok &= np.linalg.norm(w_s, axis=1) <= cfg.number("limits.max_gyro_rps")
+        ok &= np.linalg.norm(f_s, axis=1) <= cfg.limits.max_accel_mps2
+        ok &= np.linalg.norm(w_s, axis=1) <= cfg.limits.max_gyro_rps
     ca, ca_given, ca_bad = _covariances(a.accel_cov[i])
     cg, cg_given, cg_bad = _covariances(a.gyro_cov[i])
     ok &= ~ca_bad & ~cg_bad
-    with_orientation = (a.orientation_cov[i, 0] != -1.0) & cfg.flag("orientation.enabled")
+    with_orientation = (a.orientation_cov[i, 0] != -1.0) & cfg.orientation.enabled
     slow[rows] = ~ok | with_orientation
     r_bs = frames.r_sb.T
     j = np.zeros(rows.size, dtype=np.int64)
-    if cfg.flag("accel.enabled"):
+    if cfg.accel.enabled:
         f_b = np.einsum("ij,kj->ki", r_bs, f_s)
         cb = np.einsum("ij,kjl,ml->kim", r_bs, ca, r_bs)[:, [0, 2]][:, :, [0, 2]]
-        cov = np.where(ca_given[:, None, None], cb, np.eye(2) * cfg.number("accel.noise_std") ** 2)
-        cov = cov + np.eye(2) * cfg.number("accel.model_error_std") ** 2
+        cov = np.where(ca_given[:, None, None], cb, np.eye(2) * cfg.accel.noise_std ** 2)
         sensors[rows, 0] = ACCEL
         z[rows, 0, 0], z[rows, 0, 1] = f_b[:, 0], f_b[:, 2]
         R[rows, 0] = cov
         j += 1
-    if cfg.flag("gyro.enabled"):
+    if cfg.gyro.enabled:
         w_b = np.einsum("ij,kj->ki", r_bs, w_s)[:, 1]
         var_m = np.einsum("j,kjl,l->k", r_bs[1], cg, r_bs[1])
-        var = np.where(cg_given, var_m, cfg.number("gyro.noise_std") ** 2)
+        var = np.where(cg_given, var_m, cfg.gyro.noise_std ** 2)
         var = np.maximum(var + (white_gyro_scale_std(cfg) * w_b) ** 2, 1e-18)
         sensors[rows, j] = GYRO
         z[rows, j, 0] = w_b

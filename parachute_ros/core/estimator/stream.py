@@ -6,8 +6,7 @@ through the compiled loop :func:`.blocks.run_block` in long runs, and the estima
 is brought up to date after each run exactly as the per-sample path would have counted them;
 every other sample (before initialisation, refused, stamp trouble, failures, orientation) goes
 through ``process_imu``/``process_baro``. Both give the same numbers (tests/test_stream.py);
-without the compiled backend, or with a process noise that depends on the state
-(``disturbance.apparent_mass_variation`` > 0), every sample takes the per-sample path.
+without the compiled backend every sample takes the per-sample path.
 """
 
 from __future__ import annotations
@@ -69,11 +68,11 @@ def run_series(est: DescentEstimator, series: SampleSeries, *,
         return out
     mc = measurements(series, est.frames, est.cfg)
     slow = mc.slow | ((series.kind == IMU) & (not est.use_imu))
-    slow |= (series.kind == BAROMETER) & (not est.use_baro or not est.cfg.flag("baro.enabled"))
+    slow |= (series.kind == BAROMETER) & (not est.use_baro or not est.cfg.baro.enabled)
     stamps = np.ascontiguousarray(series.t)
     backend = est.backend
     # the compiled runs take one Q per second for the whole run: only with constant noise
-    fused = isinstance(backend, CompiledUKF) and backend.fused and est.constant_process_noise
+    fused = isinstance(backend, CompiledUKF) and backend.fused
     outcome = np.zeros((k_total, 4), dtype=np.int64)
     i = 0
     while i < k_total:
@@ -117,8 +116,8 @@ def _block(est: DescentEstimator, backend: CompiledUKF, series: SampleSeries,
     x, P, stop = blocks.run_block(
         *backend.args, backend.wm, backend.wc, backend.lam, backend.x, backend.P, start,
         len(series), series.kind, stamps, slow, mc.count, mc.sensors, mc.z, mc.R, est._qdiag(),
-        est.process.max_step_s, cfg.number("limits.max_gap_s"), est._gates, consecutive,
-        cfg.integer("gating.max_consecutive_rejections"), est._limits, state, out.x, out.sub, out.pk,
+        est.process.max_step_s, cfg.limits.max_gap_s, est._gates, consecutive,
+        cfg.gating.max_consecutive_rejections, est._limits, state, out.x, out.sub, out.pk,
         out.pd, out.nis, outcome, backend.scratch)
     if stop == start:
         return start

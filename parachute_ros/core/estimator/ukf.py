@@ -29,7 +29,13 @@ Fx = Callable[[Array, float], Array]  # states (..., n), dt -> states
 Hx = Callable[[Array, Measurement], Array]  # states (..., n), measurement -> (..., m)
 
 
-def sigma_points(n: int, alpha: float, beta: float, kappa: float) -> MerweScaledSigmaPoints:
+# Merwe sigma-point set: alpha 1 with kappa 0 keeps every weight positive; beta 2 is optimal for
+# Gaussian priors
+ALPHA, BETA, KAPPA = 1.0, 2.0, 0.0
+
+
+def sigma_points(n: int, alpha: float = ALPHA, beta: float = BETA,
+                 kappa: float = KAPPA) -> MerweScaledSigmaPoints:
     return MerweScaledSigmaPoints(n, alpha=alpha, beta=beta, kappa=kappa)
 
 
@@ -59,7 +65,8 @@ class Backend(Protocol):
 class FastUKF:
     """All sigma points through fx and hx as one array."""
 
-    def __init__(self, n: int, fx: Fx, hx: Hx, *, alpha: float, beta: float, kappa: float) -> None:
+    def __init__(self, n: int, fx: Fx, hx: Hx, *, alpha: float = ALPHA, beta: float = BETA,
+                 kappa: float = KAPPA) -> None:
         self.points = sigma_points(n, alpha, beta, kappa)
         self.fx = fx
         self.hx = hx
