@@ -11,8 +11,8 @@ for the cruciform 4:1 (stable: a 10 deg release decays below 1 deg within 5 s). 
 cannot serve both: sized for the hemispherical it left the cruciform cautious (NEES in band
 0.58-0.67 for 2 of 5 seeds), sized for the cruciform it made the hemispherical overconfident.
 
-``disturbance.budget: motion`` (the default since session 5; ``fixed`` is the alternative) sizes
-the budget per system, before any data:
+``disturbance.budget: motion`` (the default; ``fixed`` is the alternative) sizes the budget per
+system, before any data:
 
     std_i = hypot(floor_i, S_i),   S_i = rms over REFERENCE_WINDOW_S of |change of a_i|
 
@@ -25,12 +25,8 @@ own model (its constant coefficients, no time lag unless the filter models it) r
 disturbed). ``disturbance.budget: fixed`` uses the floors alone. With ``model.apparent_mass:
 system`` the filter's coefficients are not constants and S = 0.
 
-History (measured, msg_docs/estimator.md "Tuning, consistency and observability"): in session 4
-this was not the default because with small floors the cruciform 4:1 at 400 Hz locked in a wrong
-tilt; session 5 found the cause (the initial covariance held the velocity direction exactly
-vertical, ``initial.flight_path_std_deg`` fixed it) and made it the default. The floors are near
-the cruciform's own model error since session 6 (0.002, 0.0005, 0.002; ``q_std`` no lower because
-of the imu_only mode's descent rate).
+The default floors (0.002, 0.0005, 0.002) are near the cruciform 4:1's own model error; ``q_std``
+is no lower because in the imu_only mode the speed is seen only through the model's swing.
 
 A reference descent that tumbles (|theta| reaches 90 deg, or the state overflows: e.g. the flat
 circular canopy with the paper's constants, whose own model overturns after 28 s) is used up to

@@ -13,9 +13,9 @@ Optional, by mode and options:
 
 * IMU (modes imu_baro, imu_only): ``gyro_bias`` (rad/s, about body y, added to q by the gyro),
   ``accel_bias_x``, ``accel_bias_z`` (m/s^2, body x/z components of the accelerometer bias).
-  A gyro scale-factor state was tried and removed: it absorbed model error (a wrong pendulum
-  amplitude) instead of the sensor's 0.5 %; the scale error is a noise term instead
-  (``gyro.scale_error_std``), or, with ``model.consider_gyro_scale``, a *consider* state
+  The gyro scale error is not estimated (an estimated scale absorbs model error, a wrong pendulum
+  amplitude, instead of the sensor's 0.5 %): it is a noise term (``gyro.scale_error_std``), or,
+  with ``model.consider_gyro_scale``, a *consider* state
   ``gyro_scale`` (the gyro reads (1 + gyro_scale) q + gyro_bias) that no update changes
   (:meth:`DescentEstimator._commit`): its std stays ``gyro.scale_error_std`` and its value 0;
 * barometer (modes imu_baro, baro_only): ``baro_bias`` (Pa, added to the standard-atmosphere
