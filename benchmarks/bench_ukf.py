@@ -1,4 +1,4 @@
-"""Benchmark: UKF predict + IMU update per sample, compiled vs numpy fast vs filterpy reference.
+"""Benchmark: UKF predict + IMU update per sample, the compiled filter vs the filterpy reference.
 
     .venv/bin/python benchmarks/bench_ukf.py             # everything below
     .venv/bin/python benchmarks/bench_ukf.py --quick     # fewer repetitions
@@ -49,7 +49,7 @@ from parachute_ros.core.estimator.sensors import imu_measurements  # noqa: E402
 from parachute_ros.core.measurements import ImuSample  # noqa: E402
 from parachute_ros.core.system import load_system  # noqa: E402
 
-BACKENDS = ("compiled", "fast", "reference")
+BACKENDS = ("compiled", "reference")
 SMOKE = {"on": False}  # --smoke: a few repetitions of the slow backends
 LAYOUTS = [  # (label, estimator options); each adds states to the previous one
     ("kinematic + IMU/baro biases", {"model.disturbance_states": False,
@@ -72,14 +72,14 @@ class Case:
     """A warm filter state and the inputs of one IMU step, shared by every backend."""
 
     def __init__(self, options: dict[str, Any], rate_hz: float = 400.0, *,
-                 warm_backend: str = "compiled") -> None:
+                 warm_backend: str = "compiled", warm_s: float = 1.0) -> None:
         self.cfg = EstimatorConfig.defaults().with_updates(options)
         drop = make_drop("hemispherical", duration_s=1.2, imu_rate_hz=rate_hz, seed=2)
         self.system = _system(options)
         warm = DescentEstimator(self.system, self.cfg, backend=warm_backend)
         imu = [s for s in drop.samples if isinstance(s, ImuSample)]
         for s in drop.samples:
-            if s.t > 1.0:
+            if s.t > warm_s:
                 break
             warm.process_imu(s) if isinstance(s, ImuSample) else warm.process_baro(s)
         nxt = next(s for s in imu if s.t > warm.t)
@@ -95,9 +95,7 @@ class Case:
         for i, m in enumerate(self.meas):
             self.z[i, :m.z.size], self.R[i, :m.z.size, :m.z.size] = m.z, m.R
         self.codes = np.array([SENSOR_CODES[m.sensor] for m in self.meas], dtype=np.int64)
-        self.qdiag, self.gates, self.limits = warm._qdiag(), warm._gates, warm._limits
-        self.consecutive = np.zeros(4, dtype=np.int64)
-        self.max_consecutive = self.cfg.gating.max_consecutive_rejections
+        self.gate = warm.gate()._replace(consecutive=np.zeros(4, dtype=np.int64))
 
     def backend(self, name: str) -> Any:
         est = DescentEstimator(self.system, self.cfg, backend=name)
@@ -106,8 +104,7 @@ class Case:
     def step(self, b: Any) -> None:
         b.x, b.P = self.x.copy(), self.P.copy()
         if isinstance(b, CompiledUKF) and b.fused:  # one compiled call per sample
-            b.step(self.dt, self.qdiag, self.codes, self.z, self.R, np.zeros(len(self.meas)),
-                   self.gates, self.consecutive, self.max_consecutive, self.limits)
+            b.step(self.dt, self.codes, self.z, self.R, np.zeros(len(self.meas)), self.gate)
             return
         b.predict(self.dt, self.Q)
         for m in self.meas:
@@ -141,7 +138,6 @@ def per_sample(reps: int) -> None:
         print(f"{name:10s} {_us(med[name])} {_us(float(np.percentile(ts, 90)))} {len(ts):6d}")
     r = med["reference"] / med["compiled"]
     print(f"ratio reference/compiled = {r:.1f}x (target >= 40x: {'met' if r >= 40 else 'NOT met'});"
-          f" fast/compiled = {med['fast'] / med['compiled']:.1f}x;"
           f" compiled median {med['compiled'] * 1e6:.1f} us (target <= 50 us: "
           f"{'met' if med['compiled'] <= 50e-6 else 'NOT met'})")
     split(case, reps)
@@ -170,28 +166,25 @@ def split(case: Case, reps: int) -> None:
 
 def scaling_state(reps: int) -> None:
     print("\nscaling with the state dimension (median us per IMU sample, 400 Hz)")
-    print(f"{'states':>6s} {'sigma':>5s} {'compiled':>9s} {'fast':>9s} {'reference':>9s}"
+    print(f"{'states':>6s} {'sigma':>5s} {'compiled':>9s} {'reference':>9s}"
           f" {'ref/comp':>8s}  layout")
     for label, options in LAYOUTS:
         case = Case(options)
         med = {name: statistics.median(case.time(name, reps if name != "reference"
                                                  else 3 if SMOKE["on"] else max(30, reps // 30)))
                for name in BACKENDS}
-        print(f"{case.n:6d} {2 * case.n + 1:5d} {_us(med['compiled'])} {_us(med['fast'])}"
+        print(f"{case.n:6d} {2 * case.n + 1:5d} {_us(med['compiled'])}"
               f" {_us(med['reference'])} {med['reference'] / med['compiled']:7.1f}x  {label}")
 
 
 def scaling_rate(reps: int) -> None:
     print("\nscaling with the IMU rate (default layout; RK4 substeps = ceil(dt / 10 ms))")
-    print(f"{'rate Hz':>7s} {'substeps':>8s} {'compiled us':>11s} {'core %':>7s}"
-          f" {'fast us':>9s} {'core %':>7s}")
+    print(f"{'rate Hz':>7s} {'substeps':>8s} {'compiled us':>11s} {'core %':>7s}")
     for rate in (50.0, 100.0, 200.0, 400.0, 1000.0):
         case = Case({}, rate_hz=rate)
         c = statistics.median(case.time("compiled", reps))
-        f = statistics.median(case.time("fast", 3 if SMOKE["on"] else max(50, reps // 5)))
         sub = max(1, int(np.ceil(case.dt / 0.01 - 1e-9)))
-        print(f"{rate:7.0f} {sub:8d} {c * 1e6:11.1f} {100 * c * rate:6.2f}% {f * 1e6:9.1f}"
-              f" {100 * f * rate:6.2f}%")
+        print(f"{rate:7.0f} {sub:8d} {c * 1e6:11.1f} {100 * c * rate:6.2f}%")
 
 
 def end_to_end(duration_s: float, reference_samples: int = 600) -> None:
@@ -234,7 +227,7 @@ import time, sys
 t0 = time.perf_counter()
 sys.path.insert(0, {tests!r}); sys.path.insert(0, {root!r})
 from bench_ukf import Case
-case = Case({{}}, warm_backend="fast")
+case = Case({{}}, warm_backend="reference", warm_s=0.05)
 t1 = time.perf_counter()
 b = case.backend("compiled")
 case.step(b)
@@ -255,7 +248,7 @@ def first_call() -> None:
             out = subprocess.run([sys.executable, "-c", code], env={**os.environ, **env},
                                  capture_output=True, text=True, check=True).stdout.split()
             print(f"  {label}: {float(out[1]):6.3f} s (before it: imports + test data with"
-                  f" the numpy backend {float(out[0]):.2f} s)")
+                  f" the reference backend {float(out[0]):.2f} s)")
 
 
 def main() -> int:

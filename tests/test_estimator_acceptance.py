@@ -157,15 +157,15 @@ def test_model_based_filter_beats_the_model_free_baseline_by_two(runs: dict[Any,
 def test_reference_filterpy_path_gives_the_same_estimates() -> None:
     drop = make_drop("hemispherical", duration_s=1.0, seed=4)
     outs = {}
-    for backend in ("fast", "reference"):
+    for backend in ("compiled", "reference"):
         est = DescentEstimator(drop.filter_system, CFG, backend=backend)
         outs[backend] = [est.process_imu(s) if isinstance(s, ImuSample) else est.process_baro(s)
                          for s in drop.samples]
         outs[backend + "_x"] = est.x
-    fast, ref = outs["fast"], outs["reference"]
-    assert len(fast) == len(ref) > 100
+    comp, ref = outs["compiled"], outs["reference"]
+    assert len(comp) == len(ref) > 100
     worst = 0.0
-    for a, b in zip(fast, ref, strict=True):
+    for a, b in zip(comp, ref, strict=True):
         assert (a is None) == (b is None)
         if a is not None and b is not None:
             ra, rb = a.row(), b.row()
@@ -173,7 +173,7 @@ def test_reference_filterpy_path_gives_the_same_estimates() -> None:
             assert a.nis.keys() == b.nis.keys()
             worst = max([worst, *(abs(a.nis[k] - b.nis[k]) for k in a.nis)])
     assert worst < 1e-6
-    assert np.allclose(outs["fast_x"], outs["reference_x"], rtol=1e-9, atol=1e-6)
+    assert np.allclose(outs["compiled_x"], outs["reference_x"], rtol=1e-9, atol=1e-6)
 
 
 def _prometheus(samples: list[Any], reference: dict[str, np.ndarray], name: str, a: float,

@@ -55,9 +55,8 @@ def test_consider_state_replaces_the_per_sample_scale_variance() -> None:
 
 @pytest.mark.slow
 def test_backends_agree_with_the_consider_state() -> None:
-    xs = {b: _run(b).x for b in ("compiled", "fast", "reference")}
+    xs = {b: _run(b).x for b in ("compiled", "reference")}
     assert np.allclose(xs["compiled"], xs["reference"], rtol=1e-9, atol=1e-6)
-    assert np.allclose(xs["fast"], xs["reference"], rtol=1e-9, atol=1e-6)
 
 
 def _gaussian_runs(draw_sigmas: float, *, k: int = 3, n: int = 4000, seed: int = 7

@@ -1,7 +1,7 @@
-"""The compiled UKF backend gives the estimates of the numpy fast path and of filterpy.
+"""The compiled UKF gives the estimates of the filterpy reference (the test oracle).
 
-Same seeded synthetic drop (variable apparent mass in the truth, consumer sensors) through the
-three backends; every estimate field and NIS agrees to 1e-6. The compiled process and
+Same seeded synthetic drop (variable apparent mass in the truth, consumer sensors) through
+both; every estimate field and NIS agrees to 1e-6. The compiled process and
 measurement models also agree with the numpy ones state by state, for the model options the
 drop does not exercise (variable apparent-mass tables, Pade lag, orientation, every sensor).
 """
@@ -19,7 +19,6 @@ from parachute_ros.core.estimator.compiled import CompiledUKF
 from parachute_ros.core.estimator.config import EstimatorConfig
 from parachute_ros.core.estimator.estimator import DescentEstimator
 from parachute_ros.core.estimator.sensors import Measurement
-from parachute_ros.core.estimator.ukf import FastUKF
 from parachute_ros.core.jit import AVAILABLE
 from parachute_ros.core.measurements import ImuSample
 from parachute_ros.core.system import load_system
@@ -49,27 +48,25 @@ def _worst(a: list[Any], b: list[Any]) -> float:
     return worst
 
 
-def test_compiled_equals_fast_equals_filterpy_reference_on_a_seeded_drop() -> None:
+def test_compiled_equals_the_filterpy_reference_on_a_seeded_drop() -> None:
     drop = make_drop("hemispherical", duration_s=1.5, seed=11)
-    runs = {b: _run(drop, b) for b in ("compiled", "fast", "reference")}
+    runs = {b: _run(drop, b) for b in ("compiled", "reference")}
     assert isinstance(runs["compiled"][1].backend, CompiledUKF)
-    assert isinstance(runs["fast"][1].backend, FastUKF)
     n_est = sum(e is not None for e in runs["compiled"][0])
     assert n_est > 100 and runs["compiled"][1].health()["resets"] == 0
-    assert _worst(runs["compiled"][0], runs["fast"][0]) < 1e-6
     assert _worst(runs["compiled"][0], runs["reference"][0]) < 1e-6
     assert np.allclose(runs["compiled"][1].x, runs["reference"][1].x, rtol=1e-9, atol=1e-6)
     assert np.allclose(runs["compiled"][1].P, runs["reference"][1].P, rtol=1e-6, atol=1e-9)
 
 
-def test_compiled_equals_fast_with_the_variable_apparent_mass_tables() -> None:
+def test_compiled_equals_the_reference_with_the_variable_apparent_mass_tables() -> None:
     drop = make_drop("hemispherical", duration_s=1.0, seed=5)
     cfg = CFG.with_updates({"model.apparent_mass": "system"})
     sys_var = load_system("hemispherical", overrides={
         "apparent_mass": {"model": "table", "table": "illustrative_hemispherical"}})
     drop.filter_system = sys_var
     a, _ = _run(drop, "compiled", cfg)
-    b, _ = _run(drop, "fast", cfg)
+    b, _ = _run(drop, "reference", cfg)
     assert sum(e is not None for e in a) > 50
     assert _worst(a, b) < 1e-6
 

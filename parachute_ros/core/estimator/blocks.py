@@ -14,15 +14,15 @@ its stream, before the filter time or more than ``max_gap_s`` after it, any fail
 
 from __future__ import annotations
 
-import math
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..jit import jit
 from ..kernel import OK
-from .kernel import Array, IntArray, Tables
-from .steps import ACCEPTED, GATED, one_sample
+from .kernel import Array, IntArray
+from .steps import ACCEPTED, GATED, L_MAXGAP, Filter, Gate, one_sample
 
 BoolArray = NDArray[np.bool_]
 HUGE = 1e150  # a larger |state| or variance goes to the per-sample path (which checks outputs)
@@ -30,36 +30,53 @@ HUGE = 1e150  # a larger |state| or variance goes to the per-sample path (which 
 S_T, S_LAST_IMU, S_LAST_BARO, S_REPAIRS = range(4)
 
 
-@jit
-def run_block(t: Tables, idx: IntArray, cst: Array, atm_lp: Array, wm: Array, wc: Array,
-              lam: float, x: Array, P: Array, start: int, stop: int, kind: IntArray,
-              stamps: Array, slow: BoolArray, count: IntArray, sensors: IntArray, z: Array,
-              R: Array, qdiag: Array, max_step_s: float, max_gap_s: float, gates: Array,
-              consecutive: IntArray, max_consecutive: int, limits: Array, state: Array,
-              x_out: Array, sub: IntArray, pk_out: Array, pd_out: Array, nis_out: Array,
-              outcome_out: IntArray, scratch: Array | None) -> tuple[Array, Array, int]:
-    """Samples start.. of the series until ``stop`` or the first one that is not ordinary:
-    (x, P, index of the first sample not processed).
+class Run(NamedTuple):
+    """The samples of a series as columns (:mod:`.series`): stream (0 IMU, 1 baro), stamp s,
+    ``slow`` (to the per-sample path), and per sample its measurements (counts, sensor codes,
+    z (k, 2, 2) and R (k, 2, 2, 2) as :func:`.steps.one_sample` takes them)."""
 
-    Per processed sample k: x_out[k] = x, pk_out[k] = P[sub][:, sub] row-major (``sub``: the
-    indices of the covariance block kept, the five kinematic states first), pd_out[k] = diag(P), and by
-    sensor code c nis_out[k, c], outcome_out[k, c] (steps outcome codes). ``state``
-    (S_T, S_LAST_IMU, S_LAST_BARO, S_REPAIRS) and ``consecutive`` (gated in a row, by sensor
-    code) are updated in place.
+    kind: IntArray
+    stamps: Array
+    slow: BoolArray
+    counts: IntArray
+    sensors: IntArray
+    z: Array
+    R: Array
+
+
+class Rows(NamedTuple):
+    """Output rows by sample: x, the kept covariance block row-major (``sub``: its state indices,
+    the five kinematic states first), diag(P), and by sensor code the NIS and the outcome."""
+
+    x: Array
+    sub: IntArray
+    pk: Array
+    pd: Array
+    nis: Array
+    outcome: IntArray
+
+
+@jit
+def run_block(f: Filter, gate: Gate, x: Array, P: Array, run: Run, start: int, stop: int,
+              state: Array, rows: Rows, scratch: Array | None) -> tuple[Array, Array, int]:
+    """Samples start.. of ``run`` until ``stop`` or the first one that is not ordinary:
+    (x, P, index of the first sample not processed), each through :func:`.steps.one_sample`.
+
+    Per processed sample k its rows are written (:class:`Rows`); ``state`` (S_T, S_LAST_IMU,
+    S_LAST_BARO, S_REPAIRS) and ``gate.consecutive`` are updated in place.
     """
     n = x.size
     thetas = np.zeros(2)
+    max_gap_s = gate.limits[L_MAXGAP]
     for k in range(start, stop):
-        ts = stamps[k]
-        last = S_LAST_IMU + kind[k]
+        ts = run.stamps[k]
+        last = S_LAST_IMU + run.kind[k]
         ft = state[S_T]
-        if slow[k] or not (ts > state[last] and ts >= ft and ts - ft <= max_gap_s):
+        if run.slow[k] or not (ts > state[last] and ts >= ft and ts - ft <= max_gap_s):
             return x, P, k
-        dt = ts - ft
-        substeps = max(1, math.ceil(dt / max_step_s - 1e-9))
         xn, Pn, nis, outcome, status, _, repairs = one_sample(
-            t, idx, cst, atm_lp, wm, wc, lam, x, P, dt, substeps, qdiag, sensors[k], count[k],
-            z[k], R[k], thetas, gates, consecutive, max_consecutive, limits, scratch)
+            f, gate, x, P, ts - ft, run.sensors[k], run.counts[k], run.z[k], run.R[k], thetas,
+            scratch)
         if status != OK:
             return x, P, k
         for i in range(n):
@@ -69,20 +86,20 @@ def run_block(t: Tables, idx: IntArray, cst: Array, atm_lp: Array, wm: Array, wc
         state[S_T] = ts
         state[last] = ts
         state[S_REPAIRS] += repairs
-        for j in range(count[k]):
-            c = sensors[k, j]
-            outcome_out[k, c] = outcome[j]
+        for j in range(run.counts[k]):
+            c = run.sensors[k, j]
+            rows.outcome[k, c] = outcome[j]
             if outcome[j] == ACCEPTED:
-                consecutive[c] = 0
-                nis_out[k, c] = nis[j]
+                gate.consecutive[c] = 0
+                rows.nis[k, c] = nis[j]
             elif outcome[j] == GATED:
-                consecutive[c] += 1
-                nis_out[k, c] = nis[j]
+                gate.consecutive[c] += 1
+                rows.nis[k, c] = nis[j]
         for i in range(n):
-            x_out[k, i] = x[i]
-            pd_out[k, i] = P[i, i]
-        m = sub.size
+            rows.x[k, i] = x[i]
+            rows.pd[k, i] = P[i, i]
+        m = rows.sub.size
         for i in range(m):
             for j in range(m):
-                pk_out[k, m * i + j] = P[sub[i], sub[j]]
+                rows.pk[k, m * i + j] = P[rows.sub[i], rows.sub[j]]
     return x, P, stop

@@ -1,12 +1,12 @@
-"""The filter's backend: :class:`.ukf.FastUKF`'s operations as numba kernels.
+"""The filter's backend: the unscented filter's operations (:mod:`.ukf`) as numba kernels.
 
-Same operations and results (to rounding) as the test oracles (the numpy :class:`.ukf.FastUKF`
-and the filterpy :mod:`.reference`); the work is done in :mod:`.kernel` and :mod:`.steps`.
+Same operations and results (to rounding) as the test oracle (the filterpy :mod:`.reference`);
+the work is done in :mod:`.kernel` and :mod:`.steps`.
 Without numba (or with ``PARACHUTE_ROS_NUMBA=0``) the same kernels run as plain Python.
 
-``fx`` stays a replaceable attribute (states (k, n), dt -> states), as in :class:`FastUKF`; while
+``fx`` stays a replaceable attribute (states (k, n), dt -> states); while
 it is the compiled propagation, a prediction is one compiled call, and :meth:`CompiledUKF.step`
-runs a whole sample (prediction and gated updates) in one call (:func:`.steps.sample_step`).
+runs a whole sample (prediction and gated updates) in one call (:func:`.steps.one_sample`).
 """
 
 from __future__ import annotations
@@ -24,21 +24,25 @@ from .kernel import IntArray
 from .measurement import MeasurementModel
 from .process import ProcessModel
 from .sensors import Measurement
-from .ukf import ALPHA, BETA, KAPPA, Array, Backend, FastUKF, Fx, Hx, Pending, sigma_points
+from .ukf import ALPHA, BETA, KAPPA, Array, Backend, Fx, Hx, Pending, sigma_points
 
 
 class CompiledUKF:
     def __init__(self, n: int, process: ProcessModel, model: MeasurementModel, *,
-                 alpha: float = ALPHA, beta: float = BETA, kappa: float = KAPPA) -> None:
+                 qdiag: Array | None = None, alpha: float = ALPHA, beta: float = BETA,
+                 kappa: float = KAPPA) -> None:
+        """``qdiag``: diagonal of Q per second of prediction (default none)."""
         self.points = sigma_points(n, alpha, beta, kappa)
         self.process = process
         self.data = kernel.pack_filter(process, model.imu_point)
         self.scratch = kernel.scratch_for(self.data)
-        self.args = self.data.args()
-        self.t_idx_cst = self.args[:3]
-        self.wm = np.ascontiguousarray(self.points.Wm, dtype=float)
-        self.wc = np.ascontiguousarray(self.points.Wc, dtype=float)
-        self.lam = alpha**2 * (n + kappa) - n  # filterpy MerweScaledSigmaPoints lambda
+        self.t_idx_cst = self.data.args()[:3]
+        self.filter = steps.Filter(
+            *self.data.args(), np.ascontiguousarray(self.points.Wm, dtype=float),
+            np.ascontiguousarray(self.points.Wc, dtype=float),
+            alpha**2 * (n + kappa) - n,  # filterpy MerweScaledSigmaPoints lambda
+            np.zeros(n) if qdiag is None else np.ascontiguousarray(qdiag, dtype=float),
+            float(process.max_step_s))
         self.x = np.zeros(n)
         self.P = np.eye(n)
         self.fx: Fx = self.propagate
@@ -65,22 +69,22 @@ class CompiledUKF:
         P = np.ascontiguousarray(self.P, dtype=float)
         Qc = np.ascontiguousarray(Q, dtype=float)
         if self.fx == self.propagate:
-            xn, Pn, status, bad = steps.predict(*self.t_idx_cst, self.wm, self.wc, self.lam, x, P, Qc,
-                                                 dt, self.process.substeps(dt), self.scratch)
+            xn, Pn, status, bad = steps.predict(self.filter, x, P, Qc, dt, self.scratch)
             if status != OK:
                 self._raise(status, bad)
             self.x, self.P = xn, Pn
             return
-        sig, status = steps.sigma_points(x, P, self.lam)  # fx replaced (tests inject faults)
+        f = self.filter
+        sig, status = steps.sigma_points(x, P, f.lam)  # fx replaced (tests inject faults)
         if status != OK:
             self._raise(status, x)
         self.x, self.P = steps.unscented_transform(
-            np.ascontiguousarray(self.fx(sig, dt), dtype=float), self.wm, self.wc, Qc)
+            np.ascontiguousarray(self.fx(sig, dt), dtype=float), f.wm, f.wc, Qc)
 
     def innovate(self, meas: Measurement) -> Pending:
         x = np.ascontiguousarray(self.x, dtype=float)
         y, S, SI, Pxz, nis, status = steps.innovate(
-            *self.args, self.wm, self.wc, self.lam, x, np.ascontiguousarray(self.P, dtype=float),
+            self.filter, x, np.ascontiguousarray(self.P, dtype=float),
             kernel.SENSOR_CODES[meas.sensor], np.ascontiguousarray(meas.z, dtype=float),
             np.ascontiguousarray(meas.R, dtype=float), float(meas.theta_measured), self.scratch)
         if status != OK:
@@ -100,14 +104,12 @@ class CompiledUKF:
         return self.fx == self.propagate and not {"predict", "innovate", "commit"} & set(
             vars(self))
 
-    def step(self, dt: float, qdiag: Array, sensors: IntArray, z: Array, R: Array,
-             thetas: Array, gates: Array, consecutive: IntArray, max_consecutive: int,
-             limits: Array) -> StepResult:
+    def step(self, dt: float, sensors: IntArray, z: Array, R: Array, thetas: Array,
+             gate: steps.Gate) -> StepResult:
         """Prediction over dt and the gated updates of one sample in one compiled call
-        (:func:`.steps.sample_step`); x and P become the result as far as the step got."""
-        xn, Pn, nis, outcome, status, stage, repairs = steps.sample_step(
-            *self.args, self.wm, self.wc, self.lam, self.x, self.P, dt, self.process.substeps(dt),
-            qdiag, sensors, z, R, thetas, gates, consecutive, max_consecutive, limits,
+        (:func:`.steps.one_sample`); x and P become the result as far as the step got."""
+        xn, Pn, nis, outcome, status, stage, repairs = steps.one_sample(
+            self.filter, gate, self.x, self.P, dt, sensors, sensors.size, z, R, thetas,
             self.scratch)
         self.x, self.P = xn, Pn
         return StepResult(nis, outcome, int(status), int(stage), int(repairs))
@@ -122,14 +124,12 @@ class StepResult(NamedTuple):
 
 
 def make_backend(name: str, n: int, process: ProcessModel, model: MeasurementModel, fx: Fx,
-                 hx: Hx) -> Backend:
+                 hx: Hx, qdiag: Array) -> Backend:
     """The backend called ``name``: compiled (the filter; without numba its kernels run as plain
-    Python), or the test oracles fast (numpy) and reference (filterpy)."""
+    Python) or reference (the filterpy test oracle)."""
     if name == "compiled":
-        return CompiledUKF(n, process, model)
+        return CompiledUKF(n, process, model, qdiag=qdiag)
     if name == "reference":
         from .reference import ReferenceUKF
         return ReferenceUKF(n, fx, hx)
-    if name not in ("compiled", "fast"):
-        raise ValueError(f"backend: got {name!r}; allowed: compiled, fast, reference")
-    return FastUKF(n, fx, hx)
+    raise ValueError(f"backend: got {name!r}; allowed: compiled, reference")

@@ -63,7 +63,7 @@ def filter_system(system: System, cfg: EstimatorConfig) -> System:
 
 class DescentEstimator:
     def __init__(self, system: System, cfg: EstimatorConfig, *, backend: str = "compiled") -> None:
-        """``backend``: compiled (the filter) or a test oracle (reference: filterpy; fast: numpy)."""
+        """``backend``: compiled (the filter) or reference (the filterpy test oracle)."""
         self.cfg = cfg
         self.system = filter_system(system, cfg)
         mode = cfg.mode
@@ -92,7 +92,7 @@ class DescentEstimator:
         self.disturbance_std = self._noise.disturbance_std
         n = self.layout.n
         self.backend: Backend = make_backend(backend, n, self.process, self.model,
-                                             self.process.propagate, self._hx)
+                                             self.process.propagate, self._hx, self._noise.qdiag)
         self._health = Health(window=cfg.health.nis_window,
                              band_probability=cfg.health.band_probability)
         self.initialized = False
@@ -105,7 +105,7 @@ class DescentEstimator:
         self._gates = np.array([chi2_gate(DIMENSIONS[s], cfg.gating.probability)
                                 if gating else math.inf for s in SENSOR_CODES])  # by code
         self._limits = np.array([cfg.limits.max_speed_mps, atmosphere.H_MIN_M,
-                                 atmosphere.H_MAX_M, 1e-12])
+                                 atmosphere.H_MAX_M, 1e-12, cfg.limits.max_gap_s])  # steps.L_*
 
     # ---- public API ----------------------------------------------------------------------
     def process_imu(self, sample: ImuSample) -> Estimate | None:
@@ -245,9 +245,7 @@ class DescentEstimator:
         sensors = np.array([SENSOR_CODES[m.sensor] for m in meas], dtype=np.int64)
         health = [self._health.sensors[m.sensor] for m in meas]
         thetas = np.array([m.theta_measured for m in meas])
-        res = backend.step(dt, self._qdiag(), sensors, z, R, thetas, self._gates,
-                           self.consecutive_gated(),
-                           self.cfg.gating.max_consecutive_rejections, self._limits)
+        res = backend.step(dt, sensors, z, R, thetas, self.gate())
         self.t = t  # (a failed step resets the filter: t matters no more)
         self._health.repairs += res.repairs
         nis: dict[str, float] = {}
@@ -269,14 +267,15 @@ class DescentEstimator:
             return None
         return self._output(t, nis, accepted, kind)
 
+    def gate(self) -> steps.Gate:
+        """The gate of the next compiled step (counts of gated measurements in a row so far)."""
+        return steps.Gate(self._gates, self.consecutive_gated(),
+                          self.cfg.gating.max_consecutive_rejections, self._limits)
+
     def consecutive_gated(self) -> NDArray[np.int64]:
         """Gated measurements in a row, by sensor code (kernel.SENSOR_CODES)."""
         return np.array([self._health.sensors[s].consecutive_gated for s in SENSOR_CODES],
                         dtype=np.int64)
-
-    def _qdiag(self) -> Array:
-        """Diagonal of Q per second of prediction (process_noise with dt = 1)."""
-        return self._noise.qdiag
 
     def _commit(self, pending: Pending) -> None:
         """Apply an accepted update; consider states keep their value and variance.

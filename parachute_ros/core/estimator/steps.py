@@ -1,6 +1,6 @@
 """Compiled UKF algebra and whole filter steps (numba, cached; plain Python without numba).
 
-The operations of :class:`.ukf.FastUKF` and of the estimator's step
+The operations of the unscented filter (:mod:`.ukf`) and of the estimator's step
 (:meth:`.estimator.DescentEstimator._step`), as scalar loops over the sigma points:
 
 * sigma points of Van der Merwe (filterpy ``MerweScaledSigmaPoints``): X_0 = x,
@@ -16,15 +16,18 @@ The operations of :class:`.ukf.FastUKF` and of the estimator's step
   finite test, symmetrisation, Cholesky test, eigenvalue clipping when it fails, then the range
   test of the state (speed, altitude).
 
-:func:`sample_step` runs a whole sample (prediction to its stamp, then each of its measurements
+:func:`one_sample` runs a whole sample (prediction to its stamp, then each of its measurements
 with the gate) in one call: the Python-to-numba call costs about as much as a measurement
-update, so the live filter makes one call per sample. Failures come back as status codes (below
-and :mod:`..kernel`); per measurement an outcome code tells the caller what to record.
+update, so the live filter makes one call per sample, and the offline loop
+(:func:`.blocks.run_block`) calls it for each sample of a run. Failures come back as status codes
+(below and :mod:`..kernel`); per measurement an outcome code tells the caller what to record.
+The model and the weights travel as one :class:`Filter`, the gate as one :class:`Gate`.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -49,8 +52,40 @@ OUT_OF_RANGE = 12  # speed or altitude beyond the limits (reset state_out_of_ran
 LOCKOUT = 13  # too many gated measurements of one sensor in a row (reset gating_lockout_*)
 # outcome of one measurement of sample_step
 NOT_REACHED, ACCEPTED, GATED, NON_FINITE_INNOVATION = range(4)
-# limits argument of sample_step
-L_VMAX, L_HMIN, L_HMAX, L_FLOOR = range(4)
+# Gate.limits: speed, altitude range, eigenvalue floor of the P repair, largest stamp gap
+L_VMAX, L_HMIN, L_HMAX, L_FLOOR, L_MAXGAP = range(5)
+
+
+class Filter(NamedTuple):
+    """The compiled filter: model tables and indices (:func:`.kernel.pack_filter`), the
+    sigma-point weights and lambda, Q per second of prediction (diagonal) and the largest
+    substep of the prediction, s."""
+
+    t: Tables
+    idx: IntArray
+    cst: Array
+    atm_lp: Array
+    wm: Array
+    wc: Array
+    lam: float
+    qdiag: Array
+    max_step_s: float
+
+
+class Gate(NamedTuple):
+    """The gate of a step: NIS bound by sensor code, gated measurements in a row so far by sensor
+    code (updated by the offline loop), the lockout count, and ``limits`` (L_* above)."""
+
+    gates: Array
+    consecutive: IntArray
+    max_consecutive: int
+    limits: Array
+
+
+@inline
+def substeps(f: Filter, dt: float) -> int:
+    """Equal RK4 substeps of a prediction over dt (``ProcessModel.substeps``)."""
+    return max(1, math.ceil(dt / f.max_step_s - 1e-9))
 
 
 @inline
@@ -109,27 +144,26 @@ def _unscented_transform(sig: Array, wm: Array, wc: Array, cov: Array) -> Array:
 
 
 @inline
-def _predict(t: Tables, idx: IntArray, cst: Array, wm: Array, wc: Array, lam: float, x: Array,
-             P: Array, cov: Array, dt: float, substeps: int, scratch: Array | None
+def _predict(f: Filter, x: Array, P: Array, cov: Array, dt: float, scratch: Array | None
              ) -> tuple[Array, int, int]:
     """Sigma points, RK4 of each, unscented transform into ``cov`` (holding Q on entry):
     (mean, status, failing sigma row or -1)."""
-    sig, status = _sigma_points(x, P, lam)
+    sig, status = _sigma_points(x, P, f.lam)
     if status != OK:
         return x, status, -1
     moved = np.empty_like(sig)
-    status, row = propagate_rows(t, idx, cst, sig, dt, substeps, moved, scratch)
+    status, row = propagate_rows(f.t, f.idx, f.cst, sig, dt, substeps(f, dt), moved, scratch)
     if status != OK:
         return x, status, row
-    return _unscented_transform(moved, wm, wc, cov), OK, -1
+    return _unscented_transform(moved, f.wm, f.wc, cov), OK, -1
 
 
 @inline
-def _innovate(t: Tables, idx: IntArray, cst: Array, atm_lp: Array, wm: Array, wc: Array,
-              lam: float, x: Array, P: Array, sensor: int, z: Array, R: Array,
+def _innovate(f: Filter, x: Array, P: Array, sensor: int, z: Array, R: Array,
               theta_measured: float, scratch: Array | None
               ) -> tuple[Array, Array, Array, Array, float, int]:
     """(y, S, S^-1, Pxz, NIS, status) of one measurement from fresh sigma points of (x, P)."""
+    idx = f.idx
     m, n = z.size, x.size
     y, S, SI, Pxz = np.empty(m), np.empty((m, m)), np.empty((m, m)), np.zeros((n, m))
     if sensor == GYRO and idx[I_GSCALE] < 0:  # linear: h(x) = q + gyro bias, H P H^T exactly
@@ -140,16 +174,17 @@ def _innovate(t: Tables, idx: IntArray, cst: Array, atm_lp: Array, wm: Array, wc
         y[0] = z[0] - (x[4] + x[ig])
         SI[0, 0] = 1.0 / S[0, 0]
         return y, S, SI, Pxz, y[0] * SI[0, 0] * y[0], OK
-    sig, status = _sigma_points(x, P, lam)
+    sig, status = _sigma_points(x, P, f.lam)
     if status != OK:
         return y, S, SI, Pxz, math.nan, status
     rows = sig.shape[0]
     zs = np.empty((rows, m))
-    status = measure_rows(t, idx, cst, atm_lp, sensor, sig, theta_measured, zs, scratch)
+    status = measure_rows(f.t, idx, f.cst, f.atm_lp, sensor, sig, theta_measured, zs, scratch)
     if status != OK:
         return y, S, SI, Pxz, math.nan, status
     S[:, :] = R
-    zp = _unscented_transform(zs, wm, wc, S)
+    wc = f.wc
+    zp = _unscented_transform(zs, f.wm, wc, S)
     if m == 1:
         SI[0, 0] = 1.0 / S[0, 0]
     else:  # 2 x 2
@@ -226,23 +261,31 @@ def _condition(x: Array, P: Array, limits: Array) -> tuple[int, int]:
     return OK, repaired
 
 
-@jit  # not inlined: compiled once, called by sample_step (live) and blocks.run_block (offline)
-def one_sample(t: Tables, idx: IntArray, cst: Array, atm_lp: Array, wm: Array, wc: Array,
-               lam: float, x: Array, P: Array, dt: float, substeps: int, qdiag: Array,
-               sensors: IntArray, count: int, z: Array, R: Array, thetas: Array, gates: Array,
-               consecutive: IntArray, max_consecutive: int, limits: Array,
-               scratch: Array | None
+@jit  # not inlined: compiled once, called by the live filter and by blocks.run_block (offline)
+def one_sample(f: Filter, gate: Gate, x: Array, P: Array, dt: float, sensors: IntArray,
+               count: int, z: Array, R: Array, thetas: Array, scratch: Array | None
                ) -> tuple[Array, Array, Array, IntArray, int, int, int]:
-    """:func:`sample_step` on copies of (x, P); ``gates`` and ``consecutive`` by sensor code."""
+    """One sample on copies of (x, P): predict over dt (if > 0) with Q = diag(f.qdiag) dt,
+    condition, then for each of the ``count`` measurements k (``sensors[k]``, ``z[k, :m]``,
+    ``R[k, :m, :m]``, orientation ``thetas[k]``) innovate, gate (NIS <= ``gate.gates[sensor]``),
+    commit if accepted, condition. ``scratch``: see :func:`.kernel.body_accelerations`.
+
+    Returns (x, P, nis, outcome, status, stage, repairs): ``outcome[k]`` one of NOT_REACHED,
+    ACCEPTED, GATED, NON_FINITE_INNOVATION; ``stage`` -1 for the prediction, else the index of
+    the measurement at which a failing ``status`` happened (LOCKOUT when the measurement was
+    gated and ``gate.consecutive + 1`` reached ``gate.max_consecutive``). (x, P) are as far as
+    the step got.
+    """
     xn, Pn = x.copy(), P.copy()
     nis = np.full(count, math.nan)
     outcome = np.zeros(count, dtype=np.int64)
     repairs = 0
+    limits, idx = gate.limits, f.idx
     if dt > 0.0:
         cov = np.zeros_like(P)
         for i in range(x.size):
-            cov[i, i] = qdiag[i] * dt
-        mean, status, _ = _predict(t, idx, cst, wm, wc, lam, xn, Pn, cov, dt, substeps, scratch)
+            cov[i, i] = f.qdiag[i] * dt
+        mean, status, _ = _predict(f, xn, Pn, cov, dt, scratch)
         if status != OK:
             return xn, Pn, nis, outcome, status, -1, repairs
         xn, Pn = mean, cov
@@ -253,14 +296,13 @@ def one_sample(t: Tables, idx: IntArray, cst: Array, atm_lp: Array, wm: Array, w
     for k in range(count):
         sensor = sensors[k]
         m = 2 if sensor == ACCEL else 1
-        y, S, SI, Pxz, v, status = _innovate(t, idx, cst, atm_lp, wm, wc, lam, xn, Pn, sensor,
-                                            z[k, :m].copy(), R[k, :m, :m].copy(), thetas[k],
-                                            scratch)
+        y, S, SI, Pxz, v, status = _innovate(f, xn, Pn, sensor, z[k, :m].copy(),
+                                            R[k, :m, :m].copy(), thetas[k], scratch)
         if status != OK:
             return xn, Pn, nis, outcome, status, k, repairs
         if math.isfinite(v):
             nis[k] = v
-            ok = v >= 0.0 and v <= gates[sensor]
+            ok = v >= 0.0 and v <= gate.gates[sensor]
             outcome[k] = ACCEPTED if ok else GATED
         else:
             ok = False
@@ -275,41 +317,18 @@ def one_sample(t: Tables, idx: IntArray, cst: Array, atm_lp: Array, wm: Array, w
             repairs += rep
             if status != OK:
                 return xn, Pn, nis, outcome, status, k, repairs
-        elif outcome[k] == GATED and consecutive[sensor] + 1 >= max_consecutive:
+        elif outcome[k] == GATED and gate.consecutive[sensor] + 1 >= gate.max_consecutive:
             return xn, Pn, nis, outcome, LOCKOUT, k, repairs
     return xn, Pn, nis, outcome, OK, -1, repairs
 
 
+# single operations, for a filter whose fx or commit was replaced (tests inject faults)
 @jit
-def sample_step(t: Tables, idx: IntArray, cst: Array, atm_lp: Array, wm: Array, wc: Array,
-                lam: float, x: Array, P: Array, dt: float, substeps: int, qdiag: Array,
-                sensors: IntArray, z: Array, R: Array, thetas: Array, gates: Array,
-                consecutive: IntArray, max_consecutive: int, limits: Array,
-                scratch: Array | None
-                ) -> tuple[Array, Array, Array, IntArray, int, int, int]:
-    """One sample: predict over dt (if > 0) with Q = diag(qdiag) dt, condition, then for each
-    measurement k (``sensors[k]``, ``z[k, :m]``, ``R[k, :m, :m]``, orientation ``thetas[k]``)
-    innovate, gate (NIS <= ``gates[sensor]``), commit if accepted, condition. ``gates`` and
-    ``consecutive`` (gated in a row so far) are indexed by sensor code.
-
-    Returns (x, P, nis, outcome, status, stage, repairs): ``outcome[k]`` one of NOT_REACHED,
-    ACCEPTED, GATED, NON_FINITE_INNOVATION; ``stage`` -1 for the prediction, else the index of
-    the measurement at which a failing ``status`` happened (LOCKOUT when the measurement was
-    gated and ``consecutive + 1`` reached ``max_consecutive``). (x, P) are copies as far as the
-    step got.
-    """
-    return one_sample(t, idx, cst, atm_lp, wm, wc, lam, x, P, dt, substeps, qdiag, sensors,
-                      sensors.size, z, R, thetas, gates, consecutive, max_consecutive, limits,
-                      scratch)
-
-
-@jit
-def innovate(t: Tables, idx: IntArray, cst: Array, atm_lp: Array, wm: Array, wc: Array, lam: float,
-             x: Array, P: Array, sensor: int, z: Array, R: Array, theta_measured: float,
-             scratch: Array | None) -> tuple[Array, Array, Array, Array, float, int]:
+def innovate(f: Filter, x: Array, P: Array, sensor: int, z: Array, R: Array,
+             theta_measured: float, scratch: Array | None
+             ) -> tuple[Array, Array, Array, Array, float, int]:
     """(y, S, S^-1, Pxz, NIS, status) of one measurement from fresh sigma points of (x, P)."""
-    return _innovate(t, idx, cst, atm_lp, wm, wc, lam, x, P, sensor, z, R, theta_measured,
-                     scratch)
+    return _innovate(f, x, P, sensor, z, R, theta_measured, scratch)
 
 
 @jit
@@ -321,14 +340,13 @@ def commit(x: Array, P: Array, y: Array, S: Array, SI: Array, Pxz: Array) -> tup
 
 
 @jit
-def predict(t: Tables, idx: IntArray, cst: Array, wm: Array, wc: Array, lam: float, x: Array,
-            P: Array, Q: Array, dt: float, substeps: int, scratch: Array | None
+def predict(f: Filter, x: Array, P: Array, Q: Array, dt: float, scratch: Array | None
             ) -> tuple[Array, Array, int, Array]:
     """Sigma points, RK4 of each, unscented transform: (x, P, status, failing state)."""
     cov = Q.copy()
-    mean, status, row = _predict(t, idx, cst, wm, wc, lam, x, P, cov, dt, substeps, scratch)
+    mean, status, row = _predict(f, x, P, cov, dt, scratch)
     if status != OK:
-        bad = x if row < 0 else _sigma_points(x, P, lam)[0][row]
+        bad = x if row < 0 else _sigma_points(x, P, f.lam)[0][row]
         return x, P, status, bad
     return mean, cov, OK, x
 

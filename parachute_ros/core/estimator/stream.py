@@ -110,15 +110,13 @@ def _block(est: DescentEstimator, backend: CompiledUKF, series: SampleSeries,
            mc: MeasurementColumns, slow: NDArray[np.bool_], stamps: Array, start: int,
            out: SeriesOutput, outcome: NDArray[np.int64]) -> int:
     """One compiled run from ``start``; the estimator's bookkeeping brought up to date."""
-    cfg = est.cfg
     state = np.array([est.t, est._last["imu"], est._last["baro"], 0.0])
-    consecutive = est.consecutive_gated()
-    x, P, stop = blocks.run_block(
-        *backend.args, backend.wm, backend.wc, backend.lam, backend.x, backend.P, start,
-        len(series), series.kind, stamps, slow, mc.count, mc.sensors, mc.z, mc.R, est._qdiag(),
-        est.process.max_step_s, cfg.limits.max_gap_s, est._gates, consecutive,
-        cfg.gating.max_consecutive_rejections, est._limits, state, out.x, out.sub, out.pk,
-        out.pd, out.nis, outcome, backend.scratch)
+    gate = est.gate()
+    consecutive = gate.consecutive
+    run = blocks.Run(series.kind, stamps, slow, mc.count, mc.sensors, mc.z, mc.R)
+    rows = blocks.Rows(out.x, out.sub, out.pk, out.pd, out.nis, outcome)
+    x, P, stop = blocks.run_block(backend.filter, gate, backend.x, backend.P, run, start,
+                                  len(series), state, rows, backend.scratch)
     if stop == start:
         return start
     backend.x, backend.P = x, P

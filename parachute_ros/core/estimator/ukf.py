@@ -1,6 +1,7 @@
-"""Unscented filter steps on filterpy's machinery, the fast (vectorised) backend and P repair.
+"""The filter's sigma-point set, the backend interface and the repair of P.
 
-Both backends (this one and :mod:`.reference`) perform, in exact arithmetic, the same operations:
+The backends (:mod:`.compiled`, the filter, and the test oracle :mod:`.reference`) perform, in
+exact arithmetic, the same operations:
 
 * predict: sigma points of (x, P) by :class:`filterpy.kalman.MerweScaledSigmaPoints`, each
   propagated by fx, then :func:`filterpy.kalman.unscented_transform` with Q;
@@ -8,7 +9,6 @@ Both backends (this one and :mod:`.reference`) perform, in exact arithmetic, the
   Pxz = sum_i Wc_i (X_i - x)(Z_i - z)^T, S^-1 = inv(S), K = Pxz S^-1, x += K y,
   P -= K S K^T (filterpy's ``UnscentedKalmanFilter.update``).
 
-The fast backend evaluates fx and hx once on the whole ``(2n+1, n)`` array of sigma points.
 :func:`condition` keeps P symmetric positive definite (the estimator calls it after every step).
 """
 
@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
-from filterpy.kalman import MerweScaledSigmaPoints, unscented_transform
+from filterpy.kalman import MerweScaledSigmaPoints
 from numpy.typing import NDArray
 
 from .sensors import Measurement
@@ -47,7 +47,7 @@ class Pending:
     y: Array
     S: Array
     SI: Array
-    Pxz: Array | None  # fast backend only
+    Pxz: Array | None  # compiled backend only
     nis: float
 
 
@@ -60,41 +60,6 @@ class Backend(Protocol):
     def innovate(self, meas: Measurement) -> Pending: ...
 
     def commit(self, pending: Pending) -> None: ...
-
-
-class FastUKF:
-    """All sigma points through fx and hx as one array."""
-
-    def __init__(self, n: int, fx: Fx, hx: Hx, *, alpha: float = ALPHA, beta: float = BETA,
-                 kappa: float = KAPPA) -> None:
-        self.points = sigma_points(n, alpha, beta, kappa)
-        self.fx = fx
-        self.hx = hx
-        self.x = np.zeros(n)
-        self.P = np.eye(n)
-        self._sigmas = np.zeros((2 * n + 1, n))
-
-    def predict(self, dt: float, Q: Array) -> None:
-        sigmas = self.points.sigma_points(self.x, self.P)
-        sigmas_f = self.fx(sigmas, dt)
-        self.x, self.P = unscented_transform(sigmas_f, self.points.Wm, self.points.Wc, Q)
-
-    def innovate(self, meas: Measurement) -> Pending:
-        sig = self.points.sigma_points(self.x, self.P)
-        self._sigmas = sig
-        zs = np.atleast_2d(self.hx(sig, meas))
-        wc = self.points.Wc
-        zp, S = unscented_transform(zs, self.points.Wm, wc, meas.R)
-        SI = np.linalg.inv(S)
-        Pxz = ((sig - self.x) * wc[:, None]).T @ (zs - zp)
-        y = meas.z - zp
-        return Pending(meas, y, S, SI, Pxz, float(y @ SI @ y))
-
-    def commit(self, pending: Pending) -> None:
-        assert pending.Pxz is not None
-        K = pending.Pxz @ pending.SI
-        self.x = self.x + K @ pending.y
-        self.P = self.P - K @ (pending.S @ K.T)
 
 
 def condition(P: Array, *, floor: float = 1e-12) -> tuple[Array, bool]:
