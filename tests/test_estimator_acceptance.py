@@ -126,7 +126,7 @@ def test_the_nees_shortfalls_are_the_draw_of_the_gyro_scale(runs: dict[Any, Any]
     lo, _ = chi2_band(4)
     assert fraction_in_band(plain, 4) == pytest.approx(s["nees_in_band_fraction"], abs=0.01)
     assert fraction_in_band(plain, 4) < 0.8 and np.mean(plain < lo) > 0.2  # cautious, not overconfident
-    assert abs(drop.gyro_scale_pitch) < 0.3 * CFG.number("gyro.scale_error_std")  # a small draw
+    assert abs(drop.gyro_scale_pitch) < 0.3 * CFG.gyro.scale_error_std  # a small draw
     assert fraction_in_band(given, 4) >= 0.8
 
 
@@ -157,15 +157,15 @@ def test_model_based_filter_beats_the_model_free_baseline_by_two(runs: dict[Any,
 def test_reference_filterpy_path_gives_the_same_estimates() -> None:
     drop = make_drop("hemispherical", duration_s=1.0, seed=4)
     outs = {}
-    for backend in ("fast", "reference"):
-        est = DescentEstimator(drop.filter_system, CFG.with_updates({"backend": backend}))
+    for backend in ("compiled", "reference"):
+        est = DescentEstimator(drop.filter_system, CFG, backend=backend)
         outs[backend] = [est.process_imu(s) if isinstance(s, ImuSample) else est.process_baro(s)
                          for s in drop.samples]
         outs[backend + "_x"] = est.x
-    fast, ref = outs["fast"], outs["reference"]
-    assert len(fast) == len(ref) > 100
+    comp, ref = outs["compiled"], outs["reference"]
+    assert len(comp) == len(ref) > 100
     worst = 0.0
-    for a, b in zip(fast, ref, strict=True):
+    for a, b in zip(comp, ref, strict=True):
         assert (a is None) == (b is None)
         if a is not None and b is not None:
             ra, rb = a.row(), b.row()
@@ -173,7 +173,7 @@ def test_reference_filterpy_path_gives_the_same_estimates() -> None:
             assert a.nis.keys() == b.nis.keys()
             worst = max([worst, *(abs(a.nis[k] - b.nis[k]) for k in a.nis)])
     assert worst < 1e-6
-    assert np.allclose(outs["fast_x"], outs["reference_x"], rtol=1e-9, atol=1e-6)
+    assert np.allclose(outs["compiled_x"], outs["reference_x"], rtol=1e-9, atol=1e-6)
 
 
 def _prometheus(samples: list[Any], reference: dict[str, np.ndarray], name: str, a: float,

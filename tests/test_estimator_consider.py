@@ -26,7 +26,7 @@ CFG = EstimatorConfig.defaults().with_updates({"model.consider_gyro_scale": True
 
 def _run(backend: str) -> DescentEstimator:
     drop = make_drop("hemispherical", duration_s=1.0, seed=4)
-    est = DescentEstimator(drop.filter_system, CFG.with_updates({"backend": backend}))
+    est = DescentEstimator(drop.filter_system, CFG, backend=backend)
     for s in drop.samples:
         est.process_imu(s) if isinstance(s, ImuSample) else est.process_baro(s)
     return est
@@ -37,7 +37,7 @@ def test_consider_state_keeps_its_value_and_variance_through_every_update() -> N
     i = est.layout.index("gyro_scale")
     assert est.health()["resets"] == 0 and est.health()["sensors"]["gyro"]["accepted"] > 90
     assert abs(float(est.x[i])) < 1e-12
-    assert math.sqrt(float(est.P[i, i])) == pytest.approx(CFG.number("gyro.scale_error_std"),
+    assert math.sqrt(float(est.P[i, i])) == pytest.approx(CFG.gyro.scale_error_std,
                                                           rel=1e-5)
 
 
@@ -50,14 +50,13 @@ def test_consider_state_replaces_the_per_sample_scale_variance() -> None:
     plain = imu_measurements(s, est.frames, CFG.with_updates({"model.consider_gyro_scale": False}))[1]
     assert gyro.R[0, 0] == pytest.approx(s.gyro_cov[4])  # type: ignore[index]
     assert plain.R[0, 0] == pytest.approx(s.gyro_cov[4] + (  # type: ignore[index]
-        CFG.number("gyro.scale_error_std") * float(plain.z[0])) ** 2)
+        CFG.gyro.scale_error_std * float(plain.z[0])) ** 2)
 
 
 @pytest.mark.slow
 def test_backends_agree_with_the_consider_state() -> None:
-    xs = {b: _run(b).x for b in ("compiled", "fast", "reference")}
+    xs = {b: _run(b).x for b in ("compiled", "reference")}
     assert np.allclose(xs["compiled"], xs["reference"], rtol=1e-9, atol=1e-6)
-    assert np.allclose(xs["fast"], xs["reference"], rtol=1e-9, atol=1e-6)
 
 
 def _gaussian_runs(draw_sigmas: float, *, k: int = 3, n: int = 4000, seed: int = 7

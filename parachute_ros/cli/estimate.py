@@ -130,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
         if truth is not None:
             consistency = nees_series(res, truth, convergence_time_s=args.convergence_time, draws=run.draws)
             plot_consistency(plots, consistency, t0, title=bag.name,
-                             band=chi2_band(4, run.config.number("health.band_probability")))
+                             band=chi2_band(4, run.config.health.band_probability))
     if not args.no_mcap:
         write_mcap(bag, out / "estimates", res, force=args.force)
     print(summary_table(summary))

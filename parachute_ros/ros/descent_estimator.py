@@ -118,7 +118,7 @@ class DescentEstimatorNode(ParameterNode):
             JumpThreshold(min_forward=None, min_backward=threshold, on_clock_change=True),
             post_callback=self._on_jump)
         log(self).info(
-            f"system {self.system.name!r}, mode {self.cfg.text('mode')!r}; inputs "
+            f"system {self.system.name!r}, mode {self.cfg.mode!r}; inputs "
             f"{self.input_topics['imu']}, {self.input_topics['baro']}; outputs under "
             f"{self.pub_odom.topic_name.rsplit('/', 1)[0]}/")
         # the compiled filter step loaded now (with a cold numba cache it compiles: 30-90 s), not
@@ -139,7 +139,7 @@ class DescentEstimatorNode(ParameterNode):
     # ---- helpers ---------------------------------------------------------------------------
     @property
     def expected(self) -> dict[str, bool]:
-        mode = self.cfg.text("mode")
+        mode = self.cfg.mode
         return {"imu": mode in ("imu_baro", "imu_only"), "baro": mode in ("imu_baro", "baro_only")}
 
     def _new_merger(self) -> StampMerger | ArrivalOrder:

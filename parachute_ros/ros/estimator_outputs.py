@@ -100,7 +100,7 @@ class EstimateOutputs:
         if self.estimate_throttle.due(est.t, p.number("node.estimate_rate_hz")):
             filt = node.estimator
             msg = descent_estimate(est, stamp, world_frame=world, child_frame=child, system_name=node.system.name,
-                                   mode=node.cfg.text("mode"), state_names=filt.layout.names, state=filt.x,
+                                   mode=node.cfg.mode, state_names=filt.layout.names, state=filt.x,
                                    covariance=filt.P, resets=self.resets, msg=self._estimate)
             self.pub_estimate.publish(msg)
             self.counts["estimate"] += 1

@@ -104,7 +104,7 @@ def filter_status(node: Any) -> Status:
         st.add("warm_up.error", w.error)
     st.add("enabled", node.enabled)
     st.add("initialized", h.get("initialized", False))
-    st.add("mode", node.cfg.text("mode"))
+    st.add("mode", node.cfg.mode)
     st.add("system", node.system.name)
     for kind, n in h.get("samples", {}).items():
         st.add(f"samples.{kind}", n)

@@ -68,7 +68,7 @@ def warm_up(system: System, cfg: EstimatorConfig) -> tuple[float, int]:
 
 
 #: the compiled entry point of the live filter step (module.qualname in numba's cache)
-LIVE_STEP = "steps.sample_step"
+LIVE_STEP = "steps.one_sample"
 
 
 def needs_compile() -> bool:
@@ -85,4 +85,4 @@ def compiled_now() -> bool:
     """True when this process compiled the live filter step (a cache miss) rather than loading it."""
     from parachute_ros.core.estimator import steps
 
-    return jit.compile_stats(steps.sample_step)[1] > 0
+    return jit.compile_stats(steps.one_sample)[1] > 0

@@ -94,10 +94,10 @@ def identification_config(cfg: EstimatorConfig, *, decimation: int = 1, baro: in
     updates = dict(FILTER_SETTINGS)
     if decimation > 1:
         s = 1.0 / math.sqrt(decimation)
-        updates["accel.noise_std"] = max(cfg.number("accel.noise_std") * s, 1e-6)
-        updates["gyro.noise_std"] = max(cfg.number("gyro.noise_std") * s, 1e-7)
+        updates["accel.noise_std"] = max(cfg.accel.noise_std * s, 1e-6)
+        updates["gyro.noise_std"] = max(cfg.gyro.noise_std * s, 1e-7)
     if baro > 1:
-        updates["baro.noise_std"] = max(cfg.number("baro.noise_std") / math.sqrt(baro), 1e-3)
+        updates["baro.noise_std"] = max(cfg.baro.noise_std / math.sqrt(baro), 1e-3)
     return cfg.with_updates(updates)
 
 
