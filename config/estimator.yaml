@@ -129,6 +129,10 @@ descent_estimator:
     # model includes (a value here counts it twice); for model.disturbance_states false
     # [0 .. 100]
     accel.model_error_std: 0.0
+    # an IMU sample with an accelerometer axis at or beyond this magnitude is refused
+    # (saturated: the sensor clipped); 0: off (parachute-ros calibrate finds the limit from the
+    # log's flat tops), m/s^2 [0 .. 1e5]
+    accel.saturation_mps2: 0.0
     # ---- gyro ----------------------------------------------------------------
     # fuse the gyro (pitch axis only)
     gyro.enabled: true
@@ -138,11 +142,23 @@ descent_estimator:
     # variance; 0.005 = the +-0.5 % tolerance of consumer MEMS gyros (ICM-42688-P data sheet) [0
     # .. 0.5]
     gyro.scale_error_std: 0.005
+    # an IMU sample with a gyro axis at or beyond this magnitude is refused (saturated: pinned
+    # at the range); 0: off, rad/s [0 .. 1e4]
+    gyro.saturation_rps: 0.0
     # ---- baro ----------------------------------------------------------------
     # fuse the barometer
     baro.enabled: true
     # barometer noise per sample when the message gives no (or zero) variance, Pa [0.001 .. 10000]
     baro.noise_std: 3.0
+    # a barometer sample further than this from the median of the last baro.spike_window_s of
+    # samples is refused (pressure_spike: an ejection charge in the bay, a deployment shock;
+    # core/estimator/spikes.py); 0: off, Pa [0 .. 1e6]
+    baro.spike_pa: 500.0
+    # window of the spike test's median, s [0.01 .. 60]
+    baro.spike_window_s: 0.5
+    # a deviation lasting longer than this is a new level, not a spike: the spike test restarts
+    # from it, s [0.01 .. 600]
+    baro.spike_max_s: 1.0
     # ---- orientation ---------------------------------------------------------
     # fuse the IMU orientation when a sample provides one
     orientation.enabled: true

@@ -1,4 +1,4 @@
-"""Generic CSV import with a YAML column mapping (config/import_csv_example.yaml)."""
+"""Generic CSV import with a YAML column mapping (config/import_maps/example.yaml)."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from parachute_ros.bag.errors import BagError
 from parachute_ros.bag.reader import bag_topics, read_baro_arrays, read_imu_arrays, read_reference
 from parachute_ros.core.errors import ConfigError
 
-EXAMPLE = REPO / "config" / "import_csv_example.yaml"
+EXAMPLE = REPO / "config" / "import_maps" / "example.yaml"
 CSV = """# logger v1, exported 2024
 t_ms,ax,ay,az,gx,gy,gz,p_hpa,vz
 0,0.01,0.02,-1.00,10,0,-5,898.76,-7.5

@@ -74,7 +74,8 @@ def test_csv_equals_the_in_process_offline_run(estimated: dict[str, Any]) -> Non
     samples = read_samples(estimated["bag"])
     res = run_offline(samples, load_system("cruciform_4to1"), EstimatorConfig.defaults())
     cols = read_csv(estimated["out"] / "estimates.csv")
-    assert np.allclose(cols["t"], res.t - samples[0].t, atol=1e-6)
+    epoch = int(bag_custom_data(estimated["bag"])["parachute_ros.epoch_ns"]) * 1e-9
+    assert np.allclose(cols["t"], res.t - epoch, atol=1e-6)  # the log's clock: simulation time
     for name in FIELDS:
         assert np.allclose(cols[name], res.columns[name], rtol=1e-8, atol=1e-8), name
     truth = read_truth(estimated["bag"])
@@ -128,19 +129,20 @@ def test_estimate_refuses_existing_outputs(estimated: dict[str, Any],
 @pytest.mark.slow
 def test_prometheus_baro_only_with_a_canopy_change(tmp_path: Path,
                                                    capsys: pytest.CaptureFixture[str]) -> None:
-    """AltOS times + 0.30 s = times after the first sample (the log starts at -0.30 s). The main
-    filter starts after the opening shock (AltOS 159.5 s): the opening is not a fully deployed
-    descent. Baro at 10 Hz: RK4 substeps of 50 ms are enough and 5x cheaper."""
+    """Times in the log's own clock (AltOS time). The main filter starts after the opening
+    shock (AltOS 159.5 s): the opening is not a fully deployed descent. Baro at 10 Hz: RK4
+    substeps of 50 ms are enough and 5x cheaper."""
     out = tmp_path / "prom"
     code = main(["estimate", str(PROMETHEUS), "--system", "prometheus_drogue",
-                 "--switch-system", "159.8:prometheus_main", "--start", "32.3", "--end", "222.3",
-                 "--window", "drogue:50.3:90.3", "--window", "main:163.3:183.3",
+                 "--switch-system", "159.5:prometheus_main", "--start", "32", "--end", "222",
+                 "--window", "drogue:50:90", "--window", "main:163:183",
                  "--param", "baro.noise_std=30", "--param", "initial.drag_scale_std=0.3",
                  "--param", "process_noise.drag_scale=0.01", "--param", "model.max_step_s=0.05",
                  "--out", str(out), "--no-plots"])
     assert code == 0
     s = json.loads((out / "summary.json").read_text())
     assert s["mode"] == "baro_only" and "rms" not in s
+    assert set(s["samples"]) == set(s["rejected"]) == set(s["nis_in_band_fraction"]) == {"baro"}
     for name, expected in (("drogue", 28.7), ("main", 6.5)):
         w = s["reference"]["windows"][name]
         assert abs(w["median_diff_mps"]) <= 1.0

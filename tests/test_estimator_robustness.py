@@ -113,7 +113,7 @@ def test_bad_samples_are_counted_by_reason_and_never_raise(drop: Drop) -> None:
 
 
 def test_outliers_are_gated_and_a_lockout_resets(drop: Drop) -> None:
-    cfg = CFG.with_updates({"gating.max_consecutive_rejections": 5})
+    cfg = CFG.with_updates({"gating.max_consecutive_rejections": 5, "baro.spike_pa": 0.0})
     est = DescentEstimator(drop.filter_system, cfg)
     feed(est, drop.samples[:200])
     baro = [s for s in drop.samples[200:] if isinstance(s, BaroSample)]

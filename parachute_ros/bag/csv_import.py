@@ -1,6 +1,6 @@
 """Import any logger's CSV into a bag, driven by a YAML column mapping.
 
-The mapping (example with every key: ``config/import_csv_example.yaml``) names the time
+The mapping (example with every key: ``config/import_maps/example.yaml``) names the time
 column and its unit, and for each sensor the columns, units and axes::
 
     time: {column: t_ms, unit: ms, epoch_s: 0, duplicates: first}
@@ -9,6 +9,12 @@ column and its unit, and for each sensor the columns, units and axes::
       gyro: {unit: deg/s, x: gx, y: gy, z: gz}
     baro: {column: p_hpa, unit: hPa, variance_pa2: 0.0}
     reference: {speed: {column: vz, unit: m/s}}
+    state: {column: state_letter, topic: /logger/state}
+
+``state`` names a text column of the logger's own flight state (AltOS ``state_name``, FIRM
+``state_letter``): a ``std_msgs/String`` is written at every change of its value. The bag's
+custom data ``parachute_ros.epoch_ns`` holds ``time.epoch_s``: the stamps minus it are the
+log's own clock (what ``estimate`` takes and writes as time).
 
 An axis is a column name, ``-name`` (sign flipped) or ``{column, sign}``; the sensor's x/y/z are
 those of the IMU frame (REP-103 FLU of the sensor; accelerations as specific force, +g up at
@@ -34,7 +40,17 @@ from . import topics
 from .cdr import encode_series, template_of
 from .csvtable import CsvTable, read_csv_table
 from .errors import BagError
-from .messages import FLUID_PRESSURE, IMU, VECTOR3_STAMPED, fluid_pressure_message, imu_message, vector3_stamped_message
+from .messages import (
+    FLUID_PRESSURE,
+    IMU,
+    STRING,
+    VECTOR3_STAMPED,
+    fluid_pressure_message,
+    imu_message,
+    serialize,
+    string_message,
+    vector3_stamped_message,
+)
 from .writer import BagWriter, bag_size_bytes
 
 Array = NDArray[np.float64]
@@ -97,7 +113,7 @@ def _triad(table: CsvTable, sec: Section, kind: str) -> tuple[Array, float]:
     return np.column_stack(cols), variance
 
 
-def _time(table: CsvTable, sec: Section, notes: list[str]) -> tuple[NDArray[np.int64], NDArray[np.intp]]:
+def _time(table: CsvTable, sec: Section, notes: list[str]) -> tuple[NDArray[np.int64], NDArray[np.intp], float]:
     column = sec.string("column")
     raw = _column(table, column, sec.key("column"))
     t = raw * _unit(sec, "time")
@@ -120,7 +136,7 @@ def _time(table: CsvTable, sec: Section, notes: list[str]) -> tuple[NDArray[np.i
             raise BagError(f"{table.path}:{table.lines[k]}: time {raw[k]:g} repeats (time.duplicates: error)")
         notes.append(f"{int((~keep).sum())} rows with a repeated time stamp dropped (first row kept)")
     ns = np.round((t + epoch) * 1e9).astype(np.int64)
-    return ns, np.flatnonzero(keep)
+    return ns, np.flatnonzero(keep), epoch
 
 
 def import_csv(csv_path: str | Path, mapping: str | Path | dict[str, Any], out: str | Path, *,
@@ -134,8 +150,9 @@ def import_csv(csv_path: str | Path, mapping: str | Path | dict[str, Any], out: 
     csv_sec.finish()
     result = CsvImport(path=Path(out), rows=len(table.rows))
     try:
-        ns, keep = _time(table, top.section("time", required=True), result.notes)
+        ns, keep, epoch = _time(table, top.section("time", required=True), result.notes)
         series = _sensor_series(table, top, keep)
+        states = _states(table, top, keep)
         top.string("description", "")
         top.finish()
     except ConfigError as err:
@@ -145,15 +162,38 @@ def import_csv(csv_path: str | Path, mapping: str | Path | dict[str, Any], out: 
     with BagWriter(out, storage=storage, force=force, compress=compress) as w:
         w.set_custom_data("parachute_ros.generator", "parachute-ros import-csv")
         w.set_custom_data("parachute_ros.source", Path(csv_path).name)
+        w.set_custom_data("parachute_ros.epoch_ns", str(round(epoch * 1e9)))
         for topic, (msgtype, template, tail) in series.items():
             good = np.all(np.isfinite(tail), axis=1)
             w.add_topic(topic, msgtype)
             w.write_many(topic, ns[keep][good].tolist(), encode_series(template, ns[keep][good], tail[good]))
             if not np.all(good):
                 result.notes.append(f"{topic}: {int((~good).sum())} rows with empty fields skipped")
+        if states is not None:
+            topic, names = states
+            w.add_topic(topic, STRING)
+            previous = None
+            for k, name in zip(keep.tolist(), names, strict=True):
+                if name != previous:
+                    w.write(topic, int(ns[k]), serialize(string_message(name)))
+                    previous = name
         result.counts = dict(w.counts)
     result.size_bytes = bag_size_bytes(out)
     return result
+
+
+def _states(table: CsvTable, top: Section, keep: NDArray[np.intp]) -> tuple[str, list[str]] | None:
+    """(topic, state text of every kept row) of the mapping's ``state`` section, or None."""
+    if not top.has("state"):
+        return None
+    sec = top.section("state")
+    column, topic = sec.string("column"), sec.string("topic", topics.LOGGER_STATE)
+    sec.finish()
+    if not table.has(column):
+        raise BagError(f"{table.path}: mapping field {sec.key('column')} names column {column!r}, which is not in "
+                       f"the CSV; columns are {table.names}")
+    text = table.text(column)
+    return topic, [text[k].strip() for k in keep.tolist()]
 
 
 def _sensor_series(table: CsvTable, top: Section, keep: NDArray[np.intp]) -> dict[str, tuple[str, bytes, Array]]:
@@ -188,6 +228,6 @@ def _sensor_series(table: CsvTable, top: Section, keep: NDArray[np.intp]) -> dic
         zeros = np.zeros(keep.size)
         series[topics.REFERENCE_SPEED] = (VECTOR3_STAMPED, template_of(vector3_stamped_message(0, "logger")),
                                      np.column_stack([v[keep], zeros, zeros]))
-    for name in ("imu", "baro", "reference"):
+    for name in ("imu", "baro", "reference", "state"):
         top.raw(name, None)
     return series

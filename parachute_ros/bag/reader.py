@@ -363,6 +363,19 @@ def read_truth(path: str | Path) -> dict[str, Array] | None:
     return out
 
 
+def log_epoch_s(path: str | Path) -> float:
+    """Stamp (s since 1970) of time 0 of the log's own clock: ``parachute_ros.epoch_ns`` of the
+    bag's custom data (importers and make-bag write it), 0 when absent (stamps are the log's
+    clock). Log time = stamp - this."""
+    epoch = bag_custom_data(path).get("parachute_ros.epoch_ns")
+    if epoch is None:
+        return 0.0
+    if not epoch.strip().lstrip("-").isdigit():
+        raise BagError(f"bag {str(path)!r}: metadata custom_data 'parachute_ros.epoch_ns' is {epoch!r}, "
+                       "not an integer number of ns")
+    return int(epoch) * 1e-9
+
+
 def read_reference(path: str | Path) -> dict[str, Array] | None:
     """A logger's own speed/height estimates (``/reference/*``), or None if absent."""
     speed = read_vectors(path, topics.REFERENCE_SPEED)

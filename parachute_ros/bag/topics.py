@@ -21,6 +21,7 @@ REFERENCE_SPEED = "/reference/speed"
 REFERENCE_HEIGHT = "/reference/height"
 ALTOS_ACCEL = "/altos/acceleration"
 ALTOS_STATE = "/altos/state"
+LOGGER_STATE = "/logger/state"  # a logger's own flight state (import-csv ``state``), String at changes
 GPS_FIX = "/gps/fix"
 
 IMU_FRAME = "imu_link"

@@ -17,14 +17,13 @@ discovery) unless ``ROS_DOMAIN_ID`` is set. Takes about a minute (``--bag-durati
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import random
 from pathlib import Path
 
 from parachute_ros.core.analysis import summarize
 from parachute_ros.core.errors import ConfigError
-from parachute_ros.core.io import write_csv
+from parachute_ros.core.io import strict_dumps, write_csv
 from parachute_ros.core.paths import config_dir
 from parachute_ros.core.simulate import COLUMNS, SimulationOptions, simulate
 from parachute_ros.core.system import load_system
@@ -110,7 +109,7 @@ def _pipeline(system_name: str, out: Path, *, bag_duration: float, rate: float) 
     lines = recording.summary_lines(errors, int(est["t"].size), last, ground[-1][1] if ground else None, statuses)
     print("\n".join(lines))
     recording.plot(est, truth, reports, out / "live.png")
-    (out / "summary.json").write_text(json.dumps({
+    (out / "summary.json").write_text(strict_dumps({
         "estimates": int(est["t"].size), "rms_errors": errors, "settle_s": SETTLE_S,
         "stability_current": last, "stability_ground": ground[-1][1] if ground else None,
         "diagnostics": {k: {"level": v[0], "message": v[1]} for k, v in statuses.items()},

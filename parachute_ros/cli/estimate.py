@@ -8,7 +8,8 @@ fractions, rejected-sample and sample counts, the baseline's RMS, the comparison
 logger's own speed estimate when the bag has ``/reference/speed``), PNG plots ``plots/*.png``
 and ``estimates/`` (an MCAP bag with the input topics and the estimate topics). Times given on
 the command line (``--start``, ``--end``, ``--switch-system``, ``--window``) are seconds after
-the first sample of the bag.
+the log's own clock: the bag's stamps minus its ``parachute_ros.epoch_ns`` (the time column of
+an imported CSV, AltOS time, the simulation time of a make-bag bag), the ``t`` of the CSVs too.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from parachute_ros.bag.errors import BagError
-from parachute_ros.bag.reader import bag_custom_data, read_reference, read_series, read_truth
+from parachute_ros.bag.reader import bag_custom_data, log_epoch_s, read_reference, read_series, read_truth
 from parachute_ros.core.analysis import format_table
 from parachute_ros.core.errors import ConfigError
 from parachute_ros.core.estimator import load_estimator_config
@@ -31,6 +32,7 @@ from parachute_ros.core.estimator.consistency import chi2_band
 from parachute_ros.core.estimator.draws import conditioning_draws
 from parachute_ros.core.estimator.offline import compare_reference, nees_series, run_offline, summarize
 from parachute_ros.core.estimator.series import BAROMETER, IMU, SampleSeries
+from parachute_ros.core.io import strict_dumps
 from parachute_ros.core.system import load_system
 
 from .common import add_system_arguments, output_path
@@ -49,8 +51,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--force", action="store_true", help="overwrite existing outputs")
     parser.add_argument("--convergence-time", type=float, default=5.0,
                         help="RMS and NEES are taken after this many s of estimates (default 5)")
-    parser.add_argument("--start", type=float, help="ignore samples before this time, s")
-    parser.add_argument("--end", type=float, help="ignore samples after this time, s")
+    parser.add_argument("--start", type=float, help="ignore samples before this time (log clock), s")
+    parser.add_argument("--end", type=float, help="ignore samples after this time (log clock), s")
     parser.add_argument("--switch-system", action="append", default=[], metavar="T:FILE",
                         help="from time T on, a fresh filter with system FILE (canopy change)")
     parser.add_argument("--window", action="append", default=[], metavar="NAME:T0:T1",
@@ -115,10 +117,13 @@ def run(args: argparse.Namespace) -> int:
     if not len(series):
         raise ConfigError(f"bag {str(bag)!r}: no /imu/data or /baro samples")
     stamps = series.t
-    t0 = float(stamps[0])
+    t0 = log_epoch_s(bag)  # times on the command line and in the outputs: the log's clock
     lo = -math.inf if args.start is None else t0 + args.start
     hi = math.inf if args.end is None else t0 + args.end
     series = series.select((stamps >= lo) & (stamps <= hi))
+    if not len(series):
+        raise ConfigError(f"--start/--end: no sample of {str(bag)!r} in [{lo - t0:g}, {hi - t0:g}] s "
+                          f"(log clock); the log runs {stamps[0] - t0:g} .. {stamps[-1] - t0:g} s")
     cfg = _config(args, series)
     switches = []
     for item in args.switch_system:
@@ -135,6 +140,7 @@ def run(args: argparse.Namespace) -> int:
     draws = _sensor_draws(bag, system, truth) if truth is not None else None
     summary = summarize(res, truth, convergence_time_s=args.convergence_time,
                         band_probability=cfg.number("health.band_probability"), draws=draws)
+    summary = only_fused(summary, cfg.text("mode"))
     summary.update(bag=str(bag), system=system.name, mode=cfg.text("mode"), t0=t0)
     if reference is not None:
         summary["reference"] = compare_reference(res, reference, windows)
@@ -144,7 +150,7 @@ def run(args: argparse.Namespace) -> int:
                                                    if k != "t"}}, t0, header)
     write_columns(targets[1], {"t": res.baseline["t"] - t0, **{
         k: v for k, v in res.baseline.items() if k != "t"}}, t0, header)
-    targets[2].write_text(json.dumps(summary, indent=2, default=float) + "\n")
+    targets[2].write_text(strict_dumps(summary, indent=2) + "\n")
     if not args.no_plots and res.t.size:
         plots = out / "plots"
         plots.mkdir(parents=True, exist_ok=True)
@@ -173,6 +179,21 @@ def _sensor_draws(bag: Path, system: Any, truth: dict[str, np.ndarray]
         return None
 
 
+FUSED = {"imu_baro": ("accel", "gyro", "baro", "orientation"), "baro_only": ("baro",),
+         "imu_only": ("accel", "gyro", "orientation")}
+
+
+def only_fused(summary: dict[str, Any], mode: str) -> dict[str, Any]:
+    """The per-sensor blocks of ``summary`` restricted to the sensors ``mode`` fuses (a baro-only
+    run does not report IMU samples it never used)."""
+    keep = FUSED[mode]
+    out = dict(summary)
+    for key in ("samples", "rejected", "rejected_by_reason", "nis_in_band_fraction"):
+        if key in out:
+            out[key] = {k: v for k, v in out[key].items() if k in keep}
+    return out
+
+
 def summary_table(summary: dict[str, Any]) -> str:
     rows: list[dict[str, float | str]] = []
     if "rms" in summary:
@@ -187,7 +208,7 @@ def summary_table(summary: dict[str, Any]) -> str:
         lines.append("NEES in 95% band given the run's sensor draws (" + ", ".join(summary["sensor_draws"])
                      + f"): {summary['nees_given_sensor_draws_in_band_fraction']:.3f}")
     nis = ", ".join(f"{k} {v:.3f}" for k, v in summary["nis_in_band_fraction"].items()
-                    if math.isfinite(v))
+                    if v is not None and math.isfinite(v))
     lines.append(f"NIS in 95% band: {nis}")
     lines.append("samples: " + ", ".join(f"{k} {v}" for k, v in summary["samples"].items()))
     lines.append("rejected: " + ", ".join(f"{k} {v}" for k, v in summary["rejected"].items()))

@@ -45,13 +45,13 @@ ANGLES = ("theta", "alpha", "q")
 
 
 def write_columns(path: Path, columns: dict[str, Array], t0: float, header: list[str]) -> None:
-    """CSV with ``t`` in s since ``t0`` (the first sample's stamp, in the header)."""
+    """CSV with ``t`` in s since ``t0`` (time 0 of the log's clock as a stamp, in the header)."""
     names = list(columns)
     data = np.column_stack([columns[n] for n in names])
     with path.open("w") as fh:
         for line in header:
             fh.write(f"# {line}\n")
-        fh.write(f"# t = header stamp - t0, t0 = {t0:.9f} s\n")
+        fh.write(f"# t = header stamp - t0 (the log's clock), t0 = {t0:.9f} s\n")
         fh.write(",".join(names) + "\n")
         data = np.where(np.isfinite(data), data, np.nan)  # inf is written as nan too
         fmt = ",".join(["%.10g"] * len(names)) + "\n"
@@ -148,6 +148,9 @@ def plot_estimates(out_dir: Path, res: OfflineResult, t0: float, *,
             ax.plot(reference["t"] - t0, reference["descent_rate"], color="C2", lw=0.7,
                     label="logger's own estimate")
         ax.set_xlim(float(t[0]), float(t[-1]))
+        ylim = band_limits(v, s)
+        if ylim is not None:
+            ax.set_ylim(*ylim)
         ax.set_xlabel("t [s]")
         ax.set_ylabel(f"{name} [{UNITS[name]}]")
         ax.grid(True, alpha=0.3)
@@ -159,6 +162,21 @@ def plot_estimates(out_dir: Path, res: OfflineResult, t0: float, *,
         plt.close(fig)
         paths.append(path)
     return paths
+
+
+def band_limits(value: Array, std: Array, *, quantile: float = 1.0, margin: float = 0.1
+                ) -> tuple[float, float] | None:
+    """y-range of a plot from the estimate and its +-2 sigma band only (the baseline's or a
+    logger's start transients would otherwise squeeze the traces flat): the ``quantile`` % and
+    100 - ``quantile`` % points of value -+ 2 std, widened by ``margin`` of the span; None
+    without finite values."""
+    lo, hi = value - 2.0 * std, value + 2.0 * std
+    ok = np.isfinite(lo) & np.isfinite(hi)
+    if not np.any(ok):
+        return None
+    a, b = float(np.percentile(lo[ok], quantile)), float(np.percentile(hi[ok], 100.0 - quantile))
+    span = max(b - a, 1e-6 * max(1.0, abs(a), abs(b)))
+    return a - margin * span, b + margin * span
 
 
 def plot_consistency(out_dir: Path, series: dict[str, Any], t0: float, *, band: tuple[float, float],

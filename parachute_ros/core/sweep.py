@@ -228,7 +228,7 @@ def write_json(path: Path, rows: Sequence[dict[str, float | str]], meta: dict[st
         return None if isinstance(v, float) and not math.isfinite(v) else v
 
     doc = {"meta": meta, "rows": [{k: clean(v) for k, v in r.items()} for r in rows]}
-    path.write_text(json.dumps(doc, indent=2) + "\n")
+    path.write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n")
 
 
 def write_rows_csv(path: Path, rows: Sequence[dict[str, float | str]]) -> None:

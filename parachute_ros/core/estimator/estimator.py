@@ -39,6 +39,7 @@ from .noise import ProcessNoise
 from .outputs import Estimate, is_finite, make_estimate
 from .process import ProcessModel, process_noise
 from .sensors import Measurement, SampleRejectedError, SensorFrames, baro_measurement, imu_measurements
+from .spikes import SpikeDetector
 from .state import StateLayout
 from .ukf import Array, Backend, Pending, condition
 
@@ -101,6 +102,8 @@ class DescentEstimator:
         self._last = {"imu": -math.inf, "baro": -math.inf}
         self._latest_imu: tuple[float, list[Measurement]] | None = None
         self._latest_baro: tuple[float, Measurement] | None = None
+        self.spikes = SpikeDetector.from_config(cfg)  # pressure_spike refusals (spikes.py)
+        self._distrust = ""  # sensor locked out last: not used to seed the next initialisation
         self._stamps = StampGuard()  # wild stamps refused, backwards jumps reset (guards.py)
         gating = cfg.flag("gating.enabled")
         self._gates = np.array([chi2_gate(DIMENSIONS[s], cfg.number("gating.probability"))
@@ -131,11 +134,22 @@ class DescentEstimator:
         except SampleRejectedError as r:
             self._reject_all("baro", ("baro",), r.reason)
             return None
+        if self.spikes.check(float(sample.t), float(sample.pressure_pa)):
+            self._reject_all("baro", ("baro",), "pressure_spike")
+            return None
         return self._process("baro", float(sample.t), meas)
+
+    def refuse_spike(self) -> None:
+        """Count a barometer sample the offline run's spike scan refused (as process_baro would)."""
+        self._health.samples["baro"] += 1
+        self._reject_all("baro", ("baro",), "pressure_spike")
 
     def reset(self, reason: str) -> None:
         """Forget the state; the next samples initialise it again."""
         self._health.resets[reason] += 1
+        self._health.clear_gating()  # a lockout restarts its count: one reset per burst
+        # after a lockout the sensor is not trusted to seed the state: the burst goes on
+        self._distrust = reason.removeprefix("gating_lockout_") if reason.startswith("gating_lockout_") else ""
         self.initialized = False
         self._latest_imu = None
         self._latest_baro = None
@@ -353,7 +367,7 @@ class DescentEstimator:
         accel = gyro = None
         gyro_var = 0.0
         if imu is not None and abs(t - imu[0]) <= window:
-            im = {m.sensor: m for m in imu[1]}
+            im = {m.sensor: m for m in imu[1] if m.sensor != self._distrust}
             if "accel" in im:
                 accel = im["accel"].z
             if "gyro" in im:
@@ -372,6 +386,7 @@ class DescentEstimator:
         if kind == "imu" and self._latest_baro is not None:
             self._last["baro"] = self._latest_baro[0]
         self.initialized = True
+        self._distrust = ""
         self._latest_baro = None
         self._health.initializations += 1
         self._health.last_stamp = t

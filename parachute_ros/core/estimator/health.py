@@ -48,6 +48,11 @@ class Health:
         self.last_stamp: float | None = None
         self.initializations = 0
 
+    def clear_gating(self) -> None:
+        """Forget the gated-in-a-row counts (at a reset: the fresh filter starts its own)."""
+        for h in self.sensors.values():
+            h.consecutive_gated = 0
+
     def reject_sample(self, kind: str, reason: str) -> None:
         self.sample_rejections[kind][reason] += 1
 

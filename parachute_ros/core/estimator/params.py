@@ -147,13 +147,28 @@ SPECS: tuple[ParameterSpec, ...] = (
                   "the dist_u, dist_w, dist_q states, which the accelerometer model includes (a "
                   "value here counts it twice); for model.disturbance_states false",
                   (0.0, 100.0)),
+    ParameterSpec("accel.saturation_mps2", 0.0, "an IMU sample with an accelerometer axis at "
+                  "or beyond this magnitude is refused (saturated: the sensor clipped); 0: off "
+                  "(parachute-ros calibrate finds the limit from the log's flat tops), m/s^2",
+                  (0.0, 1e5)),
     ParameterSpec("gyro.enabled", True, "fuse the gyro (pitch axis only)", _B),
     ParameterSpec("gyro.noise_std", 0.003, "gyro noise per sample when the message gives no "
                   "covariance, rad/s", (1e-7, 10.0)),
     ParameterSpec("gyro.scale_error_std", 0.005, "gyro scale-factor error (fraction): adds "
                   "(value * measured pitch rate)^2 to the gyro variance; 0.005 = the +-0.5 % "
                   "tolerance of consumer MEMS gyros (ICM-42688-P data sheet)", (0.0, 0.5)),
+    ParameterSpec("gyro.saturation_rps", 0.0, "an IMU sample with a gyro axis at or beyond "
+                  "this magnitude is refused (saturated: pinned at the range); 0: off, rad/s",
+                  (0.0, 1e4)),
     ParameterSpec("baro.enabled", True, "fuse the barometer", _B),
+    ParameterSpec("baro.spike_pa", 500.0, "a barometer sample further than this from the median "
+                  "of the last baro.spike_window_s of samples is refused (pressure_spike: an "
+                  "ejection charge in the bay, a deployment shock; core/estimator/spikes.py); "
+                  "0: off, Pa", (0.0, 1e6)),
+    ParameterSpec("baro.spike_window_s", 0.5, "window of the spike test's median, s",
+                  (0.01, 60.0)),
+    ParameterSpec("baro.spike_max_s", 1.0, "a deviation lasting longer than this is a new "
+                  "level, not a spike: the spike test restarts from it, s", (0.01, 600.0)),
     ParameterSpec("baro.noise_std", 3.0, "barometer noise per sample when the message gives "
                   "no (or zero) variance, Pa", (1e-3, 10000.0)),
     ParameterSpec("orientation.enabled", True, "fuse the IMU orientation when a sample "

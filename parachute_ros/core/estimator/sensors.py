@@ -3,7 +3,8 @@
 A sample is refused, with a reason the health report counts, when a field is NaN/inf
 (``non_finite``), a covariance is malformed or negative (``bad_covariance``) or a value is
 physically absurd (``absurd_value``: specific force, rate or pressure beyond ``limits.*``, an
-orientation quaternion far from unit norm). Covariances come from the sample when it gives them
+orientation quaternion far from unit norm), or an IMU axis is at its saturation limit
+(``saturated``: ``accel.saturation_mps2``, ``gyro.saturation_rps``). Covariances come from the sample when it gives them
 (ROS convention: all zeros or ``None`` = unknown, then the configured noise is used).
 """
 
@@ -92,6 +93,11 @@ def _check_covariance(values: Sequence[float]) -> Array | None:
     return out
 
 
+def saturated(values: Array, limit: float) -> bool:
+    """Whether an axis of ``values`` is at or beyond the saturation ``limit`` (0: no limit)."""
+    return limit > 0.0 and float(np.max(np.abs(values))) >= limit
+
+
 @dataclass(frozen=True)
 class SensorFrames:
     r_sb: Array  # v_sensor = r_sb @ v_body
@@ -109,6 +115,9 @@ def imu_measurements(s: ImuSample, frames: SensorFrames, cfg: EstimatorConfig,
         raise SampleRejectedError("absurd_value")
     if float(np.linalg.norm(w_s)) > cfg.number("limits.max_gyro_rps"):
         raise SampleRejectedError("absurd_value")
+    if saturated(f_s, cfg.number("accel.saturation_mps2")) or saturated(
+            w_s, cfg.number("gyro.saturation_rps")):
+        raise SampleRejectedError("saturated")
     ca, cg = _covariance(s.accel_cov), _covariance(s.gyro_cov)
     r_bs = frames.r_sb.T
     out: list[Measurement] = []

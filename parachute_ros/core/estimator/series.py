@@ -235,6 +235,10 @@ def _imu(series: SampleSeries, rows: IntArray, frames: SensorFrames, cfg: Estima
     with np.errstate(invalid="ignore"):
         ok &= np.linalg.norm(f_s, axis=1) <= cfg.number("limits.max_accel_mps2")
         ok &= np.linalg.norm(w_s, axis=1) <= cfg.number("limits.max_gyro_rps")
+        for values, limit in ((f_s, cfg.number("accel.saturation_mps2")),
+                              (w_s, cfg.number("gyro.saturation_rps"))):
+            if limit > 0.0:  # saturated samples: refused (counted) by the per-sample path
+                ok &= np.max(np.abs(values), axis=1) < limit
     ca, ca_given, ca_bad = _covariances(a.accel_cov[i])
     cg, cg_given, cg_bad = _covariances(a.gyro_cov[i])
     ok &= ~ca_bad & ~cg_bad

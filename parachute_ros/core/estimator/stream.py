@@ -71,6 +71,11 @@ def run_series(est: DescentEstimator, series: SampleSeries, *,
     slow = mc.slow | ((series.kind == IMU) & (not est.use_imu))
     slow |= (series.kind == BAROMETER) & (not est.use_baro or not est.cfg.flag("baro.enabled"))
     stamps = np.ascontiguousarray(series.t)
+    spike = np.zeros(k_total, dtype=bool)  # pressure spikes: refused by the per-sample path
+    if est.spikes.enabled and est.use_baro and est.cfg.flag("baro.enabled"):
+        rows = np.flatnonzero((series.kind == BAROMETER) & ~slow)
+        spike[rows] = est.spikes.scan(stamps[rows], mc.z[rows, 0, 0])
+        slow |= spike
     backend = est.backend
     # the compiled runs take one Q per second for the whole run: only with constant noise
     fused = isinstance(backend, CompiledUKF) and backend.fused and est.constant_process_noise
@@ -86,7 +91,14 @@ def run_series(est: DescentEstimator, series: SampleSeries, *,
                 i = j
                 continue
         sample = series.sample(i)
-        e = est.process_imu(sample) if isinstance(sample, ImuSample) else est.process_baro(sample)
+        if spike[i]:
+            est.refuse_spike()
+            e = None
+        elif isinstance(sample, ImuSample):
+            e = est.process_imu(sample)
+        else:
+            with est.spikes.suspended():  # scanned above
+                e = est.process_baro(sample)
         if e is not None:
             _record(out, i, est, e)
         if progress is not None:

@@ -1,4 +1,4 @@
-# Column mapping for `parachute-ros import-csv LOG.csv --map config/import_csv_example.yaml --out BAG`.
+# Column mapping for `parachute-ros import-csv LOG.csv --map config/import_maps/example.yaml --out BAG`.
 # Every key is shown; only time.column/unit and at least one of imu, baro, reference are needed.
 # Units are converted to SI (factors in parachute_ros/bag/csv_import.py, UNITS):
 #   time: s ms us ns | pressure: Pa hPa mbar kPa bar psi inHg | accel: m/s^2 m/s2 g mg ft/s^2
