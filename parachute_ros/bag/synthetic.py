@@ -68,6 +68,7 @@ class DropBagOptions:
     baro_rate_hz: float | None = None  # Hz, default: the profile's rate
     truth_rate_hz: float = 100.0  # Hz, must divide the IMU rate
     seed: int = 0
+    still_s: float = 0.0  # s of the store hanging still at the release altitude before release (t < 0)
     epoch_ns: int = topics.SYNTHETIC_EPOCH_NS  # stamp of simulation time 0, ns since 1970
     storage: str = "mcap"
     force: bool = False
@@ -151,6 +152,29 @@ def _ns(epoch_ns: int, t_s: Array) -> NDArray[np.int64]:
     return epoch_ns + np.round(np.asarray(t_s) * 1e9).astype(np.int64)
 
 
+STILL_ZERO = ("theta", "alpha", "u", "w", "q", "u_dot", "w_dot", "q_dot", "speed", "descent_rate")
+
+
+def with_still(cols: dict[str, Array], still_s: float, dt: float) -> dict[str, Array]:
+    """The simulation columns with ``still_s`` of the store hanging still before release (t < 0:
+    upright, no velocity, no rate, at the release altitude; other columns as at release)."""
+    if not math.isfinite(still_s) or still_s < 0.0:
+        raise ConfigError(f"make-bag: still_s must be a number of seconds >= 0, got {still_s!r}")
+    k = round(still_s / dt)
+    if k == 0:
+        return cols
+    out = {}
+    for name, v in cols.items():
+        if name == "t":
+            head = (np.arange(k) - k) * dt + v[0]
+        elif name in STILL_ZERO:
+            head = np.zeros(k)
+        else:
+            head = np.full(k, v[0])
+        out[name] = np.concatenate([head, v])
+    return out
+
+
 def make_drop_bag(system: System, profile: SensorProfile, out: str | Path, options: DropBagOptions) -> DropBag:
     """Simulate a drop and write it as a bag (see the module docstring)."""
     imu_rate = options.imu_rate_hz or profile.imu.rate_hz
@@ -166,7 +190,8 @@ def make_drop_bag(system: System, profile: SensorProfile, out: str | Path, optio
     sim = simulate(system, SimulationOptions(duration_s=options.duration_s, altitude_m=options.altitude_m,
                                              initial_pitch_deg=options.initial_pitch_deg, output_dt_s=dt))
     n = _on_grid(sim, dt)
-    cols = {k: v[:n] for k, v in sim.columns.items()}
+    cols = with_still({k: v[:n] for k, v in sim.columns.items()}, options.still_s, dt)
+    n = cols["t"].size
     grid = SimulationResult(cols, sim.derived, sim.system, sim.options, sim.hit_ground, sim.rhs_evaluations, sim.notes)
     accel, gyro, h_imu = physical_imu(system, grid)
     t = cols["t"]
@@ -175,7 +200,7 @@ def make_drop_bag(system: System, profile: SensorProfile, out: str | Path, optio
     if profile.imu.has_orientation:
         quats = orientation_with_noise(sensor_quaternions(system, cols["theta"]), profile.imu.orientation_noise_rad,
                                        seed=options.seed)
-    t_baro = np.arange(0.0, float(t[-1]) + 1e-12, 1.0 / baro_rate)
+    t_baro = float(t[0]) + np.arange(0.0, float(t[-1] - t[0]) + 1e-12, 1.0 / baro_rate)
     baro = simulate_baro(t, atmosphere.pressure_clamped(h_imu), t_baro, profile.baro, seed=options.seed)
     truth_index = np.arange(0, n, round(step))
     truth = {k: v[truth_index] for k, v in cols.items()}

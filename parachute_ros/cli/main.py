@@ -26,6 +26,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "play": ("play", "publish a bag over ROS 2 with /clock"),
     "record": ("record", "record live ROS 2 topics into a bag"),
     "estimate": ("estimate", "run the UKF offline on a bag; CSV, MCAP, plots, summary"),
+    "calibrate": ("calibrate", "sensor noise, gyro bias, IMU mounting and saturation from a log"),
     "up": ("up", "start both nodes, optionally play a bag through them and record"),
     "demo": ("demo", "the main job on the built-in default"),
     "warmup": ("warmup", "compile and cache the numba kernels (make runs it after installing)"),

@@ -25,6 +25,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, default=60.0, help="simulated time, s (default 60)")
     parser.add_argument("--altitude", type=float, default=1000.0, help="release altitude, m MSL (default 1000)")
     parser.add_argument("--initial-pitch-deg", type=float, default=10.0, help="tilt at release, deg (default 10)")
+    parser.add_argument("--still", type=float, default=0.0, dest="still_s",
+                        help="s of the store hanging still at the release altitude before release "
+                             "(a pad or crane segment, t < 0; default 0)")
     parser.add_argument("--imu-rate", type=float, help="IMU rate, Hz (default: the sensor profile's, 400)")
     parser.add_argument("--baro-rate", type=float, help="barometer rate, Hz (default: the sensor profile's, 50)")
     parser.add_argument("--truth-rate", type=float, default=100.0,
@@ -56,6 +59,7 @@ def run(args: argparse.Namespace) -> int:
     options = DropBagOptions(
         duration_s=args.duration, altitude_m=args.altitude, initial_pitch_deg=args.initial_pitch_deg,
         imu_rate_hz=args.imu_rate, baro_rate_hz=args.baro_rate, truth_rate_hz=args.truth_rate, seed=args.seed,
+        still_s=args.still_s,
         epoch_ns=round(args.epoch * 1e9), storage=args.storage, force=args.force, compress=not args.no_compress,
     )
     bag = make_drop_bag(system, profile, args.out, options)

@@ -190,6 +190,7 @@ def load_sensor_profile(source: str | Path | dict[str, Any]) -> SensorProfile:
         )
     except ConfigError as err:
         raise ConfigError(f"{where}: {err}") from err
+    top.raw("calibration", None)  # what `parachute-ros calibrate` found (core/calibration_file.py)
     top.finish()
     return profile
 
