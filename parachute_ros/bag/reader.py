@@ -50,7 +50,7 @@ from . import topics
 from .cdr import TAIL_DOUBLES, decode_series
 from .errors import BagError
 from .fastmcap import raw_messages
-from .messages import FLUID_PRESSURE, IMU, ODOMETRY, VECTOR3_STAMPED, deserialize
+from .messages import FLUID_PRESSURE, IMU, ODOMETRY, STRING, VECTOR3_STAMPED, deserialize
 
 if TYPE_CHECKING:
     from parachute_ros.core.estimator.series import SampleSeries
@@ -374,6 +374,19 @@ def log_epoch_s(path: str | Path) -> float:
         raise BagError(f"bag {str(path)!r}: metadata custom_data 'parachute_ros.epoch_ns' is {epoch!r}, "
                        "not an integer number of ns")
     return int(epoch) * 1e-9
+
+
+def read_states(path: str | Path) -> list[tuple[float, str]]:
+    """The logger's own flight-state changes, (stamp s, state) in order: ``/altos/state``
+    (import-altos) or ``/logger/state`` (import-csv ``state``); [] when the bag has neither."""
+    wanted: dict[str, str | None] = {topics.ALTOS_STATE: STRING, topics.LOGGER_STATE: STRING}
+    raw = read_raw(path, wanted)
+    out: list[tuple[float, str]] = []
+    for topic in (topics.ALTOS_STATE, topics.LOGGER_STATE):
+        if topic in raw:
+            ns, datas = raw[topic]
+            out += [(int(n) * 1e-9, str(deserialize(d, STRING).data)) for n, d in zip(ns.tolist(), datas, strict=True)]
+    return sorted(out)
 
 
 def read_reference(path: str | Path) -> dict[str, Array] | None:

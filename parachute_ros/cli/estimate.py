@@ -31,11 +31,15 @@ from parachute_ros.core.estimator import load_estimator_config
 from parachute_ros.core.estimator.consistency import chi2_band
 from parachute_ros.core.estimator.draws import conditioning_draws
 from parachute_ros.core.estimator.offline import compare_reference, nees_series, run_offline, summarize
+from parachute_ros.core.estimator.phased import phase_metrics, run_phases
 from parachute_ros.core.estimator.series import BAROMETER, IMU, SampleSeries
 from parachute_ros.core.io import strict_dumps
+from parachute_ros.core.phases import Flight, reference_descent_rate, running_median
 from parachute_ros.core.system import load_system
+from parachute_ros.core.system_phases import load_phase_systems
 
 from .common import add_system_arguments, output_path
+from .estimate_real import apply_sensors, detect_flight
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -57,6 +61,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="from time T on, a fresh filter with system FILE (canopy change)")
     parser.add_argument("--window", action="append", default=[], metavar="NAME:T0:T1",
                         help="compare with /reference/speed over T0..T1 s (repeatable)")
+    parser.add_argument("--sensors", help="sensor profile (e.g. written by parachute-ros calibrate): noise, "
+                        "ranges, and its calibration section's IMU mounting and gyro bias")
+    parser.add_argument("--no-calibrate", action="store_true",
+                        help="do not calibrate the sensors from the log itself (without --sensors)")
+    parser.add_argument("--phases", choices=("auto", "off"), default="auto",
+                        help="auto: estimate each steady flight phase the log shows (apogee, main "
+                             "deployment, landing) with a fresh filter and the phase's system; off: "
+                             "the whole log (also when --start, --end or --switch-system is given)")
     parser.add_argument("--no-mcap", action="store_true", help="do not write the MCAP bag")
     parser.add_argument("--no-plots", action="store_true", help="do not write the PNG plots")
 
@@ -112,7 +124,7 @@ def run(args: argparse.Namespace) -> int:
     extra = ([] if args.no_mcap else [out / "estimates"]) + ([] if args.no_plots else [out / "plots"])
     for p in targets + extra:  # refuse before anything is written
         output_path(p, force=args.force, what="output")
-    system = load_system(args.system, overrides=list(args.overrides))
+    system, phase_systems = load_phase_systems(args.system, overrides=list(args.overrides))
     series = read_series(bag, missing="skip")
     if not len(series):
         raise ConfigError(f"bag {str(bag)!r}: no /imu/data or /baro samples")
@@ -125,6 +137,12 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--start/--end: no sample of {str(bag)!r} in [{lo - t0:g}, {hi - t0:g}] s "
                           f"(log clock); the log runs {stamps[0] - t0:g} .. {stamps[-1] - t0:g} s")
     cfg = _config(args, series)
+    manual = args.start is not None or args.end is not None or bool(args.switch_system)
+    flight = detect_flight(bag, series) if args.phases == "auto" and not manual else None
+    names = list(phase_systems)
+    series, cfg, fixed, sensors_info = apply_sensors(args, series, cfg, [system, *phase_systems.values()],
+                                                     flight, t0)
+    system, phase_systems = fixed[0], dict(zip(names, fixed[1:], strict=True))
     switches = []
     for item in args.switch_system:
         t_text, path = _split(item, 2, "--switch-system")
@@ -133,8 +151,12 @@ def run(args: argparse.Namespace) -> int:
     for item in args.window:
         name, a, b = _split(item, 3, "--window")
         windows[name] = (t0 + _seconds(a, "--window"), t0 + _seconds(b, "--window"))
+    parts: list[Any] = []
     with tqdm(total=len(series), unit="sample", desc="estimate", leave=False) as bar:
-        res = run_offline(series, system, cfg, switches=switches, progress=bar.update)
+        if flight is not None:
+            res, parts = run_phases(series, flight, system, phase_systems, cfg, progress=bar.update)
+        else:
+            res = run_offline(series, system, cfg, switches=switches, progress=bar.update)
     truth = read_truth(bag)
     reference = read_reference(bag)
     draws = _sensor_draws(bag, system, truth) if truth is not None else None
@@ -144,6 +166,10 @@ def run(args: argparse.Namespace) -> int:
     summary.update(bag=str(bag), system=system.name, mode=cfg.text("mode"), t0=t0)
     if reference is not None:
         summary["reference"] = compare_reference(res, reference, windows)
+    summary["sensors"] = sensors_info
+    if flight is not None:
+        summary["flight"] = flight_summary(flight, t0)
+        summary["phases"] = phases_summary(series, parts, cfg, reference, t0)
     header = [f"parachute-ros estimate {bag} --system {system.name} (mode {cfg.text('mode')})",
               "units: SI, angles in rad; altitude of the model origin O, m MSL"]
     write_columns(targets[0], {"t": res.t - t0, **{k: v for k, v in res.columns.items()
@@ -164,6 +190,28 @@ def run(args: argparse.Namespace) -> int:
     print(summary_table(summary))
     print(f"wrote {out}")
     return 0
+
+
+def flight_summary(flight: Flight, t0: float) -> dict[str, Any]:
+    """Events, how each was found, and the phases (times in the log's clock)."""
+    return {"events": {k: v - t0 for k, v in flight.events.items()}, "how": dict(flight.how),
+            "phases": [{"name": p.name, "t0": p.t0 - t0, "t1": p.t1 - t0,
+                        "steady": None if p.steady is None else [p.steady[0] - t0, p.steady[1] - t0]}
+                       for p in flight.phases]}
+
+
+def phases_summary(series: SampleSeries, parts: list[Any], cfg: Any, reference: dict[str, Any] | None,
+                   t0: float) -> dict[str, Any]:
+    """Per steady phase: resets, NIS, the descent rate against the 3 s barometric derivative."""
+    from parachute_ros.core import atmosphere
+
+    b = series.baro
+    ref_v = reference_descent_rate(b.t, running_median(b.t, atmosphere.altitude_from_pressure(
+        np.clip(b.pressure_pa, 1000.0, 113000.0)), 0.5)) if b.t.size else np.zeros(0)
+    sensors = FUSED[cfg.text("mode")][:3]
+    return {phase.name: phase_metrics(phase, system, res, b.t, ref_v, sensors=sensors, epoch_s=t0,
+                                      band_probability=cfg.number("health.band_probability"), logger=reference)
+            for phase, system, res in parts}
 
 
 def _sensor_draws(bag: Path, system: Any, truth: dict[str, np.ndarray]
@@ -213,6 +261,13 @@ def summary_table(summary: dict[str, Any]) -> str:
     lines.append("samples: " + ", ".join(f"{k} {v}" for k, v in summary["samples"].items()))
     lines.append("rejected: " + ", ".join(f"{k} {v}" for k, v in summary["rejected"].items()))
     lines.append(f"resets {summary['resets']}, covariance repairs {summary['repairs']}")
+    for name, p in summary.get("phases", {}).items():
+        nis = ", ".join(f"{k} {v:.2f}" for k, v in p["nis_in_band_fraction"].items() if v is not None)
+        lines.append(f"phase {name} ({p['steady_s'][0]:.1f}..{p['steady_s'][1]:.1f} s, {p['system']}): descent "
+                     f"rate median {p['descent_rate_median_mps']:.2f} m/s, vs 3 s baro derivative median "
+                     f"error {p['median_error_mps']:+.2f} (|.| {p['median_abs_error_mps']:.2f}), 10 s means "
+                     f"within 2 sigma {p['ten_s_means_within_2sigma_fraction']}, resets {p['resets']}, "
+                     f"NIS in band {nis}")
     for name, w in summary.get("reference", {}).get("windows", {}).items():
         if w.get("estimates"):
             lines.append(f"{name}: descent rate median {w['median_estimate_mps']:.3f} m/s vs "

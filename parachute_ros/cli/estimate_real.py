@@ -1,0 +1,130 @@
+"""What ``estimate`` does for real logs: the sensors (given or calibrated from the log), the flight
+phases, and the per-phase figures.
+
+* ``--sensors FILE`` (a profile, e.g. written by ``calibrate``): its noise, bias random walks and
+  ranges become estimator parameters, its ``calibration`` section's mounting the systems' IMU
+  mounting and its gyro bias is removed from the rates. Without it, the same calibration runs
+  on the log itself (:mod:`parachute_ros.core.calibration`, ``--no-calibrate`` to skip); the
+  per-sample noise used is the larger of the sensor's own (still segment) and the residual
+  noise in the steady descent phases (second differences): in flight the readings also carry
+  flow and vibration the model does not represent. A ``--param`` given on the command line wins.
+* phases (:mod:`parachute_ros.core.phases`): apogee, main deployment and landing from the
+  barometer, the IMU and the logger's state; each steady phase is estimated by a fresh filter
+  with the system of its phase (:mod:`parachute_ros.core.system_phases`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from parachute_ros.bag.reader import read_states
+from parachute_ros.core import still
+from parachute_ros.core.calibration import Calibration, estimator_updates
+from parachute_ros.core.calibration_file import load_sensors_file, profile_updates
+from parachute_ros.core.estimator.config import EstimatorConfig
+from parachute_ros.core.estimator.series import ImuColumns, SampleSeries
+from parachute_ros.core.kinematics import rpy_matrix
+from parachute_ros.core.phases import Flight, detect_phases
+from parachute_ros.core.system import System
+
+from .calibrate import calibrate_series, report
+
+
+def detect_flight(bag: Path, series: SampleSeries) -> Flight | None:
+    """The log's phases, or None when it has no barometer or no event (a plain drop from its
+    first sample: estimated as before, from the first sample to the last)."""
+    b, i = series.baro, series.imu
+    if b.t.size < 20:
+        return None
+    mask = still.still_baro_mask(b.t, b.pressure_pa)
+    if i.t.size:
+        mask &= still.on_stamps(i.t, still.still_imu_mask(i.t, i.accel, i.gyro), b.t)
+    flight = detect_phases(b.t, b.pressure_pa, states=read_states(bag), imu_t=i.t if i.t.size else None,
+                           accel=i.accel if i.t.size else None, still_mask=mask)
+    plain = not flight.events and all(p.name == "descent" for p in flight.phases)
+    return None if plain or not flight.steady() else flight
+
+
+def _in_flight_noise(series: SampleSeries, flight: Flight | None) -> dict[str, float]:
+    """Per-sample residual std (second differences) over the steady phases: accel, gyro, baro."""
+    if flight is None:
+        return {}
+    windows = [p.steady for p in flight.steady() if p.steady is not None]
+    out: dict[str, float] = {}
+    for name, t, columns in (("accel", series.imu.t, series.imu.accel), ("gyro", series.imu.t, series.imu.gyro),
+                             ("baro", series.baro.t, series.baro.pressure_pa[:, None])):
+        sel = np.zeros(t.size, dtype=bool)
+        for a, b in windows:
+            sel |= (t >= a) & (t <= b)
+        if np.count_nonzero(sel) > 50:
+            rate = 1.0 / float(np.median(np.diff(t[sel])))
+            out[name] = float(np.median([still.highpass_density(columns[sel, j], rate) * math.sqrt(rate / 2.0)
+                                         for j in range(columns.shape[1])]))
+    return out
+
+
+def _with_mounting(system: System, rpy: list[float]) -> System:
+    rpy3 = (float(rpy[0]), float(rpy[1]), float(rpy[2]))
+    return dataclasses.replace(system, imu=dataclasses.replace(system.imu, mounting_rpy_deg=rpy3))
+
+
+def _same_symmetry_axis(a: tuple[float, ...] | list[float], b: list[float], max_deg: float = 10.0) -> bool:
+    za, zb = (rpy_matrix(*np.radians(np.asarray(m, dtype=float)))[2] for m in (a, b))
+    return bool(np.degrees(np.arccos(np.clip(float(za @ zb), -1.0, 1.0))) <= max_deg)
+
+
+def _without_gyro_bias(series: SampleSeries, bias: list[float]) -> SampleSeries:
+    imu = dataclasses.replace(series.imu, gyro=series.imu.gyro - np.asarray(bias, dtype=float))
+    assert isinstance(imu, ImuColumns)
+    return dataclasses.replace(series, imu=imu)
+
+
+def apply_sensors(args: Any, series: SampleSeries, cfg: EstimatorConfig, systems: list[System],
+                  flight: Flight | None, epoch_s: float
+                  ) -> tuple[SampleSeries, EstimatorConfig, list[System], dict[str, Any]]:
+    """The series, configuration and systems with the sensors applied (module docstring), and
+    what was applied (for summary.json)."""
+    given = {item.split("=", 1)[0].strip() for item in args.param}
+    user_mounting = any(o.split("=", 1)[0].strip().startswith("imu.mounting_rpy_deg") for o in args.overrides)
+    info: dict[str, Any] = {}
+    rate = (1.0 / float(np.median(np.diff(series.imu.t)))) if series.imu.t.size > 1 else None
+    if args.sensors:
+        profile, calib = load_sensors_file(args.sensors)
+        updates = profile_updates(profile, imu_rate_hz=rate)
+        mounting, bias = calib.get("mounting_rpy_deg"), calib.get("gyro_bias_rps")
+        info["source"] = f"--sensors {args.sensors}"
+    elif not args.no_calibrate:
+        cal: Calibration = calibrate_series(series, epoch_s=epoch_s)
+        updates = estimator_updates(cal)
+        for name, std in _in_flight_noise(series, flight).items():
+            key = f"{name}.noise_std"
+            if key in updates and std > updates[key]:
+                updates[key] = std
+                info.setdefault("in_flight_noise", {})[key] = std
+        mounting = list(cal.mounting_rpy_deg) if cal.mounting_rpy_deg is not None else None
+        bias = list(cal.gyro_bias_rps) if cal.gyro_bias_rps is not None else None
+        info["source"] = "the log itself (parachute-ros calibrate)"
+        info["report"] = report(cal, epoch_s=epoch_s)
+    else:
+        return series, cfg, systems, {"source": "none (--no-calibrate)"}
+    updates = {k: v for k, v in updates.items() if k not in given}
+    if cfg.text("mode") == "baro_only":
+        updates = {k: v for k, v in updates.items() if k.startswith("baro.")}
+        mounting = bias = None
+    info["parameters"] = updates
+    cfg = cfg.with_updates(updates)
+    if mounting is not None and not user_mounting and series.imu.t.size:
+        if args.sensors or not _same_symmetry_axis(systems[0].imu.mounting_rpy_deg, mounting):
+            systems = [_with_mounting(s, mounting) for s in systems]
+            info["imu.mounting_rpy_deg"] = mounting
+        else:  # the system's own mounting agrees on the symmetry axis: its pitch axis is kept
+            info["imu.mounting_rpy_deg"] = "the system's (the log agrees on the symmetry axis)"
+    if bias is not None and series.imu.t.size:
+        series = _without_gyro_bias(series, bias)
+        info["gyro_bias_removed_rps"] = bias
+    return series, cfg, systems, info
