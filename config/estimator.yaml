@@ -189,6 +189,22 @@ descent_estimator:
     initial.drag_scale_std: 0.1
     # an IMU sample at most this old seeds theta and q at initialisation, s [0 .. 10]
     initial.imu_window_s: 0.5
+    # ---- still ---------------------------------------------------------------
+    # recognise a store that does not move (specific force about g, no rotation, constant pressure
+    # over still.window_s): report it as mode still with zero velocity instead of a descent, start
+    # the descent filter at the release; off without a barometer (imu_only)
+    still.enabled: true
+    # window over which the still criteria must hold, s [0.1 .. 60]
+    still.window_s: 2.0
+    # largest | |specific force| - g | of a still sample, m/s^2 [0.001 .. 100]
+    still.accel_tol_mps2: 0.5
+    # largest rate component of a still sample, rad/s [0.0001 .. 10]
+    still.gyro_tol_rps: 0.05
+    # largest pressure trend of a still window (6 Pa/s: about 0.5 m/s near the ground), Pa/s [0.01
+    # .. 1000]
+    still.pressure_rate_pa_s: 6.0
+    # std of the zero velocity reported while still, m/s [0.0001 .. 10]
+    still.velocity_std_mps: 0.05
     # ---- gating --------------------------------------------------------------
     # reject measurements whose NIS exceeds the chi-square quantile
     gating.enabled: true

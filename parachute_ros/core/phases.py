@@ -112,6 +112,7 @@ class PhaseOptions:
     steady_tolerance: float = 0.2
     settle_s: float = 1.5
     landing_margin_m: float = 3.0
+    still_window_s: float = 1.0  # window of the still mask given (core.still.StillCriteria)
 
 
 def detect_phases(t: Array, pressure: Array, *, states: list[tuple[float, str]] | None = None,
@@ -147,8 +148,10 @@ def detect_phases(t: Array, pressure: Array, *, states: list[tuple[float, str]] 
             flight.phases.append(Phase("still", float(ts[before[0]]), float(ts[before[-1]])))
         flight.phases.append(Phase("ascent", float(ts[before[-1]] if before.size else ts[0]), start))
     else:
-        moving = np.flatnonzero(~still)
+        moving = np.flatnonzero(~still)  # the still mask's centred window ends half a window early
         start = float(ts[moving[0]]) if moving.size else float(ts[-1])
+        if moving.size and moving[0] > 0:
+            start = min(start + 0.5 * o.still_window_s, float(ts[-1]))
         if start > ts[0]:
             flight.phases.append(Phase("still", float(ts[0]), start))
             flight.events["release"] = start

@@ -41,6 +41,7 @@ from .process import ProcessModel, process_noise
 from .sensors import Measurement, SampleRejectedError, SensorFrames, baro_measurement, imu_measurements
 from .spikes import SpikeDetector
 from .state import StateLayout
+from .still import StillMonitor, hold_still
 from .ukf import Array, Backend, Pending, condition
 
 # reset reason of a failed compiled step (others: numerical_failure, as the exceptions)
@@ -103,6 +104,7 @@ class DescentEstimator:
         self._latest_imu: tuple[float, list[Measurement]] | None = None
         self._latest_baro: tuple[float, Measurement] | None = None
         self.spikes = SpikeDetector.from_config(cfg)  # pressure_spike refusals (spikes.py)
+        self.still = StillMonitor(cfg, use_imu=self.use_imu, use_baro=self.use_baro)  # still.py
         self._distrust = ""  # sensor locked out last: not used to seed the next initialisation
         self._stamps = StampGuard()  # wild stamps refused, backwards jumps reset (guards.py)
         gating = cfg.flag("gating.enabled")
@@ -122,6 +124,8 @@ class DescentEstimator:
         except SampleRejectedError as r:
             self._reject_all("imu", ("accel", "gyro"), r.reason)
             return None
+        if self.still.update_imu(float(sample.t), np.asarray(sample.accel), np.asarray(sample.gyro)):
+            return hold_still(self, "imu", float(sample.t), meas)
         return self._process("imu", float(sample.t), meas)
 
     def process_baro(self, sample: BaroSample) -> Estimate | None:
@@ -137,6 +141,8 @@ class DescentEstimator:
         if self.spikes.check(float(sample.t), float(sample.pressure_pa)):
             self._reject_all("baro", ("baro",), "pressure_spike")
             return None
+        if self.still.update_baro(float(sample.t), float(sample.pressure_pa)):
+            return hold_still(self, "baro", float(sample.t), meas)
         return self._process("baro", float(sample.t), meas)
 
     def refuse_spike(self) -> None:
@@ -156,7 +162,10 @@ class DescentEstimator:
 
     def health(self) -> dict[str, Any]:
         """Counts by sensor and reason, NIS statistics, resets, repairs, last stamp."""
-        return self._health.as_dict(initialized=self.initialized)
+        h = self._health.as_dict(initialized=self.initialized)
+        h["mode"] = "still" if self.still.still else "descent" if self.initialized else "waiting"
+        h["still_entries"] = self.still.entries
+        return h
 
     @property
     def x(self) -> Array:

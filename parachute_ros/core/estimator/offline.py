@@ -11,7 +11,8 @@ convergence time, measured from the first estimate:
   chi-square distributed within one run (``nees_with_altitude_in_band_fraction`` gives the
   5-state figure as well);
 * ``nis_in_band_fraction``: per sensor, the fraction of innovations in the 95 % band;
-* ``rejected`` / ``samples``: per sensor counts (``before_init`` waits are not rejections);
+* ``rejected`` / ``samples``: per sensor counts (``before_init`` waits and samples of the still
+  state are not rejections);
 * ``baseline.rms``: the baseline's pitch and descent-rate errors for comparison.
 """
 
@@ -163,7 +164,7 @@ def summarize(res: OfflineResult, truth: dict[str, Array] | None, *,
               convergence_time_s: float = 5.0, band_probability: float = 0.95,
               draws: Mapping[str, float | Array] | None = None) -> dict[str, Any]:
     h = res.health
-    rejected = {s: sum(v for k, v in h["sensors"][s]["rejected"].items() if k != "before_init")
+    rejected = {s: sum(v for k, v in h["sensors"][s]["rejected"].items() if k not in ("before_init", "still"))
                 for s in SENSORS}
     nis_frac = {}
     for s in SENSORS:

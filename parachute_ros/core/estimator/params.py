@@ -197,6 +197,21 @@ SPECS: tuple[ParameterSpec, ...] = (
     ParameterSpec("initial.drag_scale_std", 0.1, "initial std of log_drag_scale", (1e-4, 2.0)),
     ParameterSpec("initial.imu_window_s", 0.5, "an IMU sample at most this old seeds theta and "
                   "q at initialisation, s", (0.0, 10.0)),
+    # ---- the still (not yet released) state: core/estimator/still.py ---------------------
+    ParameterSpec("still.enabled", True, "recognise a store that does not move (specific force "
+                  "about g, no rotation, constant pressure over still.window_s): report it as "
+                  "mode still with zero velocity instead of a descent, start the descent filter "
+                  "at the release; off without a barometer (imu_only)", _B),
+    ParameterSpec("still.window_s", 2.0, "window over which the still criteria must hold, s",
+                  (0.1, 60.0)),
+    ParameterSpec("still.accel_tol_mps2", 0.5, "largest | |specific force| - g | of a still "
+                  "sample, m/s^2", (0.001, 100.0)),
+    ParameterSpec("still.gyro_tol_rps", 0.05, "largest rate component of a still sample, rad/s",
+                  (1e-4, 10.0)),
+    ParameterSpec("still.pressure_rate_pa_s", 6.0, "largest pressure trend of a still window "
+                  "(6 Pa/s: about 0.5 m/s near the ground), Pa/s", (0.01, 1000.0)),
+    ParameterSpec("still.velocity_std_mps", 0.05, "std of the zero velocity reported while "
+                  "still, m/s", (1e-4, 10.0)),
     # ---- gating, health, limits ------------------------------------------------------------
     ParameterSpec("gating.enabled", True, "reject measurements whose NIS exceeds the "
                   "chi-square quantile", _B),

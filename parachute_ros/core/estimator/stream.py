@@ -24,11 +24,12 @@ from .compiled import CompiledUKF
 from .estimator import DescentEstimator
 from .kernel import SENSOR_CODES
 from .outputs import Estimate
+from .sensors import SampleRejectedError, imu_measurements
 from .series import BAROMETER, IMU, MeasurementColumns, SampleSeries, measurements
 from .state import StateLayout
 
 Array = NDArray[np.float64]
-SOURCES = {"imu": 0, "baro": 1, "init": 2}
+SOURCES = {"imu": 0, "baro": 1, "init": 2, "still": 3}
 
 
 @dataclass
@@ -76,6 +77,15 @@ def run_series(est: DescentEstimator, series: SampleSeries, *,
         rows = np.flatnonzero((series.kind == BAROMETER) & ~slow)
         spike[rows] = est.spikes.scan(stamps[rows], mc.z[rows, 0, 0])
         slow |= spike
+    still = np.zeros(k_total, dtype=bool)  # the still state (still.py): the per-sample path
+    still_p = np.full(k_total, np.nan)
+    if est.still.enabled:
+        imu_rows = np.where(series.kind == IMU, series.index, 0)
+        baro_rows = np.where(series.kind == BAROMETER, series.index, 0)
+        seen = _valid(est, series, mc.slow) & ~spike  # what process_imu / process_baro would pass on
+        still, still_p = est.still.scan(series.kind, stamps, series.imu.accel[imu_rows],
+                                        series.imu.gyro[imu_rows], series.baro.pressure_pa[baro_rows], seen)
+        slow |= still
     backend = est.backend
     # the compiled runs take one Q per second for the whole run: only with constant noise
     fused = isinstance(backend, CompiledUKF) and backend.fused and est.constant_process_noise
@@ -95,9 +105,10 @@ def run_series(est: DescentEstimator, series: SampleSeries, *,
             est.refuse_spike()
             e = None
         elif isinstance(sample, ImuSample):
-            e = est.process_imu(sample)
+            with est.still.replaying(bool(still[i]), float(still_p[i])):  # scanned above
+                e = est.process_imu(sample)
         else:
-            with est.spikes.suspended():  # scanned above
+            with est.spikes.suspended(), est.still.replaying(bool(still[i]), float(still_p[i])):
                 e = est.process_baro(sample)
         if e is not None:
             _record(out, i, est, e)
@@ -105,6 +116,22 @@ def run_series(est: DescentEstimator, series: SampleSeries, *,
             progress(1)
         i += 1
     return out
+
+
+def _valid(est: DescentEstimator, series: SampleSeries, slow: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    """Samples the per-sample checks pass (a slow IMU sample with an orientation is checked)."""
+    imu = series.kind == IMU
+    ok = ~slow & np.where(imu, est.use_imu, est.use_baro and est.cfg.flag("baro.enabled"))
+    if est.use_imu:
+        for k in np.flatnonzero(slow & imu & (series.imu.orientation_cov[series.index, 0] != -1.0)):
+            sample = series.sample(int(k))
+            assert isinstance(sample, ImuSample)
+            try:
+                imu_measurements(sample, est.frames, est.cfg)
+                ok[k] = True
+            except SampleRejectedError:
+                pass
+    return np.asarray(ok, dtype=bool)
 
 
 def _record(out: SeriesOutput, k: int, est: DescentEstimator, e: Estimate) -> None:
