@@ -78,7 +78,15 @@ def run(args: argparse.Namespace) -> int:
     if missing:
         raise ConfigError(f"calibrate: the log cannot tell the noise of the {' and '.join(missing)}; "
                           "nothing written")
+    from .estimate_real import detect_flight, in_flight_noise
+
+    flight = detect_flight(bag, series)
+    noise = in_flight_noise(series, flight)
+    if noise:
+        print("in the steady descent phases, per-sample residual std (second differences): "
+              + ", ".join(f"{k} {v:.3g}" for k, v in noise.items()) + " (estimate uses the larger of these "
+              "and the sensor's own noise)")
     if out is not None:
-        write_calibration(out, cal, source=bag.name)
+        write_calibration(out, cal, source=bag.name, in_flight_noise=noise)
         print(f"wrote {out}")
     return 0

@@ -69,6 +69,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="auto: estimate each steady flight phase the log shows (apogee, main "
                              "deployment, landing) with a fresh filter and the phase's system; off: "
                              "the whole log (also when --start, --end or --switch-system is given)")
+    parser.add_argument("--adaptive-noise", choices=("off", "phase"), default="off",
+                        help="phase: match each fused sensor's noise to the innovations of every steady "
+                             "phase (bounded covariance matching, core/estimator/adaptive.py; default off)")
     parser.add_argument("--no-mcap", action="store_true", help="do not write the MCAP bag")
     parser.add_argument("--no-plots", action="store_true", help="do not write the PNG plots")
 
@@ -154,7 +157,9 @@ def run(args: argparse.Namespace) -> int:
     parts: list[Any] = []
     with tqdm(total=len(series), unit="sample", desc="estimate", leave=False) as bar:
         if flight is not None:
-            res, parts = run_phases(series, flight, system, phase_systems, cfg, progress=bar.update)
+            adaptive = FUSED[cfg.text("mode")][:3] if args.adaptive_noise == "phase" else ()
+            res, parts = run_phases(series, flight, system, phase_systems, cfg, progress=bar.update,
+                                    adaptive_sensors=adaptive)
         else:
             res = run_offline(series, system, cfg, switches=switches, progress=bar.update)
     truth = read_truth(bag)

@@ -50,7 +50,7 @@ def detect_flight(bag: Path, series: SampleSeries) -> Flight | None:
     return None if plain or not flight.steady() else flight
 
 
-def _in_flight_noise(series: SampleSeries, flight: Flight | None) -> dict[str, float]:
+def in_flight_noise(series: SampleSeries, flight: Flight | None) -> dict[str, float]:
     """Per-sample residual std (second differences) over the steady phases: accel, gyro, baro."""
     if flight is None:
         return {}
@@ -98,10 +98,15 @@ def apply_sensors(args: Any, series: SampleSeries, cfg: EstimatorConfig, systems
         updates = profile_updates(profile, imu_rate_hz=rate)
         mounting, bias = calib.get("mounting_rpy_deg"), calib.get("gyro_bias_rps")
         info["source"] = f"--sensors {args.sensors}"
+        for name, std in dict(calib.get("in_flight_noise_std") or {}).items():
+            key = f"{name}.noise_std"
+            if isinstance(std, int | float) and math.isfinite(std) and std > updates.get(key, 0.0):
+                updates[key] = float(std)
+                info.setdefault("in_flight_noise", {})[key] = float(std)
     elif not args.no_calibrate:
         cal: Calibration = calibrate_series(series, epoch_s=epoch_s)
         updates = estimator_updates(cal)
-        for name, std in _in_flight_noise(series, flight).items():
+        for name, std in in_flight_noise(series, flight).items():
             key = f"{name}.noise_std"
             if key in updates and std > updates[key]:
                 updates[key] = std

@@ -4,7 +4,8 @@ The file is a sensor profile (the layout of ``config/sensors/*.yaml``, loadable 
 :func:`~.sensors.load_sensor_profile`: noise densities, ranges, rates) with one more section,
 ``calibration``, holding what a profile has no field for: the still segment used, the IMU
 mounting (``mounting_rpy_deg``, the system file's ``imu.mounting_rpy_deg``), the symmetry and
-pitch axes, the gyro bias (rad/s, sensor axes) and, per finding, how it was found.
+pitch axes, the gyro bias (rad/s, sensor axes), the residual noise in the steady descent
+phases (``in_flight_noise_std``) and, per finding, how it was found.
 
 :func:`profile_updates` maps any sensor profile onto estimator parameters: per-sample noise at
 the log's rate (``accel.noise_std``, ``gyro.noise_std``, ``baro.noise_std``), bias random walks
@@ -25,8 +26,11 @@ from .sensors import SensorProfile, baro_variance, load_sensor_profile, sample_v
 from .system import read_yaml
 
 
-def calibration_document(cal: Calibration, *, source: str) -> dict[str, Any]:
-    """The sensors YAML mapping of a calibration (see the module docstring)."""
+def calibration_document(cal: Calibration, *, source: str, in_flight_noise: dict[str, float] | None = None
+                         ) -> dict[str, Any]:
+    """The sensors YAML mapping of a calibration (see the module docstring); ``in_flight_noise``:
+    per-sample residual std over the steady descent phases (accel m/s^2, gyro rad/s, baro Pa),
+    which ``estimate --sensors`` uses where it is larger than the sensor's own."""
     imu: dict[str, Any] = {"name": "calibrated IMU", "datasheet": f"calibrated from {source}"}
     if cal.imu_rate_hz:
         imu["rate_hz"] = round(cal.imu_rate_hz, 4)
@@ -44,12 +48,15 @@ def calibration_document(cal: Calibration, *, source: str) -> dict[str, Any]:
                      pitch_axis=cal.pitch_axis)
     if cal.gyro_bias_rps is not None:
         calib.update(gyro_bias_rps=list(cal.gyro_bias_rps), gyro_bias_std_rps=cal.gyro_bias_std_rps)
+    if in_flight_noise:
+        calib["in_flight_noise_std"] = dict(in_flight_noise)
     return {"name": "calibrated", "description": f"sensors calibrated from {source} by parachute-ros calibrate",
             "imu": imu, "baro": baro, "calibration": calib}
 
 
-def write_calibration(path: Path, cal: Calibration, *, source: str) -> None:
-    doc = calibration_document(cal, source=source)
+def write_calibration(path: Path, cal: Calibration, *, source: str,
+                      in_flight_noise: dict[str, float] | None = None) -> None:
+    doc = calibration_document(cal, source=source, in_flight_noise=in_flight_noise)
     path.write_text("# written by parachute-ros calibrate; a sensor profile (config/sensors layout) plus\n"
                     "# the calibration section (mounting, gyro bias, how each value was found)\n"
                     + yaml.safe_dump(doc, sort_keys=False))

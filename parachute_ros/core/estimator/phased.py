@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 
 from ..phases import Flight, Phase
 from ..system import System
+from .adaptive import adapted_config
 from .config import EstimatorConfig
 from .consistency import fraction_in_band
 from .health import DIMENSIONS
@@ -31,9 +32,12 @@ Array = NDArray[np.float64]
 
 
 def run_phases(series: SampleSeries, flight: Flight, default: System, systems: Mapping[str, System],
-               cfg: EstimatorConfig, *, progress: Callable[[int], None] | None = None
+               cfg: EstimatorConfig, *, progress: Callable[[int], None] | None = None,
+               adaptive_sensors: tuple[str, ...] = (), iterations: int = 2,
                ) -> tuple[OfflineResult, list[tuple[Phase, System, OfflineResult]]]:
-    """(joined result, [(phase, system, result)]) over the steady phases (stamps of ``series``)."""
+    """(joined result, [(phase, system, result)]) over the steady phases (stamps of ``series``).
+    ``adaptive_sensors``: their noise matched to the phase's innovations (:mod:`.adaptive`),
+    the scales in each result's ``health['adaptive_noise_variance_scale']``."""
     t = series.t
     parts: list[tuple[Phase, System, OfflineResult]] = []
     for phase in flight.steady():
@@ -41,8 +45,16 @@ def run_phases(series: SampleSeries, flight: Flight, default: System, systems: M
         a, b = phase.steady
         system = systems.get(phase.name, default)
         part = series.select((t >= a) & (t <= b))
-        if len(part):
-            parts.append((phase, system, run_offline(part, system, cfg, progress=progress)))
+        if not len(part):
+            continue
+        res = run_offline(part, system, cfg, progress=progress)
+        if adaptive_sensors:
+            cfg_k, scales = cfg, dict[str, float]()
+            for _ in range(iterations):
+                cfg_k, scales = adapted_config(cfg_k, cfg, res, adaptive_sensors)
+                res = run_offline(part, system, cfg_k)
+            res.health["adaptive_noise_variance_scale"] = scales
+        parts.append((phase, system, res))
     if not parts:
         raise ValueError("no samples in any steady phase")
     return join([r for _, _, r in parts]), parts
@@ -93,6 +105,7 @@ def phase_metrics(phase: Phase, system: System, res: OfflineResult, ref_t: Array
         "nis_in_band_fraction": {n: fraction_in_band(res.columns[f"nis_{n}"], DIMENSIONS[n], band_probability)
                                  for n in sensors},
         "rejected": {n: res.health["sensors"][n]["rejected"] for n in sensors},
+        "adaptive_noise_variance_scale": res.health.get("adaptive_noise_variance_scale"),
         "descent_rate_median_mps": float(np.median(v)) if t.size else math.nan,
         "descent_rate_std_median_mps": float(np.median(s)) if t.size else math.nan,
         "reference_median_mps": float(np.nanmedian(ref)) if np.any(ok) else math.nan,

@@ -83,8 +83,10 @@ def run_series(est: DescentEstimator, series: SampleSeries, *,
         imu_rows = np.where(series.kind == IMU, series.index, 0)
         baro_rows = np.where(series.kind == BAROMETER, series.index, 0)
         seen = _valid(est, series, mc.slow) & ~spike  # what process_imu / process_baro would pass on
-        still, still_p = est.still.scan(series.kind, stamps, series.imu.accel[imu_rows],
-                                        series.imu.gyro[imu_rows], series.baro.pressure_pa[baro_rows], seen)
+        a, g, p = series.imu.accel, series.imu.gyro, series.baro.pressure_pa
+        a, g = (a[imu_rows], g[imu_rows]) if a.shape[0] else (np.zeros((k_total, 3)),) * 2
+        p = p[baro_rows] if p.size else np.zeros(k_total)
+        still, still_p = est.still.scan(series.kind, stamps, a, g, p, seen)
         slow |= still
     backend = est.backend
     # the compiled runs take one Q per second for the whole run: only with constant noise
