@@ -69,9 +69,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="auto: estimate each steady flight phase the log shows (apogee, main "
                              "deployment, landing) with a fresh filter and the phase's system; off: "
                              "the whole log (also when --start, --end or --switch-system is given)")
-    parser.add_argument("--adaptive-noise", choices=("off", "phase"), default="off",
-                        help="phase: match each fused sensor's noise to the innovations of every steady "
-                             "phase (bounded covariance matching, core/estimator/adaptive.py; default off)")
+    parser.add_argument("--adaptive-noise", choices=("off", "phase"), default="phase",
+                        help="phase (default): match each fused sensor's noise to the innovations of every "
+                             "steady phase (bounded covariance matching, core/estimator/adaptive.py; chosen "
+                             "by measurement on the real logs of bags/); off: the noise as configured")
     parser.add_argument("--no-mcap", action="store_true", help="do not write the MCAP bag")
     parser.add_argument("--no-plots", action="store_true", help="do not write the PNG plots")
 
