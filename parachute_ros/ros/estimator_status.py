@@ -28,7 +28,7 @@ from .diagnostics import OK, WARN, Status
 from .guards import report as intake_report
 
 SENSORS = ("accel", "gyro", "baro", "orientation")
-NOT_BAD = ("before_init", "mode")  # rejections that do not indicate a problem
+NOT_BAD = ("before_init", "mode", "still")  # rejections that do not indicate a problem
 
 
 class HealthTotals:
@@ -96,6 +96,7 @@ def filter_status(node: Any) -> Status:
             node.last_reset = (now, "estimator reset: " + ", ".join(f"{k} x{v}" for k, v in new.items()))
     st.add("enabled", node.enabled)
     st.add("initialized", h.get("initialized", False))
+    st.add("state", h.get("mode", "descent"))  # waiting, still (not yet released: zero velocity), descent
     st.add("mode", node.cfg.text("mode"))
     st.add("system", node.system.name)
     for kind, n in h.get("samples", {}).items():

@@ -39,7 +39,7 @@ from .kernel import SENSOR_CODES
 from .outputs import state_columns
 from .series import IMU, SampleSeries
 from .state import StateLayout
-from .stream import SeriesOutput, run_series
+from .stream import SOURCES, SeriesOutput, run_series
 
 Array = NDArray[np.float64]
 KIN = ("altitude", "theta", "u", "w", "q")
@@ -81,6 +81,7 @@ def _collect(parts: list[tuple[SampleSeries, SeriesOutput]], layout: StateLayout
     for s in SENSORS:
         cols[f"nis_{s}"] = nis[:, SENSOR_CODES[s]]
     cols["accepted"] = np.concatenate([o.accepted[m] for _, o, m in sel]).astype(float)
+    cols["still"] = np.concatenate([o.source[m] == SOURCES["still"] for _, o, m in sel]).astype(float)
     return cols, block, x[:, parts[0][1].sub]
 
 
