@@ -16,6 +16,7 @@ from parachute_ros.cli.main import main
 from parachute_ros.core import atmosphere
 from parachute_ros.core.estimator import DescentEstimator, EstimatorConfig
 from parachute_ros.core.estimator.offline import run_offline
+from parachute_ros.core.kinematics import sensor_from_body
 from parachute_ros.core.measurements import BaroSample, ImuSample
 from parachute_ros.core.phases import detect_phases
 from parachute_ros.core.sensors import load_sensor_profile
@@ -131,3 +132,28 @@ def test_a_far_pad_segment_then_a_long_gap(tmp_path: Path) -> None:
     assert main(["estimate", str(bag), "--system", "cruciform_4to1", "--phases", "off", "--param",
                  "still.enabled=false", "--out", str(whole), "--force", "--no-mcap", "--no-plots"]) == 0
     assert json.loads((whole / "summary.json").read_text())["reset_reasons"].get("time_gap", 0) >= 1
+
+
+def test_the_descent_filter_starts_with_the_gyro_bias_of_the_still_stretch(still_bag: Path) -> None:
+    """Calibrated from the still state: at the release the filter's gyro bias is the still
+    stretch's mean pitch rate (truth within 3 sigma), the same offline and live."""
+    system = load_system("cruciform_4to1")
+    est = DescentEstimator(system, CFG)
+    first = None
+    for s in read_samples(still_bag):
+        e = est.process_imu(s) if isinstance(s, ImuSample) else est.process_baro(s)
+        if e is not None and e.source == "init" and est.health()["still_entries"] == 1:
+            first = (e.t, float(est.x[est.layout.index("gyro_bias")]),
+                     float(np.sqrt(est.P[est.layout.index("gyro_bias"), est.layout.index("gyro_bias")])))
+            break
+    assert first is not None
+    t_init, bias, std = first
+    tr = read_truth(still_bag)
+    assert tr is not None
+    r_bs = sensor_from_body(system).T
+    still_t = (tr["t"] - log_epoch_s(still_bag) > -27.0) & (tr["t"] - log_epoch_s(still_bag) < -0.5)
+    truth = float((r_bs @ np.column_stack([tr[f"imu_gyro_bias_{a}"] for a in "xyz"])[still_t].mean(axis=0))[1])
+    assert abs(bias - truth) < 3.0 * std and std < 1e-4  # initial.gyro_bias_std is 0.01 rad/s
+    res = run_offline(read_series(still_bag), system, CFG)
+    k = int(np.flatnonzero(np.isclose(res.t, t_init, atol=1e-9, rtol=0.0))[0])
+    assert res.columns["gyro_bias"][k] == pytest.approx(bias, abs=1e-12)

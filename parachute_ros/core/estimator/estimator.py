@@ -385,9 +385,16 @@ class DescentEstimator:
         data = InitialData(pressure_pa=None if baro is None else float(baro.z[0]),
                            pressure_var=0.0 if baro is None else float(baro.R[0, 0]),
                            accel_body=accel, gyro_body=gyro, gyro_var=gyro_var)
-        x, P = initial_state(self.system, self.layout, self.cfg, data, self.imu_point,
+        still_bias = self.still.gyro_bias() if self.layout.has("gyro_bias") else None
+        cfg = self.cfg if still_bias is None else self.cfg.with_updates(
+            {"initial.gyro_bias_std": min(max(still_bias[1], 1e-6), 1.0)})
+        x, P = initial_state(self.system, self.layout, cfg, data, self.imu_point,
                              self.process.params.z_c, self._accel_model if self.use_imu else None,
                              disturbance_std=self.disturbance_std)
+        if still_bias is not None:  # the still stretch's mean rate: the bias (still.py)
+            b = float((self.frames.r_sb.T @ still_bias[0])[1])
+            x[self.layout.index("gyro_bias")] = b
+            x[self.layout.q] -= b
         self.backend.x, self.backend.P = x, P
         self.t = t
         self._last = {"imu": -math.inf, "baro": -math.inf}

@@ -9,8 +9,9 @@ pressure's least-squares trend is below ``still.pressure_rate_pa_s`` (about 0.5 
 holds, the estimator reports the still state (mode ``still``: zero velocity with std
 ``still.velocity_std_mps``, the altitude of the pressure, the tilt of the accelerometer) and
 keeps no descent filter; the first sample that breaks it (the release) starts the descent filter
-from that sample. Without a barometer (``imu_only``) a steady descent looks still: the monitor
-is off. Samples used while still are counted as ``still`` (not rejections).
+from that sample, with the gyro bias of the still stretch (its mean rate, std sigma / sqrt(n))
+as the initial bias (``initial.gyro_bias_std`` otherwise). Without a barometer (``imu_only``)
+a steady descent looks still: the monitor is off. Samples used while still are counted as ``still`` (not rejections).
 
 The monitor looks at the raw streams only, like the spike test: the offline run
 (:meth:`StillMonitor.scan`) and the live node take the same decisions.
@@ -55,7 +56,10 @@ class StillMonitor:
         self.tilt = 0.0  # rad, of the last still IMU sample (store x over store z)
         self._replay: bool | None = None
         self._replay_p = math.nan
+        self._replay_bias: tuple[Array, float] | None = None
+        self.bias_snapshots: dict[int, tuple[Array, float]] = {}  # scan: sample -> gyro_bias()
         self.entries = 0  # times the monitor went from moving to still
+        self._gsum, self._gsq, self._gn = np.zeros(3), np.zeros(3), 0  # rates of the still stretch
 
     def _imu_ok(self, t: float) -> bool:
         if not self.use_imu:
@@ -89,7 +93,26 @@ class StillMonitor:
         self._imu_bad += not ok
         while self._imu and t - self._imu[0][0] > self.window:
             self._imu_bad -= not self._imu.popleft()[1]
-        return self._verdict(t)
+        was = self.still
+        if self._verdict(t):
+            if not was:  # a new still stretch: its own gyro bias
+                self._gsum, self._gsq, self._gn = np.zeros(3), np.zeros(3), 0
+            g = np.asarray(gyro, dtype=float)
+            self._gsum += g
+            self._gsq += g * g
+            self._gn += 1
+        return self.still
+
+    def gyro_bias(self, min_samples: int = 100) -> tuple[Array, float] | None:
+        """(mean rate (3,) rad/s in sensor axes, std of that mean) over the last still stretch:
+        the gyro bias a descent filter started after it takes; None with fewer samples."""
+        if self._replay is not None:
+            return self._replay_bias
+        if self._gn < min_samples:
+            return None
+        mean = self._gsum / self._gn
+        var = np.maximum(self._gsq / self._gn - mean * mean, 0.0)
+        return mean, float(np.sqrt(np.median(var) / self._gn))
 
     def update_baro(self, t: float, p: float) -> bool:
         """Verdict after a barometer sample (stamp s, pressure Pa)."""
@@ -116,6 +139,7 @@ class StillMonitor:
         """Verdicts and window pressures (Pa) of the samples in order (kind 0 IMU with rows of
         imu_a, imu_g; 1 barometer with p); samples with ``use`` False are not seen."""
         out, pressure = np.zeros(t.size, dtype=bool), np.full(t.size, math.nan)
+        self.bias_snapshots = {}
         if not self.enabled:
             return out, pressure
         for k in np.flatnonzero(use):
@@ -123,13 +147,18 @@ class StillMonitor:
                       else self.update_baro(float(t[k]), float(p[k])))
             if out[k]:
                 pressure[k] = self.pressure()
+            elif self._gn:
+                bias = self.gyro_bias()
+                if bias is not None:
+                    self.bias_snapshots[int(k)] = bias
         return out, pressure
 
     @contextlib.contextmanager
-    def replaying(self, verdict: bool, pressure: float) -> Iterator[None]:
-        """The verdict (and window pressure) :meth:`scan` gave a sample, without updating the
-        windows again."""
-        self._replay, self._replay_p = verdict, pressure
+    def replaying(self, verdict: bool, pressure: float,
+                  bias: tuple[Array, float] | None = None) -> Iterator[None]:
+        """The verdict (window pressure, gyro bias) :meth:`scan` gave a sample, without updating
+        the windows again."""
+        self._replay, self._replay_p, self._replay_bias = verdict, pressure, bias
         try:
             yield
         finally:

@@ -107,10 +107,11 @@ def run_series(est: DescentEstimator, series: SampleSeries, *,
             est.refuse_spike()
             e = None
         elif isinstance(sample, ImuSample):
-            with est.still.replaying(bool(still[i]), float(still_p[i])):  # scanned above
-                e = est.process_imu(sample)
+            with est.still.replaying(bool(still[i]), float(still_p[i]), est.still.bias_snapshots.get(i)):
+                e = est.process_imu(sample)  # the still verdicts: scanned above
         else:
-            with est.spikes.suspended(), est.still.replaying(bool(still[i]), float(still_p[i])):
+            with est.spikes.suspended(), est.still.replaying(bool(still[i]), float(still_p[i]),
+                                                             est.still.bias_snapshots.get(i)):
                 e = est.process_baro(sample)
         if e is not None:
             _record(out, i, est, e)
