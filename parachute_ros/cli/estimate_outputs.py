@@ -131,12 +131,16 @@ def plot_estimates(out_dir: Path, res: OfflineResult, t0: float, *,
 
     paths = []
     t = res.t - t0
+    gaps = np.flatnonzero(np.diff(t) > 1.0) + 1  # between phases: no line across the gap
+    t_line = np.insert(t, gaps, np.nan)
     for name in FIELDS:
         scale = math.degrees(1.0) if name in ANGLES else 1.0
         v, s = res.columns[name] * scale, res.columns[f"{name}_std"] * scale
+        ylim = band_limits(v, s)
+        v, s = np.insert(v, gaps, np.nan), np.insert(s, gaps, np.nan)
         fig, ax = plt.subplots(figsize=(10, 4))
-        ax.fill_between(t, v - 2 * s, v + 2 * s, color="C0", alpha=0.25, lw=0, label="±2σ")
-        ax.plot(t, v, color="C0", lw=1.0, label="UKF estimate")
+        ax.fill_between(t_line, v - 2 * s, v + 2 * s, color="C0", alpha=0.25, lw=0, label="±2σ")
+        ax.plot(t_line, v, color="C0", lw=1.0, label="UKF estimate")
         if truth is not None and name in truth:
             ax.plot(truth["t"] - t0, truth[name] * scale, color="k", lw=0.8, ls="--",
                     label="truth")
@@ -148,7 +152,6 @@ def plot_estimates(out_dir: Path, res: OfflineResult, t0: float, *,
             ax.plot(reference["t"] - t0, reference["descent_rate"], color="C2", lw=0.7,
                     label="logger's own estimate")
         ax.set_xlim(float(t[0]), float(t[-1]))
-        ylim = band_limits(v, s)
         if ylim is not None:
             ax.set_ylim(*ylim)
         ax.set_xlabel("t [s]")
