@@ -120,6 +120,10 @@
     accel.enabled: true
     # accelerometer noise per sample when the message gives no covariance, m/s^2 [1e-06 .. 100]
     accel.noise_std: 0.05
+    # an IMU sample with an accelerometer axis at or beyond this magnitude is refused
+    # (saturated: the sensor clipped); 0: off (parachute-ros calibrate finds the limit from the
+    # log's flat tops), m/s^2 [0 .. 1e5]
+    accel.saturation_mps2: 0.0
     # ---- gyro --------------------------------------------------------------
     # fuse the gyro (pitch axis only)
     gyro.enabled: true
@@ -128,16 +132,44 @@
     # gyro scale-factor error (fraction): adds (value * measured pitch rate)^2 to the gyro variance;
     # 0.005 = the +-0.5 % tolerance of consumer MEMS gyros (ICM-42688-P data sheet) [0 .. 0.5]
     gyro.scale_error_std: 0.005
+    # an IMU sample with a gyro axis at or beyond this magnitude is refused (saturated: pinned
+    # at the range); 0: off, rad/s [0 .. 1e4]
+    gyro.saturation_rps: 0.0
     # ---- baro --------------------------------------------------------------
     # fuse the barometer
     baro.enabled: true
     # barometer noise per sample when the message gives no (or zero) variance, Pa [0.001 .. 10000]
     baro.noise_std: 3.0
+    # a barometer sample further than this from the median of the last baro.spike_window_s of
+    # samples is refused (pressure_spike: an ejection charge in the bay, a deployment shock;
+    # core/estimator/spikes.py); 0: off, Pa [0 .. 1e6]
+    baro.spike_pa: 500.0
+    # window of the spike test's median, s [0.01 .. 60]
+    baro.spike_window_s: 0.5
+    # a deviation lasting longer than this is a new level, not a spike: the spike test restarts
+    # from it, s [0.01 .. 600]
+    baro.spike_max_s: 1.0
     # ---- orientation -------------------------------------------------------
     # fuse the IMU orientation when a sample provides one
     orientation.enabled: true
     # pitch noise of a provided orientation without covariance, rad [1e-06 .. 3]
     orientation.noise_std: 0.02
+    # ---- still -----------------------------------------------------------
+    # recognise a store that does not move (specific force about g, no rotation, constant pressure
+    # over still.window_s): report it as mode still with zero velocity instead of a descent, start
+    # the descent filter at the release; off without a barometer (imu_only)
+    still.enabled: true
+    # window over which the still criteria must hold, s [0.1 .. 60]
+    still.window_s: 2.0
+    # largest | |specific force| - g | of a still sample, m/s^2 [0.001 .. 100]
+    still.accel_tol_mps2: 0.5
+    # largest rate component of a still sample, rad/s [0.0001 .. 10]
+    still.gyro_tol_rps: 0.05
+    # largest pressure trend of a still window (6 Pa/s: about 0.5 m/s near the ground), Pa/s [0.01
+    # .. 1000]
+    still.pressure_rate_pa_s: 6.0
+    # std of the zero velocity reported while still, m/s [0.0001 .. 10]
+    still.velocity_std_mps: 0.05
     # ---- gating ------------------------------------------------------------
     # reject measurements whose NIS exceeds the chi-square quantile
     gating.enabled: true

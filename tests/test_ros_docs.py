@@ -77,7 +77,7 @@ def test_every_parameter_is_documented_with_its_default() -> None:
         assert rows[spec.name].strip() == f"`{shown}`", spec.name
     for spec in set_specs(load_system("default")):
         assert rows.get(spec.name, "").strip() == "file", spec.name
-    estimator_md = (DOCS / "estimator.md").read_text() if (DOCS / "estimator.md").is_file() else ""
+    estimator_md = "".join((DOCS / f).read_text() for f in ("estimator.md", "estimator_parameters.md"))
     missing = [s.name for s in CORE_SPECS if f"`{s.name}`" not in estimator_md + text]
     assert missing == [], f"filter parameters not documented in msg_docs/estimator.md: {missing}"
 

@@ -5,12 +5,11 @@ alpha, u, w, q, speed, descent_rate, lateral_velocity, SI units and rad, the bia
 states, the NIS per sensor), ``baseline.csv`` (the model-free baseline), ``summary.json`` (RMS
 against truth after the convergence time when the bag has ``/truth/*``, NEES and NIS band
 fractions, rejected-sample and sample counts, the baseline's RMS, the comparison with a
-logger's own speed estimate when the bag has ``/reference/speed``, the ``descent`` statistics:
-descent rate, its equivalent sea-level rate, tilt and alpha, see
-:mod:`parachute_ros.campaign.statistics`), PNG plots ``plots/*.png``
+logger's own speed estimate when the bag has ``/reference/speed``), PNG plots ``plots/*.png``
 and ``estimates/`` (an MCAP bag with the input topics and the estimate topics). Times given on
 the command line (``--start``, ``--end``, ``--switch-system``, ``--window``) are seconds after
-the first sample of the bag.
+the log's own clock: the bag's stamps minus its ``parachute_ros.epoch_ns`` (the time column of
+an imported CSV, AltOS time, the simulation time of a make-bag bag), the ``t`` of the CSVs too.
 """
 
 from __future__ import annotations
@@ -18,19 +17,30 @@ from __future__ import annotations
 import argparse
 import json
 import math
-from collections.abc import Callable
-from contextlib import ExitStack
+import sys
 from pathlib import Path
 from typing import Any
 
-from parachute_ros.campaign.bag_estimate import MODES, estimate_bag
+import numpy as np
+
+from parachute_ros.bag.errors import BagError
+from parachute_ros.bag.reader import bag_custom_data, log_epoch_s, read_reference, read_series, read_truth
 from parachute_ros.core.analysis import format_table
 from parachute_ros.core.errors import ConfigError
+from parachute_ros.core.estimator import load_estimator_config
 from parachute_ros.core.estimator.consistency import chi2_band
-from parachute_ros.core.estimator.offline import nees_series
+from parachute_ros.campaign.statistics import descent_statistics
+from parachute_ros.core.estimator.draws import conditioning_draws
+from parachute_ros.core.estimator.offline import compare_reference, nees_series, run_offline, summarize
+from parachute_ros.core.estimator.phased import phase_metrics, run_phases
+from parachute_ros.core.estimator.series import BAROMETER, IMU, SampleSeries
+from parachute_ros.core.io import strict_dumps
+from parachute_ros.core.phases import Flight, reference_descent_rate, running_median
 from parachute_ros.core.system import load_system
+from parachute_ros.core.system_phases import load_phase_systems
 
 from .common import add_system_arguments, output_path
+from .estimate_real import apply_sensors, detect_flight
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -40,33 +50,55 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--param", action="append", default=[], metavar="name=value",
                         help="override an estimator parameter, e.g. --param baro.noise_std=25")
     parser.add_argument("--mode", default="auto",
-                        choices=MODES,
+                        choices=("auto", "imu_baro", "baro_only", "imu_only"),
                         help="sensors fused; auto: from the topics present (default)")
     parser.add_argument("--out", required=True, help="output directory")
     parser.add_argument("--force", action="store_true", help="overwrite existing outputs")
     parser.add_argument("--convergence-time", type=float, default=5.0,
                         help="RMS and NEES are taken after this many s of estimates (default 5)")
-    parser.add_argument("--start", type=float, help="ignore samples before this time, s")
-    parser.add_argument("--end", type=float, help="ignore samples after this time, s")
+    parser.add_argument("--start", type=float, help="ignore samples before this time (log clock), s")
+    parser.add_argument("--end", type=float, help="ignore samples after this time (log clock), s")
     parser.add_argument("--switch-system", action="append", default=[], metavar="T:FILE",
                         help="from time T on, a fresh filter with system FILE (canopy change)")
     parser.add_argument("--window", action="append", default=[], metavar="NAME:T0:T1",
                         help="compare with /reference/speed over T0..T1 s (repeatable)")
+    parser.add_argument("--sensors", help="sensor profile (e.g. written by parachute-ros calibrate): noise, "
+                        "ranges, and its calibration section's IMU mounting and gyro bias")
+    parser.add_argument("--no-calibrate", action="store_true",
+                        help="do not calibrate the sensors from the log itself (without --sensors)")
+    parser.add_argument("--phases", choices=("auto", "off"), default="auto",
+                        help="auto: estimate each steady flight phase the log shows (apogee, main "
+                             "deployment, landing) with a fresh filter and the phase's system; off: "
+                             "the whole log (also when --start, --end or --switch-system is given)")
+    parser.add_argument("--adaptive-noise", choices=("off", "phase"), default="phase",
+                        help="phase (default): match each fused sensor's noise to the innovations of every "
+                             "steady phase (bounded covariance matching, core/estimator/adaptive.py; chosen "
+                             "by measurement on the real logs of bags/); off: the noise as configured")
     parser.add_argument("--no-mcap", action="store_true", help="do not write the MCAP bag")
     parser.add_argument("--no-plots", action="store_true", help="do not write the PNG plots")
 
 
-def parse_params(items: list[str]) -> dict[str, Any]:
-    """``--param name=value`` strings -> {name: YAML value}."""
+def _parse_value(text: str) -> Any:
     import yaml
 
+    return yaml.safe_load(text)
+
+
+def _config(args: argparse.Namespace, series: SampleSeries) -> Any:
+    cfg = load_estimator_config(args.config)
     updates: dict[str, Any] = {}
-    for item in items:
+    for item in args.param:
         if "=" not in item:
             raise ConfigError(f"--param {item!r}: expected name=value, e.g. baro.noise_std=25")
         name, value = item.split("=", 1)
-        updates[name.strip()] = yaml.safe_load(value)
-    return updates
+        updates[name.strip()] = _parse_value(value)
+    mode = args.mode
+    if mode == "auto":
+        has_imu = bool(np.any(series.kind == IMU))
+        has_baro = bool(np.any(series.kind == BAROMETER))
+        mode = "imu_baro" if has_imu and has_baro else "imu_only" if has_imu else "baro_only"
+    updates.setdefault("mode", mode)
+    return cfg.with_updates(updates)
 
 
 def _split(text: str, n: int, what: str) -> list[str]:
@@ -97,45 +129,126 @@ def run(args: argparse.Namespace) -> int:
     extra = ([] if args.no_mcap else [out / "estimates"]) + ([] if args.no_plots else [out / "plots"])
     for p in targets + extra:  # refuse before anything is written
         output_path(p, force=args.force, what="output")
-    system = load_system(args.system, overrides=list(args.overrides))
+    system, phase_systems = load_phase_systems(args.system, overrides=list(args.overrides))
+    series = read_series(bag, missing="skip")
+    if not len(series):
+        raise ConfigError(f"bag {str(bag)!r}: no /imu/data or /baro samples")
+    stamps = series.t
+    t0 = log_epoch_s(bag)  # times on the command line and in the outputs: the log's clock
+    lo = -math.inf if args.start is None else t0 + args.start
+    hi = math.inf if args.end is None else t0 + args.end
+    series = series.select((stamps >= lo) & (stamps <= hi))
+    if not len(series):
+        raise ConfigError(f"--start/--end: no sample of {str(bag)!r} in [{lo - t0:g}, {hi - t0:g}] s "
+                          f"(log clock); the log runs {stamps[0] - t0:g} .. {stamps[-1] - t0:g} s")
+    cfg = _config(args, series)
+    manual = args.start is not None or args.end is not None or bool(args.switch_system)
+    flight = detect_flight(bag, series) if args.phases == "auto" and not manual else None
+    names = list(phase_systems)
+    series, cfg, fixed, sensors_info = apply_sensors(args, series, cfg, [system, *phase_systems.values()],
+                                                     flight, t0)
+    system, phase_systems = fixed[0], dict(zip(names, fixed[1:], strict=True))
     switches = []
     for item in args.switch_system:
         t_text, path = _split(item, 2, "--switch-system")
-        switches.append((_seconds(t_text, "--switch-system"), load_system(path)))
+        switches.append((t0 + _seconds(t_text, "--switch-system"), load_system(path)))
     windows = {}
     for item in args.window:
         name, a, b = _split(item, 3, "--window")
-        windows[name] = (_seconds(a, "--window"), _seconds(b, "--window"))
-    with ExitStack() as stack:
-        def bar(total: int) -> Callable[[int], None]:  # opened once the bag is read
-            update: Callable[[int], None] = stack.enter_context(
-                tqdm(total=total, unit="sample", desc="estimate", leave=False)).update
-            return update
-
-        run = estimate_bag(bag, system, config=args.config, params=parse_params(args.param), mode=args.mode,
-                           start_s=args.start, end_s=args.end, switches=switches, windows=windows,
-                           convergence_time_s=args.convergence_time, progress=bar)
-    res, summary, truth, reference, t0 = run.result, run.summary, run.truth, run.reference, run.t0
-    header = [f"parachute-ros estimate {bag} --system {system.name} (mode {summary['mode']})",
+        windows[name] = (t0 + _seconds(a, "--window"), t0 + _seconds(b, "--window"))
+    parts: list[Any] = []
+    with tqdm(total=len(series), unit="sample", desc="estimate", leave=False) as bar:
+        if flight is not None:
+            adaptive = FUSED[cfg.mode][:3] if args.adaptive_noise == "phase" else ()
+            res, parts = run_phases(series, flight, system, phase_systems, cfg, progress=bar.update,
+                                    adaptive_sensors=adaptive)
+        else:
+            res = run_offline(series, system, cfg, switches=switches, progress=bar.update)
+    truth = read_truth(bag)
+    reference = read_reference(bag)
+    draws = _sensor_draws(bag, system, truth) if truth is not None else None
+    summary = summarize(res, truth, convergence_time_s=args.convergence_time,
+                        band_probability=cfg.health.band_probability, draws=draws)
+    summary = only_fused(summary, cfg.mode)
+    summary["descent"] = descent_statistics(res, convergence_time_s=args.convergence_time,
+                                            attitude=cfg.mode != "baro_only")
+    summary.update(bag=str(bag), system=system.name, mode=cfg.mode, t0=t0)
+    if reference is not None:
+        summary["reference"] = compare_reference(res, reference, windows)
+    summary["sensors"] = sensors_info
+    if flight is not None:
+        summary["flight"] = flight_summary(flight, t0)
+        summary["phases"] = phases_summary(series, parts, cfg, reference, t0)
+    header = [f"parachute-ros estimate {bag} --system {system.name} (mode {cfg.mode})",
               "units: SI, angles in rad; altitude of the model origin O, m MSL"]
     write_columns(targets[0], {"t": res.t - t0, **{k: v for k, v in res.columns.items()
                                                    if k != "t"}}, t0, header)
     write_columns(targets[1], {"t": res.baseline["t"] - t0, **{
         k: v for k, v in res.baseline.items() if k != "t"}}, t0, header)
-    targets[2].write_text(json.dumps(summary, indent=2, default=float) + "\n")
+    targets[2].write_text(strict_dumps(summary, indent=2) + "\n")
     if not args.no_plots and res.t.size:
         plots = out / "plots"
         plots.mkdir(parents=True, exist_ok=True)
         plot_estimates(plots, res, t0, truth=truth, reference=reference, title=bag.name)
         if truth is not None:
-            consistency = nees_series(res, truth, convergence_time_s=args.convergence_time, draws=run.draws)
+            consistency = nees_series(res, truth, convergence_time_s=args.convergence_time, draws=draws)
             plot_consistency(plots, consistency, t0, title=bag.name,
-                             band=chi2_band(4, run.config.health.band_probability))
+                             band=chi2_band(4, cfg.health.band_probability))
     if not args.no_mcap:
         write_mcap(bag, out / "estimates", res, force=args.force)
     print(summary_table(summary))
     print(f"wrote {out}")
     return 0
+
+
+def flight_summary(flight: Flight, t0: float) -> dict[str, Any]:
+    """Events, how each was found, and the phases (times in the log's clock)."""
+    return {"events": {k: v - t0 for k, v in flight.events.items()}, "how": dict(flight.how),
+            "phases": [{"name": p.name, "t0": p.t0 - t0, "t1": p.t1 - t0,
+                        "steady": None if p.steady is None else [p.steady[0] - t0, p.steady[1] - t0]}
+                       for p in flight.phases]}
+
+
+def phases_summary(series: SampleSeries, parts: list[Any], cfg: Any, reference: dict[str, Any] | None,
+                   t0: float) -> dict[str, Any]:
+    """Per steady phase: resets, NIS, the descent rate against the 3 s barometric derivative."""
+    from parachute_ros.core import atmosphere
+
+    b = series.baro
+    ref_v = reference_descent_rate(b.t, running_median(b.t, atmosphere.altitude_from_pressure(
+        np.clip(b.pressure_pa, 1000.0, 113000.0)), 0.5)) if b.t.size else np.zeros(0)
+    sensors = FUSED[cfg.mode][:3]
+    return {phase.name: phase_metrics(phase, system, res, b.t, ref_v, sensors=sensors, epoch_s=t0,
+                                      band_probability=cfg.health.band_probability, logger=reference)
+            for phase, system, res in parts}
+
+
+def _sensor_draws(bag: Path, system: Any, truth: dict[str, np.ndarray]
+                  ) -> dict[str, float | np.ndarray] | None:
+    """The sensor model's draws a synthetic bag records, as filter state values to condition on
+    (``draws.conditioning_draws``); None if the bag has none; a malformed record is reported and
+    not used."""
+    try:
+        text = bag_custom_data(bag).get("parachute_ros.sensor_draws")
+        return None if text is None else conditioning_draws(json.loads(text), system, truth)
+    except (BagError, ValueError) as err:  # json.JSONDecodeError is a ValueError
+        print(f"warning: bag {str(bag)!r}: sensor draws not used: {err}", file=sys.stderr)
+        return None
+
+
+FUSED = {"imu_baro": ("accel", "gyro", "baro", "orientation"), "baro_only": ("baro",),
+         "imu_only": ("accel", "gyro", "orientation")}
+
+
+def only_fused(summary: dict[str, Any], mode: str) -> dict[str, Any]:
+    """The per-sensor blocks of ``summary`` restricted to the sensors ``mode`` fuses (a baro-only
+    run does not report IMU samples it never used)."""
+    keep = FUSED[mode]
+    out = dict(summary)
+    for key in ("samples", "rejected", "rejected_by_reason", "nis_in_band_fraction"):
+        if key in out:
+            out[key] = {k: v for k, v in out[key].items() if k in keep}
+    return out
 
 
 def summary_table(summary: dict[str, Any]) -> str:
@@ -152,7 +265,7 @@ def summary_table(summary: dict[str, Any]) -> str:
         lines.append("NEES in 95% band given the run's sensor draws (" + ", ".join(summary["sensor_draws"])
                      + f"): {summary['nees_given_sensor_draws_in_band_fraction']:.3f}")
     nis = ", ".join(f"{k} {v:.3f}" for k, v in summary["nis_in_band_fraction"].items()
-                    if math.isfinite(v))
+                    if v is not None and math.isfinite(v))
     lines.append(f"NIS in 95% band: {nis}")
     lines.append("samples: " + ", ".join(f"{k} {v}" for k, v in summary["samples"].items()))
     lines.append("rejected: " + ", ".join(f"{k} {v}" for k, v in summary["rejected"].items()))
@@ -163,6 +276,13 @@ def summary_table(summary: dict[str, Any]) -> str:
                      f"equivalent sea-level {d['sea_level_descent_rate_mps']['median']:.3f} m/s "
                      f"(mean altitude {d['altitude_mean_m']:.0f} m); tilt RMS {d['tilt_deg']['rms']:.2f} deg, "
                      f"alpha mean {d['alpha_deg']['mean']:.2f} deg")
+    for name, p in summary.get("phases", {}).items():
+        nis = ", ".join(f"{k} {v:.2f}" for k, v in p["nis_in_band_fraction"].items() if v is not None)
+        lines.append(f"phase {name} ({p['steady_s'][0]:.1f}..{p['steady_s'][1]:.1f} s, {p['system']}): descent "
+                     f"rate median {p['descent_rate_median_mps']:.2f} m/s, vs 3 s baro derivative median "
+                     f"error {p['median_error_mps']:+.2f} (|.| {p['median_abs_error_mps']:.2f}), 10 s means "
+                     f"within 2 sigma {p['ten_s_means_within_2sigma_fraction']}, resets {p['resets']}, "
+                     f"NIS in band {nis}")
     for name, w in summary.get("reference", {}).get("windows", {}).items():
         if w.get("estimates"):
             lines.append(f"{name}: descent rate median {w['median_estimate_mps']:.3f} m/s vs "

@@ -30,6 +30,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "montecarlo": ("montecarlo", "seeded synthetic drops on dask.distributed: ensemble NEES, RMS spread"),
     "estimate3d": ("estimate3d", "run the 3-D quaternion UKF offline on a (spinning) bag; CSV, summary"),
     "identify": ("identify", "identify CN_alpha, CT0, k11, k33, tau from drop bags, with errors and margins"),
+    "calibrate": ("calibrate", "sensor noise, gyro bias, IMU mounting and saturation from a log"),
     "up": ("up", "start both nodes, optionally play a bag through them and record"),
     "demo": ("demo", "the main job on the built-in default"),
     "warmup": ("warmup", "compile and cache the numba kernels (make runs it after installing)"),

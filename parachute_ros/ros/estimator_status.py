@@ -29,7 +29,7 @@ from .diagnostics import OK, WARN, Status
 from .guards import report as intake_report
 
 SENSORS = ("accel", "gyro", "baro", "orientation")
-NOT_BAD = ("before_init", "mode")  # rejections that do not indicate a problem
+NOT_BAD = ("before_init", "mode", "still")  # rejections that do not indicate a problem
 
 
 class HealthTotals:
@@ -104,6 +104,7 @@ def filter_status(node: Any) -> Status:
         st.add("warm_up.error", w.error)
     st.add("enabled", node.enabled)
     st.add("initialized", h.get("initialized", False))
+    st.add("state", h.get("mode", "descent"))  # waiting, still (not yet released: zero velocity), descent
     st.add("mode", node.cfg.mode)
     st.add("system", node.system.name)
     for kind, n in h.get("samples", {}).items():

@@ -39,7 +39,9 @@ from .noise import ProcessNoise
 from .outputs import Estimate, is_finite, make_estimate
 from .process import ProcessModel, process_noise
 from .sensors import Measurement, SampleRejectedError, SensorFrames, baro_measurement, imu_measurements
+from .spikes import SpikeDetector
 from .state import StateLayout
+from .still import StillMonitor, hold_still
 from .ukf import Array, Backend, Pending, condition
 
 # reset reason of a failed compiled step (others: numerical_failure, as the exceptions)
@@ -100,6 +102,9 @@ class DescentEstimator:
         self._last = {"imu": -math.inf, "baro": -math.inf}
         self._latest_imu: tuple[float, list[Measurement]] | None = None
         self._latest_baro: tuple[float, Measurement] | None = None
+        self.spikes = SpikeDetector.from_config(cfg)  # pressure_spike refusals (spikes.py)
+        self.still = StillMonitor(cfg, use_imu=self.use_imu, use_baro=self.use_baro)  # still.py
+        self._distrust = ""  # sensor locked out last: not used to seed the next initialisation
         self._stamps = StampGuard()  # wild stamps refused, backwards jumps reset (guards.py)
         gating = cfg.gating.enabled
         self._gates = np.array([chi2_gate(DIMENSIONS[s], cfg.gating.probability)
@@ -118,6 +123,8 @@ class DescentEstimator:
         except SampleRejectedError as r:
             self._reject_all("imu", ("accel", "gyro"), r.reason)
             return None
+        if self.still.update_imu(float(sample.t), np.asarray(sample.accel), np.asarray(sample.gyro)):
+            return hold_still(self, "imu", float(sample.t), meas)
         return self._process("imu", float(sample.t), meas)
 
     def process_baro(self, sample: BaroSample) -> Estimate | None:
@@ -130,18 +137,34 @@ class DescentEstimator:
         except SampleRejectedError as r:
             self._reject_all("baro", ("baro",), r.reason)
             return None
+        if self.spikes.check(float(sample.t), float(sample.pressure_pa)):
+            self._reject_all("baro", ("baro",), "pressure_spike")
+            return None
+        if self.still.update_baro(float(sample.t), float(sample.pressure_pa)):
+            return hold_still(self, "baro", float(sample.t), meas)
         return self._process("baro", float(sample.t), meas)
+
+    def refuse_spike(self) -> None:
+        """Count a barometer sample the offline run's spike scan refused (as process_baro would)."""
+        self._health.samples["baro"] += 1
+        self._reject_all("baro", ("baro",), "pressure_spike")
 
     def reset(self, reason: str) -> None:
         """Forget the state; the next samples initialise it again."""
         self._health.resets[reason] += 1
+        self._health.clear_gating()  # a lockout restarts its count: one reset per burst
+        # after a lockout the sensor is not trusted to seed the state: the burst goes on
+        self._distrust = reason.removeprefix("gating_lockout_") if reason.startswith("gating_lockout_") else ""
         self.initialized = False
         self._latest_imu = None
         self._latest_baro = None
 
     def health(self) -> dict[str, Any]:
         """Counts by sensor and reason, NIS statistics, resets, repairs, last stamp."""
-        return self._health.as_dict(initialized=self.initialized)
+        h = self._health.as_dict(initialized=self.initialized)
+        h["mode"] = "still" if self.still.still else "descent" if self.initialized else "waiting"
+        h["still_entries"] = self.still.entries
+        return h
 
     @property
     def x(self) -> Array:
@@ -345,7 +368,7 @@ class DescentEstimator:
         accel = gyro = None
         gyro_var = 0.0
         if imu is not None and abs(t - imu[0]) <= window:
-            im = {m.sensor: m for m in imu[1]}
+            im = {m.sensor: m for m in imu[1] if m.sensor != self._distrust}
             if "accel" in im:
                 accel = im["accel"].z
             if "gyro" in im:
@@ -354,9 +377,16 @@ class DescentEstimator:
         data = InitialData(pressure_pa=None if baro is None else float(baro.z[0]),
                            pressure_var=0.0 if baro is None else float(baro.R[0, 0]),
                            accel_body=accel, gyro_body=gyro, gyro_var=gyro_var)
-        x, P = initial_state(self.system, self.layout, self.cfg, data, self.imu_point,
+        still_bias = self.still.gyro_bias() if self.layout.has("gyro_bias") else None
+        cfg = self.cfg if still_bias is None else self.cfg.with_updates(
+            {"initial.gyro_bias_std": min(max(still_bias[1], 1e-6), 1.0)})
+        x, P = initial_state(self.system, self.layout, cfg, data, self.imu_point,
                              self.process.params.z_c, self._accel_model if self.use_imu else None,
                              disturbance_std=self.disturbance_std)
+        if still_bias is not None:  # the still stretch's mean rate: the bias (still.py)
+            b = float((self.frames.r_sb.T @ still_bias[0])[1])
+            x[self.layout.index("gyro_bias")] = b
+            x[self.layout.q] -= b
         self.backend.x, self.backend.P = x, P
         self.t = t
         self._last = {"imu": -math.inf, "baro": -math.inf}
@@ -364,6 +394,7 @@ class DescentEstimator:
         if kind == "imu" and self._latest_baro is not None:
             self._last["baro"] = self._latest_baro[0]
         self.initialized = True
+        self._distrust = ""
         self._latest_baro = None
         self._health.initializations += 1
         self._health.last_stamp = t

@@ -11,7 +11,8 @@ convergence time, measured from the first estimate:
   chi-square distributed within one run (``nees_with_altitude_in_band_fraction`` gives the
   5-state figure as well);
 * ``nis_in_band_fraction``: per sensor, the fraction of innovations in the 95 % band;
-* ``rejected`` / ``samples``: per sensor counts (``before_init`` waits are not rejections);
+* ``rejected`` / ``samples``: per sensor counts (``before_init`` waits and samples of the still
+  state are not rejections);
 * ``baseline.rms``: the baseline's pitch and descent-rate errors for comparison.
 """
 
@@ -38,7 +39,7 @@ from .kernel import SENSOR_CODES
 from .outputs import state_columns
 from .series import IMU, SampleSeries
 from .state import StateLayout
-from .stream import SeriesOutput, run_series
+from .stream import SOURCES, SeriesOutput, run_series
 
 Array = NDArray[np.float64]
 KIN = ("altitude", "theta", "u", "w", "q")
@@ -80,6 +81,7 @@ def _collect(parts: list[tuple[SampleSeries, SeriesOutput]], layout: StateLayout
     for s in SENSORS:
         cols[f"nis_{s}"] = nis[:, SENSOR_CODES[s]]
     cols["accepted"] = np.concatenate([o.accepted[m] for _, o, m in sel]).astype(float)
+    cols["still"] = np.concatenate([o.source[m] == SOURCES["still"] for _, o, m in sel]).astype(float)
     return cols, block, x[:, parts[0][1].sub]
 
 
@@ -163,7 +165,7 @@ def summarize(res: OfflineResult, truth: dict[str, Array] | None, *,
               convergence_time_s: float = 5.0, band_probability: float = 0.95,
               draws: Mapping[str, float | Array] | None = None) -> dict[str, Any]:
     h = res.health
-    rejected = {s: sum(v for k, v in h["sensors"][s]["rejected"].items() if k != "before_init")
+    rejected = {s: sum(v for k, v in h["sensors"][s]["rejected"].items() if k not in ("before_init", "still"))
                 for s in SENSORS}
     nis_frac = {}
     for s in SENSORS:

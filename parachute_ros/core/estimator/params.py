@@ -178,6 +178,10 @@ class Accel:
         "fuse the accelerometer")
     noise_std: float = param(0.05, (1e-06, 100.0),
         "accelerometer noise per sample when the message gives no covariance, m/s^2")
+    saturation_mps2: float = param(0.0, (0.0, 1e5),
+        "an IMU sample with an accelerometer axis at or beyond this magnitude is refused "
+        "(saturated: the sensor clipped); 0: off (parachute-ros calibrate finds the limit from "
+        "the log's flat tops), m/s^2")
 
 
 @dataclass(frozen=True)
@@ -192,6 +196,9 @@ class Gyro:
         "gyro scale-factor error (fraction): adds (value * measured pitch rate)^2 to the gyro "
         "variance; 0.005 = the +-0.5 % tolerance of consumer MEMS gyros (ICM-42688-P data "
         "sheet)")
+    saturation_rps: float = param(0.0, (0.0, 1e4),
+        "an IMU sample with a gyro axis at or beyond this magnitude is refused (saturated: "
+        "pinned at the range); 0: off, rad/s")
 
 
 @dataclass(frozen=True)
@@ -202,6 +209,15 @@ class Baro:
         "fuse the barometer")
     noise_std: float = param(3.0, (0.001, 10000.0),
         "barometer noise per sample when the message gives no (or zero) variance, Pa")
+    spike_pa: float = param(500.0, (0.0, 1e6),
+        "a barometer sample further than this from the median of the last baro.spike_window_s "
+        "of samples is refused (pressure_spike: an ejection charge in the bay, a deployment "
+        "shock; core/estimator/spikes.py); 0: off, Pa")
+    spike_window_s: float = param(0.5, (0.01, 60.0),
+        "window of the spike test's median, s")
+    spike_max_s: float = param(1.0, (0.01, 600.0),
+        "a deviation lasting longer than this is a new level, not a spike: the spike test "
+        "restarts from it, s")
 
 
 @dataclass(frozen=True)
@@ -212,6 +228,26 @@ class Orientation:
         "fuse the IMU orientation when a sample provides one")
     noise_std: float = param(0.02, (1e-06, 3.0),
         "pitch noise of a provided orientation without covariance, rad")
+
+
+@dataclass(frozen=True)
+class Still:
+    """The still (not yet released) state (core/estimator/still.py)."""
+
+    enabled: bool = param(True, FLAG,
+        "recognise a store that does not move (specific force about g, no rotation, constant "
+        "pressure over still.window_s): report it as mode still with zero velocity instead of a "
+        "descent, start the descent filter at the release; off without a barometer (imu_only)")
+    window_s: float = param(2.0, (0.1, 60.0),
+        "window over which the still criteria must hold, s")
+    accel_tol_mps2: float = param(0.5, (0.001, 100.0),
+        "largest | |specific force| - g | of a still sample, m/s^2")
+    gyro_tol_rps: float = param(0.05, (1e-4, 10.0),
+        "largest rate component of a still sample, rad/s")
+    pressure_rate_pa_s: float = param(6.0, (0.01, 1000.0),
+        "largest pressure trend of a still window (6 Pa/s: about 0.5 m/s near the ground), Pa/s")
+    velocity_std_mps: float = param(0.05, (1e-4, 10.0),
+        "std of the zero velocity reported while still, m/s")
 
 
 @dataclass(frozen=True)
@@ -269,6 +305,7 @@ class Parameters:
     gyro: Gyro = field(default_factory=Gyro)
     baro: Baro = field(default_factory=Baro)
     orientation: Orientation = field(default_factory=Orientation)
+    still: Still = field(default_factory=Still)
     gating: Gating = field(default_factory=Gating)
     health: Health = field(default_factory=Health)
     limits: Limits = field(default_factory=Limits)
