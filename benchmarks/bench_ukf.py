@@ -85,7 +85,7 @@ class Case:
         nxt = next(s for s in imu if s.t > warm.t)
         self.dt = 1.0 / rate_hz  # nominal IMU period (the stamps jitter)
         self.x, self.P = warm.x, warm.P
-        self.Q = process_noise(warm.layout, warm._noise.densities(warm.x), self.dt)
+        self.Q = process_noise(warm.layout, warm._noise.densities, self.dt)
         self.meas = imu_measurements(nxt, warm.frames, self.cfg)
         self.n = warm.layout.n
         self.samples = drop.samples
