@@ -89,4 +89,4 @@ def test_the_live_pipeline_after_a_fresh_install_estimates_every_sample(fresh: P
     assert 3190 <= imu.played <= 3210 and imu.fraction >= 0.99, (cov.lines(), np.round(lost_at, 2).tolist()[:50])
     assert done.returncode == 0, out[-4000:]
     assert "/imu/data " in done.stdout and ": ok" in done.stdout  # up printed its coverage
-    assert "\r\x1b[K[up] inputs " in done.stderr  # the live status line (--status)
+    assert "\x1b[K[up] inputs " in done.stderr  # the live status line (--status; text mode reads its \r as \n)
