@@ -1,7 +1,7 @@
 """Acceptance study of ``parachute-ros identify`` (issue 19) on synthetic drops with known truth.
 
 Cases: the cruciform 4:1 and ringslot presets, constant apparent mass in truth and filter,
-tau in {0, 0.2, 0.4} s, 60 s at 400 + 50 Hz, consumer sensors, seeds 1..N. The truth differs
+tau in {0, 0.2, 0.4} s (``--taus``), 60 s at 400 + 50 Hz, consumer sensors, seeds 1..N. The truth differs
 from the nominal system given to ``identify``: dCN/dalpha x 1.08, CT0 x 0.97, k11 = 1.15,
 k33 = 2.3 (set by system overrides, as ``make-bag --set`` does: the equivalent command is printed).
 Each drop is simulated and written as a bag (``make_drop_bag``, what ``make-bag`` runs), read
@@ -140,6 +140,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--duration", type=float, default=60.0, help="drop length, s (default 60)")
     ap.add_argument("--variable", type=int, default=1,
                     help="seeds of the variable-apparent-mass comparison per preset (default 1)")
+    ap.add_argument("--taus", default="0,0.2,0.4", help="lags of the truth, s (default 0,0.2,0.4)")
     ap.add_argument("--smoke", action="store_true", help="one short cruciform drop, tau 0.2 s")
     args = ap.parse_args(argv)
     out = Path(args.out)
@@ -154,7 +155,7 @@ def main(argv: list[str] | None = None) -> int:
         jobs = [(p, 0.2, s, True) for s in range(args.first_seed, args.first_seed + args.variable)
                 for p in PRESETS]
         jobs += [(p, tau, s, False) for s in range(args.first_seed, args.first_seed + args.seeds)
-                 for p in PRESETS for tau in TAUS]
+                 for p in PRESETS for tau in (float(x) for x in args.taus.split(","))]
     jobs = [j for j in jobs if j not in done]
     with tempfile.TemporaryDirectory() as tmp, tqdm(total=len(jobs), desc="study", unit="drop") as bar:
         for preset, tau, seed, variable in jobs:
