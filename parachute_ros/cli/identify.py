@@ -12,12 +12,9 @@ come from the Fisher information of the innovations. Writes into ``--out DIR``:
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from parachute_ros.core.errors import ConfigError
 
@@ -111,21 +108,3 @@ def run(args: argparse.Namespace) -> int:
     print(f"log-likelihood {doc['log_likelihood']:.6g} over {sum(doc['samples'].values())} innovations")
     print(f"wrote {out}")
     return 0
-
-
-def to_json(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {str(k): to_json(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [to_json(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return to_json(x.tolist())
-    if isinstance(x, float | np.floating):
-        return float(x) if math.isfinite(float(x)) else None
-    if isinstance(x, np.integer):
-        return int(x)
-    return x
-
-
-def dump(path: Path, doc: dict[str, Any]) -> None:
-    path.write_text(json.dumps(to_json(doc), indent=2) + "\n")

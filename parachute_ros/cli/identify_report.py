@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 from typing import Any
@@ -11,8 +12,6 @@ import yaml
 
 from parachute_ros.core.identification.parameters import PARAMETERS
 from parachute_ros.core.identification.run import Identification, pitch_rms
-
-from .identify import dump, to_json
 
 
 def document(ident: Identification, margins: dict[str, Any], altitude_m: float, *,
@@ -178,3 +177,21 @@ def _plots(out: Path, ident: Identification, doc: dict[str, Any]) -> list[str]:
         plt.close(fig)
         names.append("pitch.png")
     return names
+
+
+def to_json(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {str(k): to_json(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [to_json(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return to_json(x.tolist())
+    if isinstance(x, float | np.floating):
+        return float(x) if math.isfinite(float(x)) else None
+    if isinstance(x, np.integer):
+        return int(x)
+    return x
+
+
+def dump(path: Path, doc: dict[str, Any]) -> None:
+    path.write_text(json.dumps(to_json(doc), indent=2) + "\n")
