@@ -2,7 +2,8 @@
 
 Times :func:`parachute_ros.core.estimator3d.ukf.imu_step` (predict over one IMU interval + fuse
 accelerometer and gyro) on the states of a synthetic spinning drop, one call per sample, after
-a warm-up; prints the median, the 90th and 99th percentiles, and the offline real-time factor
+a warm-up; prints the median wall time, its 90th and 99th percentiles, the median thread CPU
+time (less sensitive to a loaded machine), and the offline real-time factor
 of the whole run (IMU + barometer, Python loop included).
 
     PYTHONPATH=$PWD python benchmarks/bench_ukf3d.py            # 400 Hz, 10 s drop, RK4 and Heun
@@ -38,16 +39,18 @@ def bench(rate: float, duration: float, integrator: str) -> None:
     dt = 1.0 / rate
     Q = cfg.process_noise(dt)
     R = np.diag([d.imu.accel_variance + cfg.accel_model_std**2] * 3 + [d.imu.gyro_variance] * 3)
-    times = []
+    times, cpu = [], []
     for k in range(1, r.t.size):
         x, P = r.x[k - 1].copy(), r.P[k - 1].copy()
         z = np.concatenate([d.imu.accel[k], d.imu.gyro[k]])
-        t1 = time.perf_counter_ns()
+        c1, t1 = time.thread_time_ns(), time.perf_counter_ns()
         ukf.imu_step(est.model, x, P, Q, dt, z, R, est.wm, est.wc, est.lam, 0.0, cfg.floor)
         times.append(time.perf_counter_ns() - t1)
+        cpu.append(time.thread_time_ns() - c1)
     us = np.asarray(times[10:], dtype=float) / 1e3
+    cpu_us = np.asarray(cpu[10:], dtype=float) / 1e3
     print(f"{rate:g} Hz, {integrator}: compiled imu_step median {np.median(us):.1f} us, "
-          f"p90 {np.percentile(us, 90):.1f}, "
+          f"p90 {np.percentile(us, 90):.1f}, CPU time median {np.median(cpu_us):.1f} us, "
           f"p99 {np.percentile(us, 99):.1f} us ({us.size} samples); whole run {duration / wall:.1f}x real time "
           f"({1e6 * wall / r.t.size:.1f} us per IMU sample incl. barometer and Python loop)", flush=True)
 
@@ -55,13 +58,16 @@ def bench(rate: float, duration: float, integrator: str) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--smoke", action="store_true")
+    ap.add_argument("--duration", type=float, default=10.0, help="s of simulated drop (default 10)")
+    ap.add_argument("--rates", default="400,100", help="IMU rates, Hz")
+    ap.add_argument("--integrators", default="rk4,heun")
     a = ap.parse_args()
     if a.smoke:
         bench(100.0, 2.0, "rk4")
         return
-    for integrator in ("rk4", "heun"):
-        bench(400.0, 10.0, integrator)
-        bench(100.0, 10.0, integrator)
+    for integrator in a.integrators.split(","):
+        for rate in a.rates.split(","):
+            bench(float(rate), a.duration, integrator)
 
 
 if __name__ == "__main__":

@@ -17,7 +17,7 @@ from parachute_ros.core.estimator3d.estimator import Estimator3D
 from parachute_ros.core.estimator3d.metrics import evaluate, truth_at
 from parachute_ros.core.estimator3d.model import N_WORK, imu_dynamic
 from parachute_ros.core.estimator3d.offline import Inputs3D, estimate
-from parachute_ros.core.estimator3d.run import run_arrays
+from parachute_ros.core.estimator3d.run import run_arrays, run_compiled
 from parachute_ros.core.estimator3d.state import (
     IAW,
     IH,
@@ -140,6 +140,20 @@ def test_spinning_drop_accuracy_and_the_ahrs_baseline(system, spinning_run) -> N
     tilt_b = ahrs_tilt(system, d.imu.stamps_s, d.imu.accel, d.imu.gyro)
     base = math.degrees(math.sqrt(np.mean((tilt_b[sel] - truth_at(d.truth, d.imu.stamps_s[sel])["tilt"]) ** 2)))
     assert 2.0 * rms["tilt_deg"] <= base
+
+
+def test_compiled_loop_gives_the_per_sample_estimates(system, spinning_run) -> None:  # type: ignore[no-untyped-def]
+    d, _, r = spinning_run
+    n = 300
+    est = Estimator3D(system)
+    rc = run_compiled(est, d.imu.stamps_s[:n], d.imu.accel[:n], d.imu.gyro[:n], d.imu.accel_variance,
+                      d.imu.gyro_variance, d.baro.stamps_s, d.baro.pressure_pa, d.baro.variance_pa2)
+    k = rc.t.size
+    assert k > 250
+    np.testing.assert_allclose(rc.x, r.x[:k], rtol=0.0, atol=1e-9)
+    np.testing.assert_allclose(rc.P, r.P[:k], rtol=0.0, atol=1e-9)
+    assert rc.counts.imu == k - 1  # the first sample initialises
+    np.testing.assert_allclose(rc.nis["imu"], r.nis["imu"][:k - 1], rtol=1e-9)
 
 
 def test_gust_and_wind_states_stay_bounded(spinning_run) -> None:  # type: ignore[no-untyped-def]

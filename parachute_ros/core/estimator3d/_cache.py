@@ -13,7 +13,7 @@ from typing import Any
 
 from .. import jit as _jit
 
-MODULES = ("state", "model", "ukf")
+MODULES = ("state", "model", "ukf", "run")
 _HERE = Path(__file__).resolve().parent
 
 

@@ -60,6 +60,10 @@ class Estimator3D:
                                      floor=self.cfg.floor)
 
     @property
+    def reference(self) -> bool:
+        return self._ref is not None
+
+    @property
     def ready(self) -> bool:
         return math.isfinite(self.t)
 

@@ -26,7 +26,7 @@ from .config import Config3D, canopy_offset
 from .estimator import Estimator3D
 from .metrics import evaluate, truth_at
 from .outputs import outputs
-from .run import Run3D, run_arrays
+from .run import Run3D, run_arrays, run_compiled
 from .state import IQ, quat_model_to_enu
 from .synthetic import _rot
 
@@ -82,8 +82,9 @@ def estimate(system: System, inputs: Inputs3D, *, cfg: Config3D | None = None, r
     """Run the filter (and the baseline); (CSV columns, summary, run)."""
     est = Estimator3D(system, cfg or Config3D(), reference=reference)
     t0 = time.perf_counter()
-    run = run_arrays(est, inputs.t_imu, inputs.accel, inputs.gyro, inputs.accel_var, inputs.gyro_var,
-                     inputs.t_baro, inputs.pressure, inputs.baro_var)
+    runner = run_arrays if reference else run_compiled
+    run = runner(est, inputs.t_imu, inputs.accel, inputs.gyro, inputs.accel_var, inputs.gyro_var,
+                 inputs.t_baro, inputs.pressure, inputs.baro_var)
     wall = time.perf_counter() - t0
     if run.t.size == 0:
         raise ValueError("estimate3d: no estimate (the bag needs IMU samples after a pressure sample)")
