@@ -4,7 +4,7 @@ Times :func:`parachute_ros.core.estimator3d.ukf.imu_step` (predict over one IMU 
 accelerometer and gyro) on the states of a synthetic spinning drop, one call per sample, after
 a warm-up; prints the median wall time, its 90th and 99th percentiles, the median thread CPU
 time (less sensitive to a loaded machine), and the offline real-time factor
-of the whole run (IMU + barometer, Python loop included).
+of the whole run (IMU + barometer, the compiled loop of the offline run).
 
     PYTHONPATH=$PWD python benchmarks/bench_ukf3d.py            # 400 Hz, 10 s drop, RK4 and Heun
     PYTHONPATH=$PWD python benchmarks/bench_ukf3d.py --smoke    # 100 Hz, 2 s, RK4 only
@@ -20,7 +20,7 @@ import numpy as np
 from parachute_ros.core.estimator3d import ukf
 from parachute_ros.core.estimator3d.config import Config3D
 from parachute_ros.core.estimator3d.estimator import Estimator3D
-from parachute_ros.core.estimator3d.run import run_arrays
+from parachute_ros.core.estimator3d.run import run_compiled
 from parachute_ros.core.estimator3d.synthetic import drop3d
 from parachute_ros.core.sensors import load_sensor_profile
 from parachute_ros.core.system import load_system
@@ -31,9 +31,12 @@ def bench(rate: float, duration: float, integrator: str) -> None:
     d = drop3d(system, load_sensor_profile("consumer"), rate_hz=rate, spin_dps=360.0, coning_deg=15.0,
                duration_s=duration, seed=1)
     cfg = Config3D(integrator=integrator)
+    n_warm = min(50, d.imu.stamps_s.size)  # loads the compiled loop (numba cache) before timing
+    run_compiled(Estimator3D(system, cfg), d.imu.stamps_s[:n_warm], d.imu.accel[:n_warm], d.imu.gyro[:n_warm],
+                 d.imu.accel_variance, d.imu.gyro_variance, d.baro.stamps_s, d.baro.pressure_pa, d.baro.variance_pa2)
     est = Estimator3D(system, cfg)
     t0 = time.perf_counter()
-    r = run_arrays(est, d.imu.stamps_s, d.imu.accel, d.imu.gyro, d.imu.accel_variance, d.imu.gyro_variance,
+    r = run_compiled(est, d.imu.stamps_s, d.imu.accel, d.imu.gyro, d.imu.accel_variance, d.imu.gyro_variance,
                    d.baro.stamps_s, d.baro.pressure_pa, d.baro.variance_pa2)
     wall = time.perf_counter() - t0
     dt = 1.0 / rate
@@ -52,7 +55,7 @@ def bench(rate: float, duration: float, integrator: str) -> None:
     print(f"{rate:g} Hz, {integrator}: compiled imu_step median {np.median(us):.1f} us, "
           f"p90 {np.percentile(us, 90):.1f}, CPU time median {np.median(cpu_us):.1f} us, "
           f"p99 {np.percentile(us, 99):.1f} us ({us.size} samples); whole run {duration / wall:.1f}x real time "
-          f"({1e6 * wall / r.t.size:.1f} us per IMU sample incl. barometer and Python loop)", flush=True)
+          f"({1e6 * wall / r.t.size:.1f} us per IMU sample incl. barometer, compiled loop)", flush=True)
 
 
 def main() -> None:
