@@ -25,11 +25,11 @@ import numpy as np
 
 from parachute_ros.bag.errors import BagError
 from parachute_ros.bag.reader import bag_custom_data, log_epoch_s, read_reference, read_series, read_truth
+from parachute_ros.campaign.statistics import descent_statistics
 from parachute_ros.core.analysis import format_table
 from parachute_ros.core.errors import ConfigError
 from parachute_ros.core.estimator import load_estimator_config
 from parachute_ros.core.estimator.consistency import chi2_band
-from parachute_ros.campaign.statistics import descent_statistics
 from parachute_ros.core.estimator.draws import conditioning_draws
 from parachute_ros.core.estimator.offline import compare_reference, nees_series, run_offline, summarize
 from parachute_ros.core.estimator.phased import phase_metrics, run_phases

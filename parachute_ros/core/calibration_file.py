@@ -23,7 +23,7 @@ import yaml
 from .calibration import Calibration, estimator_updates
 from .errors import ConfigError
 from .sensors import SensorProfile, baro_variance, load_sensor_profile, sample_variance
-from .system import read_yaml
+from .validate import read_yaml
 
 
 def calibration_document(cal: Calibration, *, source: str, in_flight_noise: dict[str, float] | None = None

@@ -13,7 +13,8 @@ from typing import Any
 
 from .errors import ConfigError
 from .paths import resolve
-from .system import System, load_system, read_yaml
+from .system import System, load_system
+from .validate import read_yaml
 
 PHASE_NAMES = ("drogue", "main", "descent")
 

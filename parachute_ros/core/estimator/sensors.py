@@ -115,7 +115,7 @@ def imu_measurements(s: ImuSample, frames: SensorFrames, cfg: EstimatorConfig,
         raise SampleRejectedError("absurd_value")
     if float(np.linalg.norm(w_s)) > cfg.limits.max_gyro_rps:
         raise SampleRejectedError("absurd_value")
-    if saturated(f_s, cfg.number("accel.saturation_mps2")) or saturated(
+    if saturated(f_s, cfg.accel.saturation_mps2) or saturated(
             w_s, cfg.gyro.saturation_rps):
         raise SampleRejectedError("saturated")
     ca, cg = _covariance(s.accel_cov), _covariance(s.gyro_cov)

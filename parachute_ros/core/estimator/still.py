@@ -45,7 +45,7 @@ class StillMonitor:
         self.enabled = cfg.still.enabled and use_baro
         self.use_imu = use_imu
         self.window = cfg.still.window_s
-        self.accel_tol = cfg.number("still.accel_tol_mps2")
+        self.accel_tol = cfg.still.accel_tol_mps2
         self.gyro_tol = cfg.still.gyro_tol_rps
         self.rate_tol = cfg.still.pressure_rate_pa_s
         self._imu: deque[tuple[float, bool]] = deque()  # (stamp, sample looks still)
