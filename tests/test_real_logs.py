@@ -11,7 +11,7 @@ import pytest
 
 from parachute_ros.bag.reader import log_epoch_s, read_series, read_states
 from parachute_ros.cli.calibrate import calibrate_series
-from parachute_ros.cli.estimate_real import detect_flight
+from parachute_ros.cli.flight import detect_flight
 from parachute_ros.cli.main import main
 from parachute_ros.core.kinematics import rpy_matrix
 

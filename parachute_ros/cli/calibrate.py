@@ -78,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
     if missing:
         raise ConfigError(f"calibrate: the log cannot tell the noise of the {' and '.join(missing)}; "
                           "nothing written")
-    from .estimate_real import detect_flight, in_flight_noise
+    from .flight import detect_flight, in_flight_noise
 
     flight = detect_flight(bag, series)
     noise = in_flight_noise(series, flight)

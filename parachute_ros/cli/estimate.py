@@ -40,7 +40,8 @@ from parachute_ros.core.system import load_system
 from parachute_ros.core.system_phases import load_phase_systems
 
 from .common import add_system_arguments, output_path
-from .estimate_real import apply_sensors, detect_flight
+from .estimate_real import apply_sensors
+from .flight import detect_flight
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
