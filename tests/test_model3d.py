@@ -10,10 +10,10 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from parachute_ros.core import fastpath
-from parachute_ros.core.coning import axis_tilt_signal, coning_roots, fit_modes, mass_matrix3d
+from parachute_ros.core.coning import coning_roots, mass_matrix3d, simulated_coning
 from parachute_ros.core.dynamics import ModelParams
 from parachute_ros.core.kernel import pack
-from parachute_ros.core.kernel3d import N_OUT3, accel3, derivatives
+from parachute_ros.core.kernel3d import N_OUT3, N_WK, accel3, derivatives
 from parachute_ros.core.simulate import SimulationOptions, simulate
 from parachute_ros.core.simulate3d import Options3D, initial_state3d, kernel3d_data, simulate3d
 from parachute_ros.core.stability import analyze
@@ -63,7 +63,7 @@ def test_right_hand_side_equals_the_planar_kernel_on_random_planar_states(name: 
         ref = fastpath.accelerations(pack(p), th, u, w, q, h, aero_velocity=(uc, wc) if lag else None)
         y = np.array([0.0, 0.0, h, math.cos(th / 2), 0.0, math.sin(th / 2), 0.0, u, 0.0, w, 0.0, q, 0.0, 0.0])
         va[:] = (uc, 0.0, wc)
-        assert accel3(k3, 0.0, y, lag, va, 0.0, math.nan, out) == 0
+        assert accel3(k3, 0.0, y, lag, va, 0.0, math.nan, out, np.zeros(N_WK)) == 0
         scale = 1.0 + abs(float(ref.u_dot)) + abs(float(ref.w_dot))
         for got, want in ((out[0], ref.u_dot), (out[2], ref.w_dot), (out[4], ref.q_dot)):
             assert got == pytest.approx(float(want), abs=1e-12 * scale)
@@ -73,11 +73,11 @@ def test_right_hand_side_equals_the_planar_kernel_on_random_planar_states(name: 
 
 
 def _free_rhs(k3: object, rho: float):  # type: ignore[no-untyped-def]
-    out, va, dy = np.zeros(N_OUT3), np.zeros(3), np.zeros(14)
+    out, va, dy, wk = np.zeros(N_OUT3), np.zeros(3), np.zeros(14), np.zeros(N_WK)
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
-        assert accel3(k3, t, np.ascontiguousarray(y), False, va, 0.0, rho, out) == 0
-        derivatives(np.ascontiguousarray(y), out, dy)
+        assert accel3(k3, t, np.ascontiguousarray(y), False, va, 0.0, rho, out, wk) == 0
+        derivatives(np.ascontiguousarray(y), out, dy, wk)
         return dy.copy()
 
     return rhs
@@ -199,23 +199,17 @@ def _ordered(z: np.ndarray) -> np.ndarray:
     return np.asarray(sorted(z, key=lambda x: (round(x.imag, 6), x.real)))
 
 
-def coning_check(name: str, spin_dps: float, *, overrides: tuple[str, ...] = ()) -> list[tuple[complex, complex]]:
+def coning_check(name: str, spin_dps: float, *, overrides: tuple[str, ...] = (),
+                 duration_s: float | None = None) -> list[tuple[complex, complex]]:
     """(predicted, fitted) exponents of the two whirl modes of a small coning motion."""
     s = load_system(name, overrides=list(overrides))
     duration, tilt = CONING_CASES[name]
-    res = simulate3d(s, SimulationOptions(duration_s=duration, initial_pitch_deg=tilt, rtol=1e-10, atol=1e-10,
-                                          ground_altitude_m=None, output_dt_s=0.02),
-                     Options3D(spin_rate_dps=spin_dps, coning_deg=0.5 * tilt))
-    h_mid = float(np.mean(res["altitude"]))  # density frozen in the linear model
-    pred = coning_roots(s, spin_rad_s=-math.radians(spin_dps), altitude_m=h_mid)
-    if spin_dps == 0.0:  # the planar cubic's roots (core/stability.py) for both planes
-        planar = analyze(s, altitude_m=h_mid).eigenvalues
-        np.testing.assert_allclose(_ordered(pred), _ordered(planar), rtol=1e-9)
-    fit = fit_modes(res["t"], axis_tilt_signal(res.columns), 3)
-    out = []
-    for lam in (z for z in pred if abs(z.imag) > 0.1):
-        out.append((complex(lam), complex(fit[np.argmin(np.abs(fit - lam))])))
-    return out
+    duration = duration_s or duration
+    pred, fit = simulated_coning(s, spin_dps=spin_dps, duration_s=duration, tilt_deg=tilt)
+    if spin_dps == 0.0:  # the roots are the planar cubic's (core/stability.py), in both planes
+        every = coning_roots(s, spin_rad_s=0.0, altitude_m=900.0)
+        np.testing.assert_allclose(_ordered(every), _ordered(analyze(s, altitude_m=900.0).eigenvalues), rtol=1e-9)
+    return [(complex(a), complex(b)) for a, b in zip(pred, fit, strict=True)]
 
 
 @pytest.mark.parametrize("spin_dps", [0.0, 360.0])
@@ -238,3 +232,15 @@ def test_spin_splits_the_whirl_frequencies_as_the_gyroscopic_term_predicts() -> 
     for lam, got in pairs:
         assert -got.real == pytest.approx(-lam.real, rel=0.03)
         assert got.imag == pytest.approx(lam.imag, rel=0.03)
+
+
+@pytest.mark.parametrize(("name", "duration_s"), [("cruciform_4to1", 30.0), ("ringslot", 20.0)])
+def test_spinning_coning_with_the_time_lag_follows_the_pade_linearisation(name: str, duration_s: float) -> None:
+    pairs = coning_check(name, 360.0, overrides=("time_lag.tau_s=0.3",), duration_s=duration_s)
+    free = coning_roots(load_system(name), spin_rad_s=-2.0 * math.pi, altitude_m=900.0)
+    assert len(pairs) == 2
+    for lam, got in pairs:
+        assert -got.real == pytest.approx(-lam.real, rel=0.03)
+        assert got.imag == pytest.approx(lam.imag, rel=0.03)
+        # the lag really moved the root (the check is not the lag-free one in disguise)
+        assert np.min(np.abs(free - lam)) > 0.1
