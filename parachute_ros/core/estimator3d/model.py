@@ -44,8 +44,10 @@ from ..kernel3d import (
     C_RHO,
     C_U,
     C_UR,
-    N_CTX,
+    C_VA,
     N_OUT3,
+    N_WK,
+    R0,
     Kernel3D,
     accel3,
     forces3,
@@ -58,6 +60,7 @@ Array = NDArray[np.float64]
 # FilterModel.prm
 P_TAU_W, P_MAX_STEP, P_RK4, P_H_MIN, P_H_MAX, P_FREEZE, P_VARIABLE, P_TAU_A = range(8)
 N_MPRM = 8
+N_CTX = N_WK  # the kernel's scratch
 N_WORK = 5 * N_DYN_X + N_OUT3 + N_CTX  # scratch of propagate / imu_dynamic
 
 
@@ -119,23 +122,26 @@ def accelerations(m: FilterModel, x: Array, acc: Array, c: Array, ctx: Array) ->
         for i in range(3):
             y[7 + i] = x[IV + i]
             y[10 + i] = x[IW + i]
-        status = accel3(m.k, 0.0, y, False, np.zeros(3), 0.0, math.nan, acc)
+        status = accel3(m.k, 0.0, y, False, np.zeros(3), 0.0, math.nan, acc, ctx)
         k11, k33 = acc[8], acc[9]
     if status == OK:
         zc = d[ZC]
         rho = density(m.k.d.atm_h, m.k.d.atm_lr, h - zc * c[2, 2])
         ctx[C_RHO] = rho
         for i in range(3):
+            for j in range(3):
+                ctx[R0 + 3 * i + j] = c[i, j]
+        for i in range(3):
             ctx[C_U + i] = x[IV + i]
             ctx[C_P + i] = x[IW + i]
             ctx[C_UR + i] = x[IV + i]
             ctx[C_CDX + i] = c[0, i] * x[IAW] + c[1, i] * x[IAW + 1] + c[2, i] * x[IAW + 2]
-        va = acc[12:15]  # scratch: the canopy point's air velocity
-        va[0], va[1], va[2] = x[IV] + x[IW + 1] * zc, x[IV + 1] - x[IW] * zc, x[IV + 2]
-        alpha = total_alpha(va[0], va[1], va[2])
+        ctx[C_VA], ctx[C_VA + 1], ctx[C_VA + 2] = x[IV] + x[IW + 1] * zc, x[IV + 1] - x[IW] * zc, x[IV + 2]
+        alpha = total_alpha(ctx[C_VA], ctx[C_VA + 1], ctx[C_VA + 2])
         ctx[C_ALPHA] = alpha
-        forces3(m.k, rho, c, ctx, va)
-        solve3(m.k, ctx, k11, k33, acc)
+        kd = m.k.d
+        forces3(d, m.k.p3, kd.cn_x, kd.cn_c, kd.ct_x, kd.ct_c, ctx)
+        solve3(d, m.k.p3, ctx, k11, k33, acc)
         acc[6], acc[8], acc[9] = alpha, k11, k33
     if status != OK or not math.isfinite(acc[0] + acc[1] + acc[2] + acc[3] + acc[4] + acc[5]):
         _fallback(m, x, c, acc)
