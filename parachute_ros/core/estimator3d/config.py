@@ -37,13 +37,13 @@ class Config3D:
     freeze_apparent_mass: bool = True  # k11, k33 held over an IMU interval (model.py)
     # process noise densities
     attitude_psd: float = 1e-4  # rad/sqrt(s)
-    rate_psd: float = 0.05  # rad/s^2/sqrt(Hz), model error of the angular acceleration
-    velocity_psd: float = 0.05  # m/s^2/sqrt(Hz), model error + turbulence acceleration
+    rate_psd: float = 0.1  # rad/s^2/sqrt(Hz), model error of the angular acceleration
+    velocity_psd: float = 0.1  # m/s^2/sqrt(Hz), model error + turbulence acceleration
     altitude_psd: float = 0.02  # m/sqrt(s)
     wind_up_std: float = 0.7  # m/s, stationary std of the vertical wind
     wind_tau_s: float = 10.0  # s, its correlation time
-    gust_accel_std: float = 1.0  # m/s^2, stationary std of the air's acceleration a_w per axis
-    gust_tau_s: float = 0.3  # s, its correlation time
+    gust_accel_std: float = 2.5  # m/s^2, stationary std of the air's acceleration a_w per axis
+    gust_tau_s: float = 0.03  # s, its correlation time
     gyro_bias_rw: float = 2e-4  # rad/s/sqrt(s)
     accel_bias_rw: float = 2e-3  # m/s^2/sqrt(s)
     baro_bias_rw: float = 0.5  # Pa/sqrt(s)
