@@ -18,6 +18,7 @@ BENCH = REPO / "benchmarks"
 # a line every smoke run prints once it measured something
 FIGURE = {
     "bench_estimate.py": "x real time",
+    "bench_fresh_install.py": "warmup 2:",
     "bench_live.py": "node CPU:",
     "bench_nodes_replay.py": "analysis max ms",
     "bench_simulate.py": "RHS evaluations",

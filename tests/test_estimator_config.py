@@ -13,7 +13,7 @@ from parachute_ros.core.estimator import EstimatorConfig, load_estimator_config
 from parachute_ros.core.estimator.params import SPECS
 
 CONFIG = Path(__file__).resolve().parents[1] / "config" / "estimator.yaml"
-DOC = Path(__file__).resolve().parents[1] / "msg_docs" / "estimator.md"
+DOCS = [Path(__file__).resolve().parents[1] / "msg_docs" / f for f in ("estimator.md", "estimator_parameters.md")]
 
 
 def test_shipped_yaml_holds_every_parameter_at_its_default() -> None:
@@ -24,7 +24,7 @@ def test_shipped_yaml_holds_every_parameter_at_its_default() -> None:
 
 
 def test_every_parameter_is_documented_in_msg_docs() -> None:
-    text = DOC.read_text()
+    text = "".join(d.read_text() for d in DOCS)
     missing = [s.name for s in SPECS if f"`{s.name}`" not in text]
     assert missing == []
 
