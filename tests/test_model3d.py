@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from scipy.integrate import solve_ivp
 
 from parachute_ros.core import fastpath
@@ -20,7 +21,9 @@ from parachute_ros.core.stability import analyze
 from parachute_ros.core.system import load_system
 from parachute_ros.core.wind import WindOptions, wind_series
 
-PRESETS = sorted(p.stem for p in (Path(__file__).resolve().parents[1] / "config" / "systems").glob("*.yaml"))
+# every system preset; a ``phases:`` file (a flight's list of systems, core/system_phases.py) is not one
+PRESETS = sorted(p.stem for p in (Path(__file__).resolve().parents[1] / "config" / "systems").glob("*.yaml")
+                 if "phases" not in (yaml.safe_load(p.read_text()) or {}))
 TABLE = "apparent_mass={model: table, table: illustrative_hemispherical}"
 # identical step sequences: every step is capped at max_step and accepted (loose tolerance), so
 # the two integrators differ only by their right-hand sides (DOP853's error at h = 0.01 s is
@@ -29,9 +32,16 @@ FIXED = {"rtol": 1e-1, "atol": 1e-1, "max_step_s": 0.01, "output_dt_s": 0.01, "g
 PLANAR_KEYS = ("x_e", "altitude", "u", "w", "q", "u_dot", "w_dot", "q_dot", "delta", "k11", "k33")
 
 
-@pytest.mark.parametrize("tau", [0.0, 0.3])
-@pytest.mark.parametrize("am", ["as-is", "table"])
-@pytest.mark.parametrize("name", PRESETS)
+# the FIRM subscale drogue (drag area fitted to its log) with tau = 0.3 s is dynamically unstable
+# and swings out within the 4 s: the two right-hand sides, equal to 1e-12, then differ by
+# rounding amplified to 1.3e-6 m in x_e by 3.1 s (3.7e-8 relative), as two planar runs would
+DIVERGES = {("firm_subscale_drogue", "as-is", 0.3)}
+CASES = [pytest.param(n, a, t, marks=[pytest.mark.xfail(strict=True, reason="diverging motion amplifies rounding")]
+                      if (n, a, t) in DIVERGES else [])
+         for n in PRESETS for a in ("as-is", "table") for t in (0.0, 0.3)]
+
+
+@pytest.mark.parametrize(("name", "am", "tau"), CASES)
 def test_planar_initial_conditions_reproduce_the_planar_model(name: str, am: str, tau: float) -> None:
     s = load_system(name, overrides=[TABLE] if am == "table" else [])
     opts = SimulationOptions(duration_s=4.0, initial_pitch_deg=10.0, time_lag_s=tau, **FIXED)  # type: ignore[arg-type]
