@@ -78,7 +78,7 @@ SHARED = """\
     publish_frequency: 30
     empty_list: []
     process_noise:
-      qq: 0.1                        # a typo
+      altitudee: 0.1                 # a typo
     node:
       marker_rate_hz: 4.0            # known: applied
 """
@@ -100,7 +100,7 @@ def test_a_shared_params_file_with_unrelated_parameters_starts_the_node(tmp_path
         for unknown in ("'empty_list'", "'publish_frequency'", "'robot_description'"):
             assert unknown in text
         if name == "descent_estimator":
-            assert "'process_noise.qq' (did you mean 'process_noise.q'?)" in text
+            assert "'process_noise.altitudee' (did you mean 'process_noise.altitude'?)" in text
             assert "'node.marker_rate_hz'" not in text
             assert lis_value(listener, name, "node.marker_rate_hz") == 4.0
         else:
