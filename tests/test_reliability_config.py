@@ -141,7 +141,7 @@ def test_every_stability_parameter_is_refused_out_of_range_at_start_and_at_runti
         node.destroy_node()
 
 
-def test_read_only_unknown_and_cross_checked_parameters(ctx: Any) -> None:
+def test_read_only_unknown_and_cross_checked_parameters(ctx: Any, monkeypatch: pytest.MonkeyPatch) -> None:
     from rclpy.exceptions import ParameterNotDeclaredException
     from rclpy.parameter import Parameter
 
@@ -155,11 +155,27 @@ def test_read_only_unknown_and_cross_checked_parameters(ctx: Any) -> None:
         assert not res.successful and "parameter 'limits.min_pressure_pa': got 120000.0" in res.reason
     finally:
         node.destroy_node()
-    with pytest.raises(ParameterError, match=r"unknown parameter\(s\) for node 'descent_estimator': "
-                                             r"'node.max_backlog' \(did you mean 'node.max_backlog_s'\?\)"):
-        _estimator_node(ctx, **{"node.max_backlog": 1.0})
-    with pytest.raises(ParameterError, match=r"unknown parameter\(s\) for node 'stability_margins': 'rate'"):
-        _stability_node(ctx, rate=2.0)
+    # a parameter the node does not have (a shared /** file, a typo) is warned about by name, with
+    # the closest known one, and not declared; the node starts (ROS users' habit, issue 21)
+    import parachute_ros.ros.params as params
+
+    warnings: list[str] = []
+
+    class _Log:
+        def warning(self, text: str, **_: Any) -> None:
+            warnings.append(text)
+
+    monkeypatch.setattr(params, "log", lambda _node: _Log())
+    node = _estimator_node(ctx, **{"node.max_backlog": 1.0})
+    try:
+        assert not node.has_parameter("node.max_backlog")
+    finally:
+        node.destroy_node()
+    node = _stability_node(ctx, rate=2.0)
+    node.destroy_node()
+    assert any("parameter(s) node 'descent_estimator' does not have: 'node.max_backlog' "
+               "(did you mean 'node.max_backlog_s'?)" in w for w in warnings), warnings
+    assert any("parameter(s) node 'stability_margins' does not have: 'rate'" in w for w in warnings), warnings
     with pytest.raises(ConfigError, match=r"process_noise\.qq"):
         load_estimator_config({"process_noise.qq": 0.1})
 

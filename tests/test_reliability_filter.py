@@ -204,10 +204,11 @@ def test_no_exception_escapes_the_node_callbacks(node: Any, monkeypatch: pytest.
     _drive(node, _messages(2.5, 2.7))
     monkeypatch.undo()
     node._on_jump(object())  # not a TimeJump: logged, nothing raised
-    from std_srvs.srv import SetBool, Trigger
+    from parachute_ros_interfaces.srv import Reset
+    from std_srvs.srv import SetBool
 
     monkeypatch.setattr(node, "_restart_filter", lambda *a: (_ for _ in ()).throw(RuntimeError("reset failed")))
-    res = node._on_reset(Trigger.Request(), Trigger.Response())
+    res = node._on_reset(Reset.Request(reason="test"), Reset.Response())
     assert not res.success and "RuntimeError: reset failed" in res.message
     monkeypatch.undo()
     assert node._on_enable(SetBool.Request(data=True), SetBool.Response()).success
@@ -230,9 +231,3 @@ def test_overconfident_barometer_is_reported_as_nis_too_large(own_node: Any) -> 
     assert float(values["baro.nis_mean"]) > 3.0
     assert st.level == 1 and "baro innovations too large: mean NIS" in st.message
     assert all(math.isfinite(float(v)) for k, v in st.values if k.startswith("state."))
-
-
-def _trigger() -> tuple[Any, Any]:
-    from std_srvs.srv import Trigger
-
-    return Trigger.Request(), Trigger.Response()
