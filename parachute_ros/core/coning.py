@@ -1,4 +1,4 @@
-"""Linearised 3-D coning modes of the axisymmetric model (docs/model_3d.md, "Coning modes").
+"""Linearised 3-D coning modes of the axisymmetric model (docs/model.md §10.9).
 
 About steady descent (alpha_t = 0, w = V0, u = v = p = q = 0) with a steady spin r = Omega about
 the body z axis, the transverse motion of both planes combines into complex variables

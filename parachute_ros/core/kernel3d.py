@@ -1,4 +1,4 @@
-"""Compiled scalar kernel of the axisymmetric 3-D equations of motion (docs/model_3d.md).
+"""Compiled scalar kernel of the axisymmetric 3-D equations of motion (docs/model.md §10).
 
 State of one evaluation (SI, angles rad), the layout of :mod:`.dop853_3d`::
 

@@ -1,4 +1,4 @@
-"""Time-domain simulation of the axisymmetric 3-D model (docs/model_3d.md).
+"""Time-domain simulation of the axisymmetric 3-D model (docs/model.md §10).
 
 The model is the planar model's (same :class:`~.dynamics.ModelParams`, tables, apparent-mass
 loop, density, lag and integrator) in six degrees of freedom: :mod:`.kernel3d` holds the
