@@ -15,22 +15,19 @@ an imported CSV, AltOS time, the simulation time of a make-bag bag), the ``t`` o
 from __future__ import annotations
 
 import argparse
-import json
 import math
-import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from parachute_ros.bag.errors import BagError
-from parachute_ros.bag.reader import bag_custom_data, log_epoch_s, read_reference, read_series, read_truth
+from parachute_ros.bag.reader import log_epoch_s, read_reference, read_series, read_truth
+from parachute_ros.campaign.bag_estimate import sensor_draws
 from parachute_ros.campaign.statistics import descent_statistics
 from parachute_ros.core.analysis import format_table
 from parachute_ros.core.errors import ConfigError
 from parachute_ros.core.estimator import load_estimator_config
 from parachute_ros.core.estimator.consistency import chi2_band
-from parachute_ros.core.estimator.draws import conditioning_draws
 from parachute_ros.core.estimator.offline import compare_reference, nees_series, run_offline, summarize
 from parachute_ros.core.estimator.phased import phase_metrics, run_phases
 from parachute_ros.core.estimator.series import BAROMETER, IMU, SampleSeries
@@ -167,7 +164,7 @@ def run(args: argparse.Namespace) -> int:
             res = run_offline(series, system, cfg, switches=switches, progress=bar.update)
     truth = read_truth(bag)
     reference = read_reference(bag)
-    draws = _sensor_draws(bag, system, truth) if truth is not None else None
+    draws = sensor_draws(bag, system, truth) if truth is not None else None
     summary = summarize(res, truth, convergence_time_s=args.convergence_time,
                         band_probability=cfg.health.band_probability, draws=draws)
     summary = only_fused(summary, cfg.mode)
@@ -222,19 +219,6 @@ def phases_summary(series: SampleSeries, parts: list[Any], cfg: Any, reference: 
     return {phase.name: phase_metrics(phase, system, res, b.t, ref_v, sensors=sensors, epoch_s=t0,
                                       band_probability=cfg.health.band_probability, logger=reference)
             for phase, system, res in parts}
-
-
-def _sensor_draws(bag: Path, system: Any, truth: dict[str, np.ndarray]
-                  ) -> dict[str, float | np.ndarray] | None:
-    """The sensor model's draws a synthetic bag records, as filter state values to condition on
-    (``draws.conditioning_draws``); None if the bag has none; a malformed record is reported and
-    not used."""
-    try:
-        text = bag_custom_data(bag).get("parachute_ros.sensor_draws")
-        return None if text is None else conditioning_draws(json.loads(text), system, truth)
-    except (BagError, ValueError) as err:  # json.JSONDecodeError is a ValueError
-        print(f"warning: bag {str(bag)!r}: sensor draws not used: {err}", file=sys.stderr)
-        return None
 
 
 FUSED = {"imu_baro": ("accel", "gyro", "baro", "orientation"), "baro_only": ("baro",),
