@@ -89,4 +89,4 @@ rep('tests/test_fast_paths.py', '''    # numba keys a cache entry on its own fil
     jit._drop_stale_cache()
     assert ours[0].exists()''')
 rep('parachute_ros/core/estimation3d/_cache.py', 'sources=(*_jit.CACHE_GROUP.sources, ',
-    'sources=(*dict.fromkeys(s for g in _jit.CACHE_GROUPS for s in g.sources), ')
+    'sources=(*dict.fromkeys(s for g in _jit.CACHE_GROUPS for s in g.sources),\n             ')
