@@ -86,8 +86,13 @@ def test_a_burst_of_5000_imu_messages_is_processed_or_dropped_with_a_counted_rea
     assert _accounted(values, "baro") == feeder.published["/baro"]
     dropped = int(values["intake.imu.lost_before_node"]) + int(values["intake.imu.overload_shed"])
     assert burst_wall < 5.0 and dropped > 0  # it could not keep up with the burst: drops, counted
-    assert int(values["samples.imu"]) + dropped + int(values.get("intake.imu.first_sequence_number", "1")) - 1 \
-        == feeder.published["/imu/data"]
+    # the real stamp gap after the burst (the replay resumes at 16 s) may cost its first sample, as
+    # any real gap does (stamp_lead.py: a sample far ahead of the filter waits for the next to
+    # confirm it); whether it does depends on how far the shed burst left the filter time
+    gap_cost = int(values.get("node_rejected.imu.stamp_jump_ahead", "0"))
+    assert gap_cost <= 1
+    assert int(values["samples.imu"]) + dropped + gap_cost \
+        + int(values.get("intake.imu.first_sequence_number", "1")) - 1 == feeder.published["/imu/data"]
     warned = [s for s in statuses(feeder.get("/diagnostics"), "descent_estimator: Filter")
               if s["level"] == 1 and "messages lost before the node" in s["message"]]
     assert warned
