@@ -22,15 +22,14 @@ from typing import Any
 import numpy as np
 
 from parachute_ros.bag.reader import log_epoch_s, read_reference, read_series, read_truth
-from parachute_ros.campaign.bag_estimate import sensor_draws
+from parachute_ros.campaign.bag_estimate import estimator_config, sensor_draws
 from parachute_ros.campaign.statistics import descent_statistics
 from parachute_ros.core.analysis import format_table
 from parachute_ros.core.errors import ConfigError
-from parachute_ros.core.estimator import load_estimator_config
 from parachute_ros.core.estimator.consistency import chi2_band
 from parachute_ros.core.estimator.offline import compare_reference, nees_series, run_offline, summarize
 from parachute_ros.core.estimator.phased import phase_metrics, run_phases
-from parachute_ros.core.estimator.series import BAROMETER, IMU, SampleSeries
+from parachute_ros.core.estimator.series import SampleSeries
 from parachute_ros.core.io import strict_dumps
 from parachute_ros.core.phases import Flight, reference_descent_rate, running_median
 from parachute_ros.core.system import load_system
@@ -83,20 +82,14 @@ def _parse_value(text: str) -> Any:
 
 
 def _config(args: argparse.Namespace, series: SampleSeries) -> Any:
-    cfg = load_estimator_config(args.config)
+    """The estimator parameters of ``--config``, ``--param`` and ``--mode`` (``estimator_config``)."""
     updates: dict[str, Any] = {}
     for item in args.param:
         if "=" not in item:
             raise ConfigError(f"--param {item!r}: expected name=value, e.g. baro.noise_std=25")
         name, value = item.split("=", 1)
         updates[name.strip()] = _parse_value(value)
-    mode = args.mode
-    if mode == "auto":
-        has_imu = bool(np.any(series.kind == IMU))
-        has_baro = bool(np.any(series.kind == BAROMETER))
-        mode = "imu_baro" if has_imu and has_baro else "imu_only" if has_imu else "baro_only"
-    updates.setdefault("mode", mode)
-    return cfg.with_updates(updates)
+    return estimator_config(series, config=args.config, params=updates, mode=args.mode)
 
 
 def _split(text: str, n: int, what: str) -> list[str]:
