@@ -82,8 +82,8 @@ def rms_errors(est: dict[str, Array], truth: dict[str, Array], *, settle_s: floa
 def summary_lines(errors: dict[str, float], n_estimates: int, report: dict[str, Any] | None,
                   ground: dict[str, Any] | None, statuses: dict[str, tuple[int, str]]) -> list[str]:
     units = {"altitude": "m", "speed": "m/s", "descent_rate": "m/s"}
-    lines = [f"estimate/* scalar messages received: {n_estimates} (at most node.scalar_rate_hz; every estimate "
-             "is on estimate/odometry: see the coverage)", "RMS error against the truth (after settling):"]
+    lines = [f"estimate (DescentEstimate) messages received: {n_estimates} (at most node.estimate_rate_hz; every "
+             "estimate is on estimate/odometry: see the coverage)", "RMS error against the truth (after settling):"]
     for field, value in errors.items():
         shown = f"{math.degrees(value):.3f} deg" if field in ANGLES else f"{value:.3f} {units[field]}"
         lines.append(f"  {field:14s} {shown}")
