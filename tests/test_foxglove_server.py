@@ -119,7 +119,13 @@ def test_a_foxglove_client_receives_the_estimates_the_node_published(tmp_path: P
     fields = ("altitude", "altitude_sigma", "pitch", "pitch_sigma", "descent_rate", "angle_of_attack")
     published = {stamp_ns(m): tuple(getattr(m, f) for f in fields) for m in feeder.get("/estimate")}
     served = client.messages["/estimate"]
-    assert len(published) >= 100 and len(served) == len(published), (len(served), len(published))
+    # Everything from the first served estimate on, none dropped: only the first few may go
+    # out before DDS has matched the node's publisher with the server's fresh subscription
+    # (the graph lists a subscription before the publisher has matched it).
+    stamps = sorted(published)
+    assert len(stamps) >= 100 and served, (len(served), len(stamps))
+    lost = stamps.index(served[0][0])
+    assert lost <= 5 and [t for t, _ in served] == stamps[lost:], (lost, len(served), len(stamps))
     for log_time, m in served:
         assert log_time == _ns(m["header"]["stamp"])
         assert published[log_time] == tuple(m[f] for f in fields)  # bit for bit
