@@ -6,8 +6,10 @@ listed four times under its own path (copies in a temporary directory), so every
 full ``estimate`` of a sample bag. Serial: :func:`parachute_ros.campaign.rows.run_bag` in a loop
 in this process. Cluster: :func:`parachute_ros.campaign.runner.run_campaign` on
 ``open_client(workers=2)``, timed from submission to the last row (the cluster's start-up, a few
-seconds, is printed separately); both after one untimed warm-up task per process (numba kernels
-loaded from the cache), and the tables are checked to be identical. The machine's load average
+seconds, is printed separately); both after untimed warm-up tasks in every process (the numba
+kernels loaded from the cache; three rounds, see :func:`_warm`), and the tables are checked to be
+identical. The serial runs take place while no cluster is up (a local cluster's scheduler runs
+in this process and would share its interpreter). The machine's load average
 is printed with the figures: on a shared machine the speed-up is bounded by the cores free (with
 Linux's autogroup scheduling a session's processes share one fair share of the CPUs, so extra
 worker processes gain nothing while other sessions keep the cores busy). The serial CPU time over
@@ -16,7 +18,12 @@ have with a free core per worker.
 
     PYTHONPATH=. .venv/bin/python benchmarks/bench_campaign.py [--smoke] [--workers 2]
 
-``--smoke``: two copies of the small real bag ``bags/prometheus_telemetrum`` (seconds).
+Each timing is repeated ``--repeats`` times (serial and cluster interleaved, fresh output
+folders) and the best of each is compared, as ``timeit`` does: on a shared virtual machine the
+same task's time varies by tens of per cent from run to run, and the best run is the one least
+disturbed. Every run's figures are printed too.
+
+``--smoke``: two copies of the small real bag ``bags/prometheus_telemetrum`` (seconds), one repeat.
 """
 
 from __future__ import annotations
@@ -37,11 +44,14 @@ from parachute_ros.campaign.runner import run_campaign
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _warm(specs: list[BagSpec]) -> float:
-    """Untimed tasks, one per kind of bag (loads the compiled kernels in the process)."""
+def _warm(specs: list[BagSpec], rounds: int = 3) -> float:
+    """Untimed tasks, ``rounds`` per kind of bag: the first loads the compiled kernels, and a
+    process's second and third runs of the same bag are still slower than the later ones
+    (measured on the cruciform sample: 4.65, 2.77, 2.36, then 1.73-1.97 s)."""
     t = time.perf_counter()
-    for spec in specs:
-        run_bag(spec)
+    for _ in range(rounds):
+        for spec in specs:
+            run_bag(spec)
     return time.perf_counter() - t
 
 
@@ -60,7 +70,9 @@ def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--smoke", action="store_true", help="two small bags, seconds")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--repeats", type=int, default=None, help="timed runs of each (default 3; 1 with --smoke)")
     args = ap.parse_args()
+    repeats = args.repeats or (1 if args.smoke else 3)
     if args.smoke:
         sources = [("prometheus_telemetrum", {"system": "prometheus_main", "mode": "baro_only"})] * 2
     else:
@@ -76,24 +88,28 @@ def main() -> int:
         load0 = os.getloadavg()
         kinds = bags[: len({n for n, _ in sources})]
         _warm(kinds)
-        t0, c0 = time.perf_counter(), time.process_time()
-        serial = [row for spec in bags for row in run_bag(spec)["rows"]]
-        t_serial, c_serial = time.perf_counter() - t0, time.process_time() - c0
-        t0 = time.perf_counter()
-        with open_client(workers=args.workers) as client:
-            t_start = time.perf_counter() - t0
-            client.run(_warm, kinds)  # every worker: the untimed tasks
-            cpu0 = client.run(_cpu)
+        serial_runs, cluster_runs = [], []
+        for k in range(repeats):
+            t0, c0 = time.perf_counter(), time.process_time()
+            serial = [row for spec in bags for row in run_bag(spec)["rows"]]
+            serial_runs.append((time.perf_counter() - t0, time.process_time() - c0))
             t0 = time.perf_counter()
-            run = run_campaign(bags, root / "out", client, progress=False)
-            t_cluster = time.perf_counter() - t0
-            cpu1 = client.run(_cpu)
+            with open_client(workers=args.workers) as client:
+                t_start = time.perf_counter() - t0
+                client.run(_warm, kinds)  # every worker: the untimed tasks
+                cpu0 = client.run(_cpu)
+                t0 = time.perf_counter()
+                run = run_campaign(bags, root / f"out{k}", client, progress=False)
+                t_cluster = time.perf_counter() - t0
+                cpu1 = client.run(_cpu)
+            cluster_runs.append((t_cluster, run, [cpu1[w] - cpu0[w] for w in cpu0]))
         load1 = os.getloadavg()
+    t_serial, c_serial = min(serial_runs)
+    t_cluster, run, per_worker = min(cluster_runs, key=lambda r: r[0])
     errors = [r["error"] for r in serial + run.rows if r["error"]]
     same = _same(serial, run.rows)
     task = sum(run.task_seconds.values())
     task_cpu = sum(run.task_cpu_seconds.values())
-    per_worker = [cpu1[w] - cpu0[w] for w in cpu0]
     bound = c_serial / max(per_worker)
     print(f"bags: {len(bags)} ({', '.join(sorted({n for n, _ in sources}))}), rows {len(run.rows)}, "
           f"errors {len(errors)}, tables identical: {same}")
@@ -103,7 +119,10 @@ def main() -> int:
     print(f"| serial (this process) | {t_serial:.2f} | CPU {c_serial:.2f} s |")
     print(f"| {args.workers} workers | {t_cluster:.2f} | tasks' own wall time {task:.2f} s, CPU {task_cpu:.2f} s; "
           f"cluster start-up {t_start:.2f} s (not included) |")
-    print(f"speed-up: {t_serial / t_cluster:.2f}x on {args.workers} workers (target >= 1.7x on 2 free cores)")
+    print(f"speed-up: {t_serial / t_cluster:.2f}x on {args.workers} workers, best of {repeats} each "
+          f"(target >= 1.7x on 2 free cores)")
+    print(f"every run, wall s: serial {', '.join(f'{w:.2f}' for w, _ in serial_runs)}; "
+          f"{args.workers} workers {', '.join(f'{r[0]:.2f}' for r in cluster_runs)}")
     print(f"CPU of each worker process over the campaign: {', '.join(f'{c:.2f}' for c in per_worker)} s; "
           f"serial CPU / busiest worker's CPU = {bound:.2f}x (the speed-up with a free core per worker)")
     return 0 if same and not errors else 1

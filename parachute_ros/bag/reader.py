@@ -38,6 +38,7 @@ import struct
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager, suppress
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -94,14 +95,26 @@ def bag_topics(path: str | Path) -> dict[str, tuple[str, int]]:
 def bag_custom_data(path: str | Path) -> dict[str, str]:
     p = Path(path)
     p = p.parent if p.is_file() else p
-    from ruamel.yaml import YAML
+    meta = p / "metadata.yaml"
+    try:
+        st = meta.stat()
+    except OSError as err:
+        raise BagError(f"bag {str(p)!r}: cannot read metadata.yaml ({err})") from err
+    return dict(_custom_data(str(meta.resolve()), st.st_mtime_ns, st.st_size))
+
+
+@lru_cache(maxsize=64)
+def _custom_data(meta: str, _mtime_ns: int, _size: int) -> dict[str, str]:
+    """The custom_data of one version of a metadata.yaml (cached by path, mtime and size: the
+    readers of one bag ask several times)."""
+    from ruamel.yaml import YAML  # YAML 1.2, as rosbags reads the file
 
     try:
-        meta = YAML(typ="safe").load((p / "metadata.yaml").read_text())
+        data = YAML(typ="safe").load(Path(meta).read_text())
     except (OSError, ValueError) as err:
-        raise BagError(f"bag {str(p)!r}: cannot read metadata.yaml ({err})") from err
-    info = (meta or {}).get("rosbag2_bagfile_information", {}) or {}
-    return {str(k): str(v) for k, v in (info.get("custom_data") or {}).items()}
+        raise BagError(f"bag {str(Path(meta).parent)!r}: cannot read metadata.yaml ({err})") from err
+    info = (data or {}).get("rosbag2_bagfile_information", {}) if isinstance(data, dict) else {}
+    return {str(k): str(v) for k, v in ((info or {}).get("custom_data") or {}).items()}
 
 
 def read_raw(path: str | Path, wanted: dict[str, str | None]) -> dict[str, tuple[NDArray[np.int64], list[bytes]]]:

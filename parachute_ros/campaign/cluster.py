@@ -59,7 +59,9 @@ def open_client(*, workers: int | None = None, scheduler: str | None = None) -> 
 
     env = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ", {}).items()
            if k != "MALLOC_TRIM_THRESHOLD_"}
-    with dask.config.set({"distributed.worker.profile.enabled": False, "distributed.nanny.pre-spawn-environ": env}), \
+    settings = {"distributed.worker.profile.enabled": False, "distributed.nanny.pre-spawn-environ": env,
+                "distributed.scheduler.worker-saturation": 1.0}
+    with dask.config.set(settings), \
             dist.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address="127.0.0.1:0",
                               silence_logs=logging.ERROR) as cluster, dist.Client(cluster) as client:
         yield client

@@ -52,6 +52,7 @@ class StillMonitor:
         self._imu_bad = 0
         self._baro: deque[tuple[float, float]] = deque()  # (stamp - origin, pressure)
         self._origin: float | None = None
+        self._flat: bool | None = None  # pressure trend of the window below tolerance (None: not yet fitted)
         self.still = False
         self.tilt = 0.0  # rad, of the last still IMU sample (store x over store z)
         self._replay: bool | None = None
@@ -70,10 +71,11 @@ class StillMonitor:
         b = self._baro
         if len(b) < 5 or (t - (self._origin or 0.0)) - b[0][0] < 0.9 * self.window:
             return False
-        ts = np.array([x for x, _ in b])
-        ps = np.array([p for _, p in b])
-        slope = float(np.polyfit(ts - ts.mean(), ps, 1)[0])
-        return abs(slope) < self.rate_tol
+        if self._flat is None:  # the trend of this window, once per barometer sample
+            ts = np.array([x for x, _ in b])
+            ps = np.array([p for _, p in b])
+            self._flat = abs(float(np.polyfit(ts - ts.mean(), ps, 1)[0])) < self.rate_tol
+        return self._flat
 
     def _verdict(self, t: float) -> bool:
         still = self._imu_ok(t) and self._baro_ok(t)
@@ -124,6 +126,7 @@ class StillMonitor:
         if self._origin is None:
             self._origin = t
         self._baro.append((t - self._origin, p))
+        self._flat = None
         while self._baro and (t - self._origin) - self._baro[0][0] > self.window:
             self._baro.popleft()
         return self._verdict(t)
