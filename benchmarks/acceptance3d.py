@@ -20,14 +20,14 @@ from typing import Any
 
 import numpy as np
 
-from parachute_ros.core.estimator3d.baseline import ahrs_tilt, baro_rate
-from parachute_ros.core.estimator3d.config import Config3D, canopy_offset
-from parachute_ros.core.estimator3d.estimator import Estimator3D
-from parachute_ros.core.estimator3d.metrics import evaluate, monte_carlo_nees, truth_at
-from parachute_ros.core.estimator3d.run import run_arrays
-from parachute_ros.core.estimator3d.synthetic import drop3d
-from parachute_ros.core.sensors import load_sensor_profile
-from parachute_ros.core.system import load_system
+from parachute_ros.core.estimation3d.baseline import ahrs_tilt, baro_rate
+from parachute_ros.core.estimation3d.config import Config3D, canopy_offset
+from parachute_ros.core.estimation3d.estimator import Estimator3D
+from parachute_ros.core.estimation3d.metrics import evaluate, monte_carlo_nees, truth_at
+from parachute_ros.core.estimation3d.run import run_arrays
+from parachute_ros.core.estimation3d.synthetic import drop3d
+from parachute_ros.core.model.system import load_system
+from parachute_ros.core.sensors.models import load_sensor_profile
 
 LIMITS = {"tilt_deg": 1.5, "total_alpha_deg": 3.0, "descent_rate_mps": 0.3, "horizontal_air_speed_mps": 0.5}
 

@@ -11,7 +11,7 @@ the baseline filter over every sample, CSV + summary; with and without the MCAP 
 off) and reads its peak RSS from the kernel (``wait4`` rusage). Printed as x real time
 (target >= 100x). Then, in process: the split between reading the bag and the filter loop, the
 peak Python allocation (tracemalloc) of each, the per-sample cost of the filter (runs of
-samples in one compiled call, core/estimator/stream.py), and a cProfile
+samples in one compiled call, core/estimation/stream.py), and a cProfile
 of the filter loop (where the time goes).
 """
 
@@ -49,9 +49,9 @@ def timed_child(cmd: list[str]) -> tuple[float, float]:
 
 def in_process(bag: Path, duration: float) -> None:
     from parachute_ros.bag.reader import read_series, read_truth
-    from parachute_ros.core.estimator.config import EstimatorConfig
-    from parachute_ros.core.estimator.offline import run_offline, summarize
-    from parachute_ros.core.system import load_system
+    from parachute_ros.core.estimation.config import EstimatorConfig
+    from parachute_ros.core.evaluation.offline import run_offline, summarize
+    from parachute_ros.core.model.system import load_system
 
     system = load_system("default")
     tracemalloc.start()

@@ -27,12 +27,12 @@ def main() -> int:
 
     from parachute_ros.bag.reader import read_series
     from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
-    from parachute_ros.core.estimator import load_estimator_config
+    from parachute_ros.core.estimation import load_estimator_config
     from parachute_ros.core.identification.margins import margins_with_uncertainty
     from parachute_ros.core.identification.parameters import system_with
     from parachute_ros.core.identification.run import identify
-    from parachute_ros.core.sensors import load_sensor_profile
-    from parachute_ros.core.system import load_system
+    from parachute_ros.core.model.system import load_system
+    from parachute_ros.core.sensors.models import load_sensor_profile
 
     duration = 10.0 if args.smoke else args.duration
     nominal = load_system("cruciform_4to1")

@@ -25,10 +25,10 @@ import yaml
 from parachute_ros.bag.messages import deserialize
 from parachute_ros.bag.reader import read_raw, read_samples
 from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
-from parachute_ros.core.estimator import EstimatorConfig
+from parachute_ros.core.estimation import EstimatorConfig
+from parachute_ros.core.model.system import load_system
 from parachute_ros.core.paths import config_dir
-from parachute_ros.core.sensors import load_sensor_profile
-from parachute_ros.core.system import load_system
+from parachute_ros.core.sensors.models import load_sensor_profile
 from parachute_ros.ros import recording
 from parachute_ros.ros.launcher import Pipeline, PipelineOptions
 

@@ -45,9 +45,10 @@ def main() -> int:
     if args.cold:
         os.environ["NUMBA_CACHE_DIR"] = tempfile.mkdtemp(prefix="numba-cold-")
 
-    from parachute_ros.core import dop853, jit
-    from parachute_ros.core.simulate import SimulationOptions, simulate
-    from parachute_ros.core.system import load_system
+    from parachute_ros.core import jit
+    from parachute_ros.core.model.system import load_system
+    from parachute_ros.core.simulation import dop853
+    from parachute_ros.core.simulation.simulate import SimulationOptions, simulate
 
     print(f"numba available: {jit.AVAILABLE}; {args.duration:g} s from {args.altitude:g} m, "
           "10 deg initial pitch")

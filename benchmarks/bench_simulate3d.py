@@ -40,11 +40,11 @@ def main() -> int:
     duration, repeat = (10.0, 1) if args.smoke else (args.duration, args.repeat)
 
     from parachute_ros.core import jit
-    from parachute_ros.core.dop853_3d import integrate3
-    from parachute_ros.core.simulate import SimulationOptions, simulate
-    from parachute_ros.core.simulate3d import Options3D, simulate3d
-    from parachute_ros.core.system import load_system
-    from parachute_ros.core.wind import WindOptions
+    from parachute_ros.core.model.system import load_system
+    from parachute_ros.core.model.wind import WindOptions
+    from parachute_ros.core.simulation.dop853_3d import integrate3
+    from parachute_ros.core.simulation.simulate import SimulationOptions, simulate
+    from parachute_ros.core.simulation.simulate3d import Options3D, simulate3d
 
     print(f"numba available: {jit.AVAILABLE}; {duration:g} s from {args.altitude:g} m, 10 deg initial pitch")
     first_done = False

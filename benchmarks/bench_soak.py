@@ -73,8 +73,8 @@ class Figures:
 
 def soak_bag(workdir: Path, *, minutes: float, imu_hz: float, baro_hz: float) -> Path:
     from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
-    from parachute_ros.core.sensors import load_sensor_profile
-    from parachute_ros.core.system import load_system
+    from parachute_ros.core.model.system import load_system
+    from parachute_ros.core.sensors.models import load_sensor_profile
 
     path = workdir / f"soak_{minutes:g}min_{imu_hz:g}_{baro_hz:g}"
     if not (path / "metadata.yaml").is_file():

@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/bench_stability.py [--system cruciform_2to1] [--points 100000] [--smoke]
 
-Times :func:`parachute_ros.core.stability_sweep.sweep_k33_cn_alpha` (batched companion matrices,
+Times :func:`parachute_ros.core.stability.cubic.sweep_k33_cn_alpha` (batched companion matrices,
 ``numpy.linalg.eigvals``) and the scalar path (section-5 table, ``numpy.roots``) on a sample of the
 grid, and prints the largest difference between the two.
 """
@@ -28,9 +28,9 @@ def main() -> int:
 
     import numpy as np
 
-    from parachute_ros.core.stability import PaperCubic
-    from parachute_ros.core.stability_sweep import sweep_k33_cn_alpha
-    from parachute_ros.core.system import load_system
+    from parachute_ros.core.model.system import load_system
+    from parachute_ros.core.stability.cubic import sweep_k33_cn_alpha
+    from parachute_ros.core.stability.margins import PaperCubic
 
     side = math.ceil(math.sqrt(args.points))
     k33 = np.linspace(1.0, 3.0, side)

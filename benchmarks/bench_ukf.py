@@ -40,14 +40,14 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from estimator_data import make_drop  # noqa: E402
 
-from parachute_ros.core.estimator.compiled import CompiledUKF  # noqa: E402
-from parachute_ros.core.estimator.config import EstimatorConfig  # noqa: E402
-from parachute_ros.core.estimator.estimator import DescentEstimator  # noqa: E402
-from parachute_ros.core.estimator.kernel import SENSOR_CODES  # noqa: E402
-from parachute_ros.core.estimator.process import process_noise  # noqa: E402
-from parachute_ros.core.estimator.sensors import imu_measurements  # noqa: E402
-from parachute_ros.core.measurements import ImuSample  # noqa: E402
-from parachute_ros.core.system import load_system  # noqa: E402
+from parachute_ros.core.estimation.compiled import CompiledUKF  # noqa: E402
+from parachute_ros.core.estimation.config import EstimatorConfig  # noqa: E402
+from parachute_ros.core.estimation.estimator import DescentEstimator  # noqa: E402
+from parachute_ros.core.estimation.kernel import SENSOR_CODES  # noqa: E402
+from parachute_ros.core.estimation.process import process_noise  # noqa: E402
+from parachute_ros.core.estimation.sensors import imu_measurements  # noqa: E402
+from parachute_ros.core.model.system import load_system  # noqa: E402
+from parachute_ros.core.sensors.samples import ImuSample  # noqa: E402
 
 BACKENDS = ("compiled", "reference")
 SMOKE = {"on": False}  # --smoke: a few repetitions of the slow backends

@@ -1,6 +1,6 @@
 """Compiled 3-D quaternion UKF step: median time per IMU sample (target <= 100 us, issue 17).
 
-Times :func:`parachute_ros.core.estimator3d.ukf.imu_step` (predict over one IMU interval + fuse
+Times :func:`parachute_ros.core.estimation3d.ukf.imu_step` (predict over one IMU interval + fuse
 accelerometer and gyro) on the states of a synthetic spinning drop, one call per sample, after
 a warm-up; prints the median wall time, its 90th and 99th percentiles, the median thread CPU
 time (less sensitive to a loaded machine), and the offline real-time factor
@@ -17,13 +17,13 @@ import time
 
 import numpy as np
 
-from parachute_ros.core.estimator3d import ukf
-from parachute_ros.core.estimator3d.config import Config3D
-from parachute_ros.core.estimator3d.estimator import Estimator3D
-from parachute_ros.core.estimator3d.run import run_compiled
-from parachute_ros.core.estimator3d.synthetic import drop3d
-from parachute_ros.core.sensors import load_sensor_profile
-from parachute_ros.core.system import load_system
+from parachute_ros.core.estimation3d import ukf
+from parachute_ros.core.estimation3d.config import Config3D
+from parachute_ros.core.estimation3d.estimator import Estimator3D
+from parachute_ros.core.estimation3d.run import run_compiled
+from parachute_ros.core.estimation3d.synthetic import drop3d
+from parachute_ros.core.model.system import load_system
+from parachute_ros.core.sensors.models import load_sensor_profile
 
 
 def bench(rate: float, duration: float, integrator: str) -> None:

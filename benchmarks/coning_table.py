@@ -5,7 +5,7 @@
 
 For every system preset (the runs of tests/test_model3d.py: duration and initial tilt per preset,
 half of the tilt out of the plane) prints, per whirl mode, the predicted damping rate -Re(s) and
-frequency Im(s) (core/coning.py, density at the run's mean altitude), the ones fitted to the
+frequency Im(s) (core/stability/coning.py, density at the run's mean altitude), the ones fitted to the
 simulated axis tilt and the % errors. A negative damping rate is a growing mode.
 """
 
@@ -29,8 +29,8 @@ def main() -> int:
     ap.add_argument("--duration", type=float, help="s, instead of the preset's run length")
     args = ap.parse_args()
 
-    from parachute_ros.core.coning import simulated_coning
-    from parachute_ros.core.system import load_system
+    from parachute_ros.core.model.system import load_system
+    from parachute_ros.core.stability.coning import simulated_coning
 
     spins = args.spin or [0.0, 90.0, 360.0]
     print("| preset | spin deg/s | mode | predicted rate 1/s | simulated rate 1/s | error % | predicted "

@@ -47,11 +47,11 @@ def one_run(preset: str, tau: float, seed: int, *, duration: float, variable: bo
             workdir: Path) -> dict[str, Any]:
     from parachute_ros.bag.reader import read_series, read_truth
     from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
-    from parachute_ros.core.estimator import load_estimator_config
+    from parachute_ros.core.estimation import load_estimator_config
     from parachute_ros.core.identification.parameters import nominal_values, overrides, system_with
     from parachute_ros.core.identification.run import identify, pitch_rms, resimulate
-    from parachute_ros.core.sensors import load_sensor_profile
-    from parachute_ros.core.system import load_system
+    from parachute_ros.core.model.system import load_system
+    from parachute_ros.core.sensors.models import load_sensor_profile
 
     nominal = load_system(preset)
     nom = nominal_values(nominal)

@@ -47,11 +47,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from estimator_data import Drop, full_states, make_drop
 
 from parachute_ros.campaign.ensemble import ensemble_nees
-from parachute_ros.core.apparent_mass import ConstantApparentMass
-from parachute_ros.core.dynamics import ModelParams, accelerations
-from parachute_ros.core.estimator import EstimatorConfig
-from parachute_ros.core.estimator.consistency import chi2_band, conditional_on_draws, fraction_in_band, nees
-from parachute_ros.core.estimator.offline import run_offline, summarize
+from parachute_ros.core.estimation import EstimatorConfig
+from parachute_ros.core.estimation.consistency import chi2_band, conditional_on_draws, fraction_in_band, nees
+from parachute_ros.core.evaluation.offline import run_offline, summarize
+from parachute_ros.core.model.apparent_mass import ConstantApparentMass
+from parachute_ros.core.model.dynamics import ModelParams, accelerations
 
 COMPONENTS = ("theta", "u", "w", "q", "gyro_bias", "accel_bias_x")
 KIN4 = ("theta", "u", "w", "q")

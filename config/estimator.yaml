@@ -1,7 +1,7 @@
 # Parameters of the descent estimator (UKF): the ROS 2 parameter file of the
 # `descent_estimator` node and the --config of `parachute-ros estimate` (the same file).
 # Every value here is the built-in default; names, meanings, units and ranges are in
-# msg_docs/estimator.md and parachute_ros/core/estimator/params.py. Unknown names are refused
+# msg_docs/estimator.md and parachute_ros/core/estimation/params.py. Unknown names are refused
 # by `parachute-ros estimate`; the node logs a warning and ignores them.
 # Process-noise terms are white-noise densities (std per sqrt(s)): a prediction over dt adds
 # the variance value^2 * dt to that state. Angles in rad unless the name ends in _deg.
@@ -92,7 +92,7 @@
     # stationary std of dist_u, dist_w, dist_q: motion (disturbance.u_std, w_std, q_std as floors
     # and, in quadrature, the rms change of the model's accelerations when k11 or k33 changes by
     # disturbance.motion_variation, along the filter model's own descent released at
-    # disturbance.reference_pitch_deg; core/estimator/budget.py) or fixed (the three values
+    # disturbance.reference_pitch_deg; core/estimation/budget.py) or fixed (the three values
     # themselves; raise them to 0.15, 0.05, 0.05 for a fixed budget sized for the hemispherical)
     # [motion | fixed]
     disturbance.budget: motion
@@ -142,7 +142,7 @@
     baro.noise_std: 3.0
     # a barometer sample further than this from the median of the last baro.spike_window_s of
     # samples is refused (pressure_spike: an ejection charge in the bay, a deployment shock;
-    # core/estimator/spikes.py); 0: off, Pa [0 .. 1e6]
+    # core/estimation/spikes.py); 0: off, Pa [0 .. 1e6]
     baro.spike_pa: 500.0
     # window of the spike test's median, s [0.01 .. 60]
     baro.spike_window_s: 0.5

@@ -1,8 +1,8 @@
 """Seeded synthetic drop data for the estimator tests (in memory, no bag needed).
 
-Truth: :func:`core.simulate.simulate` of a preset with the *variable* apparent-mass table
+Truth: :func:`core.simulation.simulate.simulate` of a preset with the *variable* apparent-mass table
 (illustrative_hemispherical); the filter runs with the preset's constant coefficients, so its
-model is not perfect. Sensors: the error model of :mod:`parachute_ros.core.sensors` with a
+model is not perfect. Sensors: the error model of :mod:`parachute_ros.core.sensors.models` with a
 profile from ``config/sensors`` (default ``consumer``: ICM-42688-P + MS5611, i.e. turn-on
 biases, scale factors, bias random walk, white noise, quantisation, stamp jitter, baro lag and
 offset), the same model the synthetic bags use. Specific force and rate at the IMU point with the
@@ -19,14 +19,20 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import NDArray
 
-from parachute_ros.core import atmosphere
-from parachute_ros.core.estimator import DescentEstimator, EstimatorConfig
-from parachute_ros.core.estimator.draws import accel_bias_x_path, draw_states
-from parachute_ros.core.kinematics import gyro_body, imu_point_body, sensor_from_body, specific_force_body, to_sensor
-from parachute_ros.core.measurements import BaroSample, ImuSample
-from parachute_ros.core.sensors import load_sensor_profile, simulate_baro, simulate_imu
-from parachute_ros.core.simulate import SimulationOptions, simulate
-from parachute_ros.core.system import System, load_system
+from parachute_ros.core.estimation import DescentEstimator, EstimatorConfig
+from parachute_ros.core.evaluation.draws import accel_bias_x_path, draw_states
+from parachute_ros.core.model import atmosphere
+from parachute_ros.core.model.kinematics import (
+    gyro_body,
+    imu_point_body,
+    sensor_from_body,
+    specific_force_body,
+    to_sensor,
+)
+from parachute_ros.core.model.system import System, load_system
+from parachute_ros.core.sensors.models import load_sensor_profile, simulate_baro, simulate_imu
+from parachute_ros.core.sensors.samples import BaroSample, ImuSample
+from parachute_ros.core.simulation.simulate import SimulationOptions, simulate
 
 Array = NDArray[np.float64]
 VARIABLE_AM = {"apparent_mass": {"model": "table", "table": "illustrative_hemispherical"}}

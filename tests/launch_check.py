@@ -31,7 +31,7 @@ PACKAGE = "parachute_ros"
 
 def declared(executable: str) -> set[str]:
     """Every parameter name the node of ``executable`` declares (built-ins included)."""
-    from parachute_ros.core.system import load_system
+    from parachute_ros.core.model.system import load_system
     from parachute_ros.ros.estimator_params import ALL_SPECS
     from parachute_ros.ros.params import BUILTIN
     from parachute_ros.ros.stability_params import BASE_SPECS, NODE_SPECS, set_specs

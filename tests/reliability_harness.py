@@ -17,7 +17,7 @@ from typing import Any
 
 from nodes_harness import Listener, statuses
 
-from parachute_ros.core.measurements import BaroSample, ImuSample
+from parachute_ros.core.sensors.samples import BaroSample, ImuSample
 
 EPOCH_S = 1000.0  # s added to the drop's stamps (t = 0 would be an unstamped message)
 SENSOR_TOPICS = ("/imu/data", "/baro")

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from ambiance import Atmosphere
 
-from parachute_ros.core import atmosphere
 from parachute_ros.core.errors import ConfigError
+from parachute_ros.core.model import atmosphere
 
 
 @pytest.mark.parametrize(("h", "rho"), [(0.0, 1.2250), (1000.0, 1.1117), (5000.0, 0.7364)])

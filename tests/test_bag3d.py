@@ -10,8 +10,8 @@ import pytest
 from ros_helpers import cli
 
 from parachute_ros.bag.reader import bag_custom_data, read_imu_arrays, read_truth
-from parachute_ros.core.kinematics import imu_point_body, sensor_from_body
-from parachute_ros.core.system import load_system
+from parachute_ros.core.model.kinematics import imu_point_body, sensor_from_body
+from parachute_ros.core.model.system import load_system
 
 G0 = 9.80665
 

@@ -22,7 +22,7 @@ from parachute_ros.bag.reader import (
     read_samples,
     read_vectors,
 )
-from parachute_ros.core import atmosphere
+from parachute_ros.core.model import atmosphere
 
 PROMETHEUS = (Path(__file__).resolve().parents[1] / "bags/prometheus_telemetrum/source"
               / "2022-06-24-serial-5115-flight-0001-TeleMetrum.csv")

@@ -13,8 +13,8 @@ from parachute_ros.bag.messages import IMU
 from parachute_ros.bag.reader import read_imu_arrays, read_samples, read_truth
 from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
 from parachute_ros.bag.writer import BagWriter
-from parachute_ros.core.sensors import load_sensor_profile
-from parachute_ros.core.system import load_system
+from parachute_ros.core.model.system import load_system
+from parachute_ros.core.sensors.models import load_sensor_profile
 
 
 def _bag(tmp_path: Path, storage: str = "mcap", name: str = "bag") -> Path:

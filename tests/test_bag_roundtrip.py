@@ -23,10 +23,10 @@ from parachute_ros.bag.reader import (
     read_truth,
 )
 from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
-from parachute_ros.core.measurements import BaroSample, ImuSample
-from parachute_ros.core.sensors import load_sensor_profile, sample_variance
-from parachute_ros.core.simulate import SimulationOptions, simulate
-from parachute_ros.core.system import load_system
+from parachute_ros.core.model.system import load_system
+from parachute_ros.core.sensors.models import load_sensor_profile, sample_variance
+from parachute_ros.core.sensors.samples import BaroSample, ImuSample
+from parachute_ros.core.simulation.simulate import SimulationOptions, simulate
 
 DURATION, IMU_HZ, BARO_HZ, TRUTH_HZ = 5.0, 200.0, 25.0, 50.0
 

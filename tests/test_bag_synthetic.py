@@ -11,11 +11,11 @@ from ros_helpers import cli
 
 from parachute_ros.bag.reader import bag_custom_data, read_baro_arrays, read_imu_arrays, read_truth
 from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
-from parachute_ros.core import atmosphere
-from parachute_ros.core.dynamics import ModelParams, external_forces
-from parachute_ros.core.kinematics import imu_point_body
-from parachute_ros.core.sensors import load_sensor_profile, white_noise_std
-from parachute_ros.core.system import load_system
+from parachute_ros.core.model import atmosphere
+from parachute_ros.core.model.dynamics import ModelParams, external_forces
+from parachute_ros.core.model.kinematics import imu_point_body
+from parachute_ros.core.model.system import load_system
+from parachute_ros.core.sensors.models import load_sensor_profile, white_noise_std
 
 NOISE_ONLY = {
     "name": "noise only",

@@ -14,11 +14,11 @@ from parachute_ros.bag.reader import read_series
 from parachute_ros.bag.synthetic import DropBag, DropBagOptions, make_drop_bag
 from parachute_ros.cli.calibrate import calibrate_series
 from parachute_ros.cli.main import main
-from parachute_ros.core.calibration import Calibration, mounting_from_axes
-from parachute_ros.core.calibration_file import load_sensors_file, profile_updates
-from parachute_ros.core.kinematics import rpy_matrix
-from parachute_ros.core.sensors import SensorProfile, baro_variance, load_sensor_profile
-from parachute_ros.core.system import load_system
+from parachute_ros.core.model.kinematics import rpy_matrix
+from parachute_ros.core.model.system import load_system
+from parachute_ros.core.sensors.calibration import Calibration, mounting_from_axes
+from parachute_ros.core.sensors.calibration_file import load_sensors_file, profile_updates
+from parachute_ros.core.sensors.models import SensorProfile, baro_variance, load_sensor_profile
 
 Case = tuple[str, SensorProfile, DropBag, list[float], Calibration]
 CASES = [("consumer", 11), ("consumer", 12), ("tactical", 13), ("tactical", 14)]

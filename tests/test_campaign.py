@@ -25,10 +25,10 @@ from parachute_ros.campaign.runner import run_campaign
 from parachute_ros.campaign.statistics import RHO0, sea_level_rate
 from parachute_ros.campaign.table import read_table, write_table
 from parachute_ros.cli.main import main
-from parachute_ros.core import atmosphere
 from parachute_ros.core.errors import ConfigError
-from parachute_ros.core.sensors import load_sensor_profile
-from parachute_ros.core.system import load_system
+from parachute_ros.core.model import atmosphere
+from parachute_ros.core.model.system import load_system
+from parachute_ros.core.sensors.models import load_sensor_profile
 
 DURATION = 10.0  # s: 5 s of convergence, 5 s of statistics
 

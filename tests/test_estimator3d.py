@@ -1,4 +1,4 @@
-"""The 3-D quaternion UKF (parachute_ros.core.estimator3d): algebra, models, both paths, accuracy."""
+"""The 3-D quaternion UKF (parachute_ros.core.estimation3d): algebra, models, both paths, accuracy."""
 
 from __future__ import annotations
 
@@ -11,14 +11,14 @@ import pytest
 
 from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
 from parachute_ros.cli.main import main
-from parachute_ros.core.estimator3d.baseline import ahrs_tilt
-from parachute_ros.core.estimator3d.config import Config3D, canopy_offset, filter_model
-from parachute_ros.core.estimator3d.estimator import Estimator3D
-from parachute_ros.core.estimator3d.metrics import evaluate, truth_at
-from parachute_ros.core.estimator3d.model import N_WORK, imu_dynamic
-from parachute_ros.core.estimator3d.offline import Inputs3D, estimate
-from parachute_ros.core.estimator3d.run import run_arrays, run_compiled
-from parachute_ros.core.estimator3d.state import (
+from parachute_ros.core.estimation3d.baseline import ahrs_tilt
+from parachute_ros.core.estimation3d.config import Config3D, canopy_offset, filter_model
+from parachute_ros.core.estimation3d.estimator import Estimator3D
+from parachute_ros.core.estimation3d.metrics import evaluate, truth_at
+from parachute_ros.core.estimation3d.model import N_WORK, imu_dynamic
+from parachute_ros.core.estimation3d.offline import Inputs3D, estimate
+from parachute_ros.core.estimation3d.run import run_arrays, run_compiled
+from parachute_ros.core.estimation3d.state import (
     IAW,
     IH,
     IV,
@@ -30,11 +30,11 @@ from parachute_ros.core.estimator3d.state import (
     quat_to_grp,
     to_error,
 )
-from parachute_ros.core.estimator3d.synthetic import drop3d
-from parachute_ros.core.estimator3d.ukf import condition
-from parachute_ros.core.kernel import VARIABLE
-from parachute_ros.core.sensors import load_sensor_profile
-from parachute_ros.core.system import load_system
+from parachute_ros.core.estimation3d.synthetic import drop3d
+from parachute_ros.core.estimation3d.ukf import condition
+from parachute_ros.core.model.kernel import VARIABLE
+from parachute_ros.core.model.system import load_system
+from parachute_ros.core.sensors.models import load_sensor_profile
 
 
 @pytest.fixture(scope="module")

@@ -19,11 +19,11 @@ import numpy as np
 import pytest
 from estimator_data import Drop, full_states, make_drop
 
-from parachute_ros.core.estimator import DescentEstimator, EstimatorConfig
-from parachute_ros.core.estimator.consistency import chi2_band, conditional_on_draws, fraction_in_band, nees
-from parachute_ros.core.estimator.offline import OfflineResult, run_offline, summarize
-from parachute_ros.core.measurements import ImuSample
-from parachute_ros.core.system import load_system
+from parachute_ros.core.estimation import DescentEstimator, EstimatorConfig
+from parachute_ros.core.estimation.consistency import chi2_band, conditional_on_draws, fraction_in_band, nees
+from parachute_ros.core.evaluation.offline import OfflineResult, run_offline, summarize
+from parachute_ros.core.model.system import load_system
+from parachute_ros.core.sensors.samples import ImuSample
 
 PROMETHEUS = Path(__file__).resolve().parents[1] / "bags" / "prometheus_telemetrum"
 CFG = EstimatorConfig.defaults()

@@ -1,4 +1,4 @@
-"""Model-error budget of the disturbance states from the system's own motion (core/estimator/budget.py).
+"""Model-error budget of the disturbance states from the system's own motion (core/estimation/budget.py).
 
 Physical facts: the hemispherical canopy is statically unstable at alpha = 0, so the filter's own
 model keeps swinging (30-40 deg) and its apparent-mass terms matter all the time; the cruciform
@@ -11,10 +11,10 @@ import pytest
 from estimator_data import make_drop
 
 from parachute_ros.core.errors import ConfigError
-from parachute_ros.core.estimator import DescentEstimator, EstimatorConfig
-from parachute_ros.core.estimator.budget import disturbance_std
-from parachute_ros.core.measurements import ImuSample
-from parachute_ros.core.system import load_system
+from parachute_ros.core.estimation import DescentEstimator, EstimatorConfig
+from parachute_ros.core.estimation.budget import disturbance_std
+from parachute_ros.core.model.system import load_system
+from parachute_ros.core.sensors.samples import ImuSample
 
 CFG = EstimatorConfig.defaults().with_updates({"disturbance.budget": "motion", "disturbance.u_std": 0.02,
                                                "disturbance.w_std": 0.01, "disturbance.q_std": 0.01})

@@ -9,8 +9,8 @@ import pytest
 import yaml
 
 from parachute_ros.core.errors import ConfigError
-from parachute_ros.core.estimator import EstimatorConfig, load_estimator_config
-from parachute_ros.core.estimator.params import SPECS
+from parachute_ros.core.estimation import EstimatorConfig, load_estimator_config
+from parachute_ros.core.estimation.params import SPECS
 
 CONFIG = Path(__file__).resolve().parents[1] / "config" / "estimator.yaml"
 DOCS = [Path(__file__).resolve().parents[1] / "msg_docs" / f for f in ("estimator.md", "estimator_parameters.md")]

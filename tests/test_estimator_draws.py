@@ -1,11 +1,11 @@
-"""The sensor model's per-run draws as filter-state values (``core.estimator.draws``)."""
+"""The sensor model's per-run draws as filter-state values (``core.evaluation.draws``)."""
 
 from __future__ import annotations
 
 import pytest
 
-from parachute_ros.core.estimator.draws import draw_states
-from parachute_ros.core.system import load_system
+from parachute_ros.core.evaluation.draws import draw_states
+from parachute_ros.core.model.system import load_system
 
 DRAWS = {"accel_bias_t0_mps2": [0.1, 0.2, 0.3], "gyro_scale_factor": [0.001, 0.002, 0.003],
          "baro_offset_pa": 12.5, "gyro_bias_t0_radps": [0.0, 0.0, 0.0]}

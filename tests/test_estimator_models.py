@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from parachute_ros.core import atmosphere
-from parachute_ros.core.estimator import DescentEstimator, EstimatorConfig
-from parachute_ros.core.estimator.sensors import imu_measurements
-from parachute_ros.core.estimator.state import StateLayout
-from parachute_ros.core.kinematics import (
+from parachute_ros.core.estimation import DescentEstimator, EstimatorConfig
+from parachute_ros.core.estimation.sensors import imu_measurements
+from parachute_ros.core.estimation.state import StateLayout
+from parachute_ros.core.model import atmosphere
+from parachute_ros.core.model.kinematics import (
     gyro_body,
     imu_point_body,
     sensor_from_body,
@@ -19,9 +19,9 @@ from parachute_ros.core.kinematics import (
     specific_force_body,
     to_sensor,
 )
-from parachute_ros.core.measurements import ImuSample
-from parachute_ros.core.simulate import SimulationOptions, simulate
-from parachute_ros.core.system import load_system
+from parachute_ros.core.model.system import load_system
+from parachute_ros.core.sensors.samples import ImuSample
+from parachute_ros.core.simulation.simulate import SimulationOptions, simulate
 
 MOUNT = {"imu": {"position_m": [0.05, -0.02, 0.3], "mounting_rpy_deg": [20.0, 180.0, 90.0]}}
 CFG = EstimatorConfig.defaults()

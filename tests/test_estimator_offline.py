@@ -14,13 +14,13 @@ from estimator_data import full_states
 from parachute_ros.bag.reader import bag_custom_data, bag_topics, read_samples, read_truth, read_vectors
 from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
 from parachute_ros.cli.main import main
-from parachute_ros.core.estimator import FIELDS, EstimatorConfig
-from parachute_ros.core.estimator.consistency import conditional_on_draws, fraction_in_band, nees
-from parachute_ros.core.estimator.draws import accel_bias_x_path, draw_states
-from parachute_ros.core.estimator.offline import run_offline
-from parachute_ros.core.io import read_csv
-from parachute_ros.core.sensors import load_sensor_profile
-from parachute_ros.core.system import load_system
+from parachute_ros.core.estimation import FIELDS, EstimatorConfig
+from parachute_ros.core.estimation.consistency import conditional_on_draws, fraction_in_band, nees
+from parachute_ros.core.evaluation.draws import accel_bias_x_path, draw_states
+from parachute_ros.core.evaluation.offline import run_offline
+from parachute_ros.core.model.system import load_system
+from parachute_ros.core.sensors.models import load_sensor_profile
+from parachute_ros.core.simulation.io import read_csv
 
 PROMETHEUS = Path(__file__).resolve().parents[1] / "bags" / "prometheus_telemetrum"
 

@@ -11,11 +11,11 @@ from estimator_data import Drop, make_drop
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from parachute_ros.core.estimator import DescentEstimator, Estimate, EstimatorConfig
-from parachute_ros.core.estimator.outputs import is_finite
-from parachute_ros.core.estimator.sensors import imu_measurements
-from parachute_ros.core.measurements import BaroSample, ImuSample
-from parachute_ros.core.system import load_system
+from parachute_ros.core.estimation import DescentEstimator, Estimate, EstimatorConfig
+from parachute_ros.core.estimation.outputs import is_finite
+from parachute_ros.core.estimation.sensors import imu_measurements
+from parachute_ros.core.model.system import load_system
+from parachute_ros.core.sensors.samples import BaroSample, ImuSample
 
 CFG = EstimatorConfig.defaults()
 

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 from estimator_data import make_drop
 
-from parachute_ros.core.estimator import DescentEstimator, EstimatorConfig
-from parachute_ros.core.estimator.compiled import CompiledUKF
-from parachute_ros.core.measurements import ImuSample
+from parachute_ros.core.estimation import DescentEstimator, EstimatorConfig
+from parachute_ros.core.estimation.compiled import CompiledUKF
+from parachute_ros.core.sensors.samples import ImuSample
 
 REPO = Path(__file__).resolve().parents[1]
 SAMPLES = 40  # plain-Python steps are slow: a short stretch after initialisation
@@ -23,9 +23,9 @@ CODE = """
 import json, pickle, sys
 sys.modules['numba'] = None
 from parachute_ros.core import jit
-from parachute_ros.core.estimator import DescentEstimator, EstimatorConfig
-from parachute_ros.core.estimator.compiled import CompiledUKF
-from parachute_ros.core.measurements import ImuSample
+from parachute_ros.core.estimation import DescentEstimator, EstimatorConfig
+from parachute_ros.core.estimation.compiled import CompiledUKF
+from parachute_ros.core.sensors.samples import ImuSample
 system, samples = pickle.loads(open(sys.argv[1], "rb").read())
 est = DescentEstimator(system, EstimatorConfig.defaults())
 for s in samples:

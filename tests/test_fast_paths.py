@@ -19,12 +19,13 @@ import numpy as np
 import pytest
 from scipy.interpolate import RectBivariateSpline
 
-from parachute_ros.core import fastpath, jit
-from parachute_ros.core.dynamics import ModelParams, accelerations
+from parachute_ros.core import jit
 from parachute_ros.core.errors import ConfigError, ConvergenceError, SolverError
-from parachute_ros.core.simulate import SimulationOptions, simulate
-from parachute_ros.core.system import load_system
-from parachute_ros.core.tables import GridTable2D
+from parachute_ros.core.model import fastpath
+from parachute_ros.core.model.dynamics import ModelParams, accelerations
+from parachute_ros.core.model.system import load_system
+from parachute_ros.core.model.tables import GridTable2D
+from parachute_ros.core.simulation.simulate import SimulationOptions, simulate
 
 needs_numba = pytest.mark.skipif(not jit.AVAILABLE, reason="numba (the 'fast' extra) not installed")
 REPO = Path(__file__).resolve().parents[1]
@@ -199,8 +200,8 @@ def test_without_numba_the_numpy_engine_is_used() -> None:
     code = (
         "import sys; sys.modules['numba'] = None\n"
         "from parachute_ros.core import jit\n"
-        "from parachute_ros.core.simulate import SimulationOptions, simulate\n"
-        "from parachute_ros.core.system import load_system\n"
+        "from parachute_ros.core.simulation.simulate import SimulationOptions, simulate\n"
+        "from parachute_ros.core.model.system import load_system\n"
         "from parachute_ros.core.errors import ConfigError\n"
         "r = simulate(load_system('hemispherical'), SimulationOptions(duration_s=2.0))\n"
         "try:\n"
@@ -251,18 +252,22 @@ def test_a_run_that_needs_too_many_evaluations_is_a_solver_error(engine: str) ->
 
 def test_cache_entries_of_changed_sources_are_dropped_together(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    # numba keys a cache entry on its own file only; an edit of kernel.py must also drop the
-    # entries of dop853.py, which contain the old kernel code
-    monkeypatch.setattr(jit, "_cache_dirs", lambda: [tmp_path])
-    ours = [tmp_path / "kernel.bicubic-71.py311.nbi", tmp_path / "dop853.integrate-150.py311.1.nbc"]
-    other = tmp_path / "othermodule.f-3.py311.nbi"
+    # numba keys a cache entry on its own file only; an edit of model/kernel.py must also drop the
+    # entries of simulation/dop853.py (another cache folder), which contain the old kernel code
+    folders = {g.anchor.parent.name: tmp_path / g.anchor.parent.name for g in jit.CACHE_GROUPS}
+    for d in folders.values():
+        d.mkdir()
+        (d / "parachute_ros_jit.sha256").write_text("fingerprint of older sources")
+    monkeypatch.setattr(jit, "_cache_dirs", lambda group: [folders[group.anchor.parent.name]])
+    ours = [folders["model"] / "kernel.bicubic-71.py311.nbi",
+            folders["simulation"] / "dop853.integrate-150.py311.1.nbc"]
+    other = folders["model"] / "othermodule.f-3.py311.nbi"
     for f in (*ours, other):
         f.write_text("x")
-    (tmp_path / "parachute_ros_jit.sha256").write_text("fingerprint of older sources")
     jit._drop_stale_cache()
     assert not any(f.exists() for f in ours) and other.exists()
-    fingerprint = (tmp_path / "parachute_ros_jit.sha256").read_text()
-    assert len(fingerprint) == 64
+    fingerprints = {(d / "parachute_ros_jit.sha256").read_text() for d in folders.values()}
+    assert {len(f) for f in fingerprints} == {64} and len(fingerprints) == 2
     ours[0].write_text("x")  # an entry compiled from the current sources stays
     jit._drop_stale_cache()
     assert ours[0].exists()

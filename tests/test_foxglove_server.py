@@ -16,7 +16,7 @@ import yaml
 from estimator_data import make_drop
 from nodes_harness import NodeProcess, estimator, stamp_ns
 
-from parachute_ros.core.estimator import EstimatorConfig
+from parachute_ros.core.estimation import EstimatorConfig
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 websockets_sync = pytest.importorskip("websockets.sync.client")

@@ -11,14 +11,14 @@ import pytest
 from parachute_ros.bag.reader import read_series
 from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
 from parachute_ros.core.errors import ConfigError
-from parachute_ros.core.estimator import load_estimator_config
-from parachute_ros.core.estimator.series import BAROMETER
+from parachute_ros.core.estimation import load_estimator_config
+from parachute_ros.core.estimation.series import BAROMETER
 from parachute_ros.core.identification.fisher import analyze_information
 from parachute_ros.core.identification.parameters import nominal_values, parse_parameters, system_with
 from parachute_ros.core.identification.run import check_series, identify
-from parachute_ros.core.sensors import load_sensor_profile
-from parachute_ros.core.stability import analyze
-from parachute_ros.core.system import load_system
+from parachute_ros.core.model.system import load_system
+from parachute_ros.core.sensors.models import load_sensor_profile
+from parachute_ros.core.stability.margins import analyze
 
 TRUTH = {"k33": 2.3, "tau": 0.2}
 
@@ -107,7 +107,7 @@ def test_recovery_on_a_short_oscillating_bag(oscillating_bag):
 
 def test_cli_outputs_load_and_follow_the_schema(oscillating_bag, tmp_path, capsys):
     from parachute_ros.cli.main import main
-    from parachute_ros.core.simulate import SimulationOptions, simulate
+    from parachute_ros.core.simulation.simulate import SimulationOptions, simulate
 
     out = tmp_path / "ident"
     rc = main(["identify", str(oscillating_bag), "--system", "cruciform_4to1", "--out", str(out),

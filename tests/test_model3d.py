@@ -10,18 +10,18 @@ import pytest
 import yaml
 from scipy.integrate import solve_ivp
 
-from parachute_ros.core import fastpath
-from parachute_ros.core.coning import coning_roots, mass_matrix3d, simulated_coning
-from parachute_ros.core.dynamics import ModelParams
-from parachute_ros.core.kernel import pack
-from parachute_ros.core.kernel3d import N_OUT3, N_WK, accel3, derivatives
-from parachute_ros.core.simulate import SimulationOptions, simulate
-from parachute_ros.core.simulate3d import Options3D, initial_state3d, kernel3d_data, simulate3d
-from parachute_ros.core.stability import analyze
-from parachute_ros.core.system import load_system
-from parachute_ros.core.wind import WindOptions, wind_series
+from parachute_ros.core.model import fastpath
+from parachute_ros.core.model.dynamics import ModelParams
+from parachute_ros.core.model.kernel import pack
+from parachute_ros.core.model.kernel3d import N_OUT3, N_WK, accel3, derivatives
+from parachute_ros.core.model.system import load_system
+from parachute_ros.core.model.wind import WindOptions, wind_series
+from parachute_ros.core.simulation.simulate import SimulationOptions, simulate
+from parachute_ros.core.simulation.simulate3d import Options3D, initial_state3d, kernel3d_data, simulate3d
+from parachute_ros.core.stability.coning import coning_roots, mass_matrix3d, simulated_coning
+from parachute_ros.core.stability.margins import analyze
 
-# every system preset; a ``phases:`` file (a flight's list of systems, core/system_phases.py) is not one
+# every system preset; a ``phases:`` file (a flight's list of systems, core/model/system_phases.py) is not one
 PRESETS = sorted(p.stem for p in (Path(__file__).resolve().parents[1] / "config" / "systems").glob("*.yaml")
                  if "phases" not in (yaml.safe_load(p.read_text()) or {}))
 TABLE = "apparent_mass={model: table, table: illustrative_hemispherical}"
@@ -216,7 +216,7 @@ def coning_check(name: str, spin_dps: float, *, overrides: tuple[str, ...] = (),
     duration, tilt = CONING_CASES[name]
     duration = duration_s or duration
     pred, fit = simulated_coning(s, spin_dps=spin_dps, duration_s=duration, tilt_deg=tilt)
-    if spin_dps == 0.0:  # the roots are the planar cubic's (core/stability.py), in both planes
+    if spin_dps == 0.0:  # the roots are the planar cubic's (core/stability/margins.py), in both planes
         every = coning_roots(s, spin_rad_s=0.0, altitude_m=900.0)
         np.testing.assert_allclose(_ordered(every), _ordered(analyze(s, altitude_m=900.0).eigenvalues), rtol=1e-9)
     return [(complex(a), complex(b)) for a, b in zip(pred, fit, strict=True)]

@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from parachute_ros.core.dynamics import ModelParams, _delta, accelerations
 from parachute_ros.core.errors import ConfigError
-from parachute_ros.core.simulate import SimulationOptions, simulate
-from parachute_ros.core.system import load_system
+from parachute_ros.core.model.dynamics import ModelParams, _delta, accelerations
+from parachute_ros.core.model.system import load_system
+from parachute_ros.core.simulation.simulate import SimulationOptions, simulate
 
 
 # ---- variable apparent mass: the delta loop -----------------------------------------------

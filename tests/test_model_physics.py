@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from parachute_ros.core import atmosphere
-from parachute_ros.core.dynamics import ModelParams, accelerations, kinematics, kinetic_energy
-from parachute_ros.core.simulate import SimulationOptions, simulate
-from parachute_ros.core.system import load_system
+from parachute_ros.core.model import atmosphere
+from parachute_ros.core.model.dynamics import ModelParams, accelerations, kinematics, kinetic_energy
+from parachute_ros.core.model.system import load_system
+from parachute_ros.core.simulation.simulate import SimulationOptions, simulate
 
 STABLE_AT_ZERO = ("cruciform_2to1", "cruciform_4to1", "ringslot")
 

@@ -12,10 +12,10 @@ import pytest
 
 from parachute_ros.campaign.ensemble import ensemble_nees, spread
 from parachute_ros.campaign.montecarlo import SeedTask, run_seed, truth_system
-from parachute_ros.core.estimator import EstimatorConfig
-from parachute_ros.core.estimator.consistency import chi2_band, nees
-from parachute_ros.core.sensors import load_sensor_profile
-from parachute_ros.core.system import load_system
+from parachute_ros.core.estimation import EstimatorConfig
+from parachute_ros.core.estimation.consistency import chi2_band, nees
+from parachute_ros.core.model.system import load_system
+from parachute_ros.core.sensors.models import load_sensor_profile
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 

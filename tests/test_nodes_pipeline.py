@@ -29,11 +29,11 @@ from visualization_msgs.msg import MarkerArray
 from parachute_ros.bag import messages
 from parachute_ros.bag.reader import _decode, read_raw, read_samples, read_vectors
 from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
-from parachute_ros.core.estimator import EstimatorConfig, load_estimator_config
-from parachute_ros.core.estimator.offline import run_offline
-from parachute_ros.core.measurements import ImuSample
-from parachute_ros.core.sensors import load_sensor_profile
-from parachute_ros.core.system import load_system
+from parachute_ros.core.estimation import EstimatorConfig, load_estimator_config
+from parachute_ros.core.evaluation.offline import run_offline
+from parachute_ros.core.model.system import load_system
+from parachute_ros.core.sensors.models import load_sensor_profile
+from parachute_ros.core.sensors.samples import ImuSample
 from parachute_ros.ros.recording import FIELDS
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]

@@ -22,9 +22,9 @@ from parachute_ros_interfaces.msg import DescentEstimate
 from ros_helpers import REPO, cli
 
 from parachute_ros.bag.reader import read_reference, read_samples
-from parachute_ros.core.estimator import EstimatorConfig, load_estimator_config
-from parachute_ros.core.estimator.offline import run_offline
-from parachute_ros.core.system import load_system
+from parachute_ros.core.estimation import EstimatorConfig, load_estimator_config
+from parachute_ros.core.evaluation.offline import run_offline
+from parachute_ros.core.model.system import load_system
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 

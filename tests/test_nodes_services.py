@@ -16,9 +16,9 @@ from ros_helpers import cli_popen
 from std_srvs.srv import SetBool
 
 from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
-from parachute_ros.core.estimator import EstimatorConfig
-from parachute_ros.core.sensors import load_sensor_profile
-from parachute_ros.core.system import load_system
+from parachute_ros.core.estimation import EstimatorConfig
+from parachute_ros.core.model.system import load_system
+from parachute_ros.core.sensors.models import load_sensor_profile
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 

@@ -14,7 +14,7 @@ import yaml
 from ros_helpers import REPO, cli, cli_popen
 
 from parachute_ros.bag.reader import read_samples
-from parachute_ros.core.estimator import EstimatorConfig
+from parachute_ros.core.estimation import EstimatorConfig
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 

@@ -14,14 +14,14 @@ import numpy as np
 import pytest
 from estimator_data import make_drop
 
-from parachute_ros.core.estimator import kernel
-from parachute_ros.core.estimator.compiled import CompiledUKF
-from parachute_ros.core.estimator.config import EstimatorConfig
-from parachute_ros.core.estimator.estimator import DescentEstimator
-from parachute_ros.core.estimator.sensors import Measurement
+from parachute_ros.core.estimation import kernel
+from parachute_ros.core.estimation.compiled import CompiledUKF
+from parachute_ros.core.estimation.config import EstimatorConfig
+from parachute_ros.core.estimation.estimator import DescentEstimator
+from parachute_ros.core.estimation.sensors import Measurement
 from parachute_ros.core.jit import AVAILABLE
-from parachute_ros.core.measurements import ImuSample
-from parachute_ros.core.system import load_system
+from parachute_ros.core.model.system import load_system
+from parachute_ros.core.sensors.samples import ImuSample
 
 pytestmark = pytest.mark.skipif(not AVAILABLE, reason="numba not installed")
 CFG = EstimatorConfig.defaults()

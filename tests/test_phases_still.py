@@ -13,14 +13,14 @@ from parachute_ros.bag.csv_import import import_csv
 from parachute_ros.bag.reader import log_epoch_s, read_samples, read_series, read_states, read_truth
 from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
 from parachute_ros.cli.main import main
-from parachute_ros.core import atmosphere
-from parachute_ros.core.estimator import DescentEstimator, EstimatorConfig
-from parachute_ros.core.estimator.offline import run_offline
-from parachute_ros.core.kinematics import sensor_from_body
-from parachute_ros.core.measurements import BaroSample, ImuSample
-from parachute_ros.core.phases import detect_phases
-from parachute_ros.core.sensors import load_sensor_profile
-from parachute_ros.core.system import load_system
+from parachute_ros.core.estimation import DescentEstimator, EstimatorConfig
+from parachute_ros.core.evaluation.offline import run_offline
+from parachute_ros.core.evaluation.phases import detect_phases
+from parachute_ros.core.model import atmosphere
+from parachute_ros.core.model.kinematics import sensor_from_body
+from parachute_ros.core.model.system import load_system
+from parachute_ros.core.sensors.models import load_sensor_profile
+from parachute_ros.core.sensors.samples import BaroSample, ImuSample
 
 PROMETHEUS = Path(__file__).resolve().parents[1] / "bags" / "prometheus_telemetrum"
 CFG = EstimatorConfig.defaults()

@@ -16,8 +16,8 @@ from ros_helpers import REPO, cli, cli_popen, ros_env, start_probe
 from parachute_ros.bag import messages
 from parachute_ros.bag.reader import _decode, read_baro_arrays, read_imu_arrays, read_raw
 from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
-from parachute_ros.core.sensors import load_sensor_profile
-from parachute_ros.core.system import load_system
+from parachute_ros.core.model.system import load_system
+from parachute_ros.core.sensors.models import load_sensor_profile
 
 pytestmark = pytest.mark.ros
 

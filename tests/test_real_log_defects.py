@@ -16,12 +16,12 @@ from estimator_data import Drop, make_drop
 from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
 from parachute_ros.cli.estimate_outputs import band_limits
 from parachute_ros.cli.main import main
-from parachute_ros.core.estimator import DescentEstimator, EstimatorConfig
-from parachute_ros.core.estimator.offline import run_offline
-from parachute_ros.core.io import read_csv, strict_dumps
-from parachute_ros.core.measurements import BaroSample, ImuSample
-from parachute_ros.core.sensors import load_sensor_profile
-from parachute_ros.core.system import load_system
+from parachute_ros.core.estimation import DescentEstimator, EstimatorConfig
+from parachute_ros.core.evaluation.offline import run_offline
+from parachute_ros.core.model.system import load_system
+from parachute_ros.core.sensors.models import load_sensor_profile
+from parachute_ros.core.sensors.samples import BaroSample, ImuSample
+from parachute_ros.core.simulation.io import read_csv, strict_dumps
 
 CFG = EstimatorConfig.defaults()
 

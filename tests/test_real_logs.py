@@ -13,7 +13,7 @@ from parachute_ros.bag.reader import log_epoch_s, read_series, read_states
 from parachute_ros.cli.calibrate import calibrate_series
 from parachute_ros.cli.flight import detect_flight
 from parachute_ros.cli.main import main
-from parachute_ros.core.kinematics import rpy_matrix
+from parachute_ros.core.model.kinematics import rpy_matrix
 
 FIRM = Path(__file__).resolve().parents[1] / "bags" / "ncsu_firm"
 # bags/ncsu_firm/SOURCE.md, "Descent windows": main-deployment shock (FIRM clock, s)

@@ -31,10 +31,10 @@ from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
 from parachute_ros.bag.writer import BagWriter
 from parachute_ros.cli.main import main as cli_main
 from parachute_ros.core.errors import ConfigError
-from parachute_ros.core.estimator.config import load_estimator_config
+from parachute_ros.core.estimation.config import load_estimator_config
+from parachute_ros.core.model.system import load_system
 from parachute_ros.core.paths import config_dir
-from parachute_ros.core.sensors import load_sensor_profile
-from parachute_ros.core.system import load_system
+from parachute_ros.core.sensors.models import load_sensor_profile
 from parachute_ros.ros.params import ParameterError, Spec
 
 

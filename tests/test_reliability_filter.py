@@ -22,9 +22,9 @@ from nodes_harness import estimator_node_in_process
 from reliability_harness import baro_msg, imu_msg
 
 from parachute_ros.core.errors import SolverError
-from parachute_ros.core.estimator import DescentEstimator, EstimatorConfig
-from parachute_ros.core.estimator.ukf import condition
-from parachute_ros.core.measurements import BaroSample, ImuSample
+from parachute_ros.core.estimation import DescentEstimator, EstimatorConfig
+from parachute_ros.core.estimation.ukf import condition
+from parachute_ros.core.sensors.samples import BaroSample, ImuSample
 from parachute_ros.ros import conversions as cv
 
 Sample = ImuSample | BaroSample

@@ -25,8 +25,8 @@ from nodes_harness import estimator, stamp_ns, statuses
 from reliability_harness import EPOCH_S, Feeder, imu_msg, odometry_is_finite
 from ros_helpers import REPO
 
-from parachute_ros.core.estimator import EstimatorConfig
-from parachute_ros.core.measurements import ImuSample
+from parachute_ros.core.estimation import EstimatorConfig
+from parachute_ros.core.sensors.samples import ImuSample
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 BURST = 5000
@@ -118,6 +118,6 @@ def test_short_soak_at_10x_keeps_memory_and_queues_bounded_and_accounts_for_ever
     held = f.series("ordering: held samples now")
     assert max(held) <= 2000 and held[-1] == 0
     assert max(w for _, w in f.topic_window) <= 5.0 * 4000  # the IMU monitor window: 5 s of messages at most
-    # the node now works through its backlog in batches (ros/batching.py) and publishes faster than
+    # the node now works through its backlog in batches (core/intake/batching.py) and publishes faster than
     # this process's Python monitor takes the messages: its KEEP_LAST reader history drops the oldest
     assert 100 < f.estimates <= f.value("published estimates")

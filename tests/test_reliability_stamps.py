@@ -16,9 +16,9 @@ import yaml
 from estimator_data import make_drop
 from nodes_harness import estimator, stamp_ns
 
-from parachute_ros.core.estimator import DescentEstimator, EstimatorConfig
-from parachute_ros.core.estimator.guards import StampGuard
-from parachute_ros.core.measurements import ImuSample
+from parachute_ros.core.estimation import DescentEstimator, EstimatorConfig
+from parachute_ros.core.estimation.guards import StampGuard
+from parachute_ros.core.sensors.samples import ImuSample
 from parachute_ros.ros.stamp_lead import MIN_LEAD_S, LeadGuard
 
 HOUR = 3600.0

@@ -43,9 +43,9 @@ from nodes_harness import estimator, no_gc_pauses, stamp_ns, statuses
 from parachute_ros_interfaces.msg import DescentEstimate
 from reliability_harness import EPOCH_S, Feeder
 
-from parachute_ros.core import atmosphere
-from parachute_ros.core.estimator import DescentEstimator, EstimatorConfig
-from parachute_ros.core.measurements import BaroSample, ImuSample
+from parachute_ros.core.estimation import DescentEstimator, EstimatorConfig
+from parachute_ros.core.model import atmosphere
+from parachute_ros.core.sensors.samples import BaroSample, ImuSample
 
 IMU_GAP = (4.0, 6.0)  # s of the drop without IMU samples
 BARO_GAP = (8.0, 18.0)  # s without barometer samples

@@ -1,4 +1,4 @@
-"""Arrival ordering of the live node (ros/arrival.py): IMU never held, late barometer fused.
+"""Arrival ordering of the live node (core/intake/arrival.py): IMU never held, late barometer fused.
 
 Without DDS: :class:`ArrivalOrder` and :class:`LateBaro` directly, and a ``DescentEstimatorNode``
 created in this process and driven through its own callback with a barometer message delivered
@@ -19,8 +19,8 @@ from hypothesis import strategies as st
 from nodes_harness import estimator_node_in_process
 from reliability_harness import EPOCH_S, baro_msg, imu_msg
 
-from parachute_ros.core.measurements import BaroSample, ImuSample
-from parachute_ros.ros.arrival import ArrivalOrder, LateBaro
+from parachute_ros.core.intake.arrival import ArrivalOrder, LateBaro
+from parachute_ros.core.sensors.samples import BaroSample, ImuSample
 
 
 @given(st.integers(100, 400), st.integers(10, 50), st.integers(0, 10**6))
@@ -187,7 +187,7 @@ def _stamps(out: list[tuple[str, Any, Any]]) -> list[tuple[str, float]]:
 
 
 def test_a_callback_takes_both_queues_and_merges_them_by_stamp_keeping_each_in_arrival_order() -> None:
-    from parachute_ros.ros.batching import InputBatcher
+    from parachute_ros.core.intake.batching import InputBatcher
 
     imu = _Queue([_msg(t) for t in (1.0025, 1.0050, 0.5000, 1.0075)])  # 0.5: a stamp fault, kept after 1.005
     baro = _Queue([_msg(t) for t in (1.0000, 1.0050, 1.0200)])
@@ -200,7 +200,7 @@ def test_a_callback_takes_both_queues_and_merges_them_by_stamp_keeping_each_in_a
 
 
 def test_a_queue_not_emptied_holds_back_the_other_inputs_later_messages() -> None:
-    from parachute_ros.ros.batching import InputBatcher
+    from parachute_ros.core.intake.batching import InputBatcher
 
     imu = _Queue([_msg(1.0 + 0.0025 * i) for i in range(9)])  # 1.0 ... 1.02
     baro = _Queue([_msg(t) for t in (1.004, 1.024)])
@@ -219,7 +219,7 @@ def test_a_queue_not_emptied_holds_back_the_other_inputs_later_messages() -> Non
 
 
 def test_messages_held_back_by_a_queue_emptied_at_the_limit_are_released_by_a_poll() -> None:
-    from parachute_ros.ros.batching import InputBatcher
+    from parachute_ros.core.intake.batching import InputBatcher
 
     imu = _Queue([_msg(1.0025), _msg(1.005)])
     baro = _Queue([_msg(1.008)])

@@ -14,8 +14,8 @@ import yaml
 from nodes_harness import Listener, estimator, stability
 from ros_helpers import REPO
 
-from parachute_ros.core.estimator import EstimatorConfig
-from parachute_ros.core.system import load_system
+from parachute_ros.core.estimation import EstimatorConfig
+from parachute_ros.core.model.system import load_system
 from parachute_ros.ros.estimator_params import ALL_SPECS, CORE_SPECS, NODE_SPECS
 from parachute_ros.ros.params import check_value
 from parachute_ros.ros.stability_params import BASE_SPECS, set_specs

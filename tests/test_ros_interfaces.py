@@ -13,10 +13,10 @@ import pytest
 from rclpy.serialization import deserialize_message
 
 from parachute_ros.bag import messages
-from parachute_ros.core.estimator.outputs import make_estimate
-from parachute_ros.core.estimator.state import StateLayout
-from parachute_ros.core.stability import analyze
-from parachute_ros.core.system import load_system
+from parachute_ros.core.estimation.outputs import make_estimate
+from parachute_ros.core.estimation.state import StateLayout
+from parachute_ros.core.model.system import load_system
+from parachute_ros.core.stability.margins import analyze
 from parachute_ros.ros.conversions import time_msg
 from parachute_ros.ros.estimate_message import NOT_ESTIMATED, descent_estimate, is_finite
 from parachute_ros.ros.margins_message import stability_margins

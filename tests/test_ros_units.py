@@ -17,16 +17,16 @@ from parachute_ros.bag import messages
 from parachute_ros.bag.reader import read_raw, read_samples
 from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
 from parachute_ros.core.errors import ConfigError
-from parachute_ros.core.estimator import EstimatorConfig
-from parachute_ros.core.estimator.outputs import make_estimate
-from parachute_ros.core.estimator.state import StateLayout
-from parachute_ros.core.sensors import load_sensor_profile
-from parachute_ros.core.system import load_system
+from parachute_ros.core.estimation import EstimatorConfig
+from parachute_ros.core.estimation.outputs import make_estimate
+from parachute_ros.core.estimation.state import StateLayout
+from parachute_ros.core.intake.ordering import StampMerger
+from parachute_ros.core.model.system import load_system
+from parachute_ros.core.sensors.models import load_sensor_profile
 from parachute_ros.ros import conversions as cv
 from parachute_ros.ros.diagnostics import ERROR, OK, WARN, Status, TopicMonitor
 from parachute_ros.ros.estimator_params import ALL_SPECS, CORE_SPECS
 from parachute_ros.ros.estimator_status import HealthTotals
-from parachute_ros.ros.ordering import StampMerger
 from parachute_ros.ros.params import Spec, check_value, descriptor
 
 

@@ -1,4 +1,4 @@
-"""Sensor error models and profiles (parachute_ros.core.sensors)."""
+"""Sensor error models and profiles (parachute_ros.core.sensors.models)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from parachute_ros.core.errors import ConfigError
-from parachute_ros.core.sensors import (
+from parachute_ros.core.sensors.models import (
     AxisErrors,
     BaroProfile,
     ImuProfile,

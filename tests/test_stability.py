@@ -10,16 +10,16 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from parachute_ros.core.linearize import find_trim, linearize, munk_residual
-from parachute_ros.core.stability import PaperCubic, analyze, routh_hurwitz
-from parachute_ros.core.stability_sweep import (
+from parachute_ros.core.model.system import load_system
+from parachute_ros.core.stability.cubic import (
     CubicInputs,
     critical_cn_alpha,
     cubic_coefficients,
     polynomial_roots,
     sweep_k33_cn_alpha,
 )
-from parachute_ros.core.system import load_system
+from parachute_ros.core.stability.linearize import find_trim, linearize, munk_residual
+from parachute_ros.core.stability.margins import PaperCubic, analyze, routh_hurwitz
 
 PRESETS = ("hemispherical", "flat_circular", "cruciform_2to1", "cruciform_4to1", "ringslot", "default")
 CN_BASE = {  # the shipped tables, scaled in the property test
@@ -129,8 +129,8 @@ def test_non_positive_cn_alpha_is_never_dynamically_stable(cn: float, k11: float
        tau=st.sampled_from([0.0, 0.1, 0.3]))
 def test_routh_verdict_equals_the_sign_of_the_root_real_parts(cn: float, k11: float, k33: float,
                                                               tau: float) -> None:
-    from parachute_ros.core.linearize import lag_polynomial
-    from parachute_ros.core.stability_sweep import split_coefficients
+    from parachute_ros.core.stability.cubic import split_coefficients
+    from parachute_ros.core.stability.linearize import lag_polynomial
 
     d = load_system("ringslot", overrides={"apparent_mass.k11": k11, "apparent_mass.k33": k33}).derived()
     k0, k1 = split_coefficients(CubicInputs.from_derived(d))

@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 
 from parachute_ros.cli.main import main
-from parachute_ros.core.stability import analyze
-from parachute_ros.core.system import load_system
+from parachute_ros.core.model.system import load_system
+from parachute_ros.core.stability.margins import analyze
 
 DERIVED = ("m", "Iyy", "z_s", "z_c", "z_a", "a11", "a33", "a55", "rho", "A", "CT0", "CN_alpha", "g")
 

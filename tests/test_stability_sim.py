@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from scipy.optimize import curve_fit
 
-from parachute_ros.core.linearize import find_trim, linearize
-from parachute_ros.core.simulate import SimulationOptions, simulate
-from parachute_ros.core.stability import analyze
-from parachute_ros.core.system import load_system
+from parachute_ros.core.model.system import load_system
+from parachute_ros.core.simulation.simulate import SimulationOptions, simulate
+from parachute_ros.core.stability.linearize import find_trim, linearize
+from parachute_ros.core.stability.margins import analyze
 
 
 def peaks(t: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -18,12 +18,12 @@ import numpy as np
 import pytest
 from estimator_data import make_drop
 
-from parachute_ros.core.estimator import DescentEstimator, EstimatorConfig, blocks
-from parachute_ros.core.estimator.baseline import BaselineEstimator
-from parachute_ros.core.estimator.offline import run_offline
-from parachute_ros.core.estimator.outputs import FIELDS
-from parachute_ros.core.estimator.series import BAROMETER, IMU, SampleSeries
-from parachute_ros.core.measurements import BaroSample, ImuSample
+from parachute_ros.core.estimation import DescentEstimator, EstimatorConfig, blocks
+from parachute_ros.core.estimation.outputs import FIELDS
+from parachute_ros.core.estimation.series import BAROMETER, IMU, SampleSeries
+from parachute_ros.core.evaluation.baseline import BaselineEstimator
+from parachute_ros.core.evaluation.offline import run_offline
+from parachute_ros.core.sensors.samples import BaroSample, ImuSample
 
 CFG = EstimatorConfig.defaults()
 
@@ -147,8 +147,8 @@ def test_fast_baseline_equals_the_per_sample_baseline(both: Any) -> None:
 def test_series_from_a_bag_is_in_the_order_of_read_samples(tmp_path: Path) -> None:
     from parachute_ros.bag.reader import read_samples, read_series
     from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
-    from parachute_ros.core.sensors import load_sensor_profile
-    from parachute_ros.core.system import load_system
+    from parachute_ros.core.model.system import load_system
+    from parachute_ros.core.sensors.models import load_sensor_profile
 
     bag = tmp_path / "drop"
     make_drop_bag(load_system("cruciform_4to1"), load_sensor_profile("consumer"), bag,

@@ -11,11 +11,11 @@ from pathlib import Path
 import pytest
 
 from parachute_ros.cli.main import main
-from parachute_ros.core.analysis import summarize
 from parachute_ros.core.errors import ConfigError
-from parachute_ros.core.simulate import SimulationOptions, simulate
-from parachute_ros.core.sweep import parse_vary, plan, run_cases
-from parachute_ros.core.system import load_system
+from parachute_ros.core.model.system import load_system
+from parachute_ros.core.simulation.analysis import summarize
+from parachute_ros.core.simulation.simulate import SimulationOptions, simulate
+from parachute_ros.core.simulation.sweep import parse_vary, plan, run_cases
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

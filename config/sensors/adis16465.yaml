@@ -1,5 +1,5 @@
 # Analog Devices ADIS16465-1 tactical-grade MEMS IMU module, as an error model for
-# parachute_ros.core.sensors. Units: accel section in m/s^2, gyro section in rad/s.
+# parachute_ros.core.sensors.models. Units: accel section in m/s^2, gyro section in rad/s.
 # Source: "ADIS16465 Precision MEMS IMU Module Data Sheet", Analog Devices (features list on
 # page 1). Values marked [DS] are from that features list; values marked [assumed] are NOT taken
 # from the data sheet (its specification table was not re-checked for them) and are

@@ -1,5 +1,5 @@
 # TDK InvenSense ICM-42688-P consumer-grade MEMS IMU (6-axis), as an error model for
-# parachute_ros.core.sensors. Units: accel section in m/s^2, gyro section in rad/s.
+# parachute_ros.core.sensors.models. Units: accel section in m/s^2, gyro section in rad/s.
 # Source: "ICM-42688-P Datasheet, High Precision 6-Axis MEMS MotionTracking Device",
 # TDK InvenSense document DS-000347 (revision 1.7). Values marked [DS] are data-sheet figures
 # (features list / Tables 1-2); values marked [assumed] are NOT in the data sheet and are

@@ -1,5 +1,5 @@
 # TE Connectivity (MEAS) MS5611-01BA03 barometric pressure sensor at oversampling ratio 4096,
-# as an error model for parachute_ros.core.sensors. Units: Pa, s, Hz.
+# as an error model for parachute_ros.core.sensors.models. Units: Pa, s, Hz.
 # Source: "MS5611-01BA03 Barometric Pressure Sensor, with stainless steel cap" data sheet,
 # TE Connectivity / MEAS Switzerland, table "Sensor Performances (VDD = 3 V)".
 # [DS] = data-sheet figure, [assumed] = not in the data sheet.

@@ -31,13 +31,11 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from parachute_ros.core.atmosphere import G0
-
-from . import topics
-from .cdr import encode_series, template_of
-from .csvtable import CsvTable, read_csv_table
-from .errors import BagError
-from .messages import (
+from parachute_ros.bag import topics
+from parachute_ros.bag.cdr import encode_series, template_of
+from parachute_ros.bag.csvtable import CsvTable, read_csv_table
+from parachute_ros.bag.errors import BagError
+from parachute_ros.bag.messages import (
     FLUID_PRESSURE,
     IMU,
     NAV_SAT_FIX,
@@ -50,7 +48,8 @@ from .messages import (
     string_message,
     vector3_stamped_message,
 )
-from .writer import BagWriter, bag_size_bytes
+from parachute_ros.bag.writer import BagWriter, bag_size_bytes
+from parachute_ros.core.model.atmosphere import G0
 
 ALTOS_MISSING = 2147483647.0  # AltosLib.MISSING, written for absent values
 ALTOS_FRAME = "altos_link"

@@ -104,6 +104,6 @@ def decode_series(datas: Sequence[bytes | memoryview], n_tail: int) -> tuple[
 
 def template_of(msg: Any) -> bytes:
     """Serialized template of a typestore message (for :func:`encode_series`)."""
-    from .messages import serialize
+    from parachute_ros.bag.messages import serialize
 
     return serialize(msg)

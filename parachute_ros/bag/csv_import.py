@@ -32,14 +32,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from parachute_ros.core.errors import ConfigError
-from parachute_ros.core.validate import Section, read_yaml
-
-from . import topics
-from .cdr import encode_series, template_of
-from .csvtable import CsvTable, read_csv_table
-from .errors import BagError
-from .messages import (
+from parachute_ros.bag import topics
+from parachute_ros.bag.cdr import encode_series, template_of
+from parachute_ros.bag.csvtable import CsvTable, read_csv_table
+from parachute_ros.bag.errors import BagError
+from parachute_ros.bag.messages import (
     FLUID_PRESSURE,
     IMU,
     STRING,
@@ -50,7 +47,9 @@ from .messages import (
     string_message,
     vector3_stamped_message,
 )
-from .writer import BagWriter, bag_size_bytes
+from parachute_ros.bag.writer import BagWriter, bag_size_bytes
+from parachute_ros.core.errors import ConfigError
+from parachute_ros.core.validate import Section, read_yaml
 
 Array = NDArray[np.float64]
 _G0 = 9.80665

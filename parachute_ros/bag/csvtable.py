@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import BagError
+from parachute_ros.bag.errors import BagError
 
 
 @dataclass

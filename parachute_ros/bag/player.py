@@ -31,8 +31,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
-from .errors import BagError
-from .reader import open_bag
+from parachute_ros.bag.errors import BagError
+from parachute_ros.bag.reader import open_bag
 
 READY_DISCOVERY_S = 1.0  # s of graph discovery before an unnamed (auto) set of ready topics is trusted
 
@@ -143,7 +143,7 @@ class BagPlayer:
         from rclpy.signals import SignalHandlerOptions
         from rclpy.utilities import ok as rclpy_ok
 
-        from .qos import message_class, publisher_profile
+        from parachute_ros.bag.qos import message_class, publisher_profile
 
         stop = stop or threading.Event()
         own_node = self._node is None
@@ -195,7 +195,7 @@ class BagPlayer:
         return stats
 
     def _wait_for_subscribers(self, publishers: list[Any], node: Any, stop: threading.Event) -> None:
-        from .readiness import ReadyWatch
+        from parachute_ros.bag.readiness import ReadyWatch
 
         o = self.options
         timeout = o.wait_for_subscribers_s

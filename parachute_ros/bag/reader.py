@@ -47,16 +47,15 @@ from numpy.typing import NDArray
 from rosbags.rosbag2 import Reader
 from rosbags.rosbag2.errors import ReaderError
 
-from parachute_ros.core.measurements import BaroSample, ImuSample
-
-from . import topics
-from .cdr import TAIL_DOUBLES, decode_series
-from .errors import BagError
-from .fastmcap import raw_messages
-from .messages import FLUID_PRESSURE, IMU, ODOMETRY, STRING, VECTOR3_STAMPED, deserialize
+from parachute_ros.bag import topics
+from parachute_ros.bag.cdr import TAIL_DOUBLES, decode_series
+from parachute_ros.bag.errors import BagError
+from parachute_ros.bag.fastmcap import raw_messages
+from parachute_ros.bag.messages import FLUID_PRESSURE, IMU, ODOMETRY, STRING, VECTOR3_STAMPED, deserialize
+from parachute_ros.core.sensors.samples import BaroSample, ImuSample
 
 if TYPE_CHECKING:
-    from parachute_ros.core.estimator.series import SampleSeries
+    from parachute_ros.core.estimation.series import SampleSeries
 
 Array = NDArray[np.float64]
 _CORRUPT = (ReaderError, struct.error, EOFError, sqlite3.DatabaseError, ValueError, KeyError, IndexError,
@@ -295,7 +294,7 @@ def read_series(path: str | Path, *, imu_topic: str | None = topics.IMU_TOPIC,
     """IMU and barometer samples as columns (core.estimator.series), merged in header-stamp
     order, IMU first on equal stamps: what :func:`read_samples` returns, without one Python
     object per message (the offline estimator's input)."""
-    from parachute_ros.core.estimator.series import (  # the estimator package, only when used
+    from parachute_ros.core.estimation.series import (  # the estimator package, only when used
         BaroColumns,
         ImuColumns,
         SampleSeries,

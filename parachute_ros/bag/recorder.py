@@ -20,9 +20,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
-from .errors import BagError
-from .messages import typestore
-from .writer import BagWriter
+from parachute_ros.bag.errors import BagError
+from parachute_ros.bag.messages import typestore
+from parachute_ros.bag.writer import BagWriter
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -73,7 +73,7 @@ class BagRecorder:
             print(f"[record] {text}", file=self._stream, flush=True)
 
     def _try_subscribe(self, node: Any) -> None:
-        from .qos import message_class, subscription_profile, to_bag_qos
+        from parachute_ros.bag.qos import message_class, subscription_profile, to_bag_qos
 
         graph = dict(node.get_topic_names_and_types())
         for topic in self.options.topics:

@@ -1,6 +1,6 @@
 """Synthetic drop-test bags: simulate with the model, add sensor errors, write a rosbag2.
 
-The descent is integrated by :func:`parachute_ros.core.simulate.simulate` with
+The descent is integrated by :func:`parachute_ros.core.simulation.simulate.simulate` with
 ``output_dt_s = 1 / imu_rate``: every IMU sample is a dense-output point of the integrator, and
 its specific force and angular rate come from the model's own accelerations (``u_dot``,
 ``w_dot``, ``q_dot`` columns) at the IMU's lever arm and mounting rotation (core.kinematics,
@@ -22,34 +22,9 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from parachute_ros.core import atmosphere
-from parachute_ros.core.errors import ConfigError
-from parachute_ros.core.kinematics import (
-    gyro_body,
-    imu_point_body,
-    quaternion_from_matrix,
-    rpy_matrix,
-    sensor_from_body,
-    specific_force_body,
-    to_sensor,
-)
-from parachute_ros.core.sensors import (
-    BaroMeasurements,
-    ImuMeasurements,
-    SensorProfile,
-    orientation_with_noise,
-    quat_multiply,
-    simulate_baro,
-    simulate_imu,
-)
-from parachute_ros.core.simulate import SimulationOptions, SimulationResult, simulate
-from parachute_ros.core.simulate3d import Options3D, simulate3d
-from parachute_ros.core.system import System
-from parachute_ros.core.wind import WindOptions
-
-from . import topics
-from .cdr import encode_series, template_of
-from .messages import (
+from parachute_ros.bag import topics
+from parachute_ros.bag.cdr import encode_series, template_of
+from parachute_ros.bag.messages import (
     FLUID_PRESSURE,
     IMU,
     ODOMETRY,
@@ -59,8 +34,32 @@ from .messages import (
     odometry_message,
     vector3_stamped_message,
 )
-from .synthetic3d import odometry_tail3d, physical_imu3d, sensor_quaternions3d, truth_vectors3d
-from .writer import BagWriter, bag_size_bytes
+from parachute_ros.bag.synthetic3d import odometry_tail3d, physical_imu3d, sensor_quaternions3d, truth_vectors3d
+from parachute_ros.bag.writer import BagWriter, bag_size_bytes
+from parachute_ros.core.errors import ConfigError
+from parachute_ros.core.model import atmosphere
+from parachute_ros.core.model.kinematics import (
+    gyro_body,
+    imu_point_body,
+    quaternion_from_matrix,
+    rpy_matrix,
+    sensor_from_body,
+    specific_force_body,
+    to_sensor,
+)
+from parachute_ros.core.model.system import System
+from parachute_ros.core.model.wind import WindOptions
+from parachute_ros.core.sensors.models import (
+    BaroMeasurements,
+    ImuMeasurements,
+    SensorProfile,
+    orientation_with_noise,
+    quat_multiply,
+    simulate_baro,
+    simulate_imu,
+)
+from parachute_ros.core.simulation.simulate import SimulationOptions, SimulationResult, simulate
+from parachute_ros.core.simulation.simulate3d import Options3D, simulate3d
 
 Array = NDArray[np.float64]
 

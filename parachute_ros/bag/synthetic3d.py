@@ -1,6 +1,6 @@
 """The 3-D parts of synthetic drop bags (make-bag with a spin, coning or wind option).
 
-The descent is :func:`parachute_ros.core.simulate3d.simulate3d`; the IMU reads the specific force
+The descent is :func:`parachute_ros.core.simulation.simulate3d.simulate3d`; the IMU reads the specific force
 f = a_O + omega' x r_P + omega x (omega x r_P) - g at its point r_P (body axes, a_O = v' + omega x v
 the inertial acceleration of O) and the body rates, both rotated into the sensor frame as in the
 planar bags. Truth: the full orientation and 3-D twist in /truth/odometry and the 3-D topics of
@@ -12,11 +12,10 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from parachute_ros.core.kinematics import imu_point_body, quaternion_from_matrix, rpy_matrix, sensor_from_body
-from parachute_ros.core.sensors import quat_multiply
-from parachute_ros.core.system import System
-
-from . import topics
+from parachute_ros.bag import topics
+from parachute_ros.core.model.kinematics import imu_point_body, quaternion_from_matrix, rpy_matrix, sensor_from_body
+from parachute_ros.core.model.system import System
+from parachute_ros.core.sensors.models import quat_multiply
 
 Array = NDArray[np.float64]
 

@@ -24,8 +24,8 @@ from rosbags.rosbag2 import Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
 from rosbags.rosbag2.errors import WriterError
 
-from .errors import BagError
-from .messages import reliable_qos, typestore
+from parachute_ros.bag.errors import BagError
+from parachute_ros.bag.messages import reliable_qos, typestore
 
 STORAGES = ("mcap", "sqlite3")
 

@@ -23,14 +23,13 @@ from numpy.typing import NDArray
 
 from parachute_ros.bag.errors import BagError
 from parachute_ros.bag.reader import bag_custom_data, read_reference, read_series, read_truth
+from parachute_ros.campaign.statistics import descent_statistics
 from parachute_ros.core.errors import ConfigError
-from parachute_ros.core.estimator import EstimatorConfig, load_estimator_config
-from parachute_ros.core.estimator.draws import conditioning_draws
-from parachute_ros.core.estimator.offline import OfflineResult, compare_reference, run_offline, summarize
-from parachute_ros.core.estimator.series import BAROMETER, IMU, SampleSeries
-from parachute_ros.core.system import System
-
-from .statistics import descent_statistics
+from parachute_ros.core.estimation import EstimatorConfig, load_estimator_config
+from parachute_ros.core.estimation.series import BAROMETER, IMU, SampleSeries
+from parachute_ros.core.evaluation.draws import conditioning_draws
+from parachute_ros.core.evaluation.offline import OfflineResult, compare_reference, run_offline, summarize
+from parachute_ros.core.model.system import System
 
 Array = NDArray[np.float64]
 MODES = ("auto", "imu_baro", "baro_only", "imu_only")

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from parachute_ros.core.estimator.consistency import chi2_band
+from parachute_ros.core.estimation.consistency import chi2_band
 
 Array = NDArray[np.float64]
 

@@ -1,7 +1,7 @@
 """The input hash of a campaign bag: what decides whether its stored result is still valid.
 
 SHA-256 over the bag's files (names and bytes), every phase's window and loaded system (all fields
-of the :class:`~parachute_ros.core.system.System`, tables included, so a changed system file, an
+of the :class:`~parachute_ros.core.model.system.System`, tables included, so a changed system file, an
 override or a changed canopy/apparent-mass file it refers to all count), the estimator
 configuration after the file, the ``params`` and the mode (every parameter value), the
 convergence time, and the package version. The result of a bag is stored in
@@ -22,10 +22,9 @@ from typing import Any
 import numpy as np
 
 from parachute_ros import __version__
+from parachute_ros.campaign.manifest import BagSpec
 from parachute_ros.core.errors import ConfigError
-from parachute_ros.core.estimator import load_estimator_config
-
-from .manifest import BagSpec
+from parachute_ros.core.estimation import load_estimator_config
 
 CHUNK = 1 << 20
 

@@ -39,12 +39,11 @@ from typing import Any
 
 import yaml
 
+from parachute_ros.campaign.bag_estimate import MODES
 from parachute_ros.core.errors import ConfigError
-from parachute_ros.core.estimator import load_estimator_config
-from parachute_ros.core.system import System, load_system
+from parachute_ros.core.estimation import load_estimator_config
+from parachute_ros.core.model.system import System, load_system
 from parachute_ros.core.validate import Section
-
-from .bag_estimate import MODES
 
 ALL = "all"  # the phase of a bag without phases
 

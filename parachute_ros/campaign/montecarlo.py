@@ -27,14 +27,13 @@ from typing import Any
 import numpy as np
 
 from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
-from parachute_ros.core.estimator.offline import nees_series
-from parachute_ros.core.sensors import SensorProfile
-from parachute_ros.core.system import System, load_system
-
-from .bag_estimate import estimate_bag
-from .ensemble import ensemble_nees, spread
-from .manifest import parse_assignments
-from .rows import error_text
+from parachute_ros.campaign.bag_estimate import estimate_bag
+from parachute_ros.campaign.ensemble import ensemble_nees, spread
+from parachute_ros.campaign.manifest import parse_assignments
+from parachute_ros.campaign.rows import error_text
+from parachute_ros.core.evaluation.offline import nees_series
+from parachute_ros.core.model.system import System, load_system
+from parachute_ros.core.sensors.models import SensorProfile
 
 RMS_KEYS = ("pitch_deg", "alpha_deg", "descent_rate_mps", "lateral_velocity_mps", "altitude_m", "u_mps", "w_mps",
             "q_dps")

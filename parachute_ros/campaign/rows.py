@@ -24,11 +24,10 @@ import math
 import time
 from typing import Any
 
-from parachute_ros.core.estimator.health import SENSORS
-from parachute_ros.core.stability import analyze
-
-from .bag_estimate import estimate_bag
-from .manifest import BagSpec, PhaseSpec
+from parachute_ros.campaign.bag_estimate import estimate_bag
+from parachute_ros.campaign.manifest import BagSpec, PhaseSpec
+from parachute_ros.core.estimation.health import SENSORS
+from parachute_ros.core.stability.margins import analyze
 
 KEY = ("bag", "phase", "system", "mode", "start_s", "end_s", "error")
 COUNTS = ("estimates", *(f"samples_{s}" for s in SENSORS), *(f"rejected_{s}" for s in SENSORS), "resets", "repairs")

@@ -14,10 +14,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .cluster import map_tasks
-from .inputs import input_hash, read_result, result_key, write_result
-from .manifest import BagSpec
-from .rows import empty_row, error_text, run_bag
+from parachute_ros.campaign.cluster import map_tasks
+from parachute_ros.campaign.inputs import input_hash, read_result, result_key, write_result
+from parachute_ros.campaign.manifest import BagSpec
+from parachute_ros.campaign.rows import empty_row, error_text, run_bag
 
 
 @dataclass

@@ -5,7 +5,7 @@ RMS figures of ``offline.summarize``):
 
 * ``descent_rate_mps``: mean, median, std of the estimated descent rate (m/s, positive down);
 * ``sea_level_descent_rate_mps``: the same for the equivalent sea-level rate of descent
-  V_e = V sqrt(rho(h) / rho_0), rho from the standard atmosphere (``core.atmosphere``) at the
+  V_e = V sqrt(rho(h) / rho_0), rho from the standard atmosphere (``core.model.atmosphere``) at the
   estimated altitude h of the model origin O, rho_0 its sea-level density. Parachute test reports
   normalise to it: at the terminal rate drag balances weight, so V sqrt(rho) is constant and V_e is
   the rate the same system would fall at on a sea-level drop;
@@ -24,8 +24,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from parachute_ros.core import atmosphere
-from parachute_ros.core.estimator.offline import OfflineResult
+from parachute_ros.core.evaluation.offline import OfflineResult
+from parachute_ros.core.model import atmosphere
 
 Array = NDArray[np.float64]
 RHO0 = float(atmosphere.density(0.0))  # kg/m^3, standard sea-level density

@@ -16,9 +16,8 @@ import math
 from pathlib import Path
 from typing import Any
 
-from parachute_ros.core.analysis import format_table
-
-from .rows import COLUMNS, INTEGER, TEXT
+from parachute_ros.campaign.rows import COLUMNS, INTEGER, TEXT
+from parachute_ros.core.simulation.analysis import format_table
 
 
 def have_pyarrow() -> bool:

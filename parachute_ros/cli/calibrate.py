@@ -1,8 +1,8 @@
 """``parachute-ros calibrate BAG [--out sensors.yaml]``: sensor noise, gyro bias, IMU mounting and
-saturation limits from the log itself (:mod:`parachute_ros.core.calibration`).
+saturation limits from the log itself (:mod:`parachute_ros.core.sensors.calibration`).
 
 Prints each finding with the reason; writes a sensor profile with a ``calibration`` section
-(:mod:`parachute_ros.core.calibration_file`) that ``estimate --sensors`` takes. Refuses (exit 2)
+(:mod:`parachute_ros.core.sensors.calibration_file`) that ``estimate --sensors`` takes. Refuses (exit 2)
 when the log cannot give the noise of a sensor it holds.
 """
 
@@ -15,12 +15,11 @@ from pathlib import Path
 import numpy as np
 
 from parachute_ros.bag.reader import log_epoch_s, read_series
-from parachute_ros.core.calibration import Calibration, calibrate
-from parachute_ros.core.calibration_file import write_calibration
+from parachute_ros.cli.common import output_path
 from parachute_ros.core.errors import ConfigError
-from parachute_ros.core.estimator.series import SampleSeries
-
-from .common import output_path
+from parachute_ros.core.estimation.series import SampleSeries
+from parachute_ros.core.sensors.calibration import Calibration, calibrate
+from parachute_ros.core.sensors.calibration_file import write_calibration
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -78,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
     if missing:
         raise ConfigError(f"calibrate: the log cannot tell the noise of the {' and '.join(missing)}; "
                           "nothing written")
-    from .flight import detect_flight, in_flight_noise
+    from parachute_ros.cli.flight import detect_flight, in_flight_noise
 
     flight = detect_flight(bag, series)
     noise = in_flight_noise(series, flight)

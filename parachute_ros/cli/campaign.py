@@ -18,9 +18,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from parachute_ros.cli.common import add_system_arguments
 from parachute_ros.core.errors import ConfigError
-
-from .common import add_system_arguments
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

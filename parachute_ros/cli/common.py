@@ -7,7 +7,7 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from parachute_ros.core.errors import ConfigError
-from parachute_ros.core.system import System, load_system
+from parachute_ros.core.model.system import System, load_system
 
 
 def add_system_arguments(parser: argparse.ArgumentParser, *, default: str = "default") -> None:

@@ -22,14 +22,13 @@ import os
 import random
 from pathlib import Path
 
-from parachute_ros.core.analysis import summarize
+from parachute_ros.cli.simulate import header_lines, plot
 from parachute_ros.core.errors import ConfigError
-from parachute_ros.core.io import strict_dumps, write_csv
+from parachute_ros.core.model.system import load_system
 from parachute_ros.core.paths import config_dir
-from parachute_ros.core.simulate import COLUMNS, SimulationOptions, simulate
-from parachute_ros.core.system import load_system
-
-from .simulate import header_lines, plot
+from parachute_ros.core.simulation.analysis import summarize
+from parachute_ros.core.simulation.io import strict_dumps, write_csv
+from parachute_ros.core.simulation.simulate import COLUMNS, SimulationOptions, simulate
 
 EXIT_SAMPLES_LOST = 3  # as parachute-ros up: more than 1 % of the replayed samples yielded no estimate
 SETTLE_S = 5.0  # s of filter time left out of the RMS errors (convergence from the steady-descent start)
@@ -71,7 +70,7 @@ def _estimator_params(out: Path) -> list[str]:
         return [str(shipped), str(config_dir() / "estimator_node.yaml")]
     import yaml
 
-    from parachute_ros.core.estimator import EstimatorConfig
+    from parachute_ros.core.estimation import EstimatorConfig
 
     path = out / "estimator_defaults.yaml"
     path.write_text(yaml.safe_dump(EstimatorConfig.defaults().as_ros_parameters()))
@@ -82,7 +81,7 @@ def _estimator_params(out: Path) -> list[str]:
 def _pipeline(system_name: str, out: Path, *, bag_duration: float, rate: float) -> int:
     from parachute_ros.bag.reader import read_truth
     from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
-    from parachute_ros.core.sensors import load_sensor_profile
+    from parachute_ros.core.sensors.models import load_sensor_profile
     from parachute_ros.ros import recording
     from parachute_ros.ros.coverage import MAX_LOST_FRACTION
     from parachute_ros.ros.launcher import Pipeline, PipelineOptions

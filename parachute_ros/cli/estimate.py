@@ -24,20 +24,19 @@ import numpy as np
 from parachute_ros.bag.reader import log_epoch_s, read_reference, read_series, read_truth
 from parachute_ros.campaign.bag_estimate import estimator_config, sensor_draws
 from parachute_ros.campaign.statistics import descent_statistics
-from parachute_ros.core.analysis import format_table
+from parachute_ros.cli.common import add_system_arguments, output_path
+from parachute_ros.cli.estimate_real import apply_sensors
+from parachute_ros.cli.flight import detect_flight
 from parachute_ros.core.errors import ConfigError
-from parachute_ros.core.estimator.consistency import chi2_band
-from parachute_ros.core.estimator.offline import compare_reference, nees_series, run_offline, summarize
-from parachute_ros.core.estimator.phased import phase_metrics, run_phases
-from parachute_ros.core.estimator.series import SampleSeries
-from parachute_ros.core.io import strict_dumps
-from parachute_ros.core.phases import Flight, reference_descent_rate, running_median
-from parachute_ros.core.system import load_system
-from parachute_ros.core.system_phases import load_phase_systems
-
-from .common import add_system_arguments, output_path
-from .estimate_real import apply_sensors
-from .flight import detect_flight
+from parachute_ros.core.estimation.consistency import chi2_band
+from parachute_ros.core.estimation.phased import phase_metrics, run_phases
+from parachute_ros.core.estimation.series import SampleSeries
+from parachute_ros.core.evaluation.offline import compare_reference, nees_series, run_offline, summarize
+from parachute_ros.core.evaluation.phases import Flight, reference_descent_rate, running_median
+from parachute_ros.core.model.system import load_system
+from parachute_ros.core.model.system_phases import load_phase_systems
+from parachute_ros.core.simulation.analysis import format_table
+from parachute_ros.core.simulation.io import strict_dumps
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -69,7 +68,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "the whole log (also when --start, --end or --switch-system is given)")
     parser.add_argument("--adaptive-noise", choices=("off", "phase"), default="phase",
                         help="phase (default): match each fused sensor's noise to the innovations of every "
-                             "steady phase (bounded covariance matching, core/estimator/adaptive.py; chosen "
+                             "steady phase (bounded covariance matching, core/estimation/adaptive.py; chosen "
                              "by measurement on the real logs of bags/); off: the noise as configured")
     parser.add_argument("--no-mcap", action="store_true", help="do not write the MCAP bag")
     parser.add_argument("--no-plots", action="store_true", help="do not write the PNG plots")
@@ -112,7 +111,7 @@ def _seconds(text: str, what: str) -> float:
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from .estimate_outputs import plot_consistency, plot_estimates, write_columns, write_mcap
+    from parachute_ros.cli.estimate_outputs import plot_consistency, plot_estimates, write_columns, write_mcap
 
     bag = Path(args.bag)
     out = Path(args.out)
@@ -203,7 +202,7 @@ def flight_summary(flight: Flight, t0: float) -> dict[str, Any]:
 def phases_summary(series: SampleSeries, parts: list[Any], cfg: Any, reference: dict[str, Any] | None,
                    t0: float) -> dict[str, Any]:
     """Per steady phase: resets, NIS, the descent rate against the 3 s barometric derivative."""
-    from parachute_ros.core import atmosphere
+    from parachute_ros.core.model import atmosphere
 
     b = series.baro
     ref_v = reference_descent_rate(b.t, running_median(b.t, atmosphere.altitude_from_pressure(

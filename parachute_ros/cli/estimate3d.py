@@ -1,7 +1,7 @@
 """``parachute-ros estimate3d BAG``: the 3-D quaternion UKF offline on a bag.
 
 Reads the IMU (``/imu/data``) and barometer (``/baro``) topics, runs the filter of
-:mod:`parachute_ros.core.estimator3d` (and the Fusion AHRS baseline on the same samples) and
+:mod:`parachute_ros.core.estimation3d` (and the Fusion AHRS baseline on the same samples) and
 writes ``estimates.csv`` (tilt, its azimuth, alpha_t, spin rate, descent rate, horizontal air
 speed, altitude, vertical wind, orientation quaternion and its covariance) and ``summary.json``
 (counts, NIS per sensor, baseline differences; with a 3-D synthetic bag's truth the ``rms``
@@ -21,8 +21,8 @@ from parachute_ros.bag import topics
 from parachute_ros.bag.reader import read_baro_arrays, read_imu_arrays, read_truth
 from parachute_ros.cli.common import add_system_arguments, output_path, system_from_args
 from parachute_ros.core.errors import ConfigError
-from parachute_ros.core.estimator3d.config import Config3D
-from parachute_ros.core.estimator3d.offline import (
+from parachute_ros.core.estimation3d.config import Config3D
+from parachute_ros.core.estimation3d.offline import (
     CSV_COLUMNS,
     FALLBACK_STD,
     Inputs3D,

@@ -26,8 +26,8 @@ from parachute_ros.bag.cdr import encode_series, template_of
 from parachute_ros.bag.messages import ODOMETRY, VECTOR3_STAMPED, odometry_message, vector3_stamped_message
 from parachute_ros.bag.reader import bag_topics, read_raw
 from parachute_ros.bag.writer import BagWriter
-from parachute_ros.core.estimator import FIELDS
-from parachute_ros.core.estimator.offline import OfflineResult
+from parachute_ros.core.estimation import FIELDS
+from parachute_ros.core.evaluation.offline import OfflineResult
 
 Array = NDArray[np.float64]
 SCALAR_TOPICS = {

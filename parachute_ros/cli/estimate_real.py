@@ -4,13 +4,13 @@ phases, and the per-phase figures.
 * ``--sensors FILE`` (a profile, e.g. written by ``calibrate``): its noise, bias random walks and
   ranges become estimator parameters, its ``calibration`` section's mounting the systems' IMU
   mounting and its gyro bias is removed from the rates. Without it, the same calibration runs
-  on the log itself (:mod:`parachute_ros.core.calibration`, ``--no-calibrate`` to skip); the
+  on the log itself (:mod:`parachute_ros.core.sensors.calibration`, ``--no-calibrate`` to skip); the
   per-sample noise used is the larger of the sensor's own (still segment) and the residual
   noise in the steady descent phases (second differences): in flight the readings also carry
   flow and vibration the model does not represent. A ``--param`` given on the command line wins.
-* phases (:mod:`parachute_ros.core.phases`): apogee, main deployment and landing from the
+* phases (:mod:`parachute_ros.core.evaluation.phases`): apogee, main deployment and landing from the
   barometer, the IMU and the logger's state; each steady phase is estimated by a fresh filter
-  with the system of its phase (:mod:`parachute_ros.core.system_phases`).
+  with the system of its phase (:mod:`parachute_ros.core.model.system_phases`).
 """
 
 from __future__ import annotations
@@ -21,16 +21,15 @@ from typing import Any
 
 import numpy as np
 
-from parachute_ros.core.calibration import Calibration, estimator_updates
-from parachute_ros.core.calibration_file import load_sensors_file, profile_updates
-from parachute_ros.core.estimator.config import EstimatorConfig
-from parachute_ros.core.estimator.series import ImuColumns, SampleSeries
-from parachute_ros.core.kinematics import rpy_matrix
-from parachute_ros.core.phases import Flight
-from parachute_ros.core.system import System
-
-from .calibrate import calibrate_series, report
-from .flight import in_flight_noise
+from parachute_ros.cli.calibrate import calibrate_series, report
+from parachute_ros.cli.flight import in_flight_noise
+from parachute_ros.core.estimation.config import EstimatorConfig
+from parachute_ros.core.estimation.series import ImuColumns, SampleSeries
+from parachute_ros.core.evaluation.phases import Flight
+from parachute_ros.core.model.kinematics import rpy_matrix
+from parachute_ros.core.model.system import System
+from parachute_ros.core.sensors.calibration import Calibration, estimator_updates
+from parachute_ros.core.sensors.calibration_file import load_sensors_file, profile_updates
 
 
 def _with_mounting(system: System, rpy: list[float]) -> System:

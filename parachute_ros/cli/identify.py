@@ -16,9 +16,8 @@ import math
 from pathlib import Path
 from typing import Any
 
+from parachute_ros.cli.common import add_system_arguments, output_path
 from parachute_ros.core.errors import ConfigError
-
-from .common import add_system_arguments, output_path
 
 OUTPUTS = ("identified.yaml", "identification.json", "report.md")
 
@@ -63,12 +62,11 @@ def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from parachute_ros.bag.reader import read_series, read_truth
-    from parachute_ros.core.estimator import load_estimator_config
+    from parachute_ros.cli.identify_report import write_outputs
+    from parachute_ros.core.estimation import load_estimator_config
     from parachute_ros.core.identification.parameters import parse_parameters
     from parachute_ros.core.identification.run import identify
-    from parachute_ros.core.system import load_system
-
-    from .identify_report import write_outputs
+    from parachute_ros.core.model.system import load_system
 
     if args.phase is not None:
         raise ConfigError(f"--phase {args.phase!r}: bags carry no named phases yet; select the "

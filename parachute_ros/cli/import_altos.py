@@ -10,8 +10,7 @@ import argparse
 import datetime as dt
 
 from parachute_ros.bag.altos import import_altos
-
-from .common import add_bag_output_arguments, print_bag_written
+from parachute_ros.cli.common import add_bag_output_arguments, print_bag_written
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

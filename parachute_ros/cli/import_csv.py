@@ -8,9 +8,8 @@ from __future__ import annotations
 import argparse
 
 from parachute_ros.bag.csv_import import import_csv
+from parachute_ros.cli.common import add_bag_output_arguments, print_bag_written
 from parachute_ros.core.paths import resolve
-
-from .common import add_bag_output_arguments, print_bag_written
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

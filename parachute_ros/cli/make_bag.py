@@ -14,11 +14,10 @@ import argparse
 from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
 from parachute_ros.bag.topics import SYNTHETIC_EPOCH_NS
 from parachute_ros.campaign.montecarlo import truth_system
-from parachute_ros.core.sensors import load_sensor_profile
-from parachute_ros.core.system import System
-
-from .common import add_bag_output_arguments, add_system_arguments, print_bag_written
-from .simulate import add_3d_arguments
+from parachute_ros.cli.common import add_bag_output_arguments, add_system_arguments, print_bag_written
+from parachute_ros.cli.simulate import add_3d_arguments
+from parachute_ros.core.model.system import System
+from parachute_ros.core.sensors.models import load_sensor_profile
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -19,11 +19,10 @@ import math
 from pathlib import Path
 from typing import Any
 
-from parachute_ros.core.analysis import format_table
+from parachute_ros.cli.campaign import add_cluster_arguments
+from parachute_ros.cli.common import add_system_arguments, output_path
 from parachute_ros.core.errors import ConfigError
-
-from .campaign import add_cluster_arguments
-from .common import add_system_arguments, output_path
+from parachute_ros.core.simulation.analysis import format_table
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -121,9 +120,9 @@ def run(args: argparse.Namespace) -> int:
     from parachute_ros.campaign.inputs import digest_of
     from parachute_ros.campaign.manifest import parse_assignments
     from parachute_ros.campaign.montecarlo import DropSettings, SeedTask, report, run_seed, settings_dict, truth_system
-    from parachute_ros.core.estimator import load_estimator_config
-    from parachute_ros.core.sensors import load_sensor_profile
-    from parachute_ros.core.system import load_system
+    from parachute_ros.core.estimation import load_estimator_config
+    from parachute_ros.core.model.system import load_system
+    from parachute_ros.core.sensors.models import load_sensor_profile
 
     if args.seeds < 1:
         raise ConfigError(f"--seeds: must be >= 1, got {args.seeds!r}")

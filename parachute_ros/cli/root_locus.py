@@ -18,12 +18,11 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from parachute_ros.cli.common import add_system_arguments, output_path
 from parachute_ros.core.errors import ConfigError
-from parachute_ros.core.linearize import find_trim
-from parachute_ros.core.stability_sweep import CubicInputs, critical_cn_alpha, sweep_cn_alpha
-from parachute_ros.core.system import Derived, load_system
-
-from .common import add_system_arguments, output_path
+from parachute_ros.core.model.system import Derived, load_system
+from parachute_ros.core.stability.cubic import CubicInputs, critical_cn_alpha, sweep_cn_alpha
+from parachute_ros.core.stability.linearize import find_trim
 
 TICKS = (0.5, 1.0, 2.0)  # 1/rad, CN_alpha values marked along each locus
 

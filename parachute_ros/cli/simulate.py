@@ -6,13 +6,12 @@ import argparse
 import math
 from pathlib import Path
 
-from parachute_ros.core.analysis import summarize
-from parachute_ros.core.io import write_csv
-from parachute_ros.core.simulate import COLUMNS, SimulationOptions, SimulationResult, simulate
-from parachute_ros.core.simulate3d import ALL_COLUMNS, Options3D, simulate3d
-from parachute_ros.core.wind import WindOptions
-
-from .common import add_system_arguments, output_path, system_from_args
+from parachute_ros.cli.common import add_system_arguments, output_path, system_from_args
+from parachute_ros.core.model.wind import WindOptions
+from parachute_ros.core.simulation.analysis import summarize
+from parachute_ros.core.simulation.io import write_csv
+from parachute_ros.core.simulation.simulate import COLUMNS, SimulationOptions, SimulationResult, simulate
+from parachute_ros.core.simulation.simulate3d import ALL_COLUMNS, Options3D, simulate3d
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -1,6 +1,6 @@
 """``parachute-ros stability``: trim, the paper's cubic, its roots, Routh-Hurwitz margins.
 
-``--json`` prints :meth:`parachute_ros.core.stability.StabilityResult.to_json_dict` (the same
+``--json`` prints :meth:`parachute_ros.core.stability.margins.StabilityResult.to_json_dict` (the same
 object the ROS node publishes), without NaN (undefined values are ``null``).
 """
 
@@ -10,9 +10,8 @@ import argparse
 import json
 import math
 
-from parachute_ros.core.stability import StabilityResult, analyze
-
-from .common import add_system_arguments, system_from_args
+from parachute_ros.cli.common import add_system_arguments, system_from_args
+from parachute_ros.core.stability.margins import StabilityResult, analyze
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

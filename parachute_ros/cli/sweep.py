@@ -19,10 +19,11 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from parachute_ros.cli.common import add_system_arguments, output_path
 from parachute_ros.core import jit
-from parachute_ros.core.analysis import format_table
-from parachute_ros.core.simulate import SimulationOptions
-from parachute_ros.core.sweep import (
+from parachute_ros.core.simulation.analysis import format_table
+from parachute_ros.core.simulation.simulate import SimulationOptions
+from parachute_ros.core.simulation.sweep import (
     PSEUDO_KEYS,
     CaseResult,
     parse_vary,
@@ -31,8 +32,6 @@ from parachute_ros.core.sweep import (
     write_json,
     write_rows_csv,
 )
-
-from .common import add_system_arguments, output_path
 
 TABLE_KEYS = ("study", "value", "steady_descent_mps", "period_s", "log_decrement",
               "damping_ratio", "final_amplitude_deg", "status")

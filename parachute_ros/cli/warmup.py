@@ -12,11 +12,11 @@ from __future__ import annotations
 import argparse
 import time
 
-from parachute_ros.core.estimator import DescentEstimator, EstimatorConfig
-from parachute_ros.core.measurements import BaroSample, ImuSample
+from parachute_ros.core.estimation import DescentEstimator, EstimatorConfig
+from parachute_ros.core.model.system import load_system
 from parachute_ros.core.paths import config_dir
-from parachute_ros.core.simulate import SimulationOptions, simulate
-from parachute_ros.core.system import load_system
+from parachute_ros.core.sensors.samples import BaroSample, ImuSample
+from parachute_ros.core.simulation.simulate import SimulationOptions, simulate
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -30,7 +30,7 @@ def run(args: argparse.Namespace) -> int:
     sim = simulate(system, SimulationOptions(duration_s=2.0, altitude_m=1000.0))
     t1 = time.perf_counter()
     print(f"simulator ({sim.engine} engine) ready in {t1 - t0:.1f} s", flush=True)
-    from parachute_ros.core.simulate3d import Options3D, simulate3d
+    from parachute_ros.core.simulation.simulate3d import Options3D, simulate3d
 
     simulate3d(system, SimulationOptions(duration_s=1.0, altitude_m=1000.0, time_lag_s=0.1),
                Options3D(spin_rate_dps=90.0, coning_deg=5.0))
@@ -52,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
     t2 = time.perf_counter()
     print(f"live estimator ready in {t2 - t1:.1f} s ({n} samples of {bag})", flush=True)
     from parachute_ros.bag.reader import read_series
-    from parachute_ros.core.estimator.offline import run_offline
+    from parachute_ros.core.evaluation.offline import run_offline
 
     series = read_series(bag)
     run_offline(series.part(0, 800), system, EstimatorConfig.defaults())

@@ -20,7 +20,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar, cast
 
-from .jit_cache import CacheGroup, cache_dirs, keep_fresh
+from parachute_ros.core.jit_cache import CacheGroup, cache_dirs, keep_fresh
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -34,22 +34,29 @@ except ImportError:  # pragma: no cover
 AVAILABLE: bool = _numba is not None and os.environ.get("PARACHUTE_ROS_NUMBA", "1") != "0"
 
 
-#: modules of this package that define @jit functions (they call each other)
-JIT_MODULES = ("kernel", "fastpath", "dop853", "wind", "kernel3d", "dop853_3d")
 _HERE = Path(__file__).resolve().parent
-#: their cache entries are kept or dropped together (:mod:`.jit_cache`)
-CACHE_GROUP = CacheGroup(anchor=_HERE / "kernel.py", modules=JIT_MODULES, marker="parachute_ros_jit.sha256",
-                         sources=tuple(_HERE / f"{name}.py" for name in (*JIT_MODULES, "jit", "jit_cache")))
+_COMMON = (_HERE / "jit.py", _HERE / "jit_cache.py")
+#: the model's jitted modules (they call each other) and the integrators that inline them
+_MODEL = tuple(_HERE / "model" / f"{name}.py" for name in ("kernel", "fastpath", "wind", "kernel3d"))
+_INTEGRATORS = tuple(_HERE / "simulation" / f"{name}.py" for name in ("dop853", "dop853_3d"))
+#: one group per cache folder; a group's entries are kept or dropped together (:mod:`.jit_cache`)
+CACHE_GROUPS = (
+    CacheGroup(anchor=_MODEL[0], modules=tuple(p.stem for p in _MODEL), marker="parachute_ros_jit.sha256",
+               sources=(*_MODEL, *_COMMON)),
+    CacheGroup(anchor=_INTEGRATORS[0], modules=tuple(p.stem for p in _INTEGRATORS),
+               marker="parachute_ros_jit.sha256", sources=(*_MODEL, *_INTEGRATORS, *_COMMON)),
+)
 
 
-def _cache_dirs() -> list[Path]:
-    """Directories where numba may keep the cache of the jitted modules of this package."""
-    return cache_dirs(CACHE_GROUP.anchor)
+def _cache_dirs(group: CacheGroup) -> list[Path]:
+    """Directories where numba may keep the cache of ``group``'s modules."""
+    return cache_dirs(group.anchor)
 
 
 def _drop_stale_cache() -> None:
     """Remove this package's numba cache entries unless they belong to the current sources."""
-    keep_fresh(CACHE_GROUP, _cache_dirs())
+    for group in CACHE_GROUPS:
+        keep_fresh(group, _cache_dirs(group))
 
 
 if AVAILABLE:

@@ -6,7 +6,7 @@ import os
 import sys
 from pathlib import Path
 
-from .errors import ConfigError
+from parachute_ros.core.errors import ConfigError
 
 
 def config_dir() -> Path:

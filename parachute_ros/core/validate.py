@@ -17,7 +17,7 @@ from typing import Any
 
 import yaml
 
-from .errors import ConfigError
+from parachute_ros.core.errors import ConfigError
 
 _MISSING = object()
 

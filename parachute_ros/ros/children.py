@@ -12,7 +12,7 @@ import signal
 import subprocess
 import threading
 
-from .live_status import StatusLine
+from parachute_ros.ros.live_status import StatusLine
 
 
 class Child:

@@ -28,9 +28,9 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import TransformStamped
 from nav_msgs.msg import Odometry
 
-from parachute_ros.core.estimator import Estimate
-from parachute_ros.core.kinematics import store_orientation_enu
-from parachute_ros.core.measurements import BaroSample, ImuSample
+from parachute_ros.core.estimation import Estimate
+from parachute_ros.core.model.kinematics import store_orientation_enu
+from parachute_ros.core.sensors.samples import BaroSample, ImuSample
 
 UNOBSERVED_VARIANCE = 1.0e6  # variance written for components the planar filter does not estimate
 # pose covariance rows (x, y, z, rot_x, rot_y, rot_z) and twist rows (vx, vy, vz, wx, wy, wz):

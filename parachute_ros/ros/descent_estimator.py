@@ -1,4 +1,4 @@
-"""``descent_estimator``: the live UKF (core.estimator) on ``imu/data`` and ``baro``.
+"""``descent_estimator``: the live UKF (core.estimation) on ``imu/data`` and ``baro``.
 
 Run: ``descent_estimator --ros-args --params-file config/estimator.yaml --params-file
 config/estimator_node.yaml [-p use_sim_time:=true]`` (or ``python -m
@@ -36,24 +36,23 @@ from std_msgs.msg import Bool
 from std_srvs.srv import SetBool
 
 from parachute_ros.core.errors import ConfigError
-from parachute_ros.core.estimator import DescentEstimator, EstimatorConfig
-from parachute_ros.core.measurements import ImuSample
-from parachute_ros.core.system import load_system
-
-from . import conversions as cv
-from .arrival import ArrivalOrder, LateBaro
-from .batching import InputBatcher
-from .diagnostics import DiagnosticsPublisher, TopicMonitor
-from .estimator_outputs import EstimateOutputs
-from .estimator_params import ALL_SPECS, CORE_NAMES
-from .estimator_status import HealthTotals, filter_status, topic_status
-from .guards import IntakeGuard
-from .ordering import StampMerger
-from .params import Guard, ParameterError, ParameterNode, Value, Values, declare
-from .runtime import latched, log, qos, reliable, run_node, steady_clock
-from .share import use_installed_config
-from .stamp_lead import LeadGuard
-from .warm import WarmState, compiled_now, needs_compile, warm_up
+from parachute_ros.core.estimation import DescentEstimator, EstimatorConfig
+from parachute_ros.core.intake.arrival import ArrivalOrder, LateBaro
+from parachute_ros.core.intake.batching import InputBatcher
+from parachute_ros.core.intake.ordering import StampMerger
+from parachute_ros.core.model.system import load_system
+from parachute_ros.core.sensors.samples import ImuSample
+from parachute_ros.ros import conversions as cv
+from parachute_ros.ros.diagnostics import DiagnosticsPublisher, TopicMonitor
+from parachute_ros.ros.estimator_outputs import EstimateOutputs
+from parachute_ros.ros.estimator_params import ALL_SPECS, CORE_NAMES
+from parachute_ros.ros.estimator_status import HealthTotals, filter_status, topic_status
+from parachute_ros.ros.guards import IntakeGuard
+from parachute_ros.ros.params import Guard, ParameterError, ParameterNode, Value, Values, declare
+from parachute_ros.ros.runtime import latched, log, qos, reliable, run_node, steady_clock
+from parachute_ros.ros.share import use_installed_config
+from parachute_ros.ros.stamp_lead import LeadGuard
+from parachute_ros.ros.warm import WarmState, compiled_now, needs_compile, warm_up
 
 # deep enough for the estimates of one callback (batching.py: up to 2 x MAX_TAKE samples at once)
 OUTPUT_QOS = reliable(200)

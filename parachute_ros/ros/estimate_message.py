@@ -24,7 +24,7 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from parachute_ros_interfaces.msg import DescentEstimate
 
-from parachute_ros.core.estimator import Estimate
+from parachute_ros.core.estimation import Estimate
 
 NOT_ESTIMATED = DescentEstimate.SIGMA_NOT_ESTIMATED
 

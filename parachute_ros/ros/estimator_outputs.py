@@ -21,10 +21,10 @@ from nav_msgs.msg import Odometry
 from parachute_ros_interfaces.msg import DescentEstimate
 from visualization_msgs.msg import MarkerArray
 
-from . import conversions as cv
-from .estimate_message import descent_estimate
-from .markers import MarkerSet
-from .runtime import log, reliable
+from parachute_ros.ros import conversions as cv
+from parachute_ros.ros.estimate_message import descent_estimate
+from parachute_ros.ros.markers import MarkerSet
+from parachute_ros.ros.runtime import log, reliable
 
 ESTIMATE_TOPIC = "estimate"
 MARKERS_TOPIC = "estimate/markers"

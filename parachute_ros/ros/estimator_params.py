@@ -15,9 +15,8 @@ restarts the filter with the new configuration (diagnostics: reset reason ``para
 
 from __future__ import annotations
 
-from parachute_ros.core.estimator import EstimatorConfig
-
-from .params import Spec, spec_from_core
+from parachute_ros.core.estimation import EstimatorConfig
+from parachute_ros.ros.params import Spec, spec_from_core
 
 NODE_SPECS: tuple[Spec, ...] = (
     Spec("system", "default", "system YAML file or preset name in config/systems (as --system of "

@@ -23,10 +23,9 @@ import time
 from collections import Counter
 from typing import Any
 
-from parachute_ros.core.estimator.health import DIMENSIONS
-
-from .diagnostics import OK, WARN, Status
-from .guards import report as intake_report
+from parachute_ros.core.estimation.health import DIMENSIONS
+from parachute_ros.ros.diagnostics import OK, WARN, Status
+from parachute_ros.ros.guards import report as intake_report
 
 SENSORS = ("accel", "gyro", "baro", "orientation")
 NOT_BAD = ("before_init", "mode", "still")  # rejections that do not indicate a problem

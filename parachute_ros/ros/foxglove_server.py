@@ -27,11 +27,10 @@ from rclpy.qos import qos_profile_sensor_data
 
 from parachute_ros.bag.qos import message_class
 from parachute_ros.core.errors import ConfigError
-
-from .json_messages import json_schema, stamp_ns, to_json
-from .launcher import output_types
-from .params import Guard, Spec, Values, declare
-from .runtime import log, reliable, run_node
+from parachute_ros.ros.json_messages import json_schema, stamp_ns, to_json
+from parachute_ros.ros.launcher import output_types
+from parachute_ros.ros.params import Guard, Spec, Values, declare
+from parachute_ros.ros.runtime import log, reliable, run_node
 
 INPUT_TYPES = {"/imu/data": "sensor_msgs/msg/Imu", "/baro": "sensor_msgs/msg/FluidPressure"}
 FAST_TOPICS = ("/imu/data", "/baro", "/estimate/odometry")

@@ -33,7 +33,7 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-from .diagnostics import WARN, Status
+from parachute_ros.ros.diagnostics import WARN, Status
 
 PUBLISHER_CHECK_S = 1.0  # wall s between graph queries for the number of publishers of a topic
 @dataclass

@@ -28,12 +28,18 @@ import numpy as np
 
 from parachute_ros.core.errors import ConfigError
 from parachute_ros.core.paths import config_dir
-
-from . import live_status
-from .children import Child
-from .coverage import INPUT_TYPES, Coverage, coverage, node_counts, played_stamps, recorded_estimate_stamps
-from .live_status import StatusLine
-from .probe import Probe
+from parachute_ros.ros import live_status
+from parachute_ros.ros.children import Child
+from parachute_ros.ros.coverage import (
+    INPUT_TYPES,
+    Coverage,
+    coverage,
+    node_counts,
+    played_stamps,
+    recorded_estimate_stamps,
+)
+from parachute_ros.ros.live_status import StatusLine
+from parachute_ros.ros.probe import Probe
 
 READY_TOPIC = "/descent_estimator/ready"  # std_msgs/Bool, latched: true once it subscribed to its inputs
 # every output topic of the two nodes and its message type (the recorder subscribes without discovery)

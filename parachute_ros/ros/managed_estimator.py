@@ -25,9 +25,9 @@ from typing import Any
 from rclpy.lifecycle import LifecycleNodeMixin, LifecycleState, TransitionCallbackReturn
 from std_srvs.srv import SetBool
 
-from .descent_estimator import DescentEstimatorNode
-from .runtime import log, run_node
-from .share import use_installed_config
+from parachute_ros.ros.descent_estimator import DescentEstimatorNode
+from parachute_ros.ros.runtime import log, run_node
+from parachute_ros.ros.share import use_installed_config
 
 
 class ManagedDescentEstimatorNode(LifecycleNodeMixin, DescentEstimatorNode):

@@ -4,7 +4,7 @@ The markers are drawn in the child frame (``base_link``: the model origin O, FLU
 along the symmetry axis towards the canopy) with ``frame_locked``, so the viewer places them
 with the ``odom -> base_link`` transform on ``/tf`` (``node.publish_tf``): the drawing takes the
 estimated altitude and attitude from the transform. Positions along the axis are the system
-file's geometry (:class:`parachute_ros.core.system.System`, body z measured from O towards the
+file's geometry (:class:`parachute_ros.core.model.system.System`, body z measured from O towards the
 store; the child frame's z is its negative):
 
 ====  =========  ===================================================================================

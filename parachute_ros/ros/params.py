@@ -36,8 +36,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from parachute_ros.core.errors import ConfigError
-
-from .runtime import log
+from parachute_ros.ros.runtime import log
 
 Value = bool | int | float | str | list[float] | list[str]
 # parameters every node accepts without declaring them itself

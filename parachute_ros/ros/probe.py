@@ -16,9 +16,9 @@ import threading
 import time
 from typing import Any
 
-from .coverage import FILTER_STATUS
-from .live_status import Figures
-from .runtime import destroy, latched, reliable
+from parachute_ros.ros.coverage import FILTER_STATUS
+from parachute_ros.ros.live_status import Figures
+from parachute_ros.ros.runtime import destroy, latched, reliable
 
 
 class Probe:

@@ -3,7 +3,7 @@
 Run: ``stability_margins --ros-args --params-file config/stability.yaml`` (or ``python -m
 parachute_ros.ros.stability_margins``). Subscribes ``estimate``
 (``parachute_ros_interfaces/DescentEstimate`` of ``descent_estimator``: altitude and speed); at
-``rate_hz`` (wall clock) it runs :func:`parachute_ros.core.stability.analyze` at the latest
+``rate_hz`` (wall clock) it runs :func:`parachute_ros.core.stability.margins.analyze` at the latest
 altitude (density there, V0 of the trim) and publishes the result under ``stability/`` (and, for
 ``ground_altitude_m``, under ``stability/ground/``): ``margins``
 (``parachute_ros_interfaces/StabilityMargins``, :mod:`.margins_message`), the complete
@@ -25,16 +25,15 @@ from parachute_ros_interfaces.msg import DescentEstimate, StabilityMargins
 from std_msgs.msg import String
 
 from parachute_ros.core.errors import ConfigError, ParachuteError
-from parachute_ros.core.stability import analyze
-
-from . import conversions as cv
-from .diagnostics import DiagnosticsPublisher, Status, TopicMonitor
-from .margins_message import stability_margins
-from .params import Guard, ParameterError, ParameterNode, Value, Values, declare
-from .runtime import log, reliable, replace_timer, run_node, steady_clock
-from .share import use_installed_config
-from .stability_params import BASE_SPECS, NODE_SPECS, build_system, set_specs
-from .stability_status import margin_status
+from parachute_ros.core.stability.margins import analyze
+from parachute_ros.ros import conversions as cv
+from parachute_ros.ros.diagnostics import DiagnosticsPublisher, Status, TopicMonitor
+from parachute_ros.ros.margins_message import stability_margins
+from parachute_ros.ros.params import Guard, ParameterError, ParameterNode, Value, Values, declare
+from parachute_ros.ros.runtime import log, reliable, replace_timer, run_node, steady_clock
+from parachute_ros.ros.share import use_installed_config
+from parachute_ros.ros.stability_params import BASE_SPECS, NODE_SPECS, build_system, set_specs
+from parachute_ros.ros.stability_status import margin_status
 
 OUTPUT_QOS = reliable(10)
 PREFIXES = ("stability/", "stability/ground/")

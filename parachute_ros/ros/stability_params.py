@@ -16,9 +16,8 @@ from __future__ import annotations
 from typing import Any
 
 from parachute_ros.core.errors import ConfigError
-from parachute_ros.core.system import System, load_system
-
-from .params import Spec, Values
+from parachute_ros.core.model.system import System, load_system
+from parachute_ros.ros.params import Spec, Values
 
 # set.<dotted system field> -> getter on System (the value the file gave or implied)
 SYSTEM_FIELDS: dict[str, tuple[str, Any, tuple[float, float]]] = {

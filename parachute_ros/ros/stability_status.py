@@ -1,7 +1,7 @@
 """Diagnostics of ``stability_margins`` from ``StabilityResult.to_json_dict()``.
 
 Everything published comes from the JSON object that ``parachute-ros stability --json`` prints
-(:func:`parachute_ros.core.stability.analyze` ... ``to_json_dict()``), so the node and the CLI
+(:func:`parachute_ros.core.stability.margins.analyze` ... ``to_json_dict()``), so the node and the CLI
 agree by construction; nothing is recomputed here. The typed message is built in
 :mod:`.margins_message`.
 """
@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from .diagnostics import ERROR, OK, WARN, Status
+from parachute_ros.ros.diagnostics import ERROR, OK, WARN, Status
 
 
 def margin_status(name: str, j: dict[str, Any] | None, thresholds: dict[str, float], *,

@@ -19,10 +19,11 @@ import threading
 import time
 from dataclasses import dataclass, field
 
-from parachute_ros.core import atmosphere, jit, jit_cache
-from parachute_ros.core.estimator import DescentEstimator, EstimatorConfig
-from parachute_ros.core.measurements import BaroSample, ImuSample
-from parachute_ros.core.system import System
+from parachute_ros.core import jit, jit_cache
+from parachute_ros.core.estimation import DescentEstimator, EstimatorConfig
+from parachute_ros.core.model import atmosphere
+from parachute_ros.core.model.system import System
+from parachute_ros.core.sensors.samples import BaroSample, ImuSample
 
 G = 9.80665  # m/s^2, standard gravity (specific force of a sensor at rest)
 IMU_HZ, BARO_HZ, DURATION_S = 400.0, 50.0, 0.2
@@ -76,13 +77,13 @@ def needs_compile() -> bool:
     current sources: the warm-up then compiles (30-90 s) instead of loading (< 1 s)."""
     if not jit.AVAILABLE:
         return False
-    from parachute_ros.core.estimator import kernel
+    from parachute_ros.core.estimation import kernel
 
     return not jit_cache.is_cached(kernel.CACHE_GROUP, [LIVE_STEP])
 
 
 def compiled_now() -> bool:
     """True when this process compiled the live filter step (a cache miss) rather than loading it."""
-    from parachute_ros.core.estimator import steps
+    from parachute_ros.core.estimation import steps
 
     return jit.compile_stats(steps.one_sample)[1] > 0

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .parameters import PARAMETERS
+from parachute_ros.core.identification.parameters import PARAMETERS
 
 Array = NDArray[np.float64]
 RANK_TOLERANCE = 1e-9

@@ -23,18 +23,18 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import least_squares
 
-from ..estimator.config import EstimatorConfig
-from ..estimator.offline import run_offline
-from ..estimator.series import SampleSeries
-from ..system import System
-from .fisher import FisherResult, analyze_information, block_scores, information
-from .likelihood import Criterion
-from .parameters import (
+from parachute_ros.core.estimation.config import EstimatorConfig
+from parachute_ros.core.estimation.series import SampleSeries
+from parachute_ros.core.evaluation.offline import run_offline
+from parachute_ros.core.identification.fisher import FisherResult, analyze_information, block_scores, information
+from parachute_ros.core.identification.likelihood import Criterion
+from parachute_ros.core.identification.parameters import (
     coordinate_bounds,
     from_coordinates,
     nominal_values,
     to_coordinates,
 )
+from parachute_ros.core.model.system import System
 
 Array = NDArray[np.float64]
 TAU_GRID = (0.0, 0.15, 0.3, 0.45, 0.6)  # s

@@ -1,7 +1,7 @@
 """Prediction-error criterion: parameters -> system -> the filter over the samples -> innovations.
 
-The filter (:class:`~parachute_ros.core.estimator.DescentEstimator` through
-:func:`~parachute_ros.core.estimator.offline.run_offline`) runs with the identification
+The filter (:class:`~parachute_ros.core.estimation.DescentEstimator` through
+:func:`~parachute_ros.core.evaluation.offline.run_offline`) runs with the identification
 settings of :data:`FILTER_SETTINGS`: the system's own apparent mass and time lag (Pade states),
 no learned drag or apparent-mass random walks (they would absorb the parameters), a fixed
 model-error budget (so that the noise does not depend on the parameters), no consider gyro
@@ -30,12 +30,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import ConfigError
-from ..estimator.config import EstimatorConfig
-from ..estimator.offline import OfflineResult, run_offline
-from ..estimator.series import BAROMETER, IMU, BaroColumns, ImuColumns, SampleSeries
-from ..system import System
-from .parameters import MIN_TAU_S, PARAMETERS, SystemBuilder, system_with
+from parachute_ros.core.errors import ConfigError
+from parachute_ros.core.estimation.config import EstimatorConfig
+from parachute_ros.core.estimation.series import BAROMETER, IMU, BaroColumns, ImuColumns, SampleSeries
+from parachute_ros.core.evaluation.offline import OfflineResult, run_offline
+from parachute_ros.core.identification.parameters import MIN_TAU_S, PARAMETERS, SystemBuilder, system_with
+from parachute_ros.core.model.system import System
 
 Array = NDArray[np.float64]
 SENSORS = ("accel", "gyro", "baro")

@@ -1,6 +1,6 @@
 """Stability margins of an identified system and their uncertainty.
 
-Figures (from :func:`parachute_ros.core.stability.analyze` of the identified system): damping
+Figures (from :func:`parachute_ros.core.stability.margins.analyze` of the identified system): damping
 ratio and period of the oscillatory pitch mode, the critical dCN/dalpha margin
 (dCN/dalpha - critical dCN/dalpha, 1/rad) and the Routh-Hurwitz margins. Their covariance is
 propagated from the parameter covariance by linearisation (central differences in the
@@ -17,10 +17,16 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import ParachuteError
-from ..stability import analyze
-from ..system import System
-from .parameters import PARAMETERS, SystemBuilder, from_coordinates, system_with, to_coordinates
+from parachute_ros.core.errors import ParachuteError
+from parachute_ros.core.identification.parameters import (
+    PARAMETERS,
+    SystemBuilder,
+    from_coordinates,
+    system_with,
+    to_coordinates,
+)
+from parachute_ros.core.model.system import System
+from parachute_ros.core.stability.margins import analyze
 
 Array = NDArray[np.float64]
 

@@ -24,9 +24,9 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ConfigError
-from ..system import System, load_system
-from ..tables import CoefficientTable
+from parachute_ros.core.errors import ConfigError
+from parachute_ros.core.model.system import System, load_system
+from parachute_ros.core.model.tables import CoefficientTable
 
 
 @dataclass(frozen=True)

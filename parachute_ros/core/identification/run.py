@@ -18,14 +18,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import ConfigError
-from ..estimator.config import EstimatorConfig
-from ..estimator.series import BAROMETER, IMU, SampleSeries
-from ..simulate import SimulationOptions, simulate
-from ..system import System
-from .fit import FitResult, fit, learned_start
-from .likelihood import Criterion, baro_factor, decimate, identification_config
-from .parameters import DEFAULT_PARAMETERS, PARAMETERS, nominal_values, system_with
+from parachute_ros.core.errors import ConfigError
+from parachute_ros.core.estimation.config import EstimatorConfig
+from parachute_ros.core.estimation.series import BAROMETER, IMU, SampleSeries
+from parachute_ros.core.identification.fit import FitResult, fit, learned_start
+from parachute_ros.core.identification.likelihood import Criterion, baro_factor, decimate, identification_config
+from parachute_ros.core.identification.parameters import DEFAULT_PARAMETERS, PARAMETERS, nominal_values, system_with
+from parachute_ros.core.model.system import System
+from parachute_ros.core.simulation.simulate import SimulationOptions, simulate
 
 Array = NDArray[np.float64]
 Progress = Callable[[str], None]

@@ -20,11 +20,11 @@ from numpy.typing import NDArray
 from scipy.optimize import least_squares
 from scipy.stats import chi2
 
-from ..estimator.config import EstimatorConfig
-from ..estimator.series import SampleSeries
-from ..system import System
-from .fisher import analyze_information, information
-from .likelihood import Criterion, baro_factor, decimate, identification_config
+from parachute_ros.core.estimation.config import EstimatorConfig
+from parachute_ros.core.estimation.series import SampleSeries
+from parachute_ros.core.identification.fisher import analyze_information, information
+from parachute_ros.core.identification.likelihood import Criterion, baro_factor, decimate, identification_config
+from parachute_ros.core.model.system import System
 
 Array = NDArray[np.float64]
 

@@ -1,0 +1,116 @@
+"""Stationary std of the model-error states dist_u, dist_w, dist_q from the system's own motion.
+
+The filter's constant apparent-mass model is wrong in proportion to the motion: the apparent
+masses multiply the accelerations and, through the Munk moment (a33 - a11) u w, the angle of
+attack. A canopy that keeps oscillating has a large model error, one whose oscillation dies out a
+small one. Measured along the true paths of the acceptance drops (``benchmarks/nees_diagnosis.py
+--model-error``, truth with the variable apparent-mass table, filter constants learned): rms error
+of (u', w', q') 0.23 m/s^2, 0.055 m/s^2, 0.057 rad/s^2 for the hemispherical canopy (statically
+unstable at alpha = 0: the filter's own model swings at 30-40 deg) against 0.003, 0.0002, 0.0004
+for the cruciform 4:1 (stable: a 10 deg release decays below 1 deg within 5 s). One fixed budget
+cannot serve both: sized for the hemispherical it left the cruciform cautious (NEES in band
+0.58-0.67 for 2 of 5 seeds), sized for the cruciform it made the hemispherical overconfident.
+
+``disturbance.budget: motion`` (the default; ``fixed`` is the alternative) sizes the budget per
+system, before any data:
+
+    std_i = hypot(floor_i, S_i),   S_i = rms over REFERENCE_WINDOW_S of |change of a_i|
+
+where ``change of a_i`` is the change of the model's acceleration i (u', w', q') when the filter's
+k11 or k33 changes by the fraction ``disturbance.motion_variation`` (the two changes in
+quadrature, as :meth:`ProcessModel.apparent_mass_sensitivity`), along a descent of the filter's
+own model (its constant coefficients, no time lag unless the filter models it) released at
+``disturbance.reference_pitch_deg`` from ``disturbance.reference_altitude_m``. The floors
+``disturbance.{u,w,q}_std`` cover what the reference motion does not (gusts, a stable canopy
+disturbed). ``disturbance.budget: fixed`` uses the floors alone. With ``model.apparent_mass:
+system`` the filter's coefficients are not constants and S = 0.
+
+The default floors (0.002, 0.0005, 0.002) are near the cruciform 4:1's own model error; ``q_std``
+is no lower because in the imu_only mode the speed is seen only through the model's swing.
+
+A reference descent that tumbles (|theta| reaches 90 deg, or the state overflows: e.g. the flat
+circular canopy with the paper's constants, whose own model overturns after 28 s) is used up to
+that point. The reference descent is integrated here with the numpy process model (RK4, fixed step), not the
+compiled kernel, so that building an estimator never triggers a numba compilation (the node
+builds one before it spins); 0.5-1.0 s per system measured on a loaded 2-core machine, cached
+per process (and only computed with ``disturbance.budget: motion``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import pickle
+
+import numpy as np
+
+from parachute_ros.core.estimation.process import ProcessModel
+from parachute_ros.core.estimation.state import StateLayout
+from parachute_ros.core.model import atmosphere
+from parachute_ros.core.model.apparent_mass import ConstantApparentMass
+from parachute_ros.core.model.dynamics import ModelParams
+
+Array = np.ndarray
+
+REFERENCE_WINDOW_S = (5.0, 30.0)  # s after release: past the release transient, a few periods
+REFERENCE_STEP_S = 0.02  # s, RK4 step of the reference descent (periods are 2-4 s)
+
+_CACHE: dict[str, tuple[float, float, float]] = {}
+
+
+def reference_sensitivity(params: ModelParams, *, tau_s: float, variation: float,
+                          pitch_deg: float, altitude_m: float, speed_mps: float
+                          ) -> tuple[float, float, float]:
+    """S = (S_u m/s^2, S_w m/s^2, S_q rad/s^2): rms sensitivity of the model's accelerations to
+    a change of k11 / k33 by the fraction ``variation`` along its own descent (module doc).
+
+    ``pitch_deg``: axis tilt from the vertical at release, deg; ``altitude_m``: release altitude
+    of O, m MSL; ``speed_mps``: vertical descent speed at release, m/s (the system's V0 there);
+    ``tau_s``: Pade time lag of the filter's model, s (0: none).
+    """
+    for name, value, lo, hi in (("disturbance.motion_variation", variation, 0.0, 5.0),
+                                ("disturbance.reference_pitch_deg", pitch_deg, -89.0, 89.0),
+                                ("disturbance.reference_altitude_m", altitude_m,
+                                 atmosphere.H_MIN_M, atmosphere.H_MAX_M)):
+        if not (math.isfinite(value) and lo <= value <= hi):
+            raise ValueError(f"{name}: must be within [{lo:g}, {hi:g}], got {value!r}")
+    if variation == 0.0 or not isinstance(params.am, ConstantApparentMass):
+        return (0.0, 0.0, 0.0)
+    args = (params, tau_s, variation, pitch_deg, altitude_m, speed_mps)
+    key = hashlib.sha1(pickle.dumps(args)).hexdigest()
+    if key not in _CACHE:
+        _CACHE[key] = _compute(*args)
+    return _CACHE[key]
+
+
+def _compute(params: ModelParams, tau_s: float, variation: float, pitch_deg: float,
+             altitude_m: float, speed_mps: float) -> tuple[float, float, float]:
+    layout = StateLayout.build(imu=False, baro=False, drag_scale=False, lag=tau_s > 0.0)
+    process = ProcessModel(params, layout, REFERENCE_STEP_S, tau_s, 1.0, "rk4")
+    x = np.zeros(layout.n)
+    th = math.radians(pitch_deg)  # release as core.simulation.simulate: vertical descent, axis tilted
+    x[layout.altitude], x[layout.theta] = altitude_m, th
+    x[layout.u], x[layout.w] = -speed_mps * math.sin(th), speed_mps * math.cos(th)
+    i_lag = layout.optional("lag_uc")
+    t0, t1 = REFERENCE_WINDOW_S
+    n_skip, n_end = round(t0 / REFERENCE_STEP_S), round(t1 / REFERENCE_STEP_S)
+    if i_lag is not None:  # lag states start at the current velocity (steady)
+        x[i_lag], x[i_lag + 1] = x[layout.u] + x[layout.q] * params.z_c, x[layout.w]
+    path = [x]
+    for _ in range(n_end):
+        with np.errstate(all="ignore"):
+            x = process.propagate(x, REFERENCE_STEP_S)
+        if not (np.all(np.isfinite(x)) and abs(x[layout.theta]) < 0.5 * math.pi):
+            break  # tumbling (a model unstable beyond its tables): the motion until then
+        path.append(x)
+    states = np.array(path[n_skip:] if len(path) > n_skip + 1 else path)
+    change = process.apparent_mass_sensitivity(states, variation)  # (3 axes, steps)
+    u, w, q = (float(v) for v in np.sqrt(np.mean(change**2, axis=1)))
+    return (u, w, q)
+
+
+def disturbance_std(floors: tuple[float, float, float], sensitivity: tuple[float, float, float]
+                    ) -> tuple[float, float, float]:
+    """Stationary std of (dist_u m/s^2, dist_w m/s^2, dist_q rad/s^2): floors and S in quadrature."""
+    u, w, q = (math.hypot(f, s) for f, s in zip(floors, sensitivity, strict=True))
+    return (u, w, q)

@@ -1,0 +1,409 @@
+"""DescentEstimator: the robust UKF around the pitch-plane model (the API the ROS node calls).
+
+Per sample: check it (reasons counted, never raises), check its stamp (``out_of_order``,
+``duplicate_stamp``; a gap above ``limits.max_gap_s`` resets), predict to the stamp, then update
+sensor by sensor (accelerometer, gyro, orientation of an IMU sample; pressure of a baro sample),
+each gated by its NIS against the chi-square quantile ``gating.probability``. After every step P
+is symmetrised and, if its Cholesky factorisation fails, repaired by eigenvalue clipping
+(counted). A non-finite or absurd state, or a numerical failure, resets the filter (counted with
+its reason); it re-initialises from the next samples. Nothing non-finite is ever returned.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from parachute_ros.core.errors import ParachuteError
+from parachute_ros.core.estimation import steps
+from parachute_ros.core.estimation.compiled import CompiledUKF, make_backend
+from parachute_ros.core.estimation.config import EstimatorConfig
+from parachute_ros.core.estimation.consistency import chi2_gate
+from parachute_ros.core.estimation.guards import StampGuard
+from parachute_ros.core.estimation.health import DIMENSIONS, Health
+from parachute_ros.core.estimation.initialize import InitialData, initial_state
+from parachute_ros.core.estimation.kernel import SENSOR_CODES
+from parachute_ros.core.estimation.measurement import MeasurementModel
+from parachute_ros.core.estimation.noise import ProcessNoise
+from parachute_ros.core.estimation.outputs import Estimate, is_finite, make_estimate
+from parachute_ros.core.estimation.process import ProcessModel, process_noise
+from parachute_ros.core.estimation.sensors import (
+    Measurement,
+    SampleRejectedError,
+    SensorFrames,
+    baro_measurement,
+    imu_measurements,
+)
+from parachute_ros.core.estimation.spikes import SpikeDetector
+from parachute_ros.core.estimation.state import StateLayout
+from parachute_ros.core.estimation.still import StillMonitor, hold_still
+from parachute_ros.core.estimation.ukf import Array, Backend, Pending, condition
+from parachute_ros.core.model import atmosphere
+from parachute_ros.core.model.apparent_mass import CONSTANT_PRESETS, ConstantApparentMass
+from parachute_ros.core.model.dynamics import ModelParams
+from parachute_ros.core.model.kernel import OK
+from parachute_ros.core.model.kinematics import R_S_FROM_B, imu_point_body, sensor_from_body
+from parachute_ros.core.model.system import System
+from parachute_ros.core.sensors.samples import BaroSample, ImuSample
+
+# reset reason of a failed compiled step (others: numerical_failure, as the exceptions)
+_FAILURES = {steps.NON_FINITE: "non_finite_state", steps.OUT_OF_RANGE: "state_out_of_range",
+             steps.LOCKOUT: "gating_lockout_{sensor}"}
+
+
+def filter_system(system: System, cfg: EstimatorConfig) -> System:
+    """The system with the apparent-mass model the filter uses (``model.apparent_mass``)."""
+    choice = cfg.model.apparent_mass
+    if choice == "system":
+        return system
+    k55 = system.apparent_mass.reference_coefficients()[2]
+    if choice == "constant":
+        k11, k33 = cfg.model.k11, cfg.model.k33
+    else:
+        k11, k33, _ = CONSTANT_PRESETS[choice]
+    return replace(system, apparent_mass=ConstantApparentMass(k11=k11, k33=k33, k55=k55,
+                                                              label=choice))
+
+
+class DescentEstimator:
+    def __init__(self, system: System, cfg: EstimatorConfig, *, backend: str = "compiled") -> None:
+        """``backend``: compiled (the filter) or reference (the filterpy test oracle)."""
+        self.cfg = cfg
+        self.system = filter_system(system, cfg)
+        mode = cfg.mode
+        self.use_imu = mode in ("imu_baro", "imu_only")
+        self.use_baro = mode in ("imu_baro", "baro_only")
+        tau = system.time_lag_s if cfg.model.time_lag == "pade" else 0.0
+        self.layout = StateLayout.build(imu=self.use_imu, baro=self.use_baro,
+                                        drag_scale=cfg.model.estimate_drag_scale,
+                                        lag=tau > 0.0,
+                                        disturbance=cfg.model.disturbance_states,
+                                        apparent_mass=cfg.model.estimate_apparent_mass
+                                        and cfg.model.apparent_mass != "system",
+                                        gyro_scale=cfg.model.consider_gyro_scale)
+        self._consider = self.layout.optional("gyro_scale")  # consider state (no gain), if any
+        params = ModelParams.from_system(self.system)
+        tau_d = cfg.disturbance.tau_s
+        self.process = ProcessModel(params, self.layout, cfg.model.max_step_s, tau,
+                                    tau_d, cfg.model.integrator)
+        self.imu_point = imu_point_body(system)
+        self.model = MeasurementModel(self.process, self.imu_point)
+        r_sb = sensor_from_body(system)
+        self.frames = SensorFrames(r_sb=r_sb, r_s_from_sensor=R_S_FROM_B @ r_sb.T)
+        self._noise = ProcessNoise(cfg, self.layout, system=self.system, tau_s=tau)
+        self.noise = self._noise.densities  # process-noise densities by state name
+        #: stationary std of (dist_u m/s^2, dist_w m/s^2, dist_q rad/s^2), see :mod:`.budget`
+        self.disturbance_std = self._noise.disturbance_std
+        n = self.layout.n
+        self.backend: Backend = make_backend(backend, n, self.process, self.model,
+                                             self.process.propagate, self._hx, self._noise.qdiag)
+        self._health = Health(window=cfg.health.nis_window,
+                             band_probability=cfg.health.band_probability)
+        self.initialized = False
+        self.t = -math.inf
+        self._last = {"imu": -math.inf, "baro": -math.inf}
+        self._latest_imu: tuple[float, list[Measurement]] | None = None
+        self._latest_baro: tuple[float, Measurement] | None = None
+        self.spikes = SpikeDetector.from_config(cfg)  # pressure_spike refusals (spikes.py)
+        self.still = StillMonitor(cfg, use_imu=self.use_imu, use_baro=self.use_baro)  # still.py
+        self._distrust = ""  # sensor locked out last: not used to seed the next initialisation
+        self._stamps = StampGuard()  # wild stamps refused, backwards jumps reset (guards.py)
+        gating = cfg.gating.enabled
+        self._gates = np.array([chi2_gate(DIMENSIONS[s], cfg.gating.probability)
+                                if gating else math.inf for s in SENSOR_CODES])  # by code
+        self._limits = np.array([cfg.limits.max_speed_mps, atmosphere.H_MIN_M,
+                                 atmosphere.H_MAX_M, 1e-12, cfg.limits.max_gap_s])  # steps.L_*
+
+    # ---- public API ----------------------------------------------------------------------
+    def process_imu(self, sample: ImuSample) -> Estimate | None:
+        self._health.samples["imu"] += 1
+        if not self.use_imu:
+            self._health.reject_sample("imu", "mode")
+            return None
+        try:
+            meas = imu_measurements(sample, self.frames, self.cfg)
+        except SampleRejectedError as r:
+            self._reject_all("imu", ("accel", "gyro"), r.reason)
+            return None
+        if self.still.update_imu(float(sample.t), np.asarray(sample.accel), np.asarray(sample.gyro)):
+            return hold_still(self, "imu", float(sample.t), meas)
+        return self._process("imu", float(sample.t), meas)
+
+    def process_baro(self, sample: BaroSample) -> Estimate | None:
+        self._health.samples["baro"] += 1
+        if not self.use_baro or not self.cfg.baro.enabled:
+            self._health.reject_sample("baro", "mode")
+            return None
+        try:
+            meas = [baro_measurement(sample, self.cfg)]
+        except SampleRejectedError as r:
+            self._reject_all("baro", ("baro",), r.reason)
+            return None
+        if self.spikes.check(float(sample.t), float(sample.pressure_pa)):
+            self._reject_all("baro", ("baro",), "pressure_spike")
+            return None
+        if self.still.update_baro(float(sample.t), float(sample.pressure_pa)):
+            return hold_still(self, "baro", float(sample.t), meas)
+        return self._process("baro", float(sample.t), meas)
+
+    def refuse_spike(self) -> None:
+        """Count a barometer sample the offline run's spike scan refused (as process_baro would)."""
+        self._health.samples["baro"] += 1
+        self._reject_all("baro", ("baro",), "pressure_spike")
+
+    def reset(self, reason: str) -> None:
+        """Forget the state; the next samples initialise it again."""
+        self._health.resets[reason] += 1
+        self._health.clear_gating()  # a lockout restarts its count: one reset per burst
+        # after a lockout the sensor is not trusted to seed the state: the burst goes on
+        self._distrust = reason.removeprefix("gating_lockout_") if reason.startswith("gating_lockout_") else ""
+        self.initialized = False
+        self._latest_imu = None
+        self._latest_baro = None
+
+    def health(self) -> dict[str, Any]:
+        """Counts by sensor and reason, NIS statistics, resets, repairs, last stamp."""
+        h = self._health.as_dict(initialized=self.initialized)
+        h["mode"] = "still" if self.still.still else "descent" if self.initialized else "waiting"
+        h["still_entries"] = self.still.entries
+        return h
+
+    @property
+    def x(self) -> Array:
+        return np.array(self.backend.x, dtype=float)
+
+    @property
+    def P(self) -> Array:
+        return np.array(self.backend.P, dtype=float)
+
+    # ---- internals -------------------------------------------------------------------------
+    def _reject_all(self, kind: str, sensors: tuple[str, ...], reason: str) -> None:
+        self._health.reject_sample(kind, reason)
+        for s in sensors:
+            self._health.sensors[s].record(None, accepted=False, reason=reason)
+
+    def _accel_model(self, x: Array) -> Array:
+        i = self.layout.optional("accel_bias_x")
+        f = self.model.accel(x)
+        return f if i is None else f - x[..., [i, i + 1]]
+
+    def _hx(self, x: Array, meas: Measurement) -> Array:
+        m = self.model
+        if meas.sensor == "accel":
+            return m.accel(x)
+        if meas.sensor == "gyro":
+            return m.gyro(x)
+        if meas.sensor == "baro":
+            return m.baro(x)
+        return m.orientation(x, meas.theta_measured)
+
+    def _process(self, kind: str, t: float, meas: list[Measurement]) -> Estimate | None:
+        if (jump := self._stamps.intercept(self, kind, t, self.cfg.limits.max_gap_s)) is not None:
+            self._reject_all(kind, tuple(m.sensor for m in meas), jump)
+            return None
+        if t <= self._last[kind] and self.initialized:
+            reason = "duplicate_stamp" if t == self._last[kind] else "out_of_order"
+            self._reject_all(kind, tuple(m.sensor for m in meas), reason)
+            return None
+        if self.initialized and t < self.t:
+            self._reject_all(kind, tuple(m.sensor for m in meas), "out_of_order")
+            return None
+        if self.initialized and t - self.t > self.cfg.limits.max_gap_s:
+            self.reset("time_gap")
+        if not self.initialized:
+            return self._try_initialize(kind, t, meas)
+        self._last[kind] = t
+        self._health.last_stamp = t
+        with np.errstate(all="ignore"):
+            try:
+                return self._step(kind, t, meas)
+            except (ParachuteError, np.linalg.LinAlgError, FloatingPointError, ValueError):
+                self.reset("numerical_failure")
+                return None
+            except Exception as err:  # anything else (a bug): never leave a half-updated state
+                self.reset(f"exception_{type(err).__name__}")
+                return None
+
+    def _step(self, kind: str, t: float, meas: list[Measurement]) -> Estimate | None:
+        if isinstance(self.backend, CompiledUKF) and self.backend.fused:
+            return self._fused_step(self.backend, kind, t, meas)
+        dt = t - self.t
+        if dt > 0.0:
+            self.backend.predict(dt, process_noise(self.layout, self._noise.densities, dt))
+            self.t = t
+            if not self._condition():
+                return None
+        nis: dict[str, float] = {}
+        accepted = True
+        for m in meas:
+            pending = self.backend.innovate(m)
+            ok = math.isfinite(pending.nis) and pending.nis >= 0.0
+            if ok and self.cfg.gating.enabled:
+                gate = chi2_gate(DIMENSIONS[m.sensor], self.cfg.gating.probability)
+                ok = pending.nis <= gate
+            h = self._health.sensors[m.sensor]
+            if math.isfinite(pending.nis):
+                nis[m.sensor] = pending.nis
+            h.record(pending.nis if math.isfinite(pending.nis) else None, accepted=ok,
+                     reason="gated" if math.isfinite(pending.nis) else "non_finite_innovation")
+            if ok:
+                self._commit(pending)
+                if not self._condition():
+                    return None
+            else:
+                accepted = False
+                if h.consecutive_gated >= self.cfg.gating.max_consecutive_rejections:
+                    self.reset(f"gating_lockout_{m.sensor}")
+                    return None
+        return self._output(t, nis, accepted, kind)
+
+    def _fused_step(self, backend: CompiledUKF, kind: str, t: float,
+                    meas: list[Measurement]) -> Estimate | None:
+        """:meth:`_step` as one compiled call (same operations, see :mod:`.steps`)."""
+        dt = t - self.t
+        k = len(meas)
+        z, R = np.zeros((k, 2)), np.zeros((k, 2, 2))
+        for i, m in enumerate(meas):
+            d = m.z.size
+            z[i, :d] = m.z
+            R[i, :d, :d] = m.R
+        sensors = np.array([SENSOR_CODES[m.sensor] for m in meas], dtype=np.int64)
+        health = [self._health.sensors[m.sensor] for m in meas]
+        thetas = np.array([m.theta_measured for m in meas])
+        res = backend.step(dt, sensors, z, R, thetas, self.gate())
+        self.t = t  # (a failed step resets the filter: t matters no more)
+        self._health.repairs += res.repairs
+        nis: dict[str, float] = {}
+        accepted = True
+        for i, m in enumerate(meas):
+            outcome = int(res.outcome[i])
+            if outcome == steps.NOT_REACHED:
+                continue
+            value = float(res.nis[i])
+            if outcome == steps.NON_FINITE_INNOVATION:
+                health[i].record(None, accepted=False, reason="non_finite_innovation")
+            else:
+                nis[m.sensor] = value
+                health[i].record(value, accepted=outcome == steps.ACCEPTED)
+            accepted = accepted and outcome == steps.ACCEPTED
+        if res.status != OK:
+            stage = meas[res.stage].sensor if res.stage >= 0 else ""
+            self.reset(_FAILURES.get(res.status, "numerical_failure").format(sensor=stage))
+            return None
+        return self._output(t, nis, accepted, kind)
+
+    def gate(self) -> steps.Gate:
+        """The gate of the next compiled step (counts of gated measurements in a row so far)."""
+        return steps.Gate(self._gates, self.consecutive_gated(),
+                          self.cfg.gating.max_consecutive_rejections, self._limits)
+
+    def consecutive_gated(self) -> NDArray[np.int64]:
+        """Gated measurements in a row, by sensor code (kernel.SENSOR_CODES)."""
+        return np.array([self._health.sensors[s].consecutive_gated for s in SENSOR_CODES],
+                        dtype=np.int64)
+
+    def _commit(self, pending: Pending) -> None:
+        """Apply an accepted update; consider states keep their value and variance.
+
+        A consider (Schmidt-Kalman) state gets no gain: its estimate and variance stay, while the
+        gain of every other state and the cross-covariances are those of the full update (the
+        Schmidt update equals the optimal update with the consider entries restored).
+        """
+        i = self._consider
+        if i is None:
+            self.backend.commit(pending)
+            return
+        xc, pcc = float(self.backend.x[i]), float(self.backend.P[i, i])
+        self.backend.commit(pending)
+        x, P = np.array(self.backend.x, dtype=float), np.array(self.backend.P, dtype=float)
+        x[i], P[i, i] = xc, pcc
+        self.backend.x, self.backend.P = x, P
+
+    def _condition(self) -> bool:
+        """Symmetrise/repair P and validate the state; False (after a reset) if unusable."""
+        x, P = self.backend.x, self.backend.P
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(P))):
+            self.reset("non_finite_state")
+            return False
+        P, repaired = condition(P)
+        if repaired:
+            self._health.repairs += 1
+        self.backend.P = P
+        lo = self.layout
+        speed = math.hypot(float(x[lo.u]), float(x[lo.w]))
+        h = float(x[lo.altitude])
+        if (speed > self.cfg.limits.max_speed_mps
+                or not atmosphere.H_MIN_M <= h <= atmosphere.H_MAX_M):
+            self.reset("state_out_of_range")
+            return False
+        return True
+
+    def _output(self, t: float, nis: dict[str, float], accepted: bool,
+                source: str) -> Estimate | None:
+        est = make_estimate(t, self.backend.x, self.backend.P, self.layout,
+                            self.process.params.z_c, nis=nis, accepted=accepted, source=source)
+        if not is_finite(est):
+            self.reset("non_finite_output")
+            return None
+        return est
+
+    def _try_initialize(self, kind: str, t: float, meas: list[Measurement]) -> Estimate | None:
+        """Initialise from a baro sample and the latest IMU sample (mode imu_baro: whichever of
+        the two comes second within ``initial.imu_window_s``; baro_only: the first baro sample;
+        imu_only: the first IMU sample)."""
+        window = self.cfg.initial.imu_window_s
+        if kind == "imu":
+            self._latest_imu = (t, meas)
+            for m in meas:
+                self._health.sensors[m.sensor].record(None, accepted=False, reason="before_init")
+            if self.use_baro and (self._latest_baro is None or t - self._latest_baro[0] > window):
+                return None
+            baro = None if self._latest_baro is None else self._latest_baro[1]
+        else:
+            baro = meas[0]
+            imu_recent = self._latest_imu is not None and t - self._latest_imu[0] <= window
+            if self.use_imu and not imu_recent:
+                self._latest_baro = (t, baro)  # wait for an IMU sample to seed theta and q
+                self._health.sensors["baro"].record(None, accepted=False, reason="before_init")
+                return None
+        imu = self._latest_imu
+        accel = gyro = None
+        gyro_var = 0.0
+        if imu is not None and abs(t - imu[0]) <= window:
+            im = {m.sensor: m for m in imu[1] if m.sensor != self._distrust}
+            if "accel" in im:
+                accel = im["accel"].z
+            if "gyro" in im:
+                gyro = float(im["gyro"].z[0])
+                gyro_var = float(im["gyro"].R[0, 0])
+        data = InitialData(pressure_pa=None if baro is None else float(baro.z[0]),
+                           pressure_var=0.0 if baro is None else float(baro.R[0, 0]),
+                           accel_body=accel, gyro_body=gyro, gyro_var=gyro_var)
+        still_bias = self.still.gyro_bias() if self.layout.has("gyro_bias") else None
+        cfg = self.cfg if still_bias is None else self.cfg.with_updates(
+            {"initial.gyro_bias_std": min(max(still_bias[1], 1e-6), 1.0)})
+        x, P = initial_state(self.system, self.layout, cfg, data, self.imu_point,
+                             self.process.params.z_c, self._accel_model if self.use_imu else None,
+                             disturbance_std=self.disturbance_std)
+        if still_bias is not None:  # the still stretch's mean rate: the bias (still.py)
+            b = float((self.frames.r_sb.T @ still_bias[0])[1])
+            x[self.layout.index("gyro_bias")] = b
+            x[self.layout.q] -= b
+        self.backend.x, self.backend.P = x, P
+        self.t = t
+        self._last = {"imu": -math.inf, "baro": -math.inf}
+        self._last[kind] = t
+        if kind == "imu" and self._latest_baro is not None:
+            self._last["baro"] = self._latest_baro[0]
+        self.initialized = True
+        self._distrust = ""
+        self._latest_baro = None
+        self._health.initializations += 1
+        self._health.last_stamp = t
+        if kind == "baro":
+            self._health.sensors["baro"].record(None, accepted=True)
+        return self._output(t, {}, True, "init")

@@ -1,0 +1,78 @@
+"""Pressure spikes: a barometer sample far from the recent readings is refused (``pressure_spike``).
+
+An ejection charge fired in the logger's bay, or the shock of a deployment, moves the pressure
+the barometer reads by hundreds to thousands of pascals for a fraction of a second (the FIRM
+nose-cone boards jump by 1.4 kPa at main deployment, 2.6-6.9 kPa at apogee). The filter's NIS
+gate would refuse those samples too, but as ``gated``: a burst of them counts towards the gating
+lockout and resets the filter. Here, before the filter sees it, a sample whose pressure differs
+by more than ``baro.spike_pa`` from the median of the samples taken over the last
+``baro.spike_window_s`` is refused with its own reason. A deviation that lasts longer than
+``baro.spike_max_s`` is not a spike but a new level: the history restarts from it and the
+filter sees it (and gates it, if it disagrees with the state).
+
+The detector looks at the raw pressure stream only (not the filter state), so the live node and
+the offline run (:meth:`SpikeDetector.scan` over a whole column) take the same decisions.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections import deque
+from collections.abc import Iterator
+
+import numpy as np
+from numpy.typing import NDArray
+
+from parachute_ros.core.estimation.config import EstimatorConfig
+
+
+class SpikeDetector:
+    """Sequential spike test of (stamp s, pressure Pa) samples (see the module docstring)."""
+
+    def __init__(self, *, threshold_pa: float, window_s: float, max_s: float) -> None:
+        self.threshold_pa = threshold_pa
+        self.window_s = window_s
+        self.max_s = max_s
+        self._history: deque[tuple[float, float]] = deque()
+        self._last_kept = -np.inf  # stamp of the last sample not refused
+        self._suspended = False
+
+    @classmethod
+    def from_config(cls, cfg: EstimatorConfig) -> SpikeDetector:
+        return cls(threshold_pa=cfg.baro.spike_pa, window_s=cfg.baro.spike_window_s,
+                   max_s=cfg.baro.spike_max_s)
+
+    @property
+    def enabled(self) -> bool:
+        return self.threshold_pa > 0.0
+
+    def check(self, t: float, p: float) -> bool:
+        """True when the sample at stamp ``t`` (s) with pressure ``p`` (Pa) is a spike."""
+        if not self.enabled or self._suspended:
+            return False
+        h = self._history
+        while h and t - h[0][0] > self.window_s:
+            h.popleft()
+        if h:
+            ref = float(np.median([v for _, v in h]))
+            if abs(p - ref) > self.threshold_pa:
+                if t - self._last_kept <= self.max_s:
+                    return True
+                h.clear()  # the deviation lasted: a new level, not a spike
+        h.append((t, p))
+        self._last_kept = t
+        return False
+
+    def scan(self, t: NDArray[np.float64], p: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """:meth:`check` of every sample in order: the spike mask (the state advances)."""
+        return np.array([self.check(float(a), float(b)) for a, b in zip(t, p, strict=True)],
+                        dtype=bool)
+
+    @contextlib.contextmanager
+    def suspended(self) -> Iterator[None]:
+        """No test (and no state change) inside: for samples :meth:`scan` has already seen."""
+        self._suspended = True
+        try:
+            yield
+        finally:
+            self._suspended = False

@@ -1,0 +1,204 @@
+"""The still (not yet released) state: a store on the pad, on the ground, hanging from a crane.
+
+A descent filter fed a store that does not move takes it for a steady descent that disagrees
+with every sample (measured: 5.46 m/s reported, 3 156 of 3 525 barometer samples gated and 14
+resets in 75 s of a still store at 1 000 m). :class:`StillMonitor` watches the raw samples:
+over the last ``still.window_s`` every specific force has a magnitude within
+``still.accel_tol_mps2`` of g, every rate component is below ``still.gyro_tol_rps`` and the
+pressure's least-squares trend is below ``still.pressure_rate_pa_s`` (about 0.5 m/s). While it
+holds, the estimator reports the still state (mode ``still``: zero velocity with std
+``still.velocity_std_mps``, the altitude of the pressure, the tilt of the accelerometer) and
+keeps no descent filter; the first sample that breaks it (the release) starts the descent filter
+from that sample, with the gyro bias of the still stretch (its mean rate, std sigma / sqrt(n))
+as the initial bias (``initial.gyro_bias_std`` otherwise). Without a barometer (``imu_only``)
+a steady descent looks still: the monitor is off. Samples used while still are counted as ``still`` (not rejections).
+
+The monitor looks at the raw streams only, like the spike test: the offline run
+(:meth:`StillMonitor.scan`) and the live node take the same decisions.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+from collections import deque
+from collections.abc import Iterator
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from parachute_ros.core.estimation.config import EstimatorConfig
+from parachute_ros.core.estimation.outputs import Estimate, make_estimate
+from parachute_ros.core.estimation.sensors import Measurement
+from parachute_ros.core.model import atmosphere
+
+if TYPE_CHECKING:
+    from parachute_ros.core.estimation.estimator import DescentEstimator
+
+G0 = 9.80665
+Array = NDArray[np.float64]
+
+
+class StillMonitor:
+    def __init__(self, cfg: EstimatorConfig, *, use_imu: bool, use_baro: bool) -> None:
+        self.enabled = cfg.still.enabled and use_baro
+        self.use_imu = use_imu
+        self.window = cfg.still.window_s
+        self.accel_tol = cfg.still.accel_tol_mps2
+        self.gyro_tol = cfg.still.gyro_tol_rps
+        self.rate_tol = cfg.still.pressure_rate_pa_s
+        self._imu: deque[tuple[float, bool]] = deque()  # (stamp, sample looks still)
+        self._imu_bad = 0
+        self._baro: deque[tuple[float, float]] = deque()  # (stamp - origin, pressure)
+        self._origin: float | None = None
+        self._flat: bool | None = None  # pressure trend of the window below tolerance (None: not yet fitted)
+        self.still = False
+        self.tilt = 0.0  # rad, of the last still IMU sample (store x over store z)
+        self._replay: bool | None = None
+        self._replay_p = math.nan
+        self._replay_bias: tuple[Array, float] | None = None
+        self.bias_snapshots: dict[int, tuple[Array, float]] = {}  # scan: sample -> gyro_bias()
+        self.entries = 0  # times the monitor went from moving to still
+        self._gsum, self._gsq, self._gn = np.zeros(3), np.zeros(3), 0  # rates of the still stretch
+
+    def _imu_ok(self, t: float) -> bool:
+        if not self.use_imu:
+            return True
+        return (not self._imu_bad and bool(self._imu) and t - self._imu[0][0] >= 0.9 * self.window)
+
+    def _baro_ok(self, t: float) -> bool:
+        b = self._baro
+        if len(b) < 5 or (t - (self._origin or 0.0)) - b[0][0] < 0.9 * self.window:
+            return False
+        if self._flat is None:  # the trend of this window, once per barometer sample
+            ts = np.array([x for x, _ in b])
+            ps = np.array([p for _, p in b])
+            self._flat = abs(float(np.polyfit(ts - ts.mean(), ps, 1)[0])) < self.rate_tol
+        return self._flat
+
+    def _verdict(self, t: float) -> bool:
+        still = self._imu_ok(t) and self._baro_ok(t)
+        self.entries += still and not self.still
+        self.still = still
+        return still
+
+    def update_imu(self, t: float, accel: Array, gyro: Array) -> bool:
+        """Verdict after an IMU sample (stamp s, specific force m/s^2 and rate rad/s, sensor axes)."""
+        if self._replay is not None:
+            self.still = self._replay
+            return self.still
+        if not self.enabled:
+            return False
+        ok = abs(float(np.linalg.norm(accel)) - G0) < self.accel_tol and float(np.max(np.abs(gyro))) < self.gyro_tol
+        self._imu.append((t, ok))
+        self._imu_bad += not ok
+        while self._imu and t - self._imu[0][0] > self.window:
+            self._imu_bad -= not self._imu.popleft()[1]
+        was = self.still
+        if self._verdict(t):
+            if not was:  # a new still stretch: its own gyro bias
+                self._gsum, self._gsq, self._gn = np.zeros(3), np.zeros(3), 0
+            g = np.asarray(gyro, dtype=float)
+            self._gsum += g
+            self._gsq += g * g
+            self._gn += 1
+        return self.still
+
+    def gyro_bias(self, min_samples: int = 100) -> tuple[Array, float] | None:
+        """(mean rate (3,) rad/s in sensor axes, std of that mean) over the last still stretch:
+        the gyro bias a descent filter started after it takes; None with fewer samples."""
+        if self._replay is not None:
+            return self._replay_bias
+        if self._gn < min_samples:
+            return None
+        mean = self._gsum / self._gn
+        var = np.maximum(self._gsq / self._gn - mean * mean, 0.0)
+        return mean, float(np.sqrt(np.median(var) / self._gn))
+
+    def update_baro(self, t: float, p: float) -> bool:
+        """Verdict after a barometer sample (stamp s, pressure Pa)."""
+        if self._replay is not None:
+            self.still = self._replay
+            return self.still
+        if not self.enabled:
+            return False
+        if self._origin is None:
+            self._origin = t
+        self._baro.append((t - self._origin, p))
+        self._flat = None
+        while self._baro and (t - self._origin) - self._baro[0][0] > self.window:
+            self._baro.popleft()
+        return self._verdict(t)
+
+    def pressure(self) -> float:
+        """Mean pressure of the window, Pa (the one of the replayed sample while replaying)."""
+        if self._replay is not None:
+            return self._replay_p
+        return float(np.mean([p for _, p in self._baro])) if self._baro else math.nan
+
+    def scan(self, kinds: NDArray[np.int64], t: Array, imu_a: Array, imu_g: Array, p: Array,
+             use: NDArray[np.bool_]) -> tuple[NDArray[np.bool_], Array]:
+        """Verdicts and window pressures (Pa) of the samples in order (kind 0 IMU with rows of
+        imu_a, imu_g; 1 barometer with p); samples with ``use`` False are not seen."""
+        out, pressure = np.zeros(t.size, dtype=bool), np.full(t.size, math.nan)
+        self.bias_snapshots = {}
+        if not self.enabled:
+            return out, pressure
+        for k in np.flatnonzero(use):
+            out[k] = (self.update_imu(float(t[k]), imu_a[k], imu_g[k]) if kinds[k] == 0
+                      else self.update_baro(float(t[k]), float(p[k])))
+            if out[k]:
+                pressure[k] = self.pressure()
+            elif self._gn:
+                bias = self.gyro_bias()
+                if bias is not None:
+                    self.bias_snapshots[int(k)] = bias
+        return out, pressure
+
+    @contextlib.contextmanager
+    def replaying(self, verdict: bool, pressure: float,
+                  bias: tuple[Array, float] | None = None) -> Iterator[None]:
+        """The verdict (window pressure, gyro bias) :meth:`scan` gave a sample, without updating
+        the windows again."""
+        self._replay, self._replay_p, self._replay_bias = verdict, pressure, bias
+        try:
+            yield
+        finally:
+            self._replay = None
+
+
+def still_state(n: int, layout_altitude: int, layout_theta: int, pressure_pa: float, tilt: float,
+                *, velocity_std: float, baro_std_pa: float, velocity_index: tuple[int, int, int]
+                ) -> tuple[Array, Array]:
+    """(x, P) of the still state: zero velocity and rate, the altitude of ``pressure_pa``, the
+    accelerometer's ``tilt`` (rad); every other state at 0 with a unit variance."""
+    x, P = np.zeros(n), np.eye(n)
+    h = float(atmosphere.altitude_from_pressure(np.clip(pressure_pa, 1000.0, 113000.0)))
+    x[layout_altitude], x[layout_theta] = h, tilt
+    rho = float(atmosphere.density_clamped(h))
+    P[layout_altitude, layout_altitude] = (baro_std_pa / (rho * G0)) ** 2
+    P[layout_theta, layout_theta] = math.radians(2.0) ** 2
+    for i in velocity_index:
+        P[i, i] = velocity_std**2
+    return x, P
+
+
+def hold_still(est: DescentEstimator, kind: str, t: float, meas: list[Measurement]) -> Estimate:
+    """The estimate of a still sample: no descent filter (forgotten if one ran: a landing, a
+    store lifted back), the still state in the backend, the sample counted as ``still``."""
+    est.initialized = False  # a mode, not a fault: no reset counted (StillMonitor.entries)
+    for m in meas:
+        est._health.sensors[m.sensor].record(None, accepted=False, reason="still")
+    mon = est.still
+    for m in meas:
+        if m.sensor == "accel":
+            mon.tilt = math.atan2(float(m.z[0]), -float(m.z[1]))
+    lo = est.layout
+    x, P = still_state(lo.n, lo.altitude, lo.theta, mon.pressure(), mon.tilt,
+                       velocity_std=est.cfg.still.velocity_std_mps,
+                       baro_std_pa=est.cfg.baro.noise_std, velocity_index=(lo.u, lo.w, lo.q))
+    est.backend.x, est.backend.P = x, P
+    est.t = t
+    est._health.last_stamp = t
+    return make_estimate(t, x, P, lo, est.process.params.z_c, nis={}, accepted=True, source="still")

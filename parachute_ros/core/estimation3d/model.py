@@ -1,0 +1,252 @@
+"""Process and measurement models of the 3-D filter (compiled, one state per call).
+
+Process (state layout in :mod:`.state`): the 3-D model's accelerations
+(:func:`..kernel3d.accel3`, apparent-mass loop, standard-atmosphere density at the canopy point)
+evaluated in the frame moving with the air at that instant: the kernel's velocity is the
+air-relative velocity (body-axis wind c = 0) and its wind rate c' = C^T a_w the air's
+acceleration a_w (gust state). The kernel's v' is then the inertial (ground) velocity rate and
+the air-relative one is v_r' = v' - C^T a_w. A steady wind leaves the equations unchanged (they
+are Galilean invariant; it only moves the frame); a gust acts on the apparent mass (the
+kernel's A_T c' term), which the accelerometer sees. Kinematics: q' = q (x) (0, omega) / 2,
+h' = -(C v_r)_z + w_up, w_up' = -a_w,z(up) - w_up / tau_w, a_w' = -a_w / tau_a. Integration:
+classical RK4 (or Heun) with ceil(dt / max_step) substeps.
+
+Measurements, in the IMU's own axes (R = sensor-from-body rotation, r = IMU point in B from O):
+
+    accelerometer  f = R (a_O + omega' x r + omega x (omega x r) - C^T g e_z) + b_a,
+                   a_O = v' + omega x v_r   (inertial acceleration of O, v' the kernel's)
+    gyro           g = R omega + b_g
+    barometer      p = p_std(h - (C r)_z + h' dt) + b_p   (dt: baro stamp after the state's time)
+
+so a spinning body's centripetal specific force at the lever arm is predicted, not read as tilt.
+With ``freeze`` (the default, :class:`.config.Config3D`) the apparent-mass coefficients k11, k33
+are evaluated once per IMU interval at the posterior mean (the apparent-mass loop) and held over
+that interval's sigma points and substeps: they vary on the time scale of the descent, not of one
+2.5-10 ms interval, and the loop is most of the model's cost. A failed model evaluation (status
+of :mod:`..kernel`) is reported; the accelerations are then
+those of free fall (forces left out), and the caller counts it.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from parachute_ros.core.estimation3d.state import IAW, IBA, IBG, IBP, IH, IV, IW, IWUP, N_DYN_X, rotation
+from parachute_ros.core.jit import jit
+from parachute_ros.core.model.kernel import GRAV, K11C, K33C, OK, VARIABLE, ZC, density
+from parachute_ros.core.model.kernel3d import (
+    C_ALPHA,
+    C_CDX,
+    C_P,
+    C_RHO,
+    C_U,
+    C_UR,
+    C_VA,
+    N_OUT3,
+    N_WK,
+    R0,
+    Kernel3D,
+    accel3,
+    forces3,
+    solve3,
+    total_alpha,
+)
+
+Array = NDArray[np.float64]
+# FilterModel.prm
+P_TAU_W, P_MAX_STEP, P_RK4, P_H_MIN, P_H_MAX, P_FREEZE, P_VARIABLE, P_TAU_A = range(8)
+N_MPRM = 8
+N_CTX = N_WK  # the kernel's scratch
+N_WORK = 5 * N_DYN_X + N_OUT3 + N_CTX  # scratch of propagate / imu_dynamic
+
+
+class FilterModel(NamedTuple):
+    k: Kernel3D  # the 3-D model with zero wind
+    r_imu: Array  # (3,) IMU point in B from O, m
+    r_sb: Array  # (3, 3) sensor-from-body rotation
+    atm_h: Array  # standard-atmosphere altitude grid, m
+    atm_lp: Array  # log pressure on that grid, ln(Pa)
+    prm: Array  # (N_MPRM,) tau_w (s), max substep (s), 1 = RK4 / 0 = Heun, altitude clamp (m),
+    # 1 = freeze the apparent mass over an interval, the model's own VARIABLE flag
+
+
+@jit
+def freeze_apparent_mass(m: FilterModel, x: Array) -> int:
+    """With ``P_FREEZE``: evaluate k11, k33 (the apparent-mass loop) at nominal ``x`` and hold
+    them (the kernel's constant-coefficient mode) until the next call; the kernel's status."""
+    if m.prm[P_FREEZE] == 0.0:
+        return OK
+    d = m.k.d.prm
+    d[VARIABLE] = m.prm[P_VARIABLE]
+    acc = np.empty(N_OUT3)
+    status = accelerations(m, x, acc, np.empty((3, 3)), np.empty(N_CTX))
+    if status == OK:
+        d[K11C], d[K33C] = acc[8], acc[9]
+    d[VARIABLE] = 0.0
+    return status
+
+
+@jit
+def _fallback(m: FilterModel, x: Array, c: Array, acc: Array) -> None:
+    """Free fall (forces left out): v' = g_B - omega x v, omega' = 0."""
+    g = m.k.d.prm[GRAV]
+    p, q, r = x[IW], x[IW + 1], x[IW + 2]
+    u, v, w = x[IV], x[IV + 1], x[IV + 2]
+    acc[0] = g * c[2, 0] - (q * w - r * v)
+    acc[1] = g * c[2, 1] - (r * u - p * w)
+    acc[2] = g * c[2, 2] - (p * v - q * u)
+    acc[3], acc[4], acc[5] = 0.0, 0.0, 0.0
+    acc[6] = math.atan2(math.hypot(u, v), w)
+
+
+@jit
+def accelerations(m: FilterModel, x: Array, acc: Array, c: Array, ctx: Array) -> int:
+    """Model accelerations of nominal (or dynamic-part) state ``x`` into ``acc`` (N_OUT3 layout:
+    v' (inertial, in B), omega', alpha_t; k11, k33 at 8, 9; the gust a_w included) and its
+    rotation B -> E into ``c``; ``ctx`` (N_CTX) scratch.
+    Returns the kernel's status (99: non-finite accelerations)."""
+    rotation(x[0:4], c)
+    d = m.k.d.prm
+    status = OK
+    k11, k33 = d[K11C], d[K33C]
+    h = min(max(x[IH], m.prm[P_H_MIN]), m.prm[P_H_MAX])
+    if d[VARIABLE] != 0.0:  # the apparent-mass loop (without the gust) for k11, k33
+        y = np.zeros(14)
+        y[2] = h
+        for i in range(4):
+            y[3 + i] = x[i]
+        for i in range(3):
+            y[7 + i] = x[IV + i]
+            y[10 + i] = x[IW + i]
+        status = accel3(m.k, 0.0, y, False, np.zeros(3), 0.0, math.nan, acc, ctx)
+        k11, k33 = acc[8], acc[9]
+    if status == OK:
+        zc = d[ZC]
+        rho = density(m.k.d.atm_h, m.k.d.atm_lr, h - zc * c[2, 2])
+        ctx[C_RHO] = rho
+        for i in range(3):
+            for j in range(3):
+                ctx[R0 + 3 * i + j] = c[i, j]
+        for i in range(3):
+            ctx[C_U + i] = x[IV + i]
+            ctx[C_P + i] = x[IW + i]
+            ctx[C_UR + i] = x[IV + i]
+            ctx[C_CDX + i] = c[0, i] * x[IAW] + c[1, i] * x[IAW + 1] + c[2, i] * x[IAW + 2]
+        ctx[C_VA], ctx[C_VA + 1], ctx[C_VA + 2] = x[IV] + x[IW + 1] * zc, x[IV + 1] - x[IW] * zc, x[IV + 2]
+        alpha = total_alpha(ctx[C_VA], ctx[C_VA + 1], ctx[C_VA + 2])
+        ctx[C_ALPHA] = alpha
+        kd = m.k.d
+        forces3(d, m.k.p3, kd.cn_x, kd.cn_c, kd.ct_x, kd.ct_c, ctx)
+        solve3(d, m.k.p3, ctx, k11, k33, acc)
+        acc[6], acc[8], acc[9] = alpha, k11, k33
+    if status != OK or not math.isfinite(acc[0] + acc[1] + acc[2] + acc[3] + acc[4] + acc[5]):
+        _fallback(m, x, c, acc)
+        return status if status != OK else 99
+    return OK
+
+
+@jit
+def climb_rate(x: Array, c: Array) -> float:
+    """h' (m/s, up) of nominal state ``x`` with its rotation ``c``."""
+    return float(-(c[2, 0] * x[IV] + c[2, 1] * x[IV + 1] + c[2, 2] * x[IV + 2]) + x[IWUP])
+
+
+@jit
+def derivative(m: FilterModel, x: Array, dx: Array, acc: Array, c: Array, ctx: Array) -> int:
+    """d/dt of the dynamic part x[0:N_DYN_X] into dx[0:N_DYN_X]; the kernel's status code."""
+    status = accelerations(m, x, acc, c, ctx)
+    p, q, r = x[IW], x[IW + 1], x[IW + 2]
+    q0, q1, q2, q3 = x[0], x[1], x[2], x[3]
+    dx[0] = 0.5 * (-q1 * p - q2 * q - q3 * r)
+    dx[1] = 0.5 * (q0 * p + q2 * r - q3 * q)
+    dx[2] = 0.5 * (q0 * q - q1 * r + q3 * p)
+    dx[3] = 0.5 * (q0 * r + q1 * q - q2 * p)
+    for i in range(3):
+        dx[IW + i] = acc[3 + i]
+        dx[IV + i] = acc[i] - (c[0, i] * x[IAW] + c[1, i] * x[IAW + 1] + c[2, i] * x[IAW + 2])
+        dx[IAW + i] = -x[IAW + i] / m.prm[P_TAU_A]
+    dx[IH] = climb_rate(x, c)
+    dx[IWUP] = -x[IAW + 2] - x[IWUP] / m.prm[P_TAU_W]  # a_w in E (z down), w_up up
+    return status
+
+
+@jit
+def propagate(m: FilterModel, x: Array, dt: float, work: Array, c: Array) -> int:
+    """Integrate the dynamic part of nominal ``x`` over ``dt`` (s) in place; 0 or the first
+    failing status. The quaternion is renormalised after each substep. ``work`` (N_WORK) and
+    ``c`` (3, 3) are scratch."""
+    n_sub = max(1, math.ceil(dt / m.prm[P_MAX_STEP] - 1e-9))
+    h = dt / n_sub
+    n = N_DYN_X
+    k1, k2, k3, k4, y = work[0:n], work[n:2 * n], work[2 * n:3 * n], work[3 * n:4 * n], work[4 * n:5 * n]
+    acc, ctx = work[5 * n:5 * n + N_OUT3], work[5 * n + N_OUT3:5 * n + N_OUT3 + N_CTX]
+    status = OK
+    rk4 = m.prm[P_RK4] != 0.0
+    for _ in range(n_sub):
+        s = derivative(m, x, k1, acc, c, ctx)
+        status = status if status != OK else s
+        if rk4:
+            for i in range(n):
+                y[i] = x[i] + 0.5 * h * k1[i]
+            s = derivative(m, y, k2, acc, c, ctx)
+            for i in range(n):
+                y[i] = x[i] + 0.5 * h * k2[i]
+            s = max(s, derivative(m, y, k3, acc, c, ctx))
+            for i in range(n):
+                y[i] = x[i] + h * k3[i]
+            s = max(s, derivative(m, y, k4, acc, c, ctx))
+            for i in range(n):
+                x[i] += h * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) / 6.0
+        else:
+            for i in range(n):
+                y[i] = x[i] + h * k1[i]
+            s = derivative(m, y, k2, acc, c, ctx)
+            for i in range(n):
+                x[i] += 0.5 * h * (k1[i] + k2[i])
+        status = status if status != OK else s
+        nq = math.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2] + x[3] * x[3])
+        for i in range(4):
+            x[i] /= nq
+    return status
+
+
+@jit
+def imu_dynamic(m: FilterModel, x: Array, z: Array, work: Array, c: Array) -> int:
+    """Bias-free accelerometer (z[0:3]) and gyro (z[3:6]) readings of nominal ``x``."""
+    acc, ctx = work[0:N_OUT3], work[N_OUT3:N_OUT3 + N_CTX]
+    status = accelerations(m, x, acc, c, ctx)
+    p, q, r = x[IW], x[IW + 1], x[IW + 2]
+    u, v, w = x[IV], x[IV + 1], x[IV + 2]
+    rx, ry, rz = m.r_imu[0], m.r_imu[1], m.r_imu[2]
+    pd, qd, rd = acc[3], acc[4], acc[5]
+    # omega x r and omega x (omega x r)
+    wrx, wry, wrz = q * rz - r * ry, r * rx - p * rz, p * ry - q * rx
+    g = m.k.d.prm[GRAV]
+    f0 = acc[0] + (q * w - r * v) + (qd * rz - rd * ry) + (q * wrz - r * wry) - g * c[2, 0]
+    f1 = acc[1] + (r * u - p * w) + (rd * rx - pd * rz) + (r * wrx - p * wrz) - g * c[2, 1]
+    f2 = acc[2] + (p * v - q * u) + (pd * ry - qd * rx) + (p * wry - q * wrx) - g * c[2, 2]
+    for i in range(3):
+        z[i] = m.r_sb[i, 0] * f0 + m.r_sb[i, 1] * f1 + m.r_sb[i, 2] * f2
+        z[3 + i] = m.r_sb[i, 0] * p + m.r_sb[i, 1] * q + m.r_sb[i, 2] * r
+    return status
+
+
+@jit
+def imu_add_bias(x: Array, z: Array) -> None:
+    for i in range(3):
+        z[i] += x[IBA + i]
+        z[3 + i] += x[IBG + i]
+
+
+@jit
+def baro_pressure(m: FilterModel, x: Array, dt: float, c: Array) -> float:
+    """Barometer reading (Pa) of nominal ``x``, ``dt`` (s) after the state's time."""
+    rotation(x[0:4], c)
+    dz = c[2, 0] * m.r_imu[0] + c[2, 1] * m.r_imu[1] + c[2, 2] * m.r_imu[2]
+    h = x[IH] - dz + climb_rate(x, c) * dt
+    h = min(max(h, m.prm[P_H_MIN]), m.prm[P_H_MAX])
+    return float(density(m.atm_h, m.atm_lp, h) + x[IBP])

@@ -1,0 +1,144 @@
+"""The 3-D filter over arrays of samples: states and covariances at every IMU sample.
+
+:func:`run_arrays` feeds :class:`.estimator.Estimator3D` sample by sample (either path);
+:func:`run_compiled` runs the same steps in one compiled loop (the offline default).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from parachute_ros.core.estimation3d import ukf
+from parachute_ros.core.estimation3d.estimator import Counts, Estimator3D
+from parachute_ros.core.estimation3d.model import FilterModel
+from parachute_ros.core.estimation3d.state import N_E, N_X
+from parachute_ros.core.jit import jit
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Run3D:
+    t: Array  # (K,) s, IMU stamps with an estimate
+    x: Array  # (K, N_X) nominal states
+    P: Array  # (K, N_E, N_E) error covariances
+    counts: Counts
+    nis: dict[str, Array]
+
+
+def _as_var(v: float | Array, n: int) -> Array:
+    return np.broadcast_to(np.asarray(v, dtype=float), (n,))
+
+
+def run_arrays(est: Estimator3D, t_imu: Array, accel: Array, gyro: Array, accel_var: float | Array,
+               gyro_var: float | Array, t_baro: Array, pressure: Array, baro_var: float | Array) -> Run3D:
+    """Feed the samples in stamp order (pressure first on equal stamps); IMU axes as sensed."""
+    n, m = t_imu.size, t_baro.size
+    av, gv, bv = _as_var(accel_var, n), _as_var(gyro_var, n), _as_var(baro_var, m)
+    xs = np.full((n, N_X), math.nan)
+    ps = np.full((n, N_E, N_E), math.nan)
+    ok = np.zeros(n, dtype=bool)
+    j = 0
+    for i in range(n):
+        while j < m and t_baro[j] <= t_imu[i]:
+            est.baro(float(t_baro[j]), float(pressure[j]), float(bv[j]))
+            j += 1
+        if est.imu(float(t_imu[i]), accel[i], gyro[i], float(av[i]), float(gv[i])) and est.ready:
+            xs[i], ps[i], ok[i] = est.x, est.P, True
+    return Run3D(t_imu[ok], xs[ok], ps[ok], est.counts,
+                 {k: np.asarray(v, dtype=float) for k, v in est.nis.items()})
+
+
+@jit
+def _loop(m: FilterModel, t_imu: Array, accel: Array, gyro: Array, av: Array, gv: Array, t_baro: Array,
+          pressure: Array, bv: Array, i0: int, j0: int, t0: float, qd: Array, model_var: float, wm: Array,
+          wc: Array, lam: float, gates: Array, floor: float, x: Array, P: Array, xs: Array, ps: Array,
+          ok: NDArray[np.bool_], nis_imu: Array, nis_baro: Array, counts: NDArray[np.int64]) -> tuple[int, int]:
+    """Samples i0.. (IMU) and j0.. (barometer) from a ready state at t0; stops after a non-finite
+    state (returns the indices to resume at). counts: imu, baro, gated imu, gated baro, model
+    failures."""
+    n, nb = t_imu.size, t_baro.size
+    Q = np.zeros((x.size - 1, x.size - 1))
+    R = np.zeros((6, 6))
+    z = np.empty(6)
+    t = t0
+    j = j0
+    for i in range(i0, n):
+        while j < nb and t_baro[j] <= t_imu[i]:
+            nis, good = ukf.baro_step(m, x, P, t_baro[j] - t, pressure[j], bv[j], wm, wc, lam, gates[1], floor)
+            nis_baro[counts[1]] = nis
+            counts[1] += 1
+            counts[3] += 0 if good else 1
+            j += 1
+            if not (np.all(np.isfinite(x)) and np.all(np.isfinite(P))):
+                return i, j
+        dt = t_imu[i] - t
+        if not dt > 0.0:
+            continue
+        for k in range(Q.shape[0]):
+            Q[k, k] = qd[k] * dt
+        for k in range(3):
+            R[k, k] = av[i] + model_var
+            R[3 + k, 3 + k] = gv[i]
+            z[k] = accel[i, k]
+            z[3 + k] = gyro[i, k]
+        status, nis, good = ukf.imu_step(m, x, P, Q, dt, z, R, wm, wc, lam, gates[0], floor)
+        t = t_imu[i]
+        nis_imu[counts[0]] = nis
+        counts[0] += 1
+        counts[2] += 0 if good else 1
+        counts[4] += 0 if status == 0 else 1
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(P))):
+            return i + 1, j
+        xs[i] = x
+        ps[i] = P
+        ok[i] = True
+    return n, j
+
+
+def run_compiled(est: Estimator3D, t_imu: Array, accel: Array, gyro: Array, accel_var: float | Array,
+                 gyro_var: float | Array, t_baro: Array, pressure: Array, baro_var: float | Array) -> Run3D:
+    """As :func:`run_arrays` (same estimates), the sample loop compiled; initialisations (and
+    resets) in Python."""
+    if est.reference:
+        raise ValueError("run_compiled: the reference path runs through run_arrays")
+    n, m = t_imu.size, t_baro.size
+    av, gv, bv = (np.ascontiguousarray(_as_var(v, k)) for v, k in ((accel_var, n), (gyro_var, n), (baro_var, m)))
+    xs = np.full((n, N_X), math.nan)
+    ps = np.full((n, N_E, N_E), math.nan)
+    ok = np.zeros(n, dtype=bool)
+    nis_imu, nis_baro = np.full(n, math.nan), np.full(m, math.nan)
+    counts = np.zeros(5, dtype=np.int64)
+    qd = np.ascontiguousarray(np.diag(est.cfg.process_noise(1.0)))
+    gates = np.array([est.gate_imu, est.gate_baro])
+    accel, gyro = np.ascontiguousarray(accel, dtype=float), np.ascontiguousarray(gyro, dtype=float)
+    i = j = 0
+    while i < n:
+        while not est.ready and i < n:  # the Python path until the filter is initialised
+            while j < m and t_baro[j] <= t_imu[i]:
+                est.baro(float(t_baro[j]), float(pressure[j]), float(bv[j]))
+                j += 1
+            if est.imu(float(t_imu[i]), accel[i], gyro[i], float(av[i]), float(gv[i])) and est.ready:
+                xs[i], ps[i], ok[i] = est.x, est.P, True
+            i += 1
+        if i >= n:
+            break
+        i, j = _loop(est.model, t_imu, accel, gyro, av, gv, t_baro, pressure, bv, i, j, est.t, qd,
+                     est.cfg.accel_model_std**2, est.wm, est.wc, est.lam, gates, est.cfg.floor, est.x, est.P, xs,
+                     ps, ok, nis_imu, nis_baro, counts)
+        if i < n or not (np.all(np.isfinite(est.x)) and np.all(np.isfinite(est.P))):
+            est.counts.resets += 1
+            est.t = math.nan
+    c = est.counts
+    c.imu += int(counts[0])
+    c.baro += int(counts[1])
+    c.gated["imu"] += int(counts[2])
+    c.gated["baro"] += int(counts[3])
+    c.model_failures += int(counts[4])
+    nis = {"imu": np.concatenate([np.asarray(est.nis["imu"], dtype=float), nis_imu[:counts[0]]]),
+           "baro": np.concatenate([np.asarray(est.nis["baro"], dtype=float), nis_baro[:counts[1]]])}
+    return Run3D(t_imu[ok], xs[ok], ps[ok], c, nis)

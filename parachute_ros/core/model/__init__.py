@@ -1,0 +1,1 @@
+"""The canopy-store model: system, coefficient tables, apparent mass, atmosphere, equations, kernel."""

@@ -1,0 +1,1 @@
+"""Sensor samples as the core sees them and the sensor error models (profiles)."""

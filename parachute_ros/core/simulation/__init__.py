@@ -1,0 +1,1 @@
+"""Time-domain simulation of the descent, parametric studies and their post-processing."""
