@@ -1,4 +1,5 @@
-"""Package structure: the physics core never imports ROS; no module imports itself through a circle."""
+"""Package structure: the physics core never imports ROS; no module imports itself through a circle;
+each domain imports only the layers below it (the bag reader nothing of the estimator)."""
 
 from __future__ import annotations
 
@@ -108,3 +109,42 @@ def test_no_import_circle() -> None:
             connect(v)
     assert circles == []
     assert len(graph) >= 50
+
+
+def _domain(module: str) -> str:
+    """``parachute_ros.core.model.kernel`` -> ``core.model``; ``parachute_ros.bag.reader`` ->
+    ``bag``; the core's shared modules (errors, jit, paths, validate) -> ``core``."""
+    parts = [*module.split("."), "", ""]
+    if parts[1] == "core":
+        sub = PACKAGE / "core" / parts[2]
+        return f"core.{parts[2]}" if sub.is_dir() else "core"
+    return parts[1] or parts[0]
+
+
+# what each domain may import besides itself: the layering of the package (model at the bottom;
+# the bag reader knows the core's sample types and nothing of the estimator)
+LAYERS = {
+    "core": set(),
+    "core.model": {"core"},
+    "core.sensors": {"core", "core.model"},
+    "core.intake": {"core"},
+    "core.simulation": {"core", "core.model"},
+    "core.stability": {"core", "core.model", "core.simulation"},
+    "core.estimation": {"core", "core.model", "core.sensors"},
+    "core.evaluation": {"core", "core.model", "core.sensors", "core.estimation"},
+    "bag": {"core", "core.model", "core.sensors", "core.simulation"},
+}
+
+
+def test_each_domain_imports_only_the_layers_below_it() -> None:
+    files = {}
+    for path in PACKAGE.rglob("*.py"):
+        parts = list(path.relative_to(PACKAGE.parent).with_suffix("").parts)
+        is_package = parts[-1] == "__init__"
+        files[".".join(parts[:-1] if is_package else parts)] = (path, is_package)
+    crossings = {(_domain(m), _domain(d), m, d) for m, (p, pkg) in files.items()
+                 for d in _imports(p, m, pkg, set(files))}
+    bad = sorted(f"{m} -> {d}" for a, b, m, d in crossings
+                 if a != b and a in LAYERS and b not in LAYERS[a])
+    assert bad == []
+    assert {_domain(m) for m in files} >= set(LAYERS)  # every domain exists

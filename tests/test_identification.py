@@ -12,12 +12,12 @@ from parachute_ros.bag.reader import read_series
 from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
 from parachute_ros.core.errors import ConfigError
 from parachute_ros.core.estimation import load_estimator_config
-from parachute_ros.core.estimation.series import BAROMETER
 from parachute_ros.core.identification.fisher import analyze_information
 from parachute_ros.core.identification.parameters import nominal_values, parse_parameters, system_with
 from parachute_ros.core.identification.run import check_series, identify
 from parachute_ros.core.model.system import load_system
 from parachute_ros.core.sensors.models import load_sensor_profile
+from parachute_ros.core.sensors.series import BAROMETER
 from parachute_ros.core.stability.margins import analyze
 
 TRUTH = {"k33": 2.3, "tau": 0.2}

@@ -20,10 +20,10 @@ from estimator_data import make_drop
 
 from parachute_ros.core.estimation import DescentEstimator, EstimatorConfig, blocks
 from parachute_ros.core.estimation.outputs import FIELDS
-from parachute_ros.core.estimation.series import BAROMETER, IMU, SampleSeries
 from parachute_ros.core.evaluation.baseline import BaselineEstimator
 from parachute_ros.core.evaluation.offline import run_offline
 from parachute_ros.core.sensors.samples import BaroSample, ImuSample
+from parachute_ros.core.sensors.series import BAROMETER, IMU, SampleSeries
 
 CFG = EstimatorConfig.defaults()
 

@@ -40,7 +40,7 @@ from contextlib import contextmanager, suppress
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -53,9 +53,7 @@ from parachute_ros.bag.errors import BagError
 from parachute_ros.bag.fastmcap import raw_messages
 from parachute_ros.bag.messages import FLUID_PRESSURE, IMU, ODOMETRY, STRING, VECTOR3_STAMPED, deserialize
 from parachute_ros.core.sensors.samples import BaroSample, ImuSample
-
-if TYPE_CHECKING:
-    from parachute_ros.core.estimation.series import SampleSeries
+from parachute_ros.core.sensors.series import BaroColumns, ImuColumns, SampleSeries, empty_baro, empty_imu
 
 Array = NDArray[np.float64]
 _CORRUPT = (ReaderError, struct.error, EOFError, sqlite3.DatabaseError, ValueError, KeyError, IndexError,
@@ -291,17 +289,9 @@ def _sensor_topics(path: str | Path, imu_topic: str | None, baro_topic: str | No
 def read_series(path: str | Path, *, imu_topic: str | None = topics.IMU_TOPIC,
                 baro_topic: str | None = topics.BARO_TOPIC,
                 missing: Literal["error", "skip"] = "error") -> SampleSeries:
-    """IMU and barometer samples as columns (core.estimator.series), merged in header-stamp
-    order, IMU first on equal stamps: what :func:`read_samples` returns, without one Python
-    object per message (the offline estimator's input)."""
-    from parachute_ros.core.estimation.series import (  # the estimator package, only when used
-        BaroColumns,
-        ImuColumns,
-        SampleSeries,
-        empty_baro,
-        empty_imu,
-    )
-
+    """IMU and barometer samples as columns (:class:`~parachute_ros.core.sensors.series.SampleSeries`),
+    merged in header-stamp order, IMU first on equal stamps: what :func:`read_samples` returns,
+    without one Python object per message."""
     raw = _sensor_topics(path, imu_topic, baro_topic, missing, "read_series")
     imu, baro = empty_imu(), empty_baro()
     ns_imu = ns_baro = np.zeros(0, dtype=np.int64)

@@ -26,10 +26,10 @@ from parachute_ros.bag.reader import bag_custom_data, read_reference, read_serie
 from parachute_ros.campaign.statistics import descent_statistics
 from parachute_ros.core.errors import ConfigError
 from parachute_ros.core.estimation import EstimatorConfig, load_estimator_config
-from parachute_ros.core.estimation.series import BAROMETER, IMU, SampleSeries
 from parachute_ros.core.evaluation.draws import conditioning_draws
 from parachute_ros.core.evaluation.offline import OfflineResult, compare_reference, run_offline, summarize
 from parachute_ros.core.model.system import System
+from parachute_ros.core.sensors.series import BAROMETER, IMU, SampleSeries
 
 Array = NDArray[np.float64]
 MODES = ("auto", "imu_baro", "baro_only", "imu_only")

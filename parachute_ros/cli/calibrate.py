@@ -17,9 +17,9 @@ import numpy as np
 from parachute_ros.bag.reader import log_epoch_s, read_series
 from parachute_ros.cli.common import output_path
 from parachute_ros.core.errors import ConfigError
-from parachute_ros.core.estimation.series import SampleSeries
 from parachute_ros.core.sensors.calibration import Calibration, calibrate
 from parachute_ros.core.sensors.calibration_file import write_calibration
+from parachute_ros.core.sensors.series import SampleSeries
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

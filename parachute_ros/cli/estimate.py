@@ -29,12 +29,12 @@ from parachute_ros.cli.estimate_real import apply_sensors
 from parachute_ros.cli.flight import detect_flight
 from parachute_ros.core.errors import ConfigError
 from parachute_ros.core.estimation.consistency import chi2_band
-from parachute_ros.core.estimation.phased import phase_metrics, run_phases
-from parachute_ros.core.estimation.series import SampleSeries
 from parachute_ros.core.evaluation.offline import compare_reference, nees_series, run_offline, summarize
+from parachute_ros.core.evaluation.phased import phase_metrics, run_phases
 from parachute_ros.core.evaluation.phases import Flight, reference_descent_rate, running_median
 from parachute_ros.core.model.system import load_system
 from parachute_ros.core.model.system_phases import load_phase_systems
+from parachute_ros.core.sensors.series import SampleSeries
 from parachute_ros.core.simulation.analysis import format_table
 from parachute_ros.core.simulation.io import strict_dumps
 
@@ -68,7 +68,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "the whole log (also when --start, --end or --switch-system is given)")
     parser.add_argument("--adaptive-noise", choices=("off", "phase"), default="phase",
                         help="phase (default): match each fused sensor's noise to the innovations of every "
-                             "steady phase (bounded covariance matching, core/estimation/adaptive.py; chosen "
+                             "steady phase (bounded covariance matching, core/evaluation/adaptive.py; chosen "
                              "by measurement on the real logs of bags/); off: the noise as configured")
     parser.add_argument("--no-mcap", action="store_true", help="do not write the MCAP bag")
     parser.add_argument("--no-plots", action="store_true", help="do not write the PNG plots")

@@ -24,12 +24,12 @@ import numpy as np
 from parachute_ros.cli.calibrate import calibrate_series, report
 from parachute_ros.cli.flight import in_flight_noise
 from parachute_ros.core.estimation.config import EstimatorConfig
-from parachute_ros.core.estimation.series import ImuColumns, SampleSeries
 from parachute_ros.core.evaluation.phases import Flight
 from parachute_ros.core.model.kinematics import rpy_matrix
 from parachute_ros.core.model.system import System
 from parachute_ros.core.sensors.calibration import Calibration, estimator_updates
 from parachute_ros.core.sensors.calibration_file import load_sensors_file, profile_updates
+from parachute_ros.core.sensors.series import ImuColumns, SampleSeries
 
 
 def _with_mounting(system: System, rpy: list[float]) -> System:

@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 
 from parachute_ros.bag.reader import read_states
-from parachute_ros.core.estimation.series import SampleSeries
 from parachute_ros.core.evaluation.phases import Flight, detect_phases
 from parachute_ros.core.sensors import still
+from parachute_ros.core.sensors.series import SampleSeries
 
 
 def detect_flight(bag: Path, series: SampleSeries) -> Flight | None:

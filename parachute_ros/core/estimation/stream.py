@@ -23,9 +23,10 @@ from parachute_ros.core.estimation.estimator import DescentEstimator
 from parachute_ros.core.estimation.kernel import SENSOR_CODES
 from parachute_ros.core.estimation.outputs import Estimate
 from parachute_ros.core.estimation.sensors import SampleRejectedError, imu_measurements
-from parachute_ros.core.estimation.series import BAROMETER, IMU, MeasurementColumns, SampleSeries, measurements
+from parachute_ros.core.estimation.series import MeasurementColumns, measurements
 from parachute_ros.core.estimation.state import StateLayout
 from parachute_ros.core.sensors.samples import ImuSample
+from parachute_ros.core.sensors.series import BAROMETER, IMU, SampleSeries
 
 Array = NDArray[np.float64]
 SOURCES = {"imu": 0, "baro": 1, "init": 2, "still": 3}

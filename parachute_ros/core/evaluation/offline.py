@@ -33,13 +33,13 @@ from parachute_ros.core.estimation.estimator import DescentEstimator
 from parachute_ros.core.estimation.health import DIMENSIONS, SENSORS
 from parachute_ros.core.estimation.kernel import SENSOR_CODES
 from parachute_ros.core.estimation.outputs import state_columns
-from parachute_ros.core.estimation.series import IMU, SampleSeries
 from parachute_ros.core.estimation.state import StateLayout
 from parachute_ros.core.estimation.stream import SOURCES, SeriesOutput, run_series
 from parachute_ros.core.evaluation.baseline_series import NAMES as BASELINE_NAMES
 from parachute_ros.core.evaluation.baseline_series import baseline_columns
 from parachute_ros.core.model.system import System
 from parachute_ros.core.sensors.samples import BaroSample, ImuSample
+from parachute_ros.core.sensors.series import IMU, SampleSeries
 
 Array = NDArray[np.float64]
 KIN = ("altitude", "theta", "u", "w", "q")

@@ -24,7 +24,6 @@ from numpy.typing import NDArray
 from scipy.optimize import least_squares
 
 from parachute_ros.core.estimation.config import EstimatorConfig
-from parachute_ros.core.estimation.series import SampleSeries
 from parachute_ros.core.evaluation.offline import run_offline
 from parachute_ros.core.identification.fisher import FisherResult, analyze_information, block_scores, information
 from parachute_ros.core.identification.likelihood import Criterion
@@ -35,6 +34,7 @@ from parachute_ros.core.identification.parameters import (
     to_coordinates,
 )
 from parachute_ros.core.model.system import System
+from parachute_ros.core.sensors.series import SampleSeries
 
 Array = NDArray[np.float64]
 TAU_GRID = (0.0, 0.15, 0.3, 0.45, 0.6)  # s

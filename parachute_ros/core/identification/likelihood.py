@@ -32,10 +32,10 @@ from numpy.typing import NDArray
 
 from parachute_ros.core.errors import ConfigError
 from parachute_ros.core.estimation.config import EstimatorConfig
-from parachute_ros.core.estimation.series import BAROMETER, IMU, BaroColumns, ImuColumns, SampleSeries
 from parachute_ros.core.evaluation.offline import OfflineResult, run_offline
 from parachute_ros.core.identification.parameters import MIN_TAU_S, PARAMETERS, SystemBuilder, system_with
 from parachute_ros.core.model.system import System
+from parachute_ros.core.sensors.series import BAROMETER, IMU, BaroColumns, ImuColumns, SampleSeries
 
 Array = NDArray[np.float64]
 SENSORS = ("accel", "gyro", "baro")

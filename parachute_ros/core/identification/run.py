@@ -20,11 +20,11 @@ from numpy.typing import NDArray
 
 from parachute_ros.core.errors import ConfigError
 from parachute_ros.core.estimation.config import EstimatorConfig
-from parachute_ros.core.estimation.series import BAROMETER, IMU, SampleSeries
 from parachute_ros.core.identification.fit import FitResult, fit, learned_start
 from parachute_ros.core.identification.likelihood import Criterion, baro_factor, decimate, identification_config
 from parachute_ros.core.identification.parameters import DEFAULT_PARAMETERS, PARAMETERS, nominal_values, system_with
 from parachute_ros.core.model.system import System
+from parachute_ros.core.sensors.series import BAROMETER, IMU, SampleSeries
 from parachute_ros.core.simulation.simulate import SimulationOptions, simulate
 
 Array = NDArray[np.float64]

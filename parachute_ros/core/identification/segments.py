@@ -21,10 +21,10 @@ from scipy.optimize import least_squares
 from scipy.stats import chi2
 
 from parachute_ros.core.estimation.config import EstimatorConfig
-from parachute_ros.core.estimation.series import SampleSeries
 from parachute_ros.core.identification.fisher import analyze_information, information
 from parachute_ros.core.identification.likelihood import Criterion, baro_factor, decimate, identification_config
 from parachute_ros.core.model.system import System
+from parachute_ros.core.sensors.series import SampleSeries
 
 Array = NDArray[np.float64]
 
