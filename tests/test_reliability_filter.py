@@ -178,9 +178,7 @@ def _drive(node: Any, messages: list[tuple[str, Any]]) -> None:
 
 
 def _filter_status(node: Any) -> Any:
-    from parachute_ros.ros.estimator_status import filter_status
-
-    return filter_status(node)
+    return node._filter_status()  # what the diagnostics timer calls
 
 
 def test_no_exception_escapes_the_node_callbacks(node: Any, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -122,8 +122,6 @@ def _node() -> Iterator[Any]:
 
 
 def test_node_fuses_a_barometer_message_delivered_behind_later_imu_messages(node: Any) -> None:
-    from parachute_ros.ros.estimator_status import filter_status
-
     samples = list(_drop().samples)
     # every barometer message after 1 s is delivered behind the first IMU message stamped after it
     order: list[ImuSample | BaroSample] = []
@@ -151,7 +149,7 @@ def test_node_fuses_a_barometer_message_delivered_behind_later_imu_messages(node
     assert h["sensors"]["baro"].get("rejected", {}).get("out_of_order", 0) == 0
     assert h["sample_rejections"].get("imu", {}) == {}  # no IMU sample lost to the ordering
     assert h["sensors"]["baro"]["accepted"] >= n_late
-    values = dict(filter_status(node).values)
+    values = dict(node._filter_status().values)
     assert values["late_baro.fused"] == str(n_late) and values["ordering"] == "arrival"
     assert node.last_estimate.t == pytest.approx(samples[-1].t + EPOCH_S, abs=0.011)
 

@@ -191,3 +191,52 @@ def test_health_totals_add_retired_filters() -> None:
     assert m["samples"] == {"imu": 20} and m["sample_rejections"] == {"imu": {"non_finite": 2}}
     assert m["sensors"]["baro"] == {"accepted": 6, "rejected": {"gated": 4}}
     assert m["reset_reasons"] == {"time_gap": 2, "parameters_changed": 1} and m["resets"] == 3
+
+
+def _snapshot(health: dict[str, object], **changes: object) -> object:
+    from collections import Counter
+
+    from parachute_ros.ros.estimator_status import FilterSnapshot, StatusLimits
+    from parachute_ros.ros.guards import IntakeSnapshot, StreamIntake
+    from parachute_ros.ros.warm import WarmState
+
+    warm = WarmState(compile_expected=False, started=0.0)
+    warm.finish(seconds=2.0)
+    intake = IntakeSnapshot({"imu": StreamIntake("/imu/data", frame_id="imu_link"),
+                             "baro": StreamIntake("/baro", frame_id="baro_link")}, 0.2, 0, 0, {}, False)
+    base = dict(name="descent_estimator: Filter diagnostic updater", now=100.0, health=health, ready=True,
+                warm=warm, enabled=True, mode="imu_baro", system="default", expects_baro=True,
+                inputs_received=True, node_rejections={"imu": Counter(), "baro": Counter()},
+                window_counts={"imu": Counter(), "baro": Counter()}, last_reset=None, period_s=1.0, jumps=0,
+                published=0, withheld_non_finite=0, latency={"count": 0, "sum": 0.0, "max": 0.0},
+                ordering="arrival", late_baro_fused=0, late_baro_worst_s=0.0, batch_max=1, pending=0,
+                held_max=0, forced=0, passed_late=0, refused_parameter_changes=0, last_refusal="",
+                last_estimate=None, intake=intake,
+                limits=StatusLimits(reset_report_s=5.0, nis_min_samples=50, nis_mean_warn_ratio=3.0,
+                                    rejection_warn_fraction=0.5))
+    base.update(changes)
+    return FilterSnapshot(**base)  # type: ignore[arg-type]
+
+
+def test_filter_status_is_judged_from_a_snapshot_without_a_node() -> None:
+    from parachute_ros.ros.estimator_status import filter_status
+
+    def health(resets: int, accepted: int, gated: int, nis: float) -> dict[str, object]:
+        return {"initialized": resets >= 0, "samples": {"imu": 100}, "sample_rejections": {},
+                "sensors": {"baro": {"accepted": accepted, "rejected": {"gated": gated}, "nis_count": 60,
+                                     "nis_mean": nis}},
+                "resets": resets, "reset_reasons": {"gating_lockout_baro": resets} if resets else {}}
+
+    first, _ = filter_status(_snapshot(health(0, 10, 0, 1.0)), None)  # type: ignore[arg-type]
+    assert first.level == OK and first.message == "idle: no input yet"
+    prev = health(0, 10, 0, 1.0)
+    st, last_reset = filter_status(_snapshot(health(2, 12, 30, 4.0)), prev)  # type: ignore[arg-type]
+    assert last_reset == (100.0, "estimator reset: gating_lockout_baro x2")
+    assert st.level == WARN
+    assert "filter reset 0.0 s ago: estimator reset: gating_lockout_baro x2" in st.message
+    assert "baro innovations too large: mean NIS 4 over the last 60 values (expected 1)" in st.message
+    assert "baro: 94% of measurements rejected in the last period (gated 30)" in st.message
+    values = dict(st.values)
+    assert values["intake.imu.frame_id"] == "imu_link" and values["reset_reasons.gating_lockout_baro"] == "2"
+    waiting, _ = filter_status(_snapshot({**health(0, 0, 0, 1.0), "initialized": False}), None)  # type: ignore[arg-type]
+    assert waiting.level == WARN and "not initialised yet: waiting for the first barometer sample" in waiting.message

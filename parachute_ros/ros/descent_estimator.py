@@ -18,6 +18,7 @@ Topics, services and parameters: msg_docs/topics.md.
 from __future__ import annotations
 
 import contextlib
+import math
 import sys
 import threading
 import time
@@ -43,10 +44,17 @@ from parachute_ros.core.intake.ordering import StampMerger
 from parachute_ros.core.model.system import load_system
 from parachute_ros.core.sensors.samples import ImuSample
 from parachute_ros.ros import conversions as cv
-from parachute_ros.ros.diagnostics import DiagnosticsPublisher, TopicMonitor
+from parachute_ros.ros.diagnostics import DiagnosticsPublisher, Status, TopicMonitor
 from parachute_ros.ros.estimator_outputs import EstimateOutputs
 from parachute_ros.ros.estimator_params import ALL_SPECS, CORE_NAMES
-from parachute_ros.ros.estimator_status import HealthTotals, filter_status, topic_status
+from parachute_ros.ros.estimator_status import (
+    FilterSnapshot,
+    HealthTotals,
+    StatusLimits,
+    TopicLimits,
+    filter_status,
+    topic_status,
+)
 from parachute_ros.ros.guards import IntakeGuard
 from parachute_ros.ros.params import Guard, ParameterError, ParameterNode, Value, Values, declare
 from parachute_ros.ros.runtime import latched, log, qos, reliable, run_node, steady_clock
@@ -91,7 +99,11 @@ class DescentEstimatorNode(ParameterNode):
         self.input_topics = {"imu": self.resolve_topic_name("imu/data"), "baro": self.resolve_topic_name("baro")}
         self.sub_imu: Any = None
         self.sub_baro: Any = None
-        self.intake = IntakeGuard(self)  # loss, overload and frame checks (guards.py)
+        self.intake = IntakeGuard(  # loss, overload and frame checks (guards.py)
+            self.input_topics, count_publishers=self.count_publishers,
+            frame_id=lambda stream: self.p.text(f"node.{stream}_frame_id"),
+            max_backlog_s=lambda: self.p.number("node.max_backlog_s"),
+            rejections=self.node_rejections, window_counts=self.window_counts)
         self.batcher = InputBatcher({})  # batching.py; its subscriptions come with _go_ready
         self.outputs = EstimateOutputs(self, OUTPUT_QOS.depth)  # odometry, estimate, /tf, markers
         self.pub_odom = self.outputs.pub_odom
@@ -102,15 +114,10 @@ class DescentEstimatorNode(ParameterNode):
                          "output": TopicMonitor(self.pub_odom.topic_name)}
         self.merger = self._new_merger()
         self.create_timer(FLUSH_PERIOD_S, self._flush, clock=steady_clock())
-        name = self.get_name()
+        self._diag_prev: dict[str, Any] | None = None  # the health at the last filter status
         self.diagnostics = DiagnosticsPublisher(self, [
-            (f"{name}: Filter diagnostic updater", lambda: filter_status(self)),
-            (f"{name}: {self.input_topics['imu'].lstrip('/')} topic status",
-             lambda: topic_status(self, "imu")),
-            (f"{name}: {self.input_topics['baro'].lstrip('/')} topic status",
-             lambda: topic_status(self, "baro")),
-            (f"{name}: {self.pub_odom.topic_name.lstrip('/')} topic status",
-             lambda: topic_status(self, "output")),
+            (self._filter_status_name(), self._filter_status),
+            *((self._topic_status_name(s), lambda s=s: self._topic_status(s)) for s in ("imu", "baro", "output")),
         ], period_s=values.number("node.diagnostics_period_s"), on_publish=self._end_window)
         threshold = Duration(nanoseconds=-int(values.number("node.time_jump_threshold_s") * 1e9))
         self._jump_handle = self.get_clock().create_jump_callback(
@@ -147,6 +154,63 @@ class DescentEstimatorNode(ParameterNode):
             return ArrivalOrder(use_imu=self.expected["imu"], silent_s=silent, flush_period_s=FLUSH_PERIOD_S)
         streams = [s for s in ("imu", "baro") if self.expected[s]]
         return StampMerger(streams, silent_s=silent)
+
+    # ---- diagnostics: the node's figures as typed snapshots (estimator_status.py) -------------
+    def _filter_status_name(self) -> str:
+        return f"{self.get_name()}: Filter diagnostic updater"
+
+    def _topic_status_name(self, stream: str) -> str:
+        return f"{self.get_name()}: {self.monitors[stream].topic.lstrip('/')} topic status"
+
+    def filter_snapshot(self) -> FilterSnapshot:
+        """Everything the filter status shows, now (starts a new intake period)."""
+        p, wall = self.p, time.monotonic()
+        used = [k for k, on in self.expected.items() if on]
+        silent: dict[str, tuple[str, float]] = {}
+        if self.enabled and self.estimator.initialized:
+            for stream in used:
+                silence = self.monitors[stream].silence_s(wall)
+                if silence is not None and silence > p.number(f"node.{stream}_timeout_s"):
+                    silent[stream] = (self.monitors[stream].topic, silence)
+        intake = self.intake.snapshot(max_backlog_s=p.number("node.max_backlog_s"), held_now=len(self.merger),
+                                      ordering_restarts=getattr(self.merger, "restarts", 0), silent=silent,
+                                      all_silent=bool(silent) and len(silent) == len(used))
+        return FilterSnapshot(
+            name=self._filter_status_name(), now=wall, health=self.totals.merged(self.estimator.health()),
+            ready=self.ready, warm=self.warm, enabled=self.enabled, mode=self.cfg.mode, system=self.system.name,
+            expects_baro=self.expected["baro"],
+            inputs_received=any(m.count for k, m in self.monitors.items() if k != "output"),
+            node_rejections=self.node_rejections, window_counts=self.window_counts, last_reset=self.last_reset,
+            period_s=self.diagnostics.timer.timer_period_ns * 1e-9, jumps=self.jumps, published=self.published,
+            withheld_non_finite=self.withheld_non_finite, latency=self.latency, ordering=p.text("node.ordering"),
+            late_baro_fused=self.late_baro.fused, late_baro_worst_s=self.late_baro.worst_s,
+            batch_max=self.batcher.batch_max, pending=len(self.batcher), held_max=self.merger.held_max,
+            forced=self.merger.forced, passed_late=self.merger.passed_late,
+            refused_parameter_changes=self._guard.refused, last_refusal=self._guard.last_refusal or "",
+            last_estimate=self.last_estimate, intake=intake,
+            limits=StatusLimits(reset_report_s=p.number("node.reset_report_s"),
+                                nis_min_samples=p.integer("node.nis_min_samples"),
+                                nis_mean_warn_ratio=p.number("node.nis_mean_warn_ratio"),
+                                rejection_warn_fraction=p.number("node.rejection_warn_fraction")))
+
+    def _filter_status(self) -> Status:
+        snap = self.filter_snapshot()
+        status, self.last_reset = filter_status(snap, self._diag_prev)
+        self._diag_prev = snap.health
+        return status
+
+    def _topic_status(self, stream: str) -> Status:
+        p = self.p
+        if stream == "output":
+            limits = TopicLimits(min_hz=0.0, max_hz=math.inf, timeout_s=max(
+                p.number("node.imu_timeout_s"), p.number("node.baro_timeout_s")),
+                expected=any(m.count for k, m in self.monitors.items() if k != "output"))
+        else:
+            limits = TopicLimits(min_hz=p.number(f"node.{stream}_min_rate_hz"),
+                                 max_hz=p.number(f"node.{stream}_max_rate_hz"),
+                                 timeout_s=p.number(f"node.{stream}_timeout_s"), expected=self.expected[stream])
+        return topic_status(self._topic_status_name(stream), self.monitors[stream], limits,
+                            self.get_clock().now().nanoseconds * 1e-9)
 
     def _note_reset(self, reason: str, text: str) -> None:
         self.last_reset = (time.monotonic(), text)

@@ -19,13 +19,15 @@ the node before the filter (``node_rejected.*``), resets by reason, covariance r
 from __future__ import annotations
 
 import math
-import time
 from collections import Counter
+from dataclasses import dataclass
 from typing import Any
 
 from parachute_ros.core.estimation.health import DIMENSIONS
-from parachute_ros.ros.diagnostics import OK, WARN, Status
-from parachute_ros.ros.guards import report as intake_report
+from parachute_ros.core.estimation.outputs import Estimate
+from parachute_ros.ros.diagnostics import OK, WARN, Status, TopicMonitor
+from parachute_ros.ros.guards import IntakeSnapshot, intake_report
+from parachute_ros.ros.warm import WarmState
 
 SENSORS = ("accel", "gyro", "baro", "orientation")
 NOT_BAD = ("before_init", "mode", "still")  # rejections that do not indicate a problem
@@ -82,36 +84,84 @@ def _bad(rejected: dict[str, int]) -> int:
     return sum(v for k, v in rejected.items() if k not in NOT_BAD)
 
 
-def filter_status(node: Any) -> Status:
-    name = f"{node.get_name()}: Filter diagnostic updater"
-    st = Status(name)
-    h = node.totals.merged(node.estimator.health())
-    now = time.monotonic()
-    prev = getattr(node, "_diag_prev", None)
-    node._diag_prev = h
+@dataclass(frozen=True)
+class StatusLimits:
+    """The node parameters the judgement uses (``node.*``, msg_docs/topics.md)."""
+
+    reset_report_s: float  # a reset is reported for this long, wall s
+    nis_min_samples: int  # NIS values before a mean NIS is judged
+    nis_mean_warn_ratio: float  # WARN above this times the sensor's dimension
+    rejection_warn_fraction: float  # WARN above this fraction rejected in a period
+
+
+@dataclass(frozen=True)
+class FilterSnapshot:
+    """What the filter status shows, taken from the node once per diagnostics period
+    (``DescentEstimatorNode.filter_snapshot``); the status code reads nothing else."""
+
+    name: str  # the status name
+    now: float  # time.monotonic(), s
+    health: dict[str, Any]  # the estimator's health merged with the retired ones' (HealthTotals)
+    ready: bool
+    warm: WarmState
+    enabled: bool
+    mode: str  # estimator mode (imu_baro, imu_only, baro_only)
+    system: str
+    expects_baro: bool  # the mode uses the barometer
+    inputs_received: bool  # an input message arrived since the start
+    node_rejections: dict[str, Counter[str]]  # stream -> reason -> count, cumulative
+    window_counts: dict[str, Counter[str]]  # stream -> received / rejected_by_node, this period
+    last_reset: tuple[float, str] | None  # (wall s, text) of the last reset the node knows of
+    period_s: float  # diagnostics period, s
+    jumps: int
+    published: int
+    withheld_non_finite: int
+    latency: dict[str, float]  # count, sum (s), max (s)
+    ordering: str  # node.ordering
+    late_baro_fused: int
+    late_baro_worst_s: float
+    batch_max: int  # most messages taken in one callback
+    pending: int  # messages waiting in the batcher
+    held_max: int  # ordering: most samples held
+    forced: int  # ordering: forced out
+    passed_late: int  # ordering: passed on late
+    refused_parameter_changes: int
+    last_refusal: str
+    last_estimate: Estimate | None
+    intake: IntakeSnapshot
+    limits: StatusLimits
+
+
+def filter_status(snap: FilterSnapshot, prev: dict[str, Any] | None) -> tuple[Status, tuple[float, str] | None]:
+    """The filter status of ``snap``; ``prev``: the health of the previous period (None at the
+    first). Returns the status and the reset the node should remember: ``snap.last_reset``, or a
+    reset the estimator made on its own since ``prev`` (its reasons as the text)."""
+    st = Status(snap.name)
+    h, now = snap.health, snap.now
+    last_reset = snap.last_reset
     # ---- resets the node did not initiate itself (estimator's own reasons)
     if prev is not None and h["resets"] > prev["resets"]:
         new = Counter(h["reset_reasons"]) - Counter(prev["reset_reasons"])
-        if node.last_reset is None or now - node.last_reset[0] > node.diagnostics.timer.timer_period_ns * 1e-9:
-            node.last_reset = (now, "estimator reset: " + ", ".join(f"{k} x{v}" for k, v in new.items()))
-    st.add("ready", node.ready)
-    w = node.warm
+        if last_reset is None or now - last_reset[0] > snap.period_s:
+            last_reset = (now, "estimator reset: " + ", ".join(f"{k} x{v}" for k, v in new.items()))
+    st.add("ready", snap.ready)
+    w = snap.warm
     st.add("warm_up.compile_expected", w.compile_expected)
     st.add("warm_up.seconds", round(w.seconds if w.seconds is not None else now - w.started, 3))
     st.add("warm_up.compiled", w.compiled)
     if w.error:
         st.add("warm_up.error", w.error)
-    st.add("enabled", node.enabled)
+    st.add("enabled", snap.enabled)
     st.add("initialized", h.get("initialized", False))
     st.add("state", h.get("mode", "descent"))  # waiting, still (not yet released: zero velocity), descent
-    st.add("mode", node.cfg.mode)
-    st.add("system", node.system.name)
+    st.add("mode", snap.mode)
+    st.add("system", snap.system)
     for kind, n in h.get("samples", {}).items():
         st.add(f"samples.{kind}", n)
     for kind, reasons in h.get("sample_rejections", {}).items():
         for reason, n in sorted(reasons.items()):
             st.add(f"sample_rejected.{kind}.{reason}", n)
-    for stream, reasons in node.node_rejections.items():
+    for stream, reasons in snap.node_rejections.items():
         for reason, n in sorted(reasons.items()):
             st.add(f"node_rejected.{stream}.{reason}", n)
     for sensor, s in h.get("sensors", {}).items():
@@ -124,57 +174,56 @@ def filter_status(node: Any) -> Status:
     st.add("resets", h["resets"])
     for reason, n in sorted(h["reset_reasons"].items()):
         st.add(f"reset_reasons.{reason}", n)
-    st.add("last reset", node.last_reset[1] if node.last_reset else "none")
-    st.add("time jumps", node.jumps)
+    st.add("last reset", last_reset[1] if last_reset else "none")
+    st.add("time jumps", snap.jumps)
     st.add("covariance repairs", h.get("repairs", 0))
     st.add("initializations", h.get("initializations", 0))
-    st.add("published estimates", node.published)
-    st.add("withheld non-finite estimates", node.withheld_non_finite)
-    lat = node.latency
+    st.add("published estimates", snap.published)
+    st.add("withheld non-finite estimates", snap.withheld_non_finite)
+    lat = snap.latency
     if lat["count"]:
         st.add("latency mean (ms)", 1e3 * lat["sum"] / lat["count"])
         st.add("latency max (ms)", 1e3 * lat["max"])
-    st.add("ordering", node.p.text("node.ordering"))
-    st.add("late_baro.fused", node.late_baro.fused)
-    st.add("late_baro.worst_lateness_ms", 1e3 * node.late_baro.worst_s)
-    st.add("intake: most messages per callback", node.batcher.batch_max)
-    st.add("intake: pending messages", len(node.batcher))
-    st.add("ordering: max held samples", node.merger.held_max)
-    st.add("ordering: forced out (too many held)", node.merger.forced)
-    st.add("ordering: passed on late", node.merger.passed_late)
-    st.add("refused parameter changes", node._guard.refused)
-    if node._guard.last_refusal:
-        st.add("last refused parameter change", node._guard.last_refusal)
-    e = node.last_estimate
+    st.add("ordering", snap.ordering)
+    st.add("late_baro.fused", snap.late_baro_fused)
+    st.add("late_baro.worst_lateness_ms", 1e3 * snap.late_baro_worst_s)
+    st.add("intake: most messages per callback", snap.batch_max)
+    st.add("intake: pending messages", snap.pending)
+    st.add("ordering: max held samples", snap.held_max)
+    st.add("ordering: forced out (too many held)", snap.forced)
+    st.add("ordering: passed on late", snap.passed_late)
+    st.add("refused parameter changes", snap.refused_parameter_changes)
+    if snap.last_refusal:
+        st.add("last refused parameter change", snap.last_refusal)
+    e = snap.last_estimate
     if e is not None:
         st.add("last estimate stamp (s)", e.t)
         for key, value in e.parameters.items():
             st.add(f"state.{key}", value)
-    intake_report(node, st)  # loss, overload, frames, silent inputs (guards.py)
-    _judge(node, st, h, prev, now)
-    return st
+    intake_report(snap.intake, st)  # loss, overload, frames, silent inputs (guards.py)
+    _judge(snap, st, prev, last_reset)
+    return st, last_reset
 
 
-def _judge(node: Any, st: Status, h: dict[str, Any], prev: dict[str, Any] | None, now: float) -> None:
-    p = node.p
-    if not node.ready:
-        w = node.warm
+def _judge(snap: FilterSnapshot, st: Status, prev: dict[str, Any] | None,
+           last_reset: tuple[float, str] | None) -> None:
+    h, now, lim = snap.health, snap.now, snap.limits
+    if not snap.ready:
+        w = snap.warm
         st.report(WARN, ("not ready: compiling the filter step (numba cache cold; run `parachute-ros warmup` once "
                          "after installing)" if w.compile_expected else "not ready: loading the compiled filter step")
                   + f", {now - w.started:.0f} s so far; inputs not subscribed yet")
-    if not node.enabled:
+    if not snap.enabled:
         st.report(WARN, "estimator disabled (~/enable): samples are dropped")
-    received = any(m.count for k, m in node.monitors.items() if k != "output")
-    if node.enabled and received and not h.get("initialized", False):
+    if snap.enabled and snap.inputs_received and not h.get("initialized", False):
         st.report(WARN, "not initialised yet: waiting for the first "
-                        + ("barometer sample" if node.expected["baro"] else "IMU sample"))
-    if node.last_reset is not None and now - node.last_reset[0] <= p.number("node.reset_report_s"):
-        st.report(WARN, f"filter reset {now - node.last_reset[0]:.1f} s ago: {node.last_reset[1]}")
-    min_n = p.integer("node.nis_min_samples")
+                        + ("barometer sample" if snap.expects_baro else "IMU sample"))
+    if last_reset is not None and now - last_reset[0] <= lim.reset_report_s:
+        st.report(WARN, f"filter reset {now - last_reset[0]:.1f} s ago: {last_reset[1]}")
     for sensor, s in h.get("sensors", {}).items():
         mean, dim = s.get("nis_mean"), DIMENSIONS.get(sensor, 1)
-        if (mean is not None and s.get("nis_count", 0) >= min_n
-                and mean > p.number("node.nis_mean_warn_ratio") * dim):
+        if (mean is not None and s.get("nis_count", 0) >= lim.nis_min_samples
+                and mean > lim.nis_mean_warn_ratio * dim):
             st.report(WARN, f"{sensor} innovations too large: mean NIS {mean:.3g} over the last "
                             f"{s['nis_count']} values (expected {dim}); filter overconfident or model wrong")
         if prev is None:
@@ -183,18 +232,18 @@ def _judge(node: Any, st: Status, h: dict[str, Any], prev: dict[str, Any] | None
         d_acc = s["accepted"] - ps["accepted"]
         d_bad = _bad(s["rejected"]) - _bad(ps["rejected"])
         total = d_acc + d_bad
-        if total > 0 and d_bad / total > p.number("node.rejection_warn_fraction"):
+        if total > 0 and d_bad / total > lim.rejection_warn_fraction:
             reasons = Counter(s["rejected"]) - Counter(ps["rejected"])
             st.report(WARN, f"{sensor}: {100 * d_bad / total:.0f}% of measurements rejected in the last "
                             "period (" + ", ".join(f"{k} {v}" for k, v in reasons.items() if k not in NOT_BAD)
                             + ")")
-    for stream, counts in node.window_counts.items():
+    for stream, counts in snap.window_counts.items():
         n, bad = counts["received"], counts["rejected_by_node"]
-        if n and bad / n > p.number("node.rejection_warn_fraction"):
+        if n and bad / n > lim.rejection_warn_fraction:
             st.report(WARN, f"{stream}: {bad} of {n} messages refused by the node in the last period "
-                            f"({dict(node.node_rejections[stream])})")
+                            f"({dict(snap.node_rejections[stream])})")
     if st.level == OK:
-        e = node.last_estimate
+        e = snap.last_estimate
         if e is not None and h.get("initialized", False):
             st.message = (f"tracking: altitude {e.altitude:.1f} m, descent rate {e.descent_rate:.2f} m/s, "
                           f"pitch {math.degrees(e.theta):.1f} deg")
@@ -202,19 +251,18 @@ def _judge(node: Any, st: Status, h: dict[str, Any], prev: dict[str, Any] | None
             st.message = "idle: no input yet"
 
 
-def topic_status(node: Any, stream: str) -> Status:
-    p = node.p
-    mon = node.monitors[stream]
-    name = f"{node.get_name()}: {mon.topic.lstrip('/')} topic status"
-    ros_now = node.get_clock().now().nanoseconds * 1e-9
-    if stream == "output":
-        expected = any(m.count for k, m in node.monitors.items() if k != "output")
-        st: Status = mon.status(name, min_hz=0.0, max_hz=math.inf, timeout_s=max(
-            p.number("node.imu_timeout_s"), p.number("node.baro_timeout_s")), expected=expected,
-            ros_now_s=ros_now)
-        return st
-    out: Status = mon.status(name, min_hz=p.number(f"node.{stream}_min_rate_hz"),
-                             max_hz=p.number(f"node.{stream}_max_rate_hz"),
-                             timeout_s=p.number(f"node.{stream}_timeout_s"), expected=node.expected[stream],
-                             ros_now_s=ros_now)
+@dataclass(frozen=True)
+class TopicLimits:
+    """Rate band (Hz) and silence timeout (s) of one topic; the output has no band."""
+
+    min_hz: float
+    max_hz: float
+    timeout_s: float
+    expected: bool  # the mode uses it (the output: an input arrived)
+
+
+def topic_status(name: str, monitor: TopicMonitor, limits: TopicLimits, ros_now_s: float) -> Status:
+    """The status of one topic (rate, silence, stamps) from its monitor."""
+    out: Status = monitor.status(name, min_hz=limits.min_hz, max_hz=limits.max_hz, timeout_s=limits.timeout_s,
+                                 expected=limits.expected, ros_now_s=ros_now_s)
     return out

@@ -21,16 +21,19 @@ two-argument callback (``publication_sequence_number``, ``received_timestamp``):
   diagnostics) and a later, different one is refused. Refusal reason ``wrong_frame_id``. The
   frame_id is only compared, never used for anything else (docs/security.md).
 
-:func:`report` adds the intake figures to the filter status and WARNs while an input the mode
-uses is silent beyond its timeout although the other still arrives (the filter then runs on
-prediction for that sensor, its uncertainty grows), and when messages were lost or shed in the
-last diagnostics period.
+:func:`intake_report` adds the intake figures (an :class:`IntakeSnapshot`, taken by
+:meth:`IntakeGuard.snapshot` once per diagnostics period) to the filter status and WARNs while an
+input the mode uses is silent beyond its timeout although the other still arrives (the filter
+then runs on prediction for that sensor, its uncertainty grows), and when messages were lost or
+shed in the last diagnostics period.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from collections import Counter
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, replace
 from typing import Any
 
 from parachute_ros.ros.diagnostics import WARN, Status
@@ -54,20 +57,31 @@ class StreamIntake:
 
 
 class IntakeGuard:
-    def __init__(self, node: Any) -> None:
-        self.node = node
-        self.streams = {"imu": StreamIntake(node.input_topics["imu"]),
-                        "baro": StreamIntake(node.input_topics["baro"])}
+    """The checks of the module docstring on one node's two inputs.
+
+    ``topics``: stream (``imu``, ``baro``) -> resolved topic name; ``count_publishers``: the
+    node's graph query; ``frame_id``: stream -> the configured frame_id (``""``: learn it);
+    ``max_backlog_s``: the ``node.max_backlog_s`` now; ``rejections`` / ``window_counts``: the
+    node's counters (stream -> reason -> n), incremented here for lost messages."""
+
+    def __init__(self, topics: Mapping[str, str], *, count_publishers: Callable[[str], int],
+                 frame_id: Callable[[str], str], max_backlog_s: Callable[[], float],
+                 rejections: Mapping[str, Counter[str]], window_counts: Mapping[str, Counter[str]]) -> None:
+        self.streams = {stream: StreamIntake(topic) for stream, topic in topics.items()}
+        self._count_publishers = count_publishers
+        self._frame_id = frame_id
+        self._max_backlog_s = max_backlog_s
+        self._rejections = rejections
+        self._window = window_counts
 
     def _count(self, stream: str, reason: str, n: int) -> None:
-        node = self.node
-        node.node_rejections[stream][reason] += n
-        node.window_counts[stream]["received"] += n
-        node.window_counts[stream]["rejected_by_node"] += n
+        self._rejections[stream][reason] += n
+        self._window[stream]["received"] += n
+        self._window[stream]["rejected_by_node"] += n
 
     def _sequence(self, stream: str, s: StreamIntake, seq: int, wall: float) -> None:
         if wall - s.checked_wall > PUBLISHER_CHECK_S:
-            s.publishers = int(self.node.count_publishers(s.topic))
+            s.publishers = int(self._count_publishers(s.topic))
             s.checked_wall = wall
         if s.first_seq is None:
             s.first_seq = seq
@@ -89,7 +103,7 @@ class IntakeGuard:
         seq = info.get("publication_sequence_number")
         if isinstance(seq, int) and seq > 0:
             self._sequence(stream, s, seq, wall)
-        expected = self.node.p.text(f"node.{stream}_frame_id") or s.frame_id
+        expected = self._frame_id(stream) or s.frame_id
         frame = str(msg.header.frame_id)
         if expected is None:
             s.frame_id = frame  # learned from the first message
@@ -99,7 +113,7 @@ class IntakeGuard:
         if isinstance(received, int) and received > 0:
             s.backlog_s = max(0.0, (time.time_ns() - received) * 1e-9)
             s.backlog_max_s = max(s.backlog_max_s, s.backlog_s)
-            limit = self.node.p.number("node.max_backlog_s")
+            limit = self._max_backlog_s()
             if stream == "imu" and limit > 0.0 and s.backlog_s > limit:
                 s.shed += 1
                 s.shed_period += 1
@@ -112,13 +126,32 @@ class IntakeGuard:
             s.frame_id = None
 
 
-def report(node: Any, st: Status) -> None:
-    """Intake values and the degraded-input warnings of the filter status (resets the period)."""
-    guard: IntakeGuard = node.intake
-    wall = time.monotonic()
-    for stream, s in guard.streams.items():
+    def snapshot(self, *, max_backlog_s: float, held_now: int, ordering_restarts: int,
+                 silent: dict[str, tuple[str, float]], all_silent: bool) -> IntakeSnapshot:
+        """The figures of this period (frame_ids as the node uses them), and a new period."""
+        streams = {}
+        for stream, s in self.streams.items():
+            streams[stream] = replace(s, frame_id=self._frame_id(stream) or s.frame_id or "(not seen yet)")
+            s.backlog_max_s = 0.0
+            s.lost_period = s.shed_period = 0
+        return IntakeSnapshot(streams, max_backlog_s, held_now, ordering_restarts, silent, all_silent)
+
+
+@dataclass(frozen=True)
+class IntakeSnapshot:
+    streams: dict[str, StreamIntake]  # copies, frame_id as shown
+    max_backlog_s: float  # node.max_backlog_s
+    held_now: int  # samples the ordering holds
+    ordering_restarts: int  # stamps jumped back
+    silent: dict[str, tuple[str, float]]  # stream -> (topic, s silent) of the used inputs beyond their timeout
+    all_silent: bool  # every used input is silent (no new estimate)
+
+
+def intake_report(snap: IntakeSnapshot, st: Status) -> None:
+    """Intake values and the degraded-input warnings of the filter status."""
+    for stream, s in snap.streams.items():
         pre = f"intake.{stream}"
-        st.add(f"{pre}.frame_id", node.p.text(f"node.{stream}_frame_id") or s.frame_id or "(not seen yet)")
+        st.add(f"{pre}.frame_id", s.frame_id or "(not seen yet)")
         st.add(f"{pre}.lost_before_node", s.lost)
         st.add(f"{pre}.overload_shed", s.shed)
         st.add(f"{pre}.publishers", s.publishers)
@@ -128,30 +161,16 @@ def report(node: Any, st: Status) -> None:
         st.add(f"{pre}.backlog_max_ms (period)", 1e3 * s.backlog_max_s)
         if s.lost_period or s.shed_period:
             st.report(WARN, f"{stream}: {s.lost_period} messages lost before the node, {s.shed_period} shed "
-                            f"(waited > {node.p.number('node.max_backlog_s'):g} s) in the last period: input "
+                            f"(waited > {snap.max_backlog_s:g} s) in the last period: input "
                             "faster than the filter")
-        s.backlog_max_s = 0.0
-        s.lost_period = s.shed_period = 0
-    st.add("ordering: held samples now", len(node.merger))
-    st.add("ordering: restarts (stamps jumped back)", getattr(node.merger, "restarts", 0))
-    _silent_inputs(node, st, wall)
-
-
-def _silent_inputs(node: Any, st: Status, wall: float) -> None:
-    expected = [k for k, used in node.expected.items() if used]
-    if not node.enabled or not node.estimator.initialized:
+    st.add("ordering: held samples now", snap.held_now)
+    st.add("ordering: restarts (stamps jumped back)", snap.ordering_restarts)
+    if not snap.silent:
         return
-    silent = {}
-    for stream in expected:
-        silence = node.monitors[stream].silence_s(wall)
-        if silence is not None and silence > node.p.number(f"node.{stream}_timeout_s"):
-            silent[stream] = silence
-    if not silent:
-        return
-    if len(silent) == len(expected):
-        st.report(WARN, "no input for " + ", ".join(f"{node.monitors[k].topic} {v:.1f} s" for k, v in silent.items())
+    if snap.all_silent:
+        st.report(WARN, "no input for " + ", ".join(f"{topic} {v:.1f} s" for topic, v in snap.silent.values())
                   + ": no new estimate")
         return
-    for stream, silence in silent.items():
-        st.report(WARN, f"{node.monitors[stream].topic} silent for {silence:.1f} s: the filter runs on prediction "
+    for topic, silence in snap.silent.values():
+        st.report(WARN, f"{topic} silent for {silence:.1f} s: the filter runs on prediction "
                         "for it, its uncertainty grows")
