@@ -15,7 +15,7 @@ transform equals the odometry pose of that stamp.
 from __future__ import annotations
 
 import importlib
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from nav_msgs.msg import Odometry
 from parachute_ros_interfaces.msg import DescentEstimate
@@ -33,6 +33,9 @@ TF_TOPIC = "/tf"
 # ones (0.9: IMU stamp jitter would otherwise skip to the next sample: 50 Hz from a 100 Hz IMU)
 SPACING = 0.9
 TF_QOS_DEPTH = 100  # tf2_ros's /tf publisher: RELIABLE, KEEP_LAST(100), VOLATILE
+
+if TYPE_CHECKING:
+    from parachute_ros.ros.descent_estimator import DescentEstimatorNode
 
 
 def tf_message_type() -> Any:
@@ -64,7 +67,7 @@ class Throttle:
 class EstimateOutputs:
     """Publishers of the estimate; :meth:`publish` is called for every finite estimate."""
 
-    def __init__(self, node: Any, qos_depth: int) -> None:
+    def __init__(self, node: DescentEstimatorNode, qos_depth: int) -> None:
         self.node = node
         qos = reliable(qos_depth)
         self.pub_odom = node.create_publisher(Odometry, cv.ODOMETRY_TOPIC, qos)
