@@ -97,3 +97,23 @@ def test_root_locus_bad_range_is_named(tmp_path: Path, capsys: pytest.CaptureFix
     assert main(["root-locus", "--system", "ringslot", "--vary", "apparent_mass.k33=1:2",
                  "--plot", str(tmp_path / "x.png")]) == 1
     assert "--vary apparent_mass.k33: expected start:stop:count" in capsys.readouterr().err
+
+
+def test_a_phases_file_gives_the_margins_of_each_phase(capsys: pytest.CaptureFixture[str]) -> None:
+    j = _json(capsys, "--system", "prometheus", "--altitude", "1500")
+    assert set(j) == {"drogue", "main"}
+    for phase in ("drogue", "main"):
+        own = analyze(load_system(f"prometheus_{phase}"), altitude_m=1500.0)
+        assert j[phase] == own.to_json_dict()
+    assert j["drogue"]["equilibrium"]["V0"] > 2.0 * j["main"]["equilibrium"]["V0"]  # type: ignore[index]
+    assert main(["stability", "--system", "prometheus"]) == 0
+    out = capsys.readouterr().out
+    assert "phase drogue: system prometheus_drogue" in out and "phase main: system prometheus_main" in out
+
+
+def test_a_command_that_needs_one_system_names_the_phases_of_a_phases_file() -> None:
+    from parachute_ros.core.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"a phases file \(one system per flight phase: drogue: "
+                                          r"prometheus_drogue, main: prometheus_main\).*--system prometheus_drogue"):
+        load_system("prometheus")

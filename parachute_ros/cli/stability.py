@@ -1,7 +1,9 @@
 """``parachute-ros stability``: trim, the paper's cubic, its roots, Routh-Hurwitz margins.
 
 ``--json`` prints :meth:`parachute_ros.core.stability.margins.StabilityResult.to_json_dict` (the same
-object the ROS node publishes), without NaN (undefined values are ``null``).
+object the ROS node publishes), without NaN (undefined values are ``null``). A phases file
+(``config/systems/prometheus.yaml``: one system per flight phase) gives one table per phase, or
+with ``--json`` one object per phase name.
 """
 
 from __future__ import annotations
@@ -10,7 +12,8 @@ import argparse
 import json
 import math
 
-from parachute_ros.cli.common import add_system_arguments, system_from_args
+from parachute_ros.cli.common import add_system_arguments
+from parachute_ros.core.model.system_phases import load_phase_systems
 from parachute_ros.core.stability.margins import StabilityResult, analyze
 
 
@@ -76,10 +79,15 @@ def table(result: StabilityResult) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    system = system_from_args(args)
-    result = analyze(system, altitude_m=args.altitude, pade_order=args.pade_order, tau_s=args.time_lag)
+    first, phases = load_phase_systems(args.system, overrides=list(args.overrides))
+    results = {name: analyze(system, altitude_m=args.altitude, pade_order=args.pade_order, tau_s=args.time_lag)
+               for name, system in (phases or {"": first}).items()}
     if args.json:
-        print(json.dumps(result.to_json_dict(), indent=2, allow_nan=False))
-    else:
+        out = {k: r.to_json_dict() for k, r in results.items()} if phases else results[""].to_json_dict()
+        print(json.dumps(out, indent=2, allow_nan=False))
+        return 0
+    for k, (name, result) in enumerate(results.items()):
+        if name:
+            print(("\n" if k else "") + f"phase {name}: system {phases[name].name}")
         print(table(result))
     return 0

@@ -266,6 +266,13 @@ def load_system(
         path = resolve(source, "systems")
         base_dir = path.parent
         data = read_yaml(path)
+        if isinstance(data, dict) and "phases" in data and "canopy" not in data:
+            phases = data["phases"] if isinstance(data["phases"], dict) else {}
+            listed = ", ".join(f"{k}: {v}" for k, v in phases.items())
+            first = next(iter(phases.values()), "FILE")
+            raise ConfigError(f"{path}: a phases file (one system per flight phase: {listed}); this needs one "
+                              f"system: give one of them (--system {first}); `estimate` and `stability` take "
+                              "the phases file and run every phase")
     items = overrides.items() if isinstance(overrides, dict) else map(_parse_override, overrides or [])
     for key, value in items:
         set_dotted(data, key, value)
