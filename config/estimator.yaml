@@ -44,8 +44,6 @@
     # without the state soaking up model error; replaces the per-sample scale-error variance
     model.consider_gyro_scale: true
     # ---- initial -----------------------------------------------------------
-    # initial std of log_k11 and log_k33 [0.0001 .. 3]
-    initial.apparent_mass_std: 0.3
     # altitude used in imu_only mode, m MSL [-1000 .. 32000]
     initial.altitude_m: 1000.0
     # its standard deviation (imu_only), m [0.1 .. 10000]
@@ -56,23 +54,11 @@
     # std of the initial velocity direction of O from the vertical (the steady-descent assumption
     # holds it at 0): covers a start in a swinging descent [0 .. 90]
     initial.flight_path_std_deg: 10.0
-    # std of the initial speed as a fraction of V0 [0.001 .. 2]
-    initial.speed_std_fraction: 0.15
-    # pitch-rate std when no gyro sample is at hand, rad/s [0.0001 .. 10]
-    initial.q_std: 0.05
     # initial gyro bias std, rad/s [1e-06 .. 1]
     initial.gyro_bias_std: 0.01
-    # initial accelerometer bias std, m/s^2 [1e-05 .. 10]
-    initial.accel_bias_std: 0.2
-    # initial barometer bias std, Pa [0.01 .. 10000]
-    initial.baro_bias_std: 200.0
     # initial std of log_drag_scale [0.0001 .. 2]
     initial.drag_scale_std: 0.1
-    # an IMU sample at most this old seeds theta and q at initialisation, s [0 .. 10]
-    initial.imu_window_s: 0.5
     # ---- process_noise -----------------------------------------------------
-    # random walk of log_k11 and log_k33, 1/sqrt(s) [0 .. 10]
-    process_noise.apparent_mass: 0.01
     # altitude rate noise, m/s/sqrt(Hz) [0 .. 100]
     process_noise.altitude: 0.02
     # gyro bias random walk, rad/s/sqrt(s); the bias_random_walk of the ICM-42688-P profile
@@ -82,13 +68,9 @@
     # accelerometer bias random walk (body x and z), m/s^2/sqrt(s); the bias_random_walk of the
     # ICM-42688-P profile (config/sensors/icm42688p.yaml; assumed there) [0 .. 10]
     process_noise.accel_bias: 0.0001
-    # barometer bias random walk, Pa/sqrt(s) [0 .. 1000]
-    process_noise.baro_bias: 0.5
     # random walk of log_drag_scale, 1/sqrt(s) [0 .. 1]
     process_noise.drag_scale: 0.005
     # ---- disturbance -------------------------------------------------------
-    # correlation time of the model-error accelerations, s [0.01 .. 1000]
-    disturbance.tau_s: 0.05
     # stationary std of dist_u, dist_w, dist_q: motion (disturbance.u_std, w_std, q_std as floors
     # and, in quadrature, the rms change of the model's accelerations when k11 or k33 changes by
     # disturbance.motion_variation, along the filter model's own descent released at
@@ -102,8 +84,6 @@
     disturbance.motion_variation: 0.0225
     # release tilt of the reference descent, deg [-89 .. 89]
     disturbance.reference_pitch_deg: 10.0
-    # release altitude of the reference descent, m MSL [-1000 .. 32000]
-    disturbance.reference_altitude_m: 1000.0
     # stationary std of dist_u (the floor with disturbance.budget motion: model error the apparent
     # mass does not explain; about the cruciform 4:1's own u' error along its truth, 0.003 with the
     # motion term; sized for calm air: raise it in turbulence), m/s^2 [0 .. 100]
@@ -136,40 +116,21 @@
     # at the range); 0: off, rad/s [0 .. 1e4]
     gyro.saturation_rps: 0.0
     # ---- baro --------------------------------------------------------------
-    # fuse the barometer
-    baro.enabled: true
     # barometer noise per sample when the message gives no (or zero) variance, Pa [0.001 .. 10000]
     baro.noise_std: 3.0
-    # a barometer sample further than this from the median of the last baro.spike_window_s of
+    # a barometer sample further than this from the median of the last 0.5 s of
     # samples is refused (pressure_spike: an ejection charge in the bay, a deployment shock;
     # core/estimation/spikes.py); 0: off, Pa [0 .. 1e6]
     baro.spike_pa: 500.0
-    # window of the spike test's median, s [0.01 .. 60]
-    baro.spike_window_s: 0.5
-    # a deviation lasting longer than this is a new level, not a spike: the spike test restarts
-    # from it, s [0.01 .. 600]
-    baro.spike_max_s: 1.0
     # ---- orientation -------------------------------------------------------
     # fuse the IMU orientation when a sample provides one
     orientation.enabled: true
-    # pitch noise of a provided orientation without covariance, rad [1e-06 .. 3]
-    orientation.noise_std: 0.02
     # ---- still -----------------------------------------------------------
     # recognise a store that does not move (specific force about g, no rotation, constant pressure
-    # over still.window_s): report it as mode still with zero velocity instead of a descent, start
-    # the descent filter at the release; off without a barometer (imu_only)
+    # over 2 s; the criteria: core/estimation/still.py): report it as mode still with zero
+    # velocity instead of a descent, start the descent filter at the release; off without a
+    # barometer (imu_only)
     still.enabled: true
-    # window over which the still criteria must hold, s [0.1 .. 60]
-    still.window_s: 2.0
-    # largest | |specific force| - g | of a still sample, m/s^2 [0.001 .. 100]
-    still.accel_tol_mps2: 0.5
-    # largest rate component of a still sample, rad/s [0.0001 .. 10]
-    still.gyro_tol_rps: 0.05
-    # largest pressure trend of a still window (6 Pa/s: about 0.5 m/s near the ground), Pa/s [0.01
-    # .. 1000]
-    still.pressure_rate_pa_s: 6.0
-    # std of the zero velocity reported while still, m/s [0.0001 .. 10]
-    still.velocity_std_mps: 0.05
     # ---- gating ------------------------------------------------------------
     # reject measurements whose NIS exceeds the chi-square quantile
     gating.enabled: true
@@ -183,15 +144,9 @@
     # two-sided chi-square band for the NIS fraction-in-band statistic [0.5 .. 0.9999]
     health.band_probability: 0.95
     # ---- limits ------------------------------------------------------------
-    # larger specific force is rejected as absurd, m/s^2 [1 .. 100000]
-    limits.max_accel_mps2: 500.0
-    # larger angular rate is rejected, rad/s [0.1 .. 10000]
-    limits.max_gyro_rps: 40.0
     # lower pressure is rejected, Pa [868.1 .. 1e+06]
     limits.min_pressure_pa: 1000.0
     # higher pressure is rejected, Pa [868.1 .. 113900]
     limits.max_pressure_pa: 113000.0
     # a larger gap between stamps resets the filter, s [0.01 .. 3600]
     limits.max_gap_s: 2.0
-    # a state faster than this is reset, m/s [1 .. 10000]
-    limits.max_speed_mps: 400.0

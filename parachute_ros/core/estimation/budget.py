@@ -20,7 +20,7 @@ where ``change of a_i`` is the change of the model's acceleration i (u', w', q')
 k11 or k33 changes by the fraction ``disturbance.motion_variation`` (the two changes in
 quadrature, as :meth:`ProcessModel.apparent_mass_sensitivity`), along a descent of the filter's
 own model (its constant coefficients, no time lag unless the filter models it) released at
-``disturbance.reference_pitch_deg`` from ``disturbance.reference_altitude_m``. The floors
+``disturbance.reference_pitch_deg`` from :data:`REFERENCE_ALTITUDE_M`. The floors
 ``disturbance.{u,w,q}_std`` cover what the reference motion does not (gusts, a stable canopy
 disturbed). ``disturbance.budget: fixed`` uses the floors alone. With ``model.apparent_mass:
 system`` the filter's coefficients are not constants and S = 0.
@@ -50,6 +50,10 @@ from parachute_ros.core.model import atmosphere
 from parachute_ros.core.model.apparent_mass import ConstantApparentMass
 from parachute_ros.core.model.dynamics import ModelParams
 
+DISTURBANCE_TAU_S = 0.05  # correlation time of dist_u, dist_w, dist_q, s: shorter than the pitch
+# period (1-3 s) so the states absorb model error without becoming a second slow dynamics
+REFERENCE_ALTITUDE_M = 1000.0  # release altitude of the reference descent of the budget, m MSL
+
 Array = np.ndarray
 
 REFERENCE_WINDOW_S = (5.0, 30.0)  # s after release: past the release transient, a few periods
@@ -70,7 +74,7 @@ def reference_sensitivity(params: ModelParams, *, tau_s: float, variation: float
     """
     for name, value, lo, hi in (("disturbance.motion_variation", variation, 0.0, 5.0),
                                 ("disturbance.reference_pitch_deg", pitch_deg, -89.0, 89.0),
-                                ("disturbance.reference_altitude_m", altitude_m,
+                                ("reference altitude", altitude_m,
                                  atmosphere.H_MIN_M, atmosphere.H_MAX_M)):
         if not (math.isfinite(value) and lo <= value <= hi):
             raise ValueError(f"{name}: must be within [{lo:g}, {hi:g}], got {value!r}")

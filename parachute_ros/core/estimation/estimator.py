@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 
 from parachute_ros.core.errors import ParachuteError
 from parachute_ros.core.estimation import steps
+from parachute_ros.core.estimation.budget import DISTURBANCE_TAU_S
 from parachute_ros.core.estimation.compiled import CompiledUKF, make_backend
 from parachute_ros.core.estimation.config import EstimatorConfig
 from parachute_ros.core.estimation.consistency import chi2_gate
@@ -49,6 +50,9 @@ from parachute_ros.core.model.kernel import OK
 from parachute_ros.core.model.kinematics import R_S_FROM_B, imu_point_body, sensor_from_body
 from parachute_ros.core.model.system import System
 from parachute_ros.core.sensors.samples import BaroSample, ImuSample
+
+MAX_SPEED_MPS = 400.0  # a state faster than this is not a descent under a canopy: reset (state_out_of_range)
+IMU_WINDOW_S = 0.5  # an IMU sample at most this old seeds theta and q at initialisation, s
 
 # reset reason of a failed compiled step (others: numerical_failure, as the exceptions)
 _FAILURES = {steps.NON_FINITE: "non_finite_state", steps.OUT_OF_RANGE: "state_out_of_range",
@@ -87,7 +91,7 @@ class DescentEstimator:
                                         gyro_scale=cfg.model.consider_gyro_scale)
         self._consider = self.layout.optional("gyro_scale")  # consider state (no gain), if any
         params = ModelParams.from_system(self.system)
-        tau_d = cfg.disturbance.tau_s
+        tau_d = DISTURBANCE_TAU_S
         self.process = ProcessModel(params, self.layout, cfg.model.max_step_s, tau,
                                     tau_d, cfg.model.integrator)
         self.imu_point = imu_point_body(system)
@@ -115,7 +119,7 @@ class DescentEstimator:
         gating = cfg.gating.enabled
         self._gates = np.array([chi2_gate(DIMENSIONS[s], cfg.gating.probability)
                                 if gating else math.inf for s in SENSOR_CODES])  # by code
-        self._limits = np.array([cfg.limits.max_speed_mps, atmosphere.H_MIN_M,
+        self._limits = np.array([MAX_SPEED_MPS, atmosphere.H_MIN_M,
                                  atmosphere.H_MAX_M, 1e-12, cfg.limits.max_gap_s])  # steps.L_*
 
     # ---- public API ----------------------------------------------------------------------
@@ -135,7 +139,7 @@ class DescentEstimator:
 
     def process_baro(self, sample: BaroSample) -> Estimate | None:
         self._health.samples["baro"] += 1
-        if not self.use_baro or not self.cfg.baro.enabled:
+        if not self.use_baro:
             self._health.reject_sample("baro", "mode")
             return None
         try:
@@ -336,7 +340,7 @@ class DescentEstimator:
         lo = self.layout
         speed = math.hypot(float(x[lo.u]), float(x[lo.w]))
         h = float(x[lo.altitude])
-        if (speed > self.cfg.limits.max_speed_mps
+        if (speed > MAX_SPEED_MPS
                 or not atmosphere.H_MIN_M <= h <= atmosphere.H_MAX_M):
             self.reset("state_out_of_range")
             return False
@@ -353,9 +357,9 @@ class DescentEstimator:
 
     def _try_initialize(self, kind: str, t: float, meas: list[Measurement]) -> Estimate | None:
         """Initialise from a baro sample and the latest IMU sample (mode imu_baro: whichever of
-        the two comes second within ``initial.imu_window_s``; baro_only: the first baro sample;
+        the two comes second within ``IMU_WINDOW_S``; baro_only: the first baro sample;
         imu_only: the first IMU sample)."""
-        window = self.cfg.initial.imu_window_s
+        window = IMU_WINDOW_S
         if kind == "imu":
             self._latest_imu = (t, meas)
             for m in meas:

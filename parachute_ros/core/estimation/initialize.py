@@ -6,7 +6,7 @@ beyond what the gyro shows. Then
 
 * altitude: from the first pressure through the standard atmosphere (barometer at the IMU point,
   moved to the origin O); in imu_only mode ``initial.altitude_m``;
-* theta: from the latest specific force (at most ``initial.imu_window_s`` old) through the model:
+* theta: from the latest specific force (at most ``estimator.IMU_WINDOW_S`` old) through the model:
   the tilt on a 0.25 deg grid over +-60 deg whose predicted specific force (vertical velocity V0,
   the gyro's q) is closest to the measured one. (An accelerometer alone gives the direction of
   the specific force, atan2(f_x, -f_z), which equals the tilt only when the acceleration is
@@ -20,7 +20,7 @@ The covariance is J D J^T over independent error sources: tilt (``initial.theta_
 must cover the angle of attack, which an accelerometer cannot see), velocity direction
 (``initial.flight_path_std_deg``: in a swinging descent the velocity of O is not vertical; held at
 0, the accelerometer's angle of attack would fix the tilt, msg_docs/estimator.md), speed
-(``initial.speed_std_fraction`` of V0), drag scale (V ~ s^-1/2, so a drag-scale error moves the
+(:data:`SPEED_STD_FRACTION` of V0), drag scale (V ~ s^-1/2, so a drag-scale error moves the
 speed), barometer bias and noise (-> altitude, dh = dp / (rho g)), gyro bias and noise (-> q),
 accelerometer biases. Correlations (u with theta, w with the drag scale, altitude with the baro
 bias, q with the gyro bias) are therefore in P0 from the start.
@@ -39,6 +39,14 @@ from parachute_ros.core.estimation.config import EstimatorConfig
 from parachute_ros.core.estimation.state import StateLayout
 from parachute_ros.core.model import atmosphere
 from parachute_ros.core.model.system import System
+
+# Prior standard deviations that no documented case tunes (they were parameters until issue 15):
+# wide enough for any canopy-store system, narrow enough that the first samples decide.
+SPEED_STD_FRACTION = 0.15  # initial speed, fraction of the steady V0 (release transients)
+BARO_BIAS_STD_PA = 200.0  # barometer offset, Pa (about 17 m: weather and calibration)
+ACCEL_BIAS_STD_MPS2 = 0.2  # accelerometer turn-on bias per axis, m/s^2 (consumer MEMS: 20-60 mg)
+APPARENT_MASS_STD = 0.3  # log_k11, log_k33: a factor 1.35 either way (the paper's k scatter)
+Q_STD_RPS = 0.05  # pitch rate when no gyro sample is at hand, rad/s
 
 Array = NDArray[np.float64]
 
@@ -107,7 +115,7 @@ def initial_state(system: System, layout: StateLayout, cfg: EstimatorConfig, dat
     sd = np.zeros(len(sources))
     sd[col["theta"]] = math.radians(cfg.initial.theta_std_deg)
     sd[col["flight_path"]] = math.radians(cfg.initial.flight_path_std_deg)
-    sd[col["speed"]] = cfg.initial.speed_std_fraction * v0
+    sd[col["speed"]] = SPEED_STD_FRACTION * v0
     if layout.has("log_drag_scale"):
         sd[col["drag"]] = cfg.initial.drag_scale_std
     if data.pressure_pa is None:
@@ -115,22 +123,21 @@ def initial_state(system: System, layout: StateLayout, cfg: EstimatorConfig, dat
     else:
         sd[col["baro_noise"]] = math.sqrt(data.pressure_var)
         if layout.has("baro_bias"):
-            sd[col["baro_bias"]] = cfg.initial.baro_bias_std
+            sd[col["baro_bias"]] = BARO_BIAS_STD_PA
     if layout.has("gyro_bias"):
         sd[col["gyro_bias"]] = cfg.initial.gyro_bias_std
-        sd[col["accel_bias_x"]] = cfg.initial.accel_bias_std
-        sd[col["accel_bias_z"]] = cfg.initial.accel_bias_std
+        sd[col["accel_bias_x"]] = sd[col["accel_bias_z"]] = ACCEL_BIAS_STD_MPS2
     if layout.has("gyro_scale"):
         sd[col["gyro_scale"]] = cfg.gyro.scale_error_std
     if layout.has("dist_u"):
         for axis, std in zip(("u", "w", "q"), disturbance_std, strict=True):  # stationary std
             sd[col[f"dist_{axis}"]] = std
     if layout.has("log_k11"):
-        sd[col["log_k11"]] = sd[col["log_k33"]] = cfg.initial.apparent_mass_std
+        sd[col["log_k11"]] = sd[col["log_k33"]] = APPARENT_MASS_STD
     if data.gyro_body is not None:
         sd[col["gyro_noise"]] = math.sqrt(data.gyro_var)
     else:
-        sd[col["q"]] = cfg.initial.q_std
+        sd[col["q"]] = Q_STD_RPS
 
     J = np.zeros((layout.n, len(sources)))
     s, c = math.sin(theta), math.cos(theta)

@@ -2,7 +2,7 @@
 budget (the stationary std of dist_u, dist_w, dist_q, :mod:`.budget`), as Q per second.
 
 The dist states are first-order Gauss-Markov processes with correlation time tau_d
-(``disturbance.tau_s``) and stationary std sigma, so their white driving density is
+(``budget.DISTURBANCE_TAU_S``) and stationary std sigma, so their white driving density is
 sigma sqrt(2 / tau_d). The kinematic states (altitude aside) get no noise of their own: theta' = q
 is exact in the pitch-plane model and the model error of u', w', q' is carried by the dist states.
 Q per second does not depend on the state.
@@ -15,12 +15,20 @@ import math
 import numpy as np
 
 from parachute_ros.core.errors import ConfigError
-from parachute_ros.core.estimation.budget import disturbance_std, reference_sensitivity
+from parachute_ros.core.estimation.budget import (
+    DISTURBANCE_TAU_S,
+    REFERENCE_ALTITUDE_M,
+    disturbance_std,
+    reference_sensitivity,
+)
 from parachute_ros.core.estimation.config import EstimatorConfig
 from parachute_ros.core.estimation.state import StateLayout
 from parachute_ros.core.estimation.ukf import Array
 from parachute_ros.core.model.dynamics import ModelParams
 from parachute_ros.core.model.system import System
+
+BARO_BIAS_WALK = 0.5  # barometer offset random walk, Pa/sqrt(s) (weather drift over a descent)
+APPARENT_MASS_WALK = 0.01  # log_k11, log_k33 random walk, 1/sqrt(s): slow learning of the coefficients
 
 
 class ProcessNoise:
@@ -34,13 +42,13 @@ class ProcessNoise:
         #: process-noise density by state name (states not listed: none)
         self.densities: dict[str, float] = {
             "altitude": pn.altitude, "gyro_bias": pn.gyro_bias, "accel_bias_x": pn.accel_bias,
-            "accel_bias_z": pn.accel_bias, "baro_bias": pn.baro_bias,
-            "log_drag_scale": pn.drag_scale, "log_k11": pn.apparent_mass,
-            "log_k33": pn.apparent_mass}
+            "accel_bias_z": pn.accel_bias, "baro_bias": BARO_BIAS_WALK,
+            "log_drag_scale": pn.drag_scale, "log_k11": APPARENT_MASS_WALK,
+            "log_k33": APPARENT_MASS_WALK}
         #: stationary std of (dist_u m/s^2, dist_w m/s^2, dist_q rad/s^2), see :mod:`.budget`
         self.disturbance_std = _budget(cfg, layout, system, tau_s)
         if layout.has("dist_u"):
-            root = math.sqrt(2.0 / cfg.disturbance.tau_s)  # Gauss-Markov driving density
+            root = math.sqrt(2.0 / DISTURBANCE_TAU_S)  # Gauss-Markov driving density
             for axis, std in zip(("u", "w", "q"), self.disturbance_std, strict=True):
                 self.densities[f"dist_{axis}"] = std * root
         #: diagonal of Q per second of prediction
@@ -53,7 +61,7 @@ def _budget(cfg: EstimatorConfig, layout: StateLayout, system: System,
     floors = (d.u_std, d.w_std, d.q_std)
     if not layout.has("dist_u") or d.budget == "fixed":
         return floors
-    h = d.reference_altitude_m
+    h = REFERENCE_ALTITUDE_M
     try:
         sens = reference_sensitivity(
             ModelParams.from_system(system), tau_s=tau_s, variation=d.motion_variation,

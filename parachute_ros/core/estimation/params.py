@@ -85,8 +85,6 @@ class Model:
 class Initial:
     """Initialisation (steady descent at V0): the prior standard deviations."""
 
-    apparent_mass_std: float = param(0.3, (0.0001, 3.0),
-        "initial std of log_k11 and log_k33")
     altitude_m: float = param(1000.0, (-1000.0, 32000.0),
         "altitude used in imu_only mode, m MSL")
     altitude_std_m: float = param(200.0, (0.1, 10000.0),
@@ -97,28 +95,16 @@ class Initial:
     flight_path_std_deg: float = param(10.0, (0.0, 90.0),
         "std of the initial velocity direction of O from the vertical (the steady-descent "
         "assumption holds it at 0): covers a start in a swinging descent")
-    speed_std_fraction: float = param(0.15, (0.001, 2.0),
-        "std of the initial speed as a fraction of V0")
-    q_std: float = param(0.05, (0.0001, 10.0),
-        "pitch-rate std when no gyro sample is at hand, rad/s")
     gyro_bias_std: float = param(0.01, (1e-06, 1.0),
         "initial gyro bias std, rad/s")
-    accel_bias_std: float = param(0.2, (1e-05, 10.0),
-        "initial accelerometer bias std, m/s^2")
-    baro_bias_std: float = param(200.0, (0.01, 10000.0),
-        "initial barometer bias std, Pa")
     drag_scale_std: float = param(0.1, (0.0001, 2.0),
         "initial std of log_drag_scale")
-    imu_window_s: float = param(0.5, (0.0, 10.0),
-        "an IMU sample at most this old seeds theta and q at initialisation, s")
 
 
 @dataclass(frozen=True)
 class ProcessNoise:
     """Random walks of the states: std per sqrt(s), variance value**2 * dt per prediction."""
 
-    apparent_mass: float = param(0.01, (0.0, 10.0),
-        "random walk of log_k11 and log_k33, 1/sqrt(s)")
     altitude: float = param(0.02, (0.0, 100.0),
         "altitude rate noise, m/s/sqrt(Hz)")
     gyro_bias: float = param(2e-05, (0.0, 1.0),
@@ -128,8 +114,6 @@ class ProcessNoise:
     accel_bias: float = param(0.0001, (0.0, 10.0),
         "accelerometer bias random walk (body x and z), m/s^2/sqrt(s); the bias_random_walk "
         "of the ICM-42688-P profile (config/sensors/icm42688p.yaml; assumed there)")
-    baro_bias: float = param(0.5, (0.0, 1000.0),
-        "barometer bias random walk, Pa/sqrt(s)")
     drag_scale: float = param(0.005, (0.0, 1.0),
         "random walk of log_drag_scale, 1/sqrt(s)")
 
@@ -138,8 +122,6 @@ class ProcessNoise:
 class Disturbance:
     """The model-error accelerations dist_u, dist_w, dist_q (Gauss-Markov states)."""
 
-    tau_s: float = param(0.05, (0.01, 1000.0),
-        "correlation time of the model-error accelerations, s")
     budget: str = param('motion', BUDGETS,
         "stationary std of dist_u, dist_w, dist_q: motion (disturbance.u_std, w_std, q_std as "
         "floors and, in quadrature, the rms change of the model's accelerations when k11 or "
@@ -154,8 +136,6 @@ class Disturbance:
         "(msg_docs/estimator.md)")
     reference_pitch_deg: float = param(10.0, (-89.0, 89.0),
         "release tilt of the reference descent, deg")
-    reference_altitude_m: float = param(1000.0, (-1000.0, 32000.0),
-        "release altitude of the reference descent, m MSL")
     u_std: float = param(0.002, (0.0, 100.0),
         "stationary std of dist_u (the floor with disturbance.budget motion: model error the "
         "apparent mass does not explain; about the cruciform 4:1's own u' error along its "
@@ -205,19 +185,12 @@ class Gyro:
 class Baro:
     """The barometer (static pressure)."""
 
-    enabled: bool = param(True, FLAG,
-        "fuse the barometer")
     noise_std: float = param(3.0, (0.001, 10000.0),
         "barometer noise per sample when the message gives no (or zero) variance, Pa")
     spike_pa: float = param(500.0, (0.0, 1e6),
-        "a barometer sample further than this from the median of the last baro.spike_window_s "
+        "a barometer sample further than this from the median of the last 0.5 s "
         "of samples is refused (pressure_spike: an ejection charge in the bay, a deployment "
         "shock; core/estimation/spikes.py); 0: off, Pa")
-    spike_window_s: float = param(0.5, (0.01, 60.0),
-        "window of the spike test's median, s")
-    spike_max_s: float = param(1.0, (0.01, 600.0),
-        "a deviation lasting longer than this is a new level, not a spike: the spike test "
-        "restarts from it, s")
 
 
 @dataclass(frozen=True)
@@ -226,8 +199,6 @@ class Orientation:
 
     enabled: bool = param(True, FLAG,
         "fuse the IMU orientation when a sample provides one")
-    noise_std: float = param(0.02, (1e-06, 3.0),
-        "pitch noise of a provided orientation without covariance, rad")
 
 
 @dataclass(frozen=True)
@@ -236,18 +207,9 @@ class Still:
 
     enabled: bool = param(True, FLAG,
         "recognise a store that does not move (specific force about g, no rotation, constant "
-        "pressure over still.window_s): report it as mode still with zero velocity instead of a "
-        "descent, start the descent filter at the release; off without a barometer (imu_only)")
-    window_s: float = param(2.0, (0.1, 60.0),
-        "window over which the still criteria must hold, s")
-    accel_tol_mps2: float = param(0.5, (0.001, 100.0),
-        "largest | |specific force| - g | of a still sample, m/s^2")
-    gyro_tol_rps: float = param(0.05, (1e-4, 10.0),
-        "largest rate component of a still sample, rad/s")
-    pressure_rate_pa_s: float = param(6.0, (0.01, 1000.0),
-        "largest pressure trend of a still window (6 Pa/s: about 0.5 m/s near the ground), Pa/s")
-    velocity_std_mps: float = param(0.05, (1e-4, 10.0),
-        "std of the zero velocity reported while still, m/s")
+        "pressure over 2 s; the criteria: core/estimation/still.py): report it as mode still "
+        "with zero velocity instead of a descent, start the descent filter at the release; off "
+        "without a barometer (imu_only)")
 
 
 @dataclass(frozen=True)
@@ -276,18 +238,12 @@ class Health:
 class Limits:
     """Sample checks and state limits."""
 
-    max_accel_mps2: float = param(500.0, (1.0, 100000.0),
-        "larger specific force is rejected as absurd, m/s^2")
-    max_gyro_rps: float = param(40.0, (0.1, 10000.0),
-        "larger angular rate is rejected, rad/s")
     min_pressure_pa: float = param(1000.0, (868.1, 1000000.0),
         "lower pressure is rejected, Pa")
     max_pressure_pa: float = param(113000.0, (868.1, 113900.0),
         "higher pressure is rejected, Pa")
     max_gap_s: float = param(2.0, (0.01, 3600.0),
         "a larger gap between stamps resets the filter, s")
-    max_speed_mps: float = param(400.0, (1.0, 10000.0),
-        "a state faster than this is reset, m/s")
 
 
 @dataclass(frozen=True)

@@ -21,6 +21,12 @@ from numpy.typing import NDArray
 from parachute_ros.core.estimation.config import EstimatorConfig
 from parachute_ros.core.sensors.samples import BaroSample, ImuSample
 
+# Physically absurd samples, refused as absurd_value (a broken or mis-scaled driver, not a
+# measurement): beyond the largest ranges of MEMS parts (about 400 g and 6000 deg/s).
+MAX_ACCEL_MPS2 = 500.0  # |specific force|, m/s^2
+MAX_GYRO_RPS = 40.0  # |rate|, rad/s (2300 deg/s: above the +-2000 deg/s range of common IMUs)
+ORIENTATION_STD_RAD = 0.02  # pitch std of an orientation message that gives no covariance, rad
+
 Array = NDArray[np.float64]
 
 
@@ -111,9 +117,9 @@ def imu_measurements(s: ImuSample, frames: SensorFrames, cfg: EstimatorConfig,
         raise SampleRejectedError("non_finite")
     f_s = _vector(s.accel, 3)
     w_s = _vector(s.gyro, 3)
-    if float(np.linalg.norm(f_s)) > cfg.limits.max_accel_mps2:
+    if float(np.linalg.norm(f_s)) > MAX_ACCEL_MPS2:
         raise SampleRejectedError("absurd_value")
-    if float(np.linalg.norm(w_s)) > cfg.limits.max_gyro_rps:
+    if float(np.linalg.norm(w_s)) > MAX_GYRO_RPS:
         raise SampleRejectedError("absurd_value")
     if saturated(f_s, cfg.accel.saturation_mps2) or saturated(
             w_s, cfg.gyro.saturation_rps):
@@ -154,7 +160,7 @@ def _orientation(s: ImuSample, frames: SensorFrames, cfg: EstimatorConfig) -> Me
     r_enu_s = r_enu_sensor @ frames.r_s_from_sensor.T
     theta = math.atan2(float(r_enu_s[2, 0]), float(r_enu_s[0, 0]))
     co = _covariance(s.orientation_cov)
-    var = cfg.orientation.noise_std ** 2 if co is None else float(co[1, 1])
+    var = ORIENTATION_STD_RAD ** 2 if co is None else float(co[1, 1])
     return Measurement("orientation", np.zeros(1), np.array([[max(var, 1e-18)]]),
                        theta_measured=theta)
 

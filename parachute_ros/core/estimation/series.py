@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 
 from parachute_ros.core.estimation.config import EstimatorConfig
 from parachute_ros.core.estimation.kernel import ACCEL, BARO, GYRO
-from parachute_ros.core.estimation.sensors import SensorFrames, white_gyro_scale_std
+from parachute_ros.core.estimation.sensors import MAX_ACCEL_MPS2, MAX_GYRO_RPS, SensorFrames, white_gyro_scale_std
 from parachute_ros.core.sensors.series import BAROMETER, IMU, SampleSeries
 
 Array = NDArray[np.float64]
@@ -91,8 +91,8 @@ def _imu(series: SampleSeries, rows: IntArray, frames: SensorFrames, cfg: Estima
     f_s, w_s, t = a.accel[i], a.gyro[i], a.t[i]
     ok = np.isfinite(t) & np.all(np.isfinite(f_s), axis=1) & np.all(np.isfinite(w_s), axis=1)
     with np.errstate(invalid="ignore"):
-        ok &= np.linalg.norm(f_s, axis=1) <= cfg.limits.max_accel_mps2
-        ok &= np.linalg.norm(w_s, axis=1) <= cfg.limits.max_gyro_rps
+        ok &= np.linalg.norm(f_s, axis=1) <= MAX_ACCEL_MPS2
+        ok &= np.linalg.norm(w_s, axis=1) <= MAX_GYRO_RPS
         for values, limit in ((f_s, cfg.accel.saturation_mps2),
                               (w_s, cfg.gyro.saturation_rps)):
             if limit > 0.0:  # saturated samples: refused (counted) by the per-sample path

@@ -6,8 +6,8 @@ nose-cone boards jump by 1.4 kPa at main deployment, 2.6-6.9 kPa at apogee). The
 gate would refuse those samples too, but as ``gated``: a burst of them counts towards the gating
 lockout and resets the filter. Here, before the filter sees it, a sample whose pressure differs
 by more than ``baro.spike_pa`` from the median of the samples taken over the last
-``baro.spike_window_s`` is refused with its own reason. A deviation that lasts longer than
-``baro.spike_max_s`` is not a spike but a new level: the history restarts from it and the
+``SPIKE_WINDOW_S`` is refused with its own reason. A deviation that lasts longer than
+``SPIKE_MAX_S`` is not a spike but a new level: the history restarts from it and the
 filter sees it (and gates it, if it disagrees with the state).
 
 The detector looks at the raw pressure stream only (not the filter state), so the live node and
@@ -25,6 +25,9 @@ from numpy.typing import NDArray
 
 from parachute_ros.core.estimation.config import EstimatorConfig
 
+SPIKE_WINDOW_S = 0.5  # the history a sample is compared with, s (a charge's pressure pulse: 10-100 ms)
+SPIKE_MAX_S = 1.0  # a deviation lasting longer is a new level (a vent port change), not a spike, s
+
 
 class SpikeDetector:
     """Sequential spike test of (stamp s, pressure Pa) samples (see the module docstring)."""
@@ -39,8 +42,7 @@ class SpikeDetector:
 
     @classmethod
     def from_config(cls, cfg: EstimatorConfig) -> SpikeDetector:
-        return cls(threshold_pa=cfg.baro.spike_pa, window_s=cfg.baro.spike_window_s,
-                   max_s=cfg.baro.spike_max_s)
+        return cls(threshold_pa=cfg.baro.spike_pa, window_s=SPIKE_WINDOW_S, max_s=SPIKE_MAX_S)
 
     @property
     def enabled(self) -> bool:

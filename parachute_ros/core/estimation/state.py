@@ -24,7 +24,7 @@ Optional, by mode and options:
   pressure times CN, CT), so the scale stays positive at every sigma point;
 * ``dist_u``, ``dist_w`` (m/s^2), ``dist_q`` (rad/s^2) (model.disturbance_states): model-error
   accelerations added to the model's u', w', q' in the prediction *and* in the accelerometer
-  model, first-order Gauss-Markov with correlation time ``disturbance.tau_s``;
+  model, first-order Gauss-Markov with correlation time ``budget.DISTURBANCE_TAU_S``;
 * ``log_k11``, ``log_k33`` (model.estimate_apparent_mass): ln of the filter's constant
   apparent-mass coefficients relative to the configured ones, as slowly varying parameters
   (random walks), so k = k_config exp(log_k) stays positive at every sigma point;

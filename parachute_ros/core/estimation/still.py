@@ -3,11 +3,11 @@
 A descent filter fed a store that does not move takes it for a steady descent that disagrees
 with every sample (measured: 5.46 m/s reported, 3 156 of 3 525 barometer samples gated and 14
 resets in 75 s of a still store at 1 000 m). :class:`StillMonitor` watches the raw samples:
-over the last ``still.window_s`` every specific force has a magnitude within
-``still.accel_tol_mps2`` of g, every rate component is below ``still.gyro_tol_rps`` and the
-pressure's least-squares trend is below ``still.pressure_rate_pa_s`` (about 0.5 m/s). While it
+over the last ``WINDOW_S`` (2 s) every specific force has a magnitude within
+``ACCEL_TOL_MPS2`` (0.5 m/s^2) of g, every rate component is below ``GYRO_TOL_RPS`` (0.05 rad/s) and the
+pressure's least-squares trend is below ``PRESSURE_RATE_PA_S`` (6 Pa/s) (about 0.5 m/s). While it
 holds, the estimator reports the still state (mode ``still``: zero velocity with std
-``still.velocity_std_mps``, the altitude of the pressure, the tilt of the accelerometer) and
+``VELOCITY_STD_MPS``, the altitude of the pressure, the tilt of the accelerometer) and
 keeps no descent filter; the first sample that breaks it (the release) starts the descent filter
 from that sample, with the gyro bias of the still stretch (its mean rate, std sigma / sqrt(n))
 as the initial bias (``initial.gyro_bias_std`` otherwise). Without a barometer (``imu_only``)
@@ -32,6 +32,7 @@ from parachute_ros.core.estimation.config import EstimatorConfig
 from parachute_ros.core.estimation.outputs import Estimate, make_estimate
 from parachute_ros.core.estimation.sensors import Measurement
 from parachute_ros.core.model import atmosphere
+from parachute_ros.core.sensors.still import StillCriteria
 
 if TYPE_CHECKING:
     from parachute_ros.core.estimation.estimator import DescentEstimator
@@ -39,15 +40,26 @@ if TYPE_CHECKING:
 G0 = 9.80665
 Array = NDArray[np.float64]
 
+# The still criteria (not parameters: a still store is still by any reasonable threshold) are
+# those the log's still segments are found with (core/sensors/still.py, calibration and flight
+# phases), over a causal window long enough for the pressure trend to resolve 0.5 m/s against
+# 3-13 Pa of noise; they hold a store on a pad, on the ground or hanging from a crane that sways gently.
+_CRITERIA = StillCriteria()
+WINDOW_S = 2.0  # s (the segments' centred window is 1 s)
+ACCEL_TOL_MPS2 = _CRITERIA.accel_tol_mps2  # | |f| - g |, m/s^2
+GYRO_TOL_RPS = _CRITERIA.gyro_tol_rps  # every rate component, rad/s
+PRESSURE_RATE_PA_S = _CRITERIA.pressure_rate_pa_s  # |least-squares pressure trend|, Pa/s
+VELOCITY_STD_MPS = 0.05  # std of the zero velocity reported while still, m/s
+
 
 class StillMonitor:
     def __init__(self, cfg: EstimatorConfig, *, use_imu: bool, use_baro: bool) -> None:
         self.enabled = cfg.still.enabled and use_baro
         self.use_imu = use_imu
-        self.window = cfg.still.window_s
-        self.accel_tol = cfg.still.accel_tol_mps2
-        self.gyro_tol = cfg.still.gyro_tol_rps
-        self.rate_tol = cfg.still.pressure_rate_pa_s
+        self.window = WINDOW_S
+        self.accel_tol = ACCEL_TOL_MPS2
+        self.gyro_tol = GYRO_TOL_RPS
+        self.rate_tol = PRESSURE_RATE_PA_S
         self._imu: deque[tuple[float, bool]] = deque()  # (stamp, sample looks still)
         self._imu_bad = 0
         self._baro: deque[tuple[float, float]] = deque()  # (stamp - origin, pressure)
@@ -196,7 +208,7 @@ def hold_still(est: DescentEstimator, kind: str, t: float, meas: list[Measuremen
             mon.tilt = math.atan2(float(m.z[0]), -float(m.z[1]))
     lo = est.layout
     x, P = still_state(lo.n, lo.altitude, lo.theta, mon.pressure(), mon.tilt,
-                       velocity_std=est.cfg.still.velocity_std_mps,
+                       velocity_std=VELOCITY_STD_MPS,
                        baro_std_pa=est.cfg.baro.noise_std, velocity_index=(lo.u, lo.w, lo.q))
     est.backend.x, est.backend.P = x, P
     est.t = t

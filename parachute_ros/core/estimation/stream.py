@@ -70,10 +70,10 @@ def run_series(est: DescentEstimator, series: SampleSeries, *,
         return out
     mc = measurements(series, est.frames, est.cfg)
     slow = mc.slow | ((series.kind == IMU) & (not est.use_imu))
-    slow |= (series.kind == BAROMETER) & (not est.use_baro or not est.cfg.baro.enabled)
+    slow |= (series.kind == BAROMETER) & (not est.use_baro)
     stamps = np.ascontiguousarray(series.t)
     spike = np.zeros(k_total, dtype=bool)  # pressure spikes: refused by the per-sample path
-    if est.spikes.enabled and est.use_baro and est.cfg.baro.enabled:
+    if est.spikes.enabled and est.use_baro:
         rows = np.flatnonzero((series.kind == BAROMETER) & ~slow)
         spike[rows] = est.spikes.scan(stamps[rows], mc.z[rows, 0, 0])
         slow |= spike
@@ -124,7 +124,7 @@ def run_series(est: DescentEstimator, series: SampleSeries, *,
 def _valid(est: DescentEstimator, series: SampleSeries, slow: NDArray[np.bool_]) -> NDArray[np.bool_]:
     """Samples the per-sample checks pass (a slow IMU sample with an orientation is checked)."""
     imu = series.kind == IMU
-    ok = ~slow & np.where(imu, est.use_imu, est.use_baro and est.cfg.baro.enabled)
+    ok = ~slow & np.where(imu, est.use_imu, est.use_baro)
     if est.use_imu:
         for k in np.flatnonzero(slow & imu & (series.imu.orientation_cov[series.index, 0] != -1.0)):
             sample = series.sample(int(k))
