@@ -55,7 +55,8 @@ def fresh(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_a_later_process_uses_the_cache_the_warm_up_built(fresh: Path) -> None:
     built = _cache_files(fresh)
     assert any("steps.one_sample" in f for f in built) and any("dop853.integrate" in f for f in built)
-    for d, name in (("core", "parachute_ros_jit.sha256"), ("core/estimation", "estimator_kernel.sha256")):
+    for d, name in (("core/model", "parachute_ros_jit.sha256"), ("core/simulation", "parachute_ros_jit.sha256"),
+                    ("core/estimation", "estimator_kernel.sha256")):
         marker = fresh / "parachute_ros" / d / "__pycache__" / name
         assert len(marker.read_text()) == 64, f"no fingerprint marker {marker}"
     again = _warmup(fresh)

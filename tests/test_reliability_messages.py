@@ -33,6 +33,7 @@ from reliability_faults import ALL_FAULTS, BARO_FAULTS, IMU_FAULTS, NODE_ONLY, F
 from reliability_harness import EPOCH_S, Feeder, baro_msg, imu_msg, odometry_is_finite
 
 from parachute_ros.core.estimation import DescentEstimator, EstimatorConfig
+from parachute_ros.core.estimation.spikes import SPIKE_MAX_S
 from parachute_ros.core.sensors.samples import BaroSample, ImuSample
 from parachute_ros.ros import conversions as cv
 from parachute_ros.ros.estimate_message import is_finite as estimate_is_finite
@@ -208,7 +209,15 @@ def test_arbitrary_messages_never_raise_nor_give_non_finite_estimates(messages: 
         out = _feed(est, sample)
         assert out is None or cv.estimate_is_finite(out)
     assert sum(est.health()["samples"].values()) == n_before + converted  # each one seen and accounted for
-    outs = [_feed(est, s) for s in good[SNAPSHOT_AT:SNAPSHOT_AT + 50]]
+    # The core moves its time to an accepted stamp up to limits.max_gap_s ahead and refuses what is
+    # older (out_of_order; the node's stamp-lead guard refuses such a lone stamp before it gets
+    # here, ros/stamp_lead.py), and the spike test takes a pressure level held for SPIKE_MAX_S as
+    # the new level: the good samples from SPIKE_MAX_S after the filter time estimate again.
+    # (Found by this test: a barometer sample stamped 1.34 s ahead at 1000 Pa cost the 50 good
+    # samples stamped before it and the barometer samples of the next second.)
+    later = [s for s in good[SNAPSHOT_AT:] if s.t > est.t + SPIKE_MAX_S][:50]
+    assert len(later) == 50
+    outs = [_feed(est, s) for s in later]
     assert all(o is None or cv.estimate_is_finite(o) for o in outs)
     assert sum(o is not None for o in outs) >= 40  # estimating again from the good samples
     x = est.x
