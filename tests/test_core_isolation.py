@@ -72,13 +72,19 @@ def _imports(path: Path, name: str, is_package: bool, known: set[str]) -> set[st
     return deps - {name}
 
 
-def test_no_import_circle() -> None:
-    """Strongly connected components of the import graph (function-local imports included)."""
+def _package_files() -> dict[str, tuple[Path, bool]]:
+    """Dotted module name -> (its file, it is a package's __init__)."""
     files = {}
     for path in PACKAGE.rglob("*.py"):
         parts = list(path.relative_to(PACKAGE.parent).with_suffix("").parts)
         is_package = parts[-1] == "__init__"
         files[".".join(parts[:-1] if is_package else parts)] = (path, is_package)
+    return files
+
+
+def test_no_import_circle() -> None:
+    """Strongly connected components of the import graph (function-local imports included)."""
+    files = _package_files()
     graph = {m: _imports(p, m, pkg, set(files)) for m, (p, pkg) in files.items()}
     index: dict[str, int] = {}
     low: dict[str, int] = {}
@@ -137,11 +143,7 @@ LAYERS = {
 
 
 def test_each_domain_imports_only_the_layers_below_it() -> None:
-    files = {}
-    for path in PACKAGE.rglob("*.py"):
-        parts = list(path.relative_to(PACKAGE.parent).with_suffix("").parts)
-        is_package = parts[-1] == "__init__"
-        files[".".join(parts[:-1] if is_package else parts)] = (path, is_package)
+    files = _package_files()
     crossings = {(_domain(m), _domain(d), m, d) for m, (p, pkg) in files.items()
                  for d in _imports(p, m, pkg, set(files))}
     bad = sorted(f"{m} -> {d}" for a, b, m, d in crossings
