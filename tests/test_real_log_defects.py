@@ -100,6 +100,19 @@ def test_pressure_spikes_are_refused_with_their_reason_and_cause_no_reset(drop: 
     assert run_offline(spiked, drop.filter_system, off).health["sensors"]["baro"]["rejected"]["gated"] >= 15
 
 
+def test_a_lone_stamp_far_ahead_does_not_make_the_samples_before_it_spikes() -> None:
+    from parachute_ros.core.estimation.spikes import SpikeDetector
+
+    det = SpikeDetector.from_config(EstimatorConfig.defaults())
+    t = 1000.0 + 0.04 * np.arange(50)  # 25 Hz at a steady 89 kPa
+    assert not det.scan(t, np.full(t.size, 89000.0)).any()
+    assert not det.check(float(t[-1]) + 2.3, 1000.0)  # wild stamp and pressure, no recent history
+    later = float(t[-1]) + 0.04 * np.arange(1, 26)  # the stream goes on, stamped before it
+    assert not det.scan(later, np.full(later.size, 89000.0)).any()
+    # while a spike that really follows its history is still one
+    assert det.check(float(later[-1]) + 0.04, 95000.0)
+
+
 def test_a_rate_change_from_100_to_12_hz_needs_no_reset(drop: Drop) -> None:
     """Loggers drop from ~100 Hz to ~12 Hz after apogee: from t = 5 s every 8th IMU sample and
     every 4th barometer sample. No reset, the estimate follows on."""

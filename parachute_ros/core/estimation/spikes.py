@@ -11,7 +11,10 @@ by more than ``baro.spike_pa`` from the median of the samples taken over the las
 filter sees it (and gates it, if it disagrees with the state).
 
 The detector looks at the raw pressure stream only (not the filter state), so the live node and
-the offline run (:meth:`SpikeDetector.scan` over a whole column) take the same decisions.
+the offline run (:meth:`SpikeDetector.scan` over a whole column) take the same decisions. A
+sample stamped before the newest one in the history (a lone stamp far ahead, then the stream
+going on) drops the history stamped after it: a wild stamp cannot make the samples before it
+spikes.
 """
 
 from __future__ import annotations
@@ -53,6 +56,10 @@ class SpikeDetector:
         if not self.enabled or self._suspended:
             return False
         h = self._history
+        if h and h[-1][0] > t:  # stamps went back: what is stamped after t is not its past
+            while h and h[-1][0] > t:
+                h.pop()
+            self._last_kept = h[-1][0] if h else -np.inf
         while h and t - h[0][0] > self.window_s:
             h.popleft()
         if h:
