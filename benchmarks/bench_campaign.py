@@ -32,6 +32,7 @@ import argparse
 import math
 import os
 import shutil
+import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -123,6 +124,10 @@ def main() -> int:
           f"(target >= 1.7x on 2 free cores)")
     print(f"every run, wall s: serial {', '.join(f'{w:.2f}' for w, _ in serial_runs)}; "
           f"{args.workers} workers {', '.join(f'{r[0]:.2f}' for r in cluster_runs)}")
+    mid_serial = statistics.median(w for w, _ in serial_runs)
+    mid_cluster = statistics.median(r[0] for r in cluster_runs)
+    print(f"medians: serial {mid_serial:.2f} s, {args.workers} workers {mid_cluster:.2f} s: "
+          f"{mid_serial / mid_cluster:.2f}x")
     print(f"CPU of each worker process over the campaign: {', '.join(f'{c:.2f}' for c in per_worker)} s; "
           f"serial CPU / busiest worker's CPU = {bound:.2f}x (the speed-up with a free core per worker)")
     return 0 if same and not errors else 1

@@ -3,7 +3,9 @@
 :func:`run_campaign` hashes each bag's inputs (:mod:`.inputs`), takes the stored rows of the bags
 whose result in ``<out>/results/`` has the same hash, and runs one task per remaining bag
 (:func:`.rows.run_bag`). A bag that cannot be hashed (missing) or whose task fails gets rows with
-its error; its result is not stored, so the next run tries it again. The rows come back in
+its error; its result is not stored, so the next run tries it again. Tasks are submitted
+largest bag first (bytes times phases: longest-processing-time order, so that no long task
+starts last and holds up the end), and a free worker takes the next one. The rows come back in
 manifest order (bag, then phase), whatever the order the tasks finished in, so the table does
 not depend on the number of workers.
 """
@@ -15,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from parachute_ros.campaign.cluster import map_tasks
-from parachute_ros.campaign.inputs import input_hash, read_result, result_key, write_result
+from parachute_ros.campaign.inputs import bag_files, input_hash, read_result, result_key, write_result
 from parachute_ros.campaign.manifest import BagSpec
 from parachute_ros.campaign.rows import empty_row, error_text, run_bag
 
@@ -28,6 +30,11 @@ class CampaignRun:
     failed: list[str] = field(default_factory=list)  # labels of the bags with an error row
     task_seconds: dict[str, float] = field(default_factory=dict)  # label -> wall time of its task
     task_cpu_seconds: dict[str, float] = field(default_factory=dict)  # label -> CPU time of its task
+
+
+def _size(spec: BagSpec) -> int:
+    """Bytes of the bag's files times its phases: the expected cost of its task."""
+    return sum(p.stat().st_size for p in bag_files(spec.path)) * len(spec.phases)
 
 
 def _error_rows(spec: BagSpec, text: str) -> list[dict[str, Any]]:
@@ -53,6 +60,7 @@ def run_campaign(bags: list[BagSpec], out: str | Path, client: Any, *, progress:
             run.reused.append(spec.label)
         else:
             todo.append((i, digest, path))
+    todo.sort(key=lambda item: -_size(bags[item[0]]))  # largest first: the longest tasks do not come last
     tasks = [bags[i] for i, _, _ in todo]
     keys = [f"campaign-{result_key(s)}-{d[:12]}" for s, (_, d, _) in zip(tasks, todo, strict=True)]
     for j, result, failure in map_tasks(client, run_bag, tasks, keys=keys, desc="campaign", progress=progress):
