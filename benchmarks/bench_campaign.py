@@ -47,8 +47,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def _warm(specs: list[BagSpec], rounds: int = 3) -> float:
     """Untimed tasks, ``rounds`` per kind of bag: the first loads the compiled kernels, and a
-    process's second and third runs of the same bag are still slower than the later ones
-    (measured on the cruciform sample: 4.65, 2.77, 2.36, then 1.73-1.97 s)."""
+    process's second and third runs of the same bag are still measurably slower than later ones."""
     t = time.perf_counter()
     for _ in range(rounds):
         for spec in specs:

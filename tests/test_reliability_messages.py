@@ -213,8 +213,8 @@ def test_arbitrary_messages_never_raise_nor_give_non_finite_estimates(messages: 
     # older (out_of_order; the node's stamp-lead guard refuses such a lone stamp before it gets
     # here, ros/stamp_lead.py), and the spike test takes a pressure level held for SPIKE_MAX_S as
     # the new level: the good samples from SPIKE_MAX_S after the filter time estimate again.
-    # (Found by this test: a barometer sample stamped 1.34 s ahead at 1000 Pa cost the 50 good
-    # samples stamped before it and the barometer samples of the next second.)
+    # (A barometer sample stamped 1.34 s ahead at 1000 Pa makes the good samples stamped before it
+    # out_of_order and the barometer samples of the next second pressure spikes.)
     later = [s for s in good[SNAPSHOT_AT:] if s.t > est.t + SPIKE_MAX_S][:50]
     assert len(later) == 50
     outs = [_feed(est, s) for s in later]

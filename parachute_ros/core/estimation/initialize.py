@@ -40,7 +40,7 @@ from parachute_ros.core.estimation.state import StateLayout
 from parachute_ros.core.model import atmosphere
 from parachute_ros.core.model.system import System
 
-# Prior standard deviations that no documented case tunes (they were parameters until issue 15):
+# Prior standard deviations that no documented case tunes:
 # wide enough for any canopy-store system, narrow enough that the first samples decide.
 SPEED_STD_FRACTION = 0.15  # initial speed, fraction of the steady V0 (release transients)
 BARO_BIAS_STD_PA = 200.0  # barometer offset, Pa (about 17 m: weather and calibration)

@@ -56,10 +56,6 @@ class StillMonitor:
     def __init__(self, cfg: EstimatorConfig, *, use_imu: bool, use_baro: bool) -> None:
         self.enabled = cfg.still.enabled and use_baro
         self.use_imu = use_imu
-        self.window = WINDOW_S
-        self.accel_tol = ACCEL_TOL_MPS2
-        self.gyro_tol = GYRO_TOL_RPS
-        self.rate_tol = PRESSURE_RATE_PA_S
         self._imu: deque[tuple[float, bool]] = deque()  # (stamp, sample looks still)
         self._imu_bad = 0
         self._baro: deque[tuple[float, float]] = deque()  # (stamp - origin, pressure)
@@ -77,16 +73,16 @@ class StillMonitor:
     def _imu_ok(self, t: float) -> bool:
         if not self.use_imu:
             return True
-        return (not self._imu_bad and bool(self._imu) and t - self._imu[0][0] >= 0.9 * self.window)
+        return (not self._imu_bad and bool(self._imu) and t - self._imu[0][0] >= 0.9 * WINDOW_S)
 
     def _baro_ok(self, t: float) -> bool:
         b = self._baro
-        if len(b) < 5 or (t - (self._origin or 0.0)) - b[0][0] < 0.9 * self.window:
+        if len(b) < 5 or (t - (self._origin or 0.0)) - b[0][0] < 0.9 * WINDOW_S:
             return False
         if self._flat is None:  # the trend of this window, once per barometer sample
             ts = np.array([x for x, _ in b])
             ps = np.array([p for _, p in b])
-            self._flat = abs(float(np.polyfit(ts - ts.mean(), ps, 1)[0])) < self.rate_tol
+            self._flat = abs(float(np.polyfit(ts - ts.mean(), ps, 1)[0])) < PRESSURE_RATE_PA_S
         return self._flat
 
     def _verdict(self, t: float) -> bool:
@@ -102,10 +98,10 @@ class StillMonitor:
             return self.still
         if not self.enabled:
             return False
-        ok = abs(float(np.linalg.norm(accel)) - G0) < self.accel_tol and float(np.max(np.abs(gyro))) < self.gyro_tol
+        ok = abs(float(np.linalg.norm(accel)) - G0) < ACCEL_TOL_MPS2 and float(np.max(np.abs(gyro))) < GYRO_TOL_RPS
         self._imu.append((t, ok))
         self._imu_bad += not ok
-        while self._imu and t - self._imu[0][0] > self.window:
+        while self._imu and t - self._imu[0][0] > WINDOW_S:
             self._imu_bad -= not self._imu.popleft()[1]
         was = self.still
         if self._verdict(t):
@@ -139,7 +135,7 @@ class StillMonitor:
             self._origin = t
         self._baro.append((t - self._origin, p))
         self._flat = None
-        while self._baro and (t - self._origin) - self._baro[0][0] > self.window:
+        while self._baro and (t - self._origin) - self._baro[0][0] > WINDOW_S:
             self._baro.popleft()
         return self._verdict(t)
 
