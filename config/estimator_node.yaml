@@ -8,6 +8,7 @@
     system: default                 # system YAML or preset in config/systems (read-only)
     system_overrides: []            # dotted.key=value strings, as --set of the CLI (read-only)
     node:
+      model: pitch_plane            # pitch_plane (planar UKF) | spatial (3-D quaternion UKF, spinning stores; imu_baro) (read-only)
       world_frame: odom             # header.frame_id of odometry, estimate, /tf: ENU, z = altitude above MSL (REP-105)
       child_frame: base_link        # child_frame_id: model origin O, store-frame axes (FLU) (REP-105)
       publish_tf: true              # world_frame -> child_frame on /tf with each estimate message

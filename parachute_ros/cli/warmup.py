@@ -1,7 +1,7 @@
 """``parachute-ros warmup``: compile and cache the numba kernels once.
 
-The simulator engine, the compiled UKF step (live) and the compiled run of samples (offline) are
-compiled by numba on their first call and cached on disk (30-90 s each on this kind of
+The simulator engines (planar and 3-D), the compiled UKF steps (live, planar and 3-D) and the
+compiled runs of samples (offline, planar and 3-D) are compiled by numba on their first call and cached on disk (30-90 s each on this kind of
 machine). A node that met that first call on its first
 sample would stall and shed samples meanwhile, so ``make`` runs this right after installing.
 Without numba it only checks that the NumPy paths run.
@@ -51,10 +51,29 @@ def run(args: argparse.Namespace) -> int:
         n += 1
     t2 = time.perf_counter()
     print(f"live estimator ready in {t2 - t1:.1f} s ({n} samples of {bag})", flush=True)
+    from parachute_ros.core.estimation3d.live import LiveEstimator3D
+
+    est3 = LiveEstimator3D(system, EstimatorConfig.defaults())
+    for s in samples[:800]:
+        if isinstance(s, ImuSample):
+            est3.process_imu(s)
+        elif isinstance(s, BaroSample):
+            est3.process_baro(s)
+    t2b = time.perf_counter()
+    print(f"live 3-D estimator ready in {t2b - t2:.1f} s", flush=True)
+    t2 = t2b
     from parachute_ros.bag.reader import read_series
     from parachute_ros.core.evaluation.offline import run_offline
 
     series = read_series(bag)
     run_offline(series.part(0, 800), system, EstimatorConfig.defaults())
-    print(f"offline estimator ready in {time.perf_counter() - t2:.1f} s")
+    t3 = time.perf_counter()
+    print(f"offline estimator ready in {t3 - t2:.1f} s", flush=True)
+    from parachute_ros.core.estimation3d.estimator import Estimator3D
+    from parachute_ros.core.estimation3d.run import run_compiled
+
+    part = series.part(0, 800)
+    imu, baro = part.imu, part.baro
+    run_compiled(Estimator3D(system), imu.t, imu.accel, imu.gyro, 0.05**2, 0.005**2, baro.t, baro.pressure_pa, 9.0)
+    print(f"offline 3-D estimator ready in {time.perf_counter() - t3:.1f} s")
     return 0

@@ -29,6 +29,7 @@ from geometry_msgs.msg import TransformStamped
 from nav_msgs.msg import Odometry
 
 from parachute_ros.core.estimation import Estimate
+from parachute_ros.core.estimation3d.spatial_estimate import SpatialEstimate
 from parachute_ros.core.model.kinematics import store_orientation_enu
 from parachute_ros.core.sensors.samples import BaroSample, ImuSample
 
@@ -107,7 +108,7 @@ def baro_sample(msg: object) -> BaroSample:
                       frame_id=str(msg.header.frame_id))  # type: ignore[attr-defined]
 
 
-def estimate_is_finite(e: Estimate) -> bool:
+def estimate_is_finite(e: Estimate | SpatialEstimate) -> bool:
     """Every value, standard deviation and covariance entry finite (a sum propagates inf and NaN;
     a finite sum beyond the float range, an absurd estimate, is refused as well)."""
     total = e.t + sum(e.row().values()) + sum(e.covariance)
@@ -156,6 +157,28 @@ def odometry(e: Estimate, stamp: Time, *, world_frame: str, child_frame: str,
     tw.linear.x, tw.linear.y, tw.linear.z = float(e.u), 0.0, -float(e.w)
     tw.angular.x, tw.angular.y, tw.angular.z = 0.0, -float(e.q), 0.0
     msg.twist.covariance = _covariance(e, TWIST_MAP)
+    return msg
+
+
+def spatial_odometry(e: SpatialEstimate, stamp: Time, *, world_frame: str, child_frame: str,
+                     msg: Odometry | None = None) -> Odometry:
+    """``nav_msgs/Odometry`` of a 3-D filter estimate: the pose (altitude, the store frame's
+    orientation) and twist (air-relative velocity and rates in the child frame) with the
+    covariances the core computed (:mod:`..core.estimation3d.spatial_estimate`)."""
+    msg = Odometry() if msg is None else msg
+    msg.header.stamp = stamp
+    msg.header.frame_id = world_frame
+    msg.child_frame_id = child_frame
+    pose = msg.pose.pose
+    pose.position.x, pose.position.y, pose.position.z = 0.0, 0.0, float(e.values["altitude"])
+    o = pose.orientation
+    o.x, o.y, o.z, o.w = e.orientation
+    msg.pose.covariance = np.asarray(e.pose_covariance, dtype=float)
+    v = e.values
+    tw = msg.twist.twist
+    tw.linear.x, tw.linear.y, tw.linear.z = float(v["u"]), -float(v["v"]), -float(v["w"])
+    tw.angular.x, tw.angular.y, tw.angular.z = float(v["p"]), -float(v["q"]), -float(v["r"])
+    msg.twist.covariance = np.asarray(e.twist_covariance, dtype=float)
     return msg
 
 

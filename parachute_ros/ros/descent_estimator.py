@@ -38,6 +38,7 @@ from std_srvs.srv import SetBool
 
 from parachute_ros.core.errors import ConfigError
 from parachute_ros.core.estimation import DescentEstimator, EstimatorConfig
+from parachute_ros.core.estimation3d.live import LiveEstimator3D
 from parachute_ros.core.intake.arrival import ArrivalOrder, LateBaro
 from parachute_ros.core.intake.batching import InputBatcher
 from parachute_ros.core.intake.ordering import StampMerger
@@ -77,9 +78,9 @@ class DescentEstimatorNode(ParameterNode):
             self.system = load_system(values.text("system"), overrides=values.strings("system_overrides"))
             self.cfg = EstimatorConfig.defaults().with_updates(
                 {k: v for k, v in values.items() if k in CORE_NAMES})
+            self.estimator = self._new_estimator()
         except ConfigError as err:
             raise ParameterError(str(err)) from err
-        self.estimator = DescentEstimator(self.system, self.cfg)
         self.totals = HealthTotals()
         self.enabled = True
         self.node_rejections: dict[str, Counter[str]] = {"imu": Counter(), "baro": Counter()}
@@ -124,7 +125,7 @@ class DescentEstimatorNode(ParameterNode):
             JumpThreshold(min_forward=None, min_backward=threshold, on_clock_change=True),
             post_callback=self._on_jump)
         log(self).info(
-            f"system {self.system.name!r}, mode {self.cfg.mode!r}; inputs "
+            f"system {self.system.name!r}, {self.p.text('node.model')} filter, mode {self.cfg.mode!r}; inputs "
             f"{self.input_topics['imu']}, {self.input_topics['baro']}; outputs under "
             f"{self.pub_odom.topic_name.rsplit('/', 1)[0]}/")
         # the compiled filter step loaded now (with a cold numba cache it compiles: 30-90 s), not
@@ -134,7 +135,7 @@ class DescentEstimatorNode(ParameterNode):
         # holds the interrupt until llvmlite returns.
         self.pub_ready = self.create_publisher(Bool, "~/ready", READY_QOS)
         self.ready = False
-        self.warm = WarmState(compile_expected=needs_compile())
+        self.warm = WarmState(compile_expected=needs_compile(self.p.text("node.model")))
         self._publish_ready()
         if self.warm.compile_expected:
             log(self).warning("numba's cache holds no compiled filter step for these sources: compiling it now "
@@ -143,6 +144,12 @@ class DescentEstimatorNode(ParameterNode):
         threading.Thread(target=self._warm, name="filter-warm-up", daemon=True).start()
 
     # ---- helpers ---------------------------------------------------------------------------
+    def _new_estimator(self) -> DescentEstimator | LiveEstimator3D:
+        """The filter of ``node.model`` (ConfigError: a configuration it cannot run)."""
+        if self.p.text("node.model") == "spatial":
+            return LiveEstimator3D(self.system, self.cfg)
+        return DescentEstimator(self.system, self.cfg)
+
     @property
     def expected(self) -> dict[str, bool]:
         mode = self.cfg.mode
@@ -229,12 +236,12 @@ class DescentEstimatorNode(ParameterNode):
 
     def _warm(self) -> None:
         try:
-            seconds, _ = warm_up(self.system, self.cfg)
+            seconds, _ = warm_up(self.system, self.cfg, model=self.p.text("node.model"))
         except Exception as err:  # the node still works; the first sample then loads it
             self.warm.finish(error=f"{type(err).__name__}: {err}")
             self._warm_log("error", f"warm-up failed: {self.warm.error}")
         else:
-            self.warm.finish(seconds=seconds, compiled=compiled_now())
+            self.warm.finish(seconds=seconds, compiled=compiled_now(self.p.text("node.model")))
             self._warm_log("info", f"filter warmed up in {seconds:.2f} s"
                            + (" (compiled: the numba cache was cold)" if self.warm.compiled else ""))
 
@@ -397,7 +404,10 @@ class DescentEstimatorNode(ParameterNode):
     def _validate(self, changes: Mapping[str, Value]) -> None:
         core = {k: v for k, v in changes.items() if k in CORE_NAMES}
         if core:
-            self.cfg.with_updates(core)
+            cfg = self.cfg.with_updates(core)
+            if self.p.text("node.model") == "spatial" and cfg.mode != "imu_baro":
+                raise ConfigError(f"mode: the spatial filter fuses the IMU and the barometer (imu_baro), "
+                                  f"got {cfg.mode!r}")
 
     def _apply(self, changes: Mapping[str, Value]) -> None:
         self.p.update(changes)
@@ -405,8 +415,8 @@ class DescentEstimatorNode(ParameterNode):
         if core:
             self.totals.retire(self.estimator.health())
             self.cfg = self.cfg.with_updates(core)
-            self.estimator = DescentEstimator(self.system, self.cfg)
-            warm_up(self.system, self.cfg)
+            self.estimator = self._new_estimator()
+            warm_up(self.system, self.cfg, model=self.p.text("node.model"))
             self.merger = self._new_merger()
             self.late_baro.clear()
             self.lead.clear()

@@ -8,6 +8,8 @@ The planar (pitch-plane) filter fills the fields of the 3-D model (msg_docs/topi
 * ``v`` = 0, ``spin_rate`` = 0, ``wind`` = (0, 0, 0): not estimated (``SIGMA_NOT_ESTIMATED``);
 * ``horizontal_air_speed`` = abs(lateral_velocity) (still air), same sigma.
 
+The 3-D filter's estimate: :func:`spatial_descent_estimate`.
+
 ``state_names`` / ``state`` / ``covariance``: the filter's whole state (the kinematic block
 altitude, theta, u, w, q first, then the parameter states of the configuration) and its n x n
 covariance, row-major; the message is built right after the step that produced the estimate, so
@@ -25,6 +27,7 @@ from builtin_interfaces.msg import Time
 from parachute_ros_interfaces.msg import DescentEstimate
 
 from parachute_ros.core.estimation import Estimate
+from parachute_ros.core.estimation3d.spatial_estimate import SpatialEstimate
 
 NOT_ESTIMATED = DescentEstimate.SIGMA_NOT_ESTIMATED
 
@@ -58,14 +61,7 @@ def descent_estimate(e: Estimate, stamp: Time, *, world_frame: str, child_frame:
     m.spin_rate, m.spin_rate_sigma = 0.0, NOT_ESTIMATED
     m.angle_of_attack, m.angle_of_attack_sigma = float(e.alpha), float(e.alpha_std)
     m.total_angle_of_attack, m.total_angle_of_attack_sigma = abs(float(e.alpha)), float(e.alpha_std)
-    x = np.asarray(state, dtype=np.float64).ravel()
-    p = np.asarray(covariance, dtype=np.float64).ravel()
-    n = len(state_names)
-    if x.size != n or p.size != n * n:
-        raise ValueError(f"state of {x.size} and covariance of {p.size} values for {n} state names")
-    m.state_names = list(state_names)
-    m.state = x.tolist()
-    m.covariance = p.tolist()
+    _fill_state(m, state_names, state, covariance)
     m.mode = mode
     m.source = e.source
     m.accepted = bool(e.accepted)
@@ -75,8 +71,58 @@ def descent_estimate(e: Estimate, stamp: Time, *, world_frame: str, child_frame:
     return m
 
 
+def _fill_state(m: DescentEstimate, state_names: Sequence[str], state: Any, covariance: Any) -> None:
+    x = np.asarray(state, dtype=np.float64).ravel()
+    p = np.asarray(covariance, dtype=np.float64).ravel()
+    n = len(state_names)
+    if x.size != n or p.size != n * n:
+        raise ValueError(f"state of {x.size} and covariance of {p.size} values for {n} state names")
+    m.state_names = list(state_names)
+    m.state = x.tolist()
+    m.covariance = p.tolist()
+
+
 def is_finite(m: DescentEstimate) -> bool:
     """Every floating-point field finite (the node withholds a message that is not)."""
     scalars = [getattr(m, f) for f, kind in m.get_fields_and_field_types().items() if kind == "double"]
     vectors = [m.wind.x, m.wind.y, m.wind.z, m.wind_sigma.x, m.wind_sigma.y, m.wind_sigma.z]
     return math.isfinite(sum(scalars) + sum(vectors) + sum(m.state) + sum(m.covariance) + sum(m.nis))
+
+
+def spatial_descent_estimate(e: SpatialEstimate, stamp: Time, *, world_frame: str, child_frame: str,
+                             system_name: str, state_names: Sequence[str], state: Any, covariance: Any,
+                             resets: int, msg: DescentEstimate | None = None) -> DescentEstimate:
+    """The message of a 3-D filter estimate (``model`` MODEL_SPATIAL). Field mapping:
+    ``pitch`` = tilt (the planar meaning of the scalar topics), ``angle_of_attack`` =
+    ``total_angle_of_attack`` = alpha_t, ``pitch_rate`` = q, ``lateral_velocity`` = the east
+    component of the air-relative velocity; ``wind`` = (0, 0, w_up) with the horizontal wind
+    ``SIGMA_NOT_ESTIMATED`` (not observable without GNSS, docs/estimator3d.md); ``state`` /
+    ``covariance`` over the error state (attitude error 0 after each step)."""
+    m = DescentEstimate() if msg is None else msg
+    m.header.stamp = stamp
+    m.header.frame_id = world_frame
+    m.child_frame_id = child_frame
+    m.model = DescentEstimate.MODEL_SPATIAL
+    m.system_name = system_name
+    for field, name in (("altitude", "altitude"), ("pitch", "tilt"), ("tilt", "tilt"),
+                        ("tilt_azimuth", "tilt_azimuth"), ("u", "u"), ("v", "v"), ("w", "w"), ("speed", "speed"),
+                        ("descent_rate", "descent_rate"), ("lateral_velocity", "east_air_velocity"),
+                        ("horizontal_air_speed", "horizontal_air_speed"), ("pitch_rate", "q"),
+                        ("spin_rate", "spin_rate"), ("angle_of_attack", "alpha_t"),
+                        ("total_angle_of_attack", "alpha_t")):
+        setattr(m, field, float(e.values[name]))
+        setattr(m, f"{field}_sigma", float(e.stds[name]))
+    # ENU heading of body z's horizontal projection: opposite the canopy's compass azimuth
+    m.tilt_azimuth = math.remainder(1.5 * math.pi - float(e.values["tilt_azimuth"]), 2.0 * math.pi)
+    m.wind.x = m.wind.y = 0.0
+    m.wind.z = float(e.values["wind_up"])
+    m.wind_sigma.x = m.wind_sigma.y = NOT_ESTIMATED
+    m.wind_sigma.z = float(e.stds["wind_up"])
+    _fill_state(m, state_names, state, covariance)
+    m.mode = "imu_baro"
+    m.source = e.source
+    m.accepted = bool(e.accepted)
+    m.nis_sensors = list(e.nis)
+    m.nis = [float(v) for v in e.nis.values()]
+    m.resets = int(resets)
+    return m

@@ -21,8 +21,9 @@ from nav_msgs.msg import Odometry
 from parachute_ros_interfaces.msg import DescentEstimate
 from visualization_msgs.msg import MarkerArray
 
+from parachute_ros.core.estimation3d.spatial_estimate import SpatialEstimate
 from parachute_ros.ros import conversions as cv
-from parachute_ros.ros.estimate_message import descent_estimate
+from parachute_ros.ros.estimate_message import descent_estimate, spatial_descent_estimate
 from parachute_ros.ros.markers import MarkerSet
 from parachute_ros.ros.runtime import log, reliable
 
@@ -97,14 +98,23 @@ class EstimateOutputs:
         if not self.odom_throttle.due(est.t, p.number("node.output_rate_hz")):
             return False
         world, child = p.text("node.world_frame"), p.text("node.child_frame")
-        odom = cv.odometry(est, stamp, world_frame=world, child_frame=child, msg=self._odom)
+        spatial = isinstance(est, SpatialEstimate)
+        odom = (cv.spatial_odometry if spatial else cv.odometry)(est, stamp, world_frame=world, child_frame=child,
+                                                                 msg=self._odom)
         self.pub_odom.publish(odom)
         self.counts["odometry"] += 1
         if self.estimate_throttle.due(est.t, p.number("node.estimate_rate_hz")):
             filt = node.estimator
-            msg = descent_estimate(est, stamp, world_frame=world, child_frame=child, system_name=node.system.name,
-                                   mode=node.cfg.mode, state_names=filt.layout.names, state=filt.x,
-                                   covariance=filt.P, resets=self.resets, msg=self._estimate)
+            if spatial:
+                msg = spatial_descent_estimate(est, stamp, world_frame=world, child_frame=child,
+                                               system_name=node.system.name, state_names=filt.layout.names,
+                                               state=filt.x, covariance=filt.P, resets=self.resets,
+                                               msg=self._estimate)
+            else:
+                msg = descent_estimate(est, stamp, world_frame=world, child_frame=child,
+                                       system_name=node.system.name, mode=node.cfg.mode,
+                                       state_names=filt.layout.names, state=filt.x, covariance=filt.P,
+                                       resets=self.resets, msg=self._estimate)
             self.pub_estimate.publish(msg)
             self.counts["estimate"] += 1
             if self.pub_tf is not None and p["node.publish_tf"]:

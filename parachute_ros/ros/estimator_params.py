@@ -23,6 +23,10 @@ NODE_SPECS: tuple[Spec, ...] = (
          "the CLI)", None, read_only=True),
     Spec("system_overrides", [], "dotted.key=value overrides of the system file (as --set of the "
          "CLI), e.g. ['store.mass_kg=80']", None, read_only=True, list_kind="str_list"),
+    Spec("node.model", "pitch_plane", "the filter: pitch_plane (the planar UKF of Yavuz's model, "
+         "config/estimator.yaml) or spatial (the quaternion UKF on the axisymmetric 3-D model, for stores "
+         "that spin and cone: docs/estimator3d.md; needs mode imu_baro)", ("pitch_plane", "spatial"),
+         read_only=True),
     Spec("node.world_frame", "odom", "header.frame_id of the odometry, estimate and transform: the ENU "
          "world frame, z up = altitude above MSL (REP-105 odom)"),
     Spec("node.child_frame", "base_link", "child_frame_id of the odometry, estimate and transform: the "

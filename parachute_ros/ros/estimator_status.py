@@ -25,6 +25,7 @@ from typing import Any
 
 from parachute_ros.core.estimation.health import DIMENSIONS
 from parachute_ros.core.estimation.outputs import Estimate
+from parachute_ros.core.estimation3d.spatial_estimate import SpatialEstimate
 from parachute_ros.ros.diagnostics import OK, WARN, Status, TopicMonitor
 from parachute_ros.ros.guards import IntakeSnapshot, intake_report
 from parachute_ros.ros.warm import WarmState
@@ -127,7 +128,7 @@ class FilterSnapshot:
     passed_late: int  # ordering: passed on late
     refused_parameter_changes: int
     last_refusal: str
-    last_estimate: Estimate | None
+    last_estimate: Estimate | SpatialEstimate | None
     intake: IntakeSnapshot
     limits: StatusLimits
 
@@ -245,8 +246,10 @@ def _judge(snap: FilterSnapshot, st: Status, prev: dict[str, Any] | None,
     if st.level == OK:
         e = snap.last_estimate
         if e is not None and h.get("initialized", False):
+            attitude = (f"tilt {math.degrees(e.tilt):.1f} deg, spin {math.degrees(e.spin_rate):.0f} deg/s"
+                        if isinstance(e, SpatialEstimate) else f"pitch {math.degrees(e.theta):.1f} deg")
             st.message = (f"tracking: altitude {e.altitude:.1f} m, descent rate {e.descent_rate:.2f} m/s, "
-                          f"pitch {math.degrees(e.theta):.1f} deg")
+                          f"{attitude}")
         else:
             st.message = "idle: no input yet"
 

@@ -45,6 +45,14 @@ def read_estimates(bag: str | Path, topic: str = ESTIMATE_TOPIC) -> dict[str, Ar
     return out
 
 
+def last_input_ns(bag: str | Path, topic: str = ESTIMATE_TOPIC) -> int | None:
+    """Recording time (ns) of the last message on ``topic`` (the end of the replay's estimates)."""
+    raw = read_raw(bag, {topic: DESCENT_ESTIMATE})
+    if topic not in raw or not len(raw[topic][0]):
+        return None
+    return int(raw[topic][0][-1])
+
+
 def read_reports(bag: str | Path, topic: str = "/stability/report") -> list[tuple[float, dict[str, Any]]]:
     """(receive time s, JSON object) of every stability report in the recording."""
     raw = read_raw(bag, {topic: "std_msgs/msg/String"})
@@ -55,11 +63,17 @@ def read_reports(bag: str | Path, topic: str = "/stability/report") -> list[tupl
             for n, d in zip(ns.tolist(), datas, strict=True)]
 
 
-def last_statuses(bag: str | Path) -> dict[str, tuple[int, str]]:
-    """Status name -> (level, message) of the last diagnostics each status appeared in."""
+def last_statuses(bag: str | Path, *, until_ns: int | None = None) -> dict[str, tuple[int, str]]:
+    """Status name -> (level, message) of the last diagnostics each status appeared in; with
+    ``until_ns`` (recording time, ns) the last recorded before it. A recording of a replay is
+    stamped with the bag's ``/clock``, which stops with the replay: everything after it (the
+    inputs' silence) is recorded at the last clock time."""
     raw = read_raw(bag, {"/diagnostics": "diagnostic_msgs/msg/DiagnosticArray"})
     out: dict[str, tuple[int, str]] = {}
-    for data in raw.get("/diagnostics", (None, []))[1]:
+    ns, datas = raw.get("/diagnostics", (np.zeros(0, dtype=np.int64), []))
+    for n, data in zip(ns.tolist(), datas, strict=True):
+        if until_ns is not None and n >= until_ns:
+            continue
         for st in deserialize(data, "diagnostic_msgs/msg/DiagnosticArray").status:
             level = st.level[0] if isinstance(st.level, bytes | bytearray) else int(st.level)
             out[st.name] = (level, st.message)
@@ -101,7 +115,7 @@ def summary_lines(errors: dict[str, float], n_estimates: int, report: dict[str, 
                      + (f"{crit:.4f} /rad (margin {rep['derived']['CN_alpha'] - crit:+.4f})" if crit is not None
                         else "none"))
     names = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
-    lines.append("final diagnostics:")
+    lines.append("diagnostics at the end of the replay (the last before its last estimate):")
     lines += [f"  {names.get(level, level)}: {name}: {msg}" for name, (level, msg) in sorted(statuses.items())]
     return lines
 

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 
 from parachute_ros.core import jit, jit_cache
 from parachute_ros.core.estimation import DescentEstimator, EstimatorConfig
+from parachute_ros.core.estimation3d.live import LiveEstimator3D
 from parachute_ros.core.model import atmosphere
 from parachute_ros.core.model.system import System
 from parachute_ros.core.sensors.samples import BaroSample, ImuSample
@@ -50,11 +51,11 @@ def _diag(v: float) -> tuple[float, ...]:
     return (v, 0.0, 0.0, 0.0, v, 0.0, 0.0, 0.0, v)
 
 
-def warm_up(system: System, cfg: EstimatorConfig) -> tuple[float, int]:
-    """Run a throwaway estimator on synthetic samples; returns (wall time it took, s; estimates
-    it produced)."""
+def warm_up(system: System, cfg: EstimatorConfig, *, model: str = "pitch_plane") -> tuple[float, int]:
+    """Run a throwaway estimator of ``model`` (``node.model``) on synthetic samples; returns (wall
+    time it took, s; estimates it produced)."""
     t0 = time.perf_counter()
-    est = DescentEstimator(system, cfg)
+    est = LiveEstimator3D(system, cfg) if model == "spatial" else DescentEstimator(system, cfg)
     p = float(atmosphere.pressure_clamped(1000.0))
     n_imu = int(DURATION_S * IMU_HZ)
     every = int(IMU_HZ / BARO_HZ)
@@ -68,22 +69,32 @@ def warm_up(system: System, cfg: EstimatorConfig) -> tuple[float, int]:
     return time.perf_counter() - t0, made
 
 
-#: the compiled entry point of the live filter step (module.qualname in numba's cache)
+#: the compiled entry points of the live filter steps (module.qualname in numba's cache)
 LIVE_STEP = "steps.one_sample"
+LIVE_STEPS_3D = ("ukf.imu_step", "spatial_estimate.moments")
 
 
-def needs_compile() -> bool:
-    """True when numba is used and its cache holds no entry of the live filter step for the
-    current sources: the warm-up then compiles (30-90 s) instead of loading (< 1 s)."""
+def needs_compile(model: str = "pitch_plane") -> bool:
+    """True when numba is used and its cache holds no entry of the live filter step of ``model``
+    for the current sources: the warm-up then compiles (30-90 s) instead of loading (< 1 s)."""
     if not jit.AVAILABLE:
         return False
+    if model == "spatial":
+        from parachute_ros.core.estimation3d import _cache
+
+        return not jit_cache.is_cached(_cache.CACHE_GROUP, list(LIVE_STEPS_3D))
     from parachute_ros.core.estimation import kernel
 
     return not jit_cache.is_cached(kernel.CACHE_GROUP, [LIVE_STEP])
 
 
-def compiled_now() -> bool:
-    """True when this process compiled the live filter step (a cache miss) rather than loading it."""
+def compiled_now(model: str = "pitch_plane") -> bool:
+    """True when this process compiled the live filter step of ``model`` (a cache miss) rather
+    than loading it."""
+    if model == "spatial":
+        from parachute_ros.core.estimation3d import ukf
+
+        return jit.compile_stats(ukf.imu_step)[1] > 0
     from parachute_ros.core.estimation import steps
 
     return jit.compile_stats(steps.one_sample)[1] > 0

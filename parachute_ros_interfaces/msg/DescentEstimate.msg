@@ -52,7 +52,7 @@ geometry_msgs/Vector3 wind_sigma   # per component
 # ---- rates and aerodynamic angles
 float64 pitch_rate                 # rad/s, q = d(pitch)/dt, about body y
 float64 pitch_rate_sigma
-float64 spin_rate                  # rad/s, about body z (the symmetry axis), right-handed
+float64 spin_rate                  # rad/s, about the upward symmetry axis (child frame z = -body z), right-handed
 float64 spin_rate_sigma
 float64 angle_of_attack            # rad, alpha = atan2(u + q z_c, w) at the canopy reference point (pitch plane)
 float64 angle_of_attack_sigma

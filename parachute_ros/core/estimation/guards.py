@@ -27,10 +27,13 @@ from typing import Protocol
 
 
 class _Filter(Protocol):
-    """What the guard needs of :class:`~.estimator.DescentEstimator`."""
+    """What the guard needs of a filter (:class:`~.estimator.DescentEstimator`, the 3-D live one)."""
 
-    initialized: bool
-    t: float
+    @property
+    def initialized(self) -> bool: ...
+
+    @property
+    def t(self) -> float: ...
 
     def reset(self, reason: str) -> None: ...
 

@@ -11,7 +11,7 @@ import numpy as np
 from parachute_ros.core.estimation.consistency import chi2_band
 
 SENSORS = ("accel", "gyro", "baro", "orientation")
-DIMENSIONS = {"accel": 2, "gyro": 1, "baro": 1, "orientation": 1}
+DIMENSIONS = {"accel": 2, "gyro": 1, "baro": 1, "orientation": 1, "imu": 6}  # imu: the 3-D filter's 6-vector
 
 
 @dataclass
@@ -38,8 +38,8 @@ class SensorHealth:
 
 
 class Health:
-    def __init__(self, *, window: int, band_probability: float) -> None:
-        self.sensors = {s: SensorHealth(window) for s in SENSORS}
+    def __init__(self, *, window: int, band_probability: float, sensors: tuple[str, ...] = SENSORS) -> None:
+        self.sensors = {s: SensorHealth(window) for s in sensors}
         self.samples: Counter[str] = Counter()  # imu / baro samples seen
         self.sample_rejections: dict[str, Counter[str]] = {"imu": Counter(), "baro": Counter()}
         self.resets: Counter[str] = Counter()

@@ -110,9 +110,18 @@ class SensorFrames:
     r_s_from_sensor: Array  # store frame S from the sensor frame
 
 
-def imu_measurements(s: ImuSample, frames: SensorFrames, cfg: EstimatorConfig,
-                     ) -> list[Measurement]:
-    """Accelerometer (body x, z), gyro (body y) and, when given, orientation (pitch)."""
+@dataclass(frozen=True)
+class CheckedImu:
+    """An IMU sample's vectors and covariances after the checks, in the sensor's axes."""
+
+    accel: Array  # (3,) m/s^2, specific force
+    gyro: Array  # (3,) rad/s
+    accel_cov: Array | None  # 3x3 (m/s^2)^2, None: not given
+    gyro_cov: Array | None  # 3x3 (rad/s)^2, None: not given
+
+
+def check_imu(s: ImuSample, cfg: EstimatorConfig) -> CheckedImu:
+    """The sample's values, or :class:`SampleRejectedError` with the reason (module docstring)."""
     if not (isinstance(s.t, int | float) and math.isfinite(s.t)):
         raise SampleRejectedError("non_finite")
     f_s = _vector(s.accel, 3)
@@ -124,7 +133,14 @@ def imu_measurements(s: ImuSample, frames: SensorFrames, cfg: EstimatorConfig,
     if saturated(f_s, cfg.accel.saturation_mps2) or saturated(
             w_s, cfg.gyro.saturation_rps):
         raise SampleRejectedError("saturated")
-    ca, cg = _covariance(s.accel_cov), _covariance(s.gyro_cov)
+    return CheckedImu(f_s, w_s, _covariance(s.accel_cov), _covariance(s.gyro_cov))
+
+
+def imu_measurements(s: ImuSample, frames: SensorFrames, cfg: EstimatorConfig,
+                     ) -> list[Measurement]:
+    """Accelerometer (body x, z), gyro (body y) and, when given, orientation (pitch)."""
+    c = check_imu(s, cfg)
+    f_s, w_s, ca, cg = c.accel, c.gyro, c.accel_cov, c.gyro_cov
     r_bs = frames.r_sb.T
     out: list[Measurement] = []
     if cfg.accel.enabled:

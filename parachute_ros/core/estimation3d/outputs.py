@@ -1,4 +1,4 @@
-"""Derived outputs of the 3-D filter's states (vectorised over samples).
+"""Derived outputs of the 3-D filter's states (one compiled row function, vectorised over samples).
 
 * tilt theta_t (rad): angle of the symmetry axis from the vertical, acos(C_zz);
 * tilt azimuth (rad, clockwise from north): compass direction towards which the canopy leans
@@ -7,40 +7,74 @@
 * spin rate (rad/s): the rate about the store's upward axis, -r;
 * descent rate (m/s, down +): -h' = (C v_r)_z - w_up;
 * horizontal air speed (m/s): |horizontal part of C v_r|, the air-relative speed of O;
+* u, v, w (m/s): the air-relative velocity of O in B; p, q, r (rad/s): the body rates; speed
+  (m/s): |v_r|; east air velocity (m/s): the east component of C v_r;
 * orientation: the store frame's (FLU) quaternion (x, y, z, w) in ENU and the 3x3 covariance
   of the body-frame attitude error (rad^2; the GRP equal the rotation vector to first order).
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
 from parachute_ros.core.estimation3d.state import IH, IQ, IV, IW, IWUP, quat_model_to_enu
-from parachute_ros.core.estimation3d.synthetic import _rot
+from parachute_ros.core.jit import jit
 
 Array = NDArray[np.float64]
 OUTPUT_NAMES = ("tilt", "tilt_azimuth", "alpha_t", "spin_rate", "descent_rate", "horizontal_air_speed",
                 "altitude", "wind_up")
+ROW_NAMES = (*OUTPUT_NAMES, "u", "v", "w", "p", "q", "r", "speed", "east_air_velocity")
+N_ROW = len(ROW_NAMES)
+I_AZIMUTH = 1  # the one angle of ROW_NAMES defined modulo 2 pi
+
+
+@jit
+def output_row(x: Array, z_c: float, out: Array) -> None:
+    """The ROW_NAMES outputs of one nominal state ``x`` (N_X,) into ``out`` (N_ROW,)."""
+    q0, q1, q2, q3 = x[IQ], x[IQ + 1], x[IQ + 2], x[IQ + 3]
+    n = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+    q0, q1, q2, q3 = q0 / n, q1 / n, q2 / n, q3 / n
+    c02 = 2.0 * (q1 * q3 + q0 * q2)
+    c12 = 2.0 * (q2 * q3 - q0 * q1)
+    c22 = 1.0 - 2.0 * (q1 * q1 + q2 * q2)
+    u, v, w = x[IV], x[IV + 1], x[IV + 2]
+    ve0 = (1.0 - 2.0 * (q2 * q2 + q3 * q3)) * u + 2.0 * (q1 * q2 - q0 * q3) * v + c02 * w
+    ve1 = 2.0 * (q1 * q2 + q0 * q3) * u + (1.0 - 2.0 * (q1 * q1 + q3 * q3)) * v + c12 * w
+    ve2 = 2.0 * (q1 * q3 - q0 * q2) * u + 2.0 * (q2 * q3 + q0 * q1) * v + c22 * w
+    p, qq, r = x[IW], x[IW + 1], x[IW + 2]
+    out[0] = math.acos(min(1.0, max(-1.0, c22)))
+    az = math.atan2(-c02, c12)
+    out[1] = az + 2.0 * math.pi if az < 0.0 else az
+    out[2] = math.atan2(math.hypot(u + qq * z_c, v - p * z_c), w)
+    out[3] = -r
+    out[4] = ve2 - x[IWUP]
+    out[5] = math.hypot(ve0, ve1)
+    out[6] = x[IH]
+    out[7] = x[IWUP]
+    out[8], out[9], out[10] = u, v, w
+    out[11], out[12], out[13] = p, qq, r
+    out[14] = math.sqrt(u * u + v * v + w * w)
+    out[15] = ve0
+
+
+@jit
+def output_rows(x: Array, z_c: float, out: Array) -> None:
+    """:func:`output_row` of every row of ``x`` (K, N_X) into ``out`` (K, N_ROW)."""
+    for k in range(x.shape[0]):
+        output_row(x[k], z_c, out[k])
 
 
 def outputs(x: Array, z_c: float) -> dict[str, Array]:
     """Output columns of nominal states ``x`` (K, N_X); ``z_c`` (m) the canopy point."""
-    q = x[:, IQ:IQ + 4] / np.linalg.norm(x[:, IQ:IQ + 4], axis=1)[:, None]
-    c = _rot(q)
-    v = x[:, IV:IV + 3]
-    ve = np.einsum("nij,nj->ni", c, v)
-    p, qq = x[:, IW], x[:, IW + 1]
-    vx, vy = v[:, 0] + qq * z_c, v[:, 1] - p * z_c
+    xs = np.ascontiguousarray(x, dtype=float)
+    rows = np.empty((xs.shape[0], N_ROW))
+    output_rows(xs, float(z_c), rows)
+    o = {name: rows[:, i].copy() for i, name in enumerate(OUTPUT_NAMES)}
+    q = xs[:, IQ:IQ + 4] / np.linalg.norm(xs[:, IQ:IQ + 4], axis=1)[:, None]
     ori = quat_model_to_enu(q)
-    return {
-        "tilt": np.arccos(np.clip(c[:, 2, 2], -1.0, 1.0)),
-        "tilt_azimuth": np.mod(np.arctan2(-c[:, 0, 2], c[:, 1, 2]), 2.0 * np.pi),
-        "alpha_t": np.arctan2(np.hypot(vx, vy), v[:, 2]),
-        "spin_rate": -x[:, IW + 2],
-        "descent_rate": ve[:, 2] - x[:, IWUP],
-        "horizontal_air_speed": np.hypot(ve[:, 0], ve[:, 1]),
-        "altitude": x[:, IH].copy(), "wind_up": x[:, IWUP].copy(),
-        "orientation_x": ori[:, 0], "orientation_y": ori[:, 1], "orientation_z": ori[:, 2],
-        "orientation_w": ori[:, 3],
-    }
+    for k, name in enumerate(("x", "y", "z", "w")):
+        o[f"orientation_{name}"] = ori[:, k]
+    return o
