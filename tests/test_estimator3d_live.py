@@ -24,7 +24,7 @@ from parachute_ros.core.estimation import EstimatorConfig
 from parachute_ros.core.estimation3d.live import LiveEstimator3D
 from parachute_ros.core.estimation3d.offline import FALLBACK_STD, Inputs3D, estimate, truth_from_bag, variance_from_cov
 from parachute_ros.core.estimation3d.spatial_estimate import SCALARS
-from parachute_ros.core.estimation3d.state import ERROR_NAMES, IAW
+from parachute_ros.core.estimation3d.state import ERROR_NAMES, IAW, IBG
 from parachute_ros.core.model.system import load_system
 from parachute_ros.core.sensors.models import load_sensor_profile
 from parachute_ros.core.sensors.samples import BaroSample, ImuSample
@@ -136,6 +136,39 @@ def test_refused_samples_carry_the_reasons_of_the_planar_filter(bag: Path) -> No
     assert est.health()["reset_reasons"] == {"time_gap": 1, "numerical_failure": 2}
     e = est.process_imu(replace(imu, t=last.t + 3.04))
     assert e is not None and e.source == "init" and math.isfinite(sum(e.row().values()))
+
+
+def test_a_still_store_is_held_still_and_the_release_starts_the_filter(tmp_path: Path) -> None:
+    """10 s hanging still (make-bag --still 10), then the spinning, coning descent."""
+    path = tmp_path / "still"
+    make_drop_bag(load_system("default"), load_sensor_profile("consumer"), path,
+                  DropBagOptions(duration_s=10.0, still_s=10.0, imu_rate_hz=100.0, baro_rate_hz=50.0, seed=2,
+                                 spin_rate_dps=SPIN_DPS, coning_deg=CONING_DEG))
+    raw = read_truth(path)
+    assert raw is not None
+    release = float(raw["t"][np.searchsorted(raw["t_sim"], 0.0)])  # s, stamp of the release
+    s = read_series(path)
+    assert float(np.max(np.abs(s.imu.gyro[s.imu.t < release - 0.1]))) < 0.05  # the bag's still part is still
+    est = LiveEstimator3D(load_system("default"), EstimatorConfig.defaults())
+    outs = [e for e in (_feed(est, s.sample(k)) for k in range(len(s))) if e is not None]
+    h = est.health()
+    assert h["resets"] == 0 and h["still_entries"] == 1 and h["mode"] == "descent"
+    still = [e for e in outs if e.source == "still"]
+    assert still and all(e.t < release for e in still) and still[-1].t > release - 0.1  # still up to the release
+    assert all(e.descent_rate == 0.0 and e.speed == 0.0 and e.spin_rate == 0.0 for e in still)
+    assert max(math.degrees(e.tilt) for e in still[len(still) // 2:]) < 3.0  # upright (board accel bias ~1 deg)
+    assert h["sensors"]["imu"]["rejected"]["still"] > 700 and h["sensors"]["baro"]["rejected"]["still"] > 350
+    # the descent filter starts at the release with the still stretch's mean rate as the gyro bias
+    bias = np.array([raw[f"imu_gyro_bias_{a}"][0] for a in "xyz"])
+    np.testing.assert_allclose(est.filter.x[IBG:IBG + 3], bias, atol=2e-3)
+    truth = truth_from_bag(raw)
+    assert truth is not None
+    late = [e for e in outs if e.source == "imu" and e.t >= release + 5.0]
+    t = np.array([e.t for e in late])
+    tilt_err = np.array([e.tilt for e in late]) - np.interp(t, truth["t"], truth["tilt"])
+    rate_err = np.array([e.descent_rate for e in late]) - np.interp(t, truth["t"], truth["descent_rate"])
+    assert float(np.sqrt(np.mean(tilt_err**2))) < math.radians(1.5)
+    assert float(np.sqrt(np.mean(rate_err**2))) < 0.3
 
 
 def test_the_spatial_filter_needs_both_sensors() -> None:

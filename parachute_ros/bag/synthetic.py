@@ -167,12 +167,16 @@ def _ns(epoch_ns: int, t_s: Array) -> NDArray[np.int64]:
     return epoch_ns + np.round(np.asarray(t_s) * 1e9).astype(np.int64)
 
 
-STILL_ZERO = ("theta", "alpha", "u", "w", "q", "u_dot", "w_dot", "q_dot", "speed", "descent_rate")
+STILL_ZERO = ("theta", "alpha", "u", "w", "q", "u_dot", "w_dot", "q_dot", "speed", "descent_rate",
+              # the 3-D model's: no spin, no rates, no ground velocity, upright (orientation below)
+              "v", "p", "r", "v_dot", "p_dot", "r_dot", "roll", "spin_rate", "east_velocity", "north_velocity",
+              "orientation_x", "orientation_y", "orientation_z")
+STILL_ONE = ("orientation_w",)  # the upright store frame in ENU: the identity quaternion
 
 
 def with_still(cols: dict[str, Array], still_s: float, dt: float) -> dict[str, Array]:
     """The simulation columns with ``still_s`` of the store hanging still before release (t < 0:
-    upright, no velocity, no rate, at the release altitude; other columns as at release)."""
+    upright, no velocity, no rate, no spin, at the release altitude; other columns as at release)."""
     if not math.isfinite(still_s) or still_s < 0.0:
         raise ConfigError(f"make-bag: still_s must be a number of seconds >= 0, got {still_s!r}")
     k = round(still_s / dt)
@@ -184,6 +188,11 @@ def with_still(cols: dict[str, Array], still_s: float, dt: float) -> dict[str, A
             head = (np.arange(k) - k) * dt + v[0]
         elif name in STILL_ZERO:
             head = np.zeros(k)
+        elif name in STILL_ONE:
+            head = np.ones(k)
+        elif name == "airspeed" and "wind_east" in cols:  # the air moving past the hanging store
+            head = np.full(k, math.sqrt(float(cols["wind_east"][0]) ** 2 + float(cols["wind_north"][0]) ** 2
+                                        + float(cols["wind_up"][0]) ** 2))
         else:
             head = np.full(k, v[0])
         out[name] = np.concatenate([head, v])

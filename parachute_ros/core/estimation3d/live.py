@@ -9,6 +9,12 @@ what a live input needs, with the planar filter's rules and reasons (docs/estima
   the same stamp); :class:`..estimation.guards.StampGuard` refuses a lone wild stamp and resets on
   a confirmed backwards jump; a gap above ``limits.max_gap_s`` resets (``time_gap``) and the
   sample re-initialises the filter;
+* the still state of :mod:`..estimation.still` (a store on the pad, on the ground, hanging from a
+  crane): while :class:`~..estimation.still.StillMonitor` holds, no descent filter runs, the
+  estimates are those of the store at rest (``source`` ``still``: zero velocity and rates, the
+  accelerometer's attitude, the altitude of the window's pressure), the samples count as
+  ``still``; the first sample that breaks it starts the filter, with the still stretch's mean rate
+  as the initial gyro bias;
 * IMU samples before the first pressure are ``before_init`` (the filter starts from the pressure
   altitude); a non-finite state resets (``non_finite_state``), a step that raises a numerical
   error too (``numerical_failure``);
@@ -35,15 +41,17 @@ from parachute_ros.core.estimation.guards import StampGuard
 from parachute_ros.core.estimation.health import Health
 from parachute_ros.core.estimation.sensors import SampleRejectedError, baro_measurement, check_imu
 from parachute_ros.core.estimation.spikes import SpikeDetector
+from parachute_ros.core.estimation.still import VELOCITY_STD_MPS, StillMonitor
 from parachute_ros.core.estimation3d.config import Config3D, canopy_offset
 from parachute_ros.core.estimation3d.estimator import Estimator3D
 from parachute_ros.core.estimation3d.spatial_estimate import SpatialEstimate, spatial_estimate
-from parachute_ros.core.estimation3d.state import ERROR_NAMES, IQ, N_E
+from parachute_ros.core.estimation3d.state import ERROR_NAMES, IBG, IQ, IV, IW, N_E
 from parachute_ros.core.model.system import System
 from parachute_ros.core.sensors.samples import BaroSample, ImuSample
 
 Array = NDArray[np.float64]
 SENSORS = ("imu", "baro")
+STILL_RATE_STD_RPS = 0.01  # std of the zero rates reported while still, rad/s (below the still tolerance)
 # what the compiled step raises on a state it cannot propagate (the Cholesky factor of a
 # non-finite covariance, a division by zero): the filter resets (``numerical_failure``)
 NUMERICAL_FAILURES = (np.linalg.LinAlgError, ZeroDivisionError, FloatingPointError, ValueError)
@@ -74,6 +82,9 @@ class LiveEstimator3D:
         self._health = Health(window=cfg.health.nis_window, band_probability=cfg.health.band_probability,
                               sensors=SENSORS)
         self.spikes = SpikeDetector.from_config(cfg)
+        self.still = StillMonitor(cfg, use_imu=True, use_baro=True)
+        self._still_imu: tuple[Array, Array] | None = None  # (accel, gyro) of the last still IMU sample
+        self._was_still = False
         self._stamps = StampGuard()
         self._resets_seen = 0  # Estimator3D's own count of non-finite states
 
@@ -107,6 +118,9 @@ class LiveEstimator3D:
             self._refuse("imu", r.reason)
             return None
         t = float(sample.t)
+        if self.still.update_imu(t, c.accel, c.gyro):
+            self._still_imu = (c.accel, c.gyro)
+            return self._hold_still("imu", t)
         if (reason := self._stamp_reason("imu", t)) is not None:
             self._refuse("imu", reason)
             return None
@@ -131,6 +145,7 @@ class LiveEstimator3D:
             return None
         if initializing:
             h.initializations += 1
+            self._bias_from_still()
             h.last_stamp = t
             return spatial_estimate(f.x, f.P, t, self.z_c, nis={}, accepted=True, source="init")
         nis = f.nis["imu"][-1] if len(f.nis["imu"]) > nis_before else math.nan
@@ -152,6 +167,9 @@ class LiveEstimator3D:
         if self.spikes.check(t, p):
             self._refuse("baro", "pressure_spike")
             return None
+        if self.still.update_baro(t, p):
+            self.filter.pressure = p
+            return self._hold_still("baro", t)
         if (reason := self._stamp_reason("baro", t)) is not None:
             self._refuse("baro", reason)
             return None
@@ -183,11 +201,49 @@ class LiveEstimator3D:
     def health(self) -> dict[str, Any]:
         """Counts by sensor and reason, NIS statistics, resets (as ``DescentEstimator.health``)."""
         out = self._health.as_dict(initialized=self.initialized)
-        out["mode"] = "descent" if self.initialized else "waiting"
+        out["mode"] = "still" if self.still.still else "descent" if self.initialized else "waiting"
+        out["still_entries"] = self.still.entries
         out["model_failures"] = self.filter.counts.model_failures
         return out
 
     # ---- internals -----------------------------------------------------------------------
+    def _hold_still(self, kind: str, t: float) -> SpatialEstimate | None:
+        """The estimate of a still sample (module docstring); no descent filter is kept."""
+        self._health.sensors[kind].record(None, accepted=False, reason="still")
+        self._health.last_stamp = t
+        self._was_still = True
+        f = self.filter
+        if self._still_imu is None:  # a still pressure before any IMU sample: nothing to report yet
+            f.t = math.nan
+            return None
+        accel, _ = self._still_imu
+        f.initialize(t, accel, np.zeros(3), float(self.still.pressure()))
+        x, P = f.x.copy(), f.P.copy()
+        f.t = math.nan  # the descent filter starts at the release
+        x[IW:IW + 3] = 0.0
+        x[IV:IV + 3] = 0.0
+        for i in range(IW - 1, IW + 2):
+            P[i, i] = STILL_RATE_STD_RPS**2
+        for i in range(IV - 1, IV + 2):
+            P[i, i] = VELOCITY_STD_MPS**2
+        return spatial_estimate(x, P, t, self.z_c, nis={}, accepted=True, source="still")
+
+    def _bias_from_still(self) -> None:
+        """A filter started right after a still stretch takes its mean rate as the gyro bias."""
+        if not self._was_still:
+            return
+        self._was_still = False
+        bias = self.still.gyro_bias()
+        if bias is None:
+            return
+        mean, std = bias
+        f = self.filter
+        f.x[IBG:IBG + 3] = mean
+        for i in range(IBG - 1, IBG + 2):
+            f.P[i, :] = 0.0
+            f.P[:, i] = 0.0
+            f.P[i, i] = max(std, 1e-6) ** 2
+
     def _refuse(self, kind: str, reason: str) -> None:
         self._health.reject_sample(kind, reason)
         self._health.sensors[kind].record(None, accepted=False, reason=reason)
