@@ -1,9 +1,9 @@
 """``parachute-ros warmup``: compile and cache the numba kernels once.
 
 The simulator engines (planar and 3-D), the compiled UKF steps (live, planar and 3-D) and the
-compiled runs of samples (offline, planar and 3-D) are compiled by numba on their first call and cached on disk (30-90 s each on this kind of
-machine). A node that met that first call on its first
-sample would stall and shed samples meanwhile, so ``make`` runs this right after installing.
+compiled runs of samples (offline, planar and 3-D) are compiled by numba on their first call and
+cached on disk (30-90 s each on this kind of machine). A node that met that first call on its
+first sample would stall and shed samples meanwhile, so ``make`` runs this right after installing.
 Without numba it only checks that the NumPy paths run.
 """
 
