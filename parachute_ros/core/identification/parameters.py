@@ -12,7 +12,10 @@ mapping to the model is :func:`system_with` (the single place where the model is
   k55 of the nominal system is kept);
 * ``tau`` (s): the Polpitye time lag ``time_lag.tau_s``;
 * ``z_c`` (m): ``canopy.cp_offset_m``, the centre of pressure below the mouth-plane centre
-  (z_a follows it unless the system file sets ``apparent_mass_offset_m``).
+  (z_a follows it unless the system file sets ``apparent_mass_offset_m``);
+* ``force_scale`` (-, a keyword of :func:`system_with`, not an identified parameter): a factor on
+  the whole canopy force (CN and CT tables alike), the estimator's exp(log_drag_scale)
+  (:mod:`parachute_ros.core.identification.learned`).
 """
 
 from __future__ import annotations
@@ -77,19 +80,26 @@ def nominal_values(system: System) -> dict[str, float]:
             "z_c": float(system.canopy.cp_offset_m)}
 
 
-def overrides(system: System, values: Mapping[str, float]) -> dict[str, Any]:
-    """Dotted system-file overrides (``load_system(..., overrides=...)``) setting ``values``."""
+def overrides(system: System, values: Mapping[str, float], *, force_scale: float = 1.0
+              ) -> dict[str, Any]:
+    """Dotted system-file overrides (``load_system(..., overrides=...)``) setting ``values``;
+    ``force_scale`` (-) multiplies the whole canopy force on top (CN and CT tables alike)."""
+    if not (math.isfinite(force_scale) and force_scale > 0.0):
+        raise ConfigError(f"force_scale: must be a finite factor > 0, got {force_scale!r}")
     nom = nominal_values(system)
     out: dict[str, Any] = {}
+    if force_scale != 1.0:
+        out["canopy.aero.CN"] = [float(v) * force_scale for v in _half(system.canopy.cn)[1]]
+        out["canopy.aero.CT"] = [float(v) * force_scale for v in _half(system.canopy.ct)[1]]
     if "cn_alpha" in values:
         if nom["cn_alpha"] <= 0.0:
             raise ConfigError(f"cn_alpha: the nominal CN table has slope {nom['cn_alpha']!r} at "
                               "alpha = 0; a scale of it cannot be identified")
         s = values["cn_alpha"] / nom["cn_alpha"]
-        out["canopy.aero.CN"] = [float(v) * s for v in _half(system.canopy.cn)[1]]
+        out["canopy.aero.CN"] = [float(v) * s * force_scale for v in _half(system.canopy.cn)[1]]
     if "ct0" in values:
         s = values["ct0"] / nom["ct0"]
-        out["canopy.aero.CT"] = [float(v) * s for v in _half(system.canopy.ct)[1]]
+        out["canopy.aero.CT"] = [float(v) * s * force_scale for v in _half(system.canopy.ct)[1]]
     if "k11" in values or "k33" in values:
         k55 = system.apparent_mass.reference_coefficients()[2]
         out["apparent_mass"] = {"model": "constant", "k11": float(values.get("k11", nom["k11"])),
@@ -102,11 +112,12 @@ def overrides(system: System, values: Mapping[str, float]) -> dict[str, Any]:
     return out
 
 
-def system_with(system: System, values: Mapping[str, float]) -> System:
-    """``system`` with the parameters ``values`` (physical units) set; the model evaluation of
+def system_with(system: System, values: Mapping[str, float], *, force_scale: float = 1.0) -> System:
+    """``system`` with the parameters ``values`` (physical units) set and the canopy force
+    scaled by ``force_scale`` (-; the estimator's exp(log_drag_scale)); the model evaluation of
     the identification (planar model; a 3-D model supplies its own builder)."""
     raw = dict(system.raw)
-    if "canopy.aero.CN" in (ov := overrides(system, values)) or "canopy.aero.CT" in ov:
+    if "canopy.aero.CN" in (ov := overrides(system, values, force_scale=force_scale)) or "canopy.aero.CT" in ov:
         raw["canopy"] = _with_explicit_aero(system)
     return load_system(raw, overrides=ov)
 
