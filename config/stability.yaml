@@ -18,6 +18,17 @@
       growth_rate_error_per_s: 0.5   # ... above this: ERROR, 1/s (amplitude doubles in 1.4 s)
       damping_ratio_warn: 0.05       # oscillatory mode less damped than this: WARN
       cn_alpha_margin_warn: 0.0      # dCN/dalpha - critical value below this: WARN, 1/rad
+    # Learned constants: with true, stability/margins (and report) are of the system as the
+    # estimator has identified it so far (its log_drag_scale, log_k11, log_k33 states applied,
+    # with 1 sigma); stability/ground/ stays the system file's. false (default): exactly
+    # `parachute-ros stability` of the file. learned.apparent_mass must be the estimator's
+    # model.apparent_mass (the reference its log_k are relative to; with constant, learned.k11 /
+    # learned.k33 = its model.k11 / model.k33).
+    learned_constants: false
+    learned:
+      apparent_mass: paper       # paper | potential_flow | constant | system
+      k11: 1.3
+      k33: 2.0
     # set.*: scalar system fields changeable at runtime (ros2 param set /stability_margins
     # set.store.mass_kg 80.0); default = the system file's value. Uncomment to override:
     # set:

@@ -2,10 +2,13 @@
 
 Run: ``stability_margins --ros-args --params-file config/stability.yaml`` (or ``python -m
 parachute_ros.ros.stability_margins``). Subscribes ``estimate``
-(``parachute_ros_interfaces/DescentEstimate`` of ``descent_estimator``: altitude and speed); at
-``rate_hz`` (wall clock) it runs :func:`parachute_ros.core.stability.margins.analyze` at the latest
-altitude (density there, V0 of the trim) and publishes the result under ``stability/`` (and, for
-``ground_altitude_m``, under ``stability/ground/``): ``margins``
+(``parachute_ros_interfaces/DescentEstimate`` of ``descent_estimator``: altitude, speed, spin
+rate and, with ``learned_constants``, the learned states and their covariance); at ``rate_hz``
+(wall clock) it runs :func:`parachute_ros.core.stability.margins.analyze` at the latest altitude
+(density there, V0 of the trim) — with ``learned_constants`` and learned states in the estimate,
+:func:`parachute_ros.core.identification.learned.learned_margins` (the system as identified so
+far, with 1 sigma) — and publishes the result under ``stability/`` (and, for
+``ground_altitude_m``, the system file's under ``stability/ground/``): ``margins``
 (``parachute_ros_interfaces/StabilityMargins``, :mod:`.margins_message`), the complete
 ``to_json_dict()`` object as ``std_msgs/String`` JSON on ``report`` (identical to
 ``parachute-ros stability --json`` for the same system and altitude) and ``/diagnostics`` whose
@@ -15,6 +18,7 @@ levels follow the ``thresholds.*`` parameters. Topics and parameters: msg_docs/t
 from __future__ import annotations
 
 import json
+import math
 import sys
 import time
 from collections import Counter
@@ -25,6 +29,7 @@ from parachute_ros_interfaces.msg import DescentEstimate, StabilityMargins
 from std_msgs.msg import String
 
 from parachute_ros.core.errors import ConfigError, ParachuteError
+from parachute_ros.core.identification.learned import filter_reference, learned_margins, learned_states
 from parachute_ros.core.stability.margins import analyze
 from parachute_ros.ros import conversions as cv
 from parachute_ros.ros.diagnostics import DiagnosticsPublisher, Status, TopicMonitor
@@ -62,6 +67,9 @@ class StabilityMarginsNode(ParameterNode):
         self.current: dict[str, Any] | None = None
         self.altitude: tuple[float, Any, str] | None = None  # (m, stamp, frame_id)
         self.speed: float | None = None
+        self.spin_rate = 0.0  # rad/s, of the latest estimate
+        self.learned: tuple[dict[str, float], Any] | None = None  # (log-scales, covariance) of it
+        self.last_refused: str | None = None
         self.computed_for: Any = None
         self.failures: Counter[str] = Counter()
         self.last_error: str | None = None
@@ -91,6 +99,17 @@ class StabilityMarginsNode(ParameterNode):
         self.compute_time["max"] = max(self.compute_time["max"], dt)
         return j
 
+    def _analyze_learned(self, altitude_m: float, scales: dict[str, float], cov: Any) -> dict[str, Any]:
+        t0 = time.perf_counter()
+        ref = filter_reference(self.p.text("learned.apparent_mass"), k11=self.p.number("learned.k11"),
+                               k33=self.p.number("learned.k33"))
+        j = learned_margins(self.system, scales, cov, altitude_m=altitude_m,
+                            pade_order=self.p.integer("pade_order"), k_reference=ref).to_json_dict()
+        dt = time.perf_counter() - t0
+        self.compute_time["sum"] += dt
+        self.compute_time["max"] = max(self.compute_time["max"], dt)
+        return j
+
     def _thresholds(self) -> dict[str, float]:
         return {k: self.p.number(f"thresholds.{k}") for k in THRESHOLDS}
 
@@ -101,11 +120,29 @@ class StabilityMarginsNode(ParameterNode):
             if not -1000.0 <= h <= 80000.0:  # the estimator never publishes NaN; absurd values are refused
                 self.failures["absurd_altitude"] += 1
                 return
+            spin = float(msg.spin_rate)
+            if not math.isfinite(spin):
+                self._refuse("non_finite_spin_rate", f"spin_rate {spin!r}")
+                return
+            learned = None
+            if self.p["learned_constants"]:
+                try:
+                    scales, cov = learned_states(msg.state_names, msg.state, msg.covariance)
+                except ConfigError as err:  # the whole estimate is refused; the last result stands
+                    self._refuse("bad_learned_state", str(err))
+                    return
+                learned = (scales, cov) if scales else None
             self.monitor.tick(cv.stamp_s(msg.header.stamp))
             self.altitude = (h, msg.header.stamp, msg.header.frame_id)
             self.speed = float(msg.speed)
+            self.spin_rate = spin
+            self.learned = learned
         except Exception as err:
             self.failures[f"exception_{type(err).__name__}"] += 1
+
+    def _refuse(self, reason: str, text: str) -> None:
+        self.failures[reason] += 1
+        self.last_refused = f"{reason}: {text}"
 
     def _tick(self) -> None:
         try:
@@ -114,22 +151,24 @@ class StabilityMarginsNode(ParameterNode):
             h, stamp, frame = self.altitude
             self.computed_for = stamp
             try:
-                self.current = self._analyze(self.system, h)
+                self.current = (self._analyze(self.system, h) if self.learned is None
+                                else self._analyze_learned(h, *self.learned))
                 self.computations += 1
                 self.last_error = None
             except ParachuteError as err:
                 self.failures[type(err).__name__] += 1
                 self.last_error = f"analysis at {h:.1f} m failed: {err}"
                 return
-            self._publish("stability/", self.current, stamp, frame)
-            self._publish("stability/ground/", self.ground, stamp, frame)
+            self._publish("stability/", self.current, stamp, frame, self.spin_rate)
+            self._publish("stability/ground/", self.ground, stamp, frame, 0.0)
         except Exception as err:  # never die in a timer
             self.failures[f"exception_{type(err).__name__}"] += 1
             self.last_error = f"{type(err).__name__}: {err}"
             log(self).error(f"stability update failed: {self.last_error}", throttle_duration_sec=5.0)
 
-    def _publish(self, prefix: str, j: dict[str, Any], stamp: Any, frame: str) -> None:
-        self.pub_margins[prefix].publish(stability_margins(j, stamp, frame, ground_level=prefix != PREFIXES[0]))
+    def _publish(self, prefix: str, j: dict[str, Any], stamp: Any, frame: str, spin_rate: float) -> None:
+        self.pub_margins[prefix].publish(stability_margins(j, stamp, frame, ground_level=prefix != PREFIXES[0],
+                                                           spin_rate=spin_rate))
         self.pub_report[prefix].publish(String(data=json.dumps(j)))
 
     # ---- diagnostics -----------------------------------------------------------------------
@@ -144,8 +183,12 @@ class StabilityMarginsNode(ParameterNode):
         st.add("computations", self.computations)
         if self.computations:
             st.add("compute time max (ms)", 1e3 * self.compute_time["max"])
+        learned = (self.current or {}).get("learned_constants")
+        st.add("learned constants", "none" if learned is None else json.dumps(learned["identified"]))
         for reason, n in sorted(self.failures.items()):
             st.add(f"failures.{reason}", n)
+        if self.last_refused is not None:
+            st.add("last refused estimate", self.last_refused)
         st.add("refused parameter changes", self._guard.refused)
         return st
 

@@ -64,6 +64,17 @@ NODE_SPECS: tuple[Spec, ...] = (
          "ratio below this", (-10.0, 10.0)),
     Spec("thresholds.cn_alpha_margin_warn", 0.0, "WARN when dCN/dalpha at trim exceeds its "
          "critical value by less than this, 1/rad", (-100.0, 100.0)),
+    Spec("learned_constants", False, "analyse the system with the estimator's learned constants "
+         "(log_drag_scale, log_k11, log_k33 of the estimate's state) on stability/margins, with "
+         "their sigma; ground/ keeps the system file's"),
+    Spec("learned.apparent_mass", "paper", "the estimator's model.apparent_mass, the reference of "
+         "its log_k11 / log_k33: paper (1.3, 2.0), potential_flow (0.81, 2.14), constant "
+         "(learned.k11, learned.k33) or system (the system file's coefficients)",
+         ("paper", "potential_flow", "constant", "system")),
+    Spec("learned.k11", 1.3, "the estimator's model.k11 (with learned.apparent_mass constant)",
+         (0.0, 20.0)),
+    Spec("learned.k33", 2.0, "the estimator's model.k33 (with learned.apparent_mass constant)",
+         (0.0, 20.0)),
 )
 
 

@@ -34,7 +34,7 @@ from numpy.typing import ArrayLike, NDArray
 from parachute_ros.core.errors import ConfigError
 from parachute_ros.core.identification.margins import propagate, result_figures
 from parachute_ros.core.identification.parameters import system_with
-from parachute_ros.core.model.apparent_mass import ConstantApparentMass
+from parachute_ros.core.model.apparent_mass import CONSTANT_PRESETS, ConstantApparentMass
 from parachute_ros.core.model.system import System
 from parachute_ros.core.stability.margins import StabilityResult, analyze
 
@@ -56,6 +56,35 @@ class LearnedMargins:
     identified: dict[str, tuple[float, float]]  # PHYSICAL name -> (value, 1 sigma by linearisation)
     sigma: dict[str, float]  # SIGMA_FIGURES (and every other figure) -> 1 sigma (NaN: undefined)
     propagation: dict[str, Any]  # the whole :func:`propagate` output (sampled figures when asked)
+    covariance: Array  # of log_scales
+    k_reference: tuple[float, float]  # (k11, k33) the log_k are relative to
+
+    def to_json_dict(self) -> dict[str, Any]:
+        """The analysis's ``to_json_dict()`` with ``learned_constants``: ``states`` {name: log
+        value}, ``covariance`` (rows in that order), ``k_reference``, ``identified`` {drag_scale /
+        k11 / k33: {value, std}} and ``std`` {figure: 1 sigma}; NaN as None."""
+        return {**self.result.to_json_dict(), "learned_constants": {
+            "states": dict(self.log_scales), "covariance": self.covariance.tolist(),
+            "k_reference": list(self.k_reference),
+            "identified": {k: {"value": v, "std": _finite(sd)} for k, (v, sd) in self.identified.items()},
+            "std": {k: _finite(v) for k, v in self.sigma.items()}}}
+
+
+def _finite(v: float) -> float | None:
+    return float(v) if math.isfinite(v) else None
+
+
+def filter_reference(choice: str, *, k11: float, k33: float) -> tuple[float, float] | None:
+    """The (k11, k33) of the estimator's ``model.apparent_mass`` (``k11``, ``k33``: its
+    ``model.k11`` / ``model.k33``), None for ``system`` (the file's reference coefficients)."""
+    if choice == "system":
+        return None
+    if choice == "constant":
+        return (float(k11), float(k33))
+    if choice not in CONSTANT_PRESETS:
+        raise ConfigError(f"apparent_mass: got {choice!r}; allowed: "
+                          f"{[*CONSTANT_PRESETS, 'constant', 'system']}")
+    return CONSTANT_PRESETS[choice][0], CONSTANT_PRESETS[choice][1]
 
 
 def learned_states(names: Sequence[str], state: ArrayLike, covariance: ArrayLike
@@ -161,4 +190,4 @@ def learned_margins(system: System, log_scales: Mapping[str, float], covariance:
         value = base[k] * math.exp(x[i])
         identified[PHYSICAL[k]] = (value, value * math.sqrt(cov[i, i]))
     return LearnedMargins(learned, result, dict(zip(names, (float(v) for v in x), strict=True)),
-                          identified, sigma, prop)
+                          identified, sigma, prop, cov, (float(ref[0]), float(ref[1])))
