@@ -62,14 +62,18 @@ def test_learned_apparent_mass_is_relative_to_the_filter_reference() -> None:
     assert r.to_json_dict()["eigenvalues"] != analyze(s, altitude_m=ALT).to_json_dict()["eigenvalues"]
 
 
-@pytest.mark.parametrize("name", ["cruciform_4to1", "default"])
-def test_linearised_sigma_agrees_with_sampling(name: str) -> None:
+# default (hemispherical) with its own k11 = 1.6, k33 = 3.5; with the paper's 1.3 / 2.0 it lies
+# near the bifurcation where the trim leaves alpha = 0 (a11 > a33 for some draws, see
+# core/stability/linearize.py), which no linearisation follows
+@pytest.mark.parametrize(("name", "k_reference"), [("cruciform_4to1", (1.3, 2.0)), ("ringslot", None),
+                                                    ("default", None)])
+def test_linearised_sigma_agrees_with_sampling(name: str, k_reference: tuple[float, float] | None) -> None:
     s = load_system(name)
     sd = 0.05
     cov = np.diag([sd**2] * 3)
     cov[1, 2] = cov[2, 1] = 0.3 * sd**2
     lm = learned_margins(s, {"log_drag_scale": 0.05, "log_k11": 0.0, "log_k33": -0.1}, cov,
-                         altitude_m=ALT, k_reference=(1.3, 2.0), samples=300, seed=3)
+                         altitude_m=ALT, k_reference=k_reference, samples=300, seed=3)
     for k in ("largest_real_part", "damping_ratio", "cn_alpha", "cn_alpha_margin"):
         p = lm.propagation[k]
         assert p["samples"] == 300

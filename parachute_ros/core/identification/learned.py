@@ -18,7 +18,9 @@ log-scales to the margins by linearisation (central differences of the analysis 
 log-scales, J P J'): :func:`~parachute_ros.core.identification.margins.propagate`, the code of
 the identification's margins, which also samples when asked. With every log-scale 0 and the
 file's own coefficients as reference (or no apparent-mass state) the system is the file's
-itself, so the margins equal the file's exactly.
+itself, so the margins equal the file's exactly. The linearisation is local: where the trim
+changes branch within the spread (a11 against a33 decides whether the system trims at
+alpha = 0, :mod:`parachute_ros.core.stability.linearize`) the sampled spread is wider.
 """
 
 from __future__ import annotations
