@@ -160,6 +160,7 @@ def test_cli_refuses_phase_and_an_empty_window(oscillating_bag, tmp_path, capsys
     assert main(["identify", str(oscillating_bag), "--system", "cruciform_4to1", "--out",
                  str(tmp_path / "c"), "--start", "100"]) == 1
     err = capsys.readouterr().err
-    assert "--phase 'main': bags carry no named phases" in err
+    assert (f"--phase 'main': bag {str(oscillating_bag)!r} has no steady phase of that name; phases found: "
+            "none (no apogee, deployment or landing found") in err
     assert "--end 2.0 must be after --start 5.0" in err
     assert "no /imu/data or /baro samples in the selected window" in err

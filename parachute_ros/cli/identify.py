@@ -31,7 +31,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "tau, z_c (default cn_alpha,ct0,k11,k33,tau)")
     parser.add_argument("--start", type=float, help="ignore samples before this time, s after the first")
     parser.add_argument("--end", type=float, help="ignore samples after this time, s after the first")
-    parser.add_argument("--phase", help="a named phase of the bag (not available: bags carry no phases yet)")
+    parser.add_argument("--phase", help="identify from the steady window of this flight phase of each bag "
+                                        "(drogue, main or descent, detected from the data as estimate does), "
+                                        "with a phases system file that phase's system")
     parser.add_argument("--decimate", type=int, default=16,
                         help="IMU samples averaged per filter step (default 16: 400 Hz -> 25 Hz; "
                              "the barometer is averaged to about the same rate)")
@@ -62,24 +64,34 @@ def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from parachute_ros.bag.reader import read_series, read_truth
+    from parachute_ros.campaign.bag_estimate import estimator_config
     from parachute_ros.cli.identify_report import write_outputs
-    from parachute_ros.core.estimation import load_estimator_config
     from parachute_ros.core.identification.parameters import parse_parameters
     from parachute_ros.core.identification.run import identify
     from parachute_ros.core.model.system import load_system
 
-    if args.phase is not None:
-        raise ConfigError(f"--phase {args.phase!r}: bags carry no named phases yet; select the "
-                          "window with --start/--end (s after the first sample)")
+    if args.phase is not None and (args.start is not None or args.end is not None):
+        raise ConfigError(f"--phase {args.phase!r} selects the phase's steady window; it cannot be "
+                          "combined with --start/--end")
     if args.decimate < 1:
         raise ConfigError(f"--decimate: must be >= 1, got {args.decimate!r}")
     names = parse_parameters(args.params)
     out = Path(args.out)
     for n in OUTPUTS:
         output_path(out / n, force=args.force)
-    system = load_system(args.system, overrides=list(args.overrides))
-    cfg = load_estimator_config(args.config)
-    series = [_window(read_series(Path(b), missing="skip"), args) for b in args.bags]
+    if args.phase is None:
+        system = load_system(args.system, overrides=list(args.overrides))
+        series = [_window(read_series(Path(b), missing="skip"), args) for b in args.bags]
+    else:
+        from parachute_ros.cli.identify_phase import phase_system, phase_window
+        system = phase_system(args.system, args.phase, overrides=list(args.overrides))
+        series = []
+        for b in args.bags:
+            part, (a, z) = phase_window(Path(b), read_series(Path(b), missing="skip"), args.phase)
+            print(f"{b}: phase {args.phase} steady {a:.1f}..{z:.1f} s (log clock), system {system.name}")
+            series.append(part)
+    # the filter's mode from the sensors of the first bag (a barometer-only log runs baro_only)
+    cfg = estimator_config(series[0], config=args.config)
     truth = read_truth(Path(args.bags[0]))
     truth_pitch = (truth["t"], truth["theta"]) if truth is not None else None
     with tqdm(desc="identify", unit="filter run", leave=False) as bar:
