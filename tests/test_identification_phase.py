@@ -67,7 +67,10 @@ def test_phase_errors_name_what_was_found(tmp_path: Path, capsys) -> None:
                  *args]) == 1
     assert main(["identify", bag, "--system", "prometheus", "--phase", "main", "--start", "170",
                  "--out", str(tmp_path / "c"), *args]) == 1
+    assert main(["identify", bag, "--system", "prometheus", "--out", str(tmp_path / "d"), *args]) == 1
     err = capsys.readouterr().err
+    assert ("--system 'prometheus' holds one system per flight phase (drogue, main): identify one with "
+            "--phase NAME") in err
     assert f"--phase 'ascent': bag {bag!r} has no steady phase of that name; {FOUND}" in err
     assert "--phase 'descent': the phases file 'prometheus' has no system for it; its phases: drogue, main" in err
     assert "--phase 'main' selects the phase's steady window; it cannot be combined with --start/--end" in err

@@ -20,6 +20,7 @@ from parachute_ros.cli.common import add_system_arguments, output_path
 from parachute_ros.core.errors import ConfigError
 
 OUTPUTS = ("identified.yaml", "identification.json", "report.md")
+SENSORS_OF_MODE = {"imu_baro": {"imu", "baro"}, "imu_only": {"imu"}, "baro_only": {"baro"}}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -60,15 +61,24 @@ def _window(series: Any, args: argparse.Namespace) -> Any:
     return series.select((t >= lo) & (t <= hi))
 
 
+def _config(path: str | None, series: Any) -> Any:
+    """The estimator configuration of ``--config``; its mode replaced by the one the sensors of
+    the first bag allow when they lack one it needs (a barometer-only log runs baro_only)."""
+    from parachute_ros.campaign.bag_estimate import estimator_config
+    from parachute_ros.core.estimation import load_estimator_config
+
+    cfg = load_estimator_config(path)
+    auto = estimator_config(series, config=path)  # the mode of the sensors present
+    return cfg if SENSORS_OF_MODE[cfg.mode] <= SENSORS_OF_MODE[auto.mode] else auto
+
+
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from parachute_ros.bag.reader import read_series, read_truth
-    from parachute_ros.campaign.bag_estimate import estimator_config
     from parachute_ros.cli.identify_report import write_outputs
     from parachute_ros.core.identification.parameters import parse_parameters
     from parachute_ros.core.identification.run import identify
-    from parachute_ros.core.model.system import load_system
 
     if args.phase is not None and (args.start is not None or args.end is not None):
         raise ConfigError(f"--phase {args.phase!r} selects the phase's steady window; it cannot be "
@@ -80,7 +90,11 @@ def run(args: argparse.Namespace) -> int:
     for n in OUTPUTS:
         output_path(out / n, force=args.force)
     if args.phase is None:
-        system = load_system(args.system, overrides=list(args.overrides))
+        from parachute_ros.core.model.system_phases import load_phase_systems
+        system, phase_systems = load_phase_systems(args.system, overrides=list(args.overrides))
+        if phase_systems:
+            raise ConfigError(f"--system {args.system!r} holds one system per flight phase "
+                              f"({', '.join(phase_systems)}): identify one with --phase NAME")
         series = [_window(read_series(Path(b), missing="skip"), args) for b in args.bags]
     else:
         from parachute_ros.cli.identify_phase import phase_system, phase_window
@@ -90,8 +104,7 @@ def run(args: argparse.Namespace) -> int:
             part, (a, z) = phase_window(Path(b), read_series(Path(b), missing="skip"), args.phase)
             print(f"{b}: phase {args.phase} steady {a:.1f}..{z:.1f} s (log clock), system {system.name}")
             series.append(part)
-    # the filter's mode from the sensors of the first bag (a barometer-only log runs baro_only)
-    cfg = estimator_config(series[0], config=args.config)
+    cfg = _config(args.config, series[0])
     truth = read_truth(Path(args.bags[0]))
     truth_pitch = (truth["t"], truth["theta"]) if truth is not None else None
     with tqdm(desc="identify", unit="filter run", leave=False) as bar:
