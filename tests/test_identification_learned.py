@@ -104,5 +104,7 @@ def test_learned_states_picks_the_block_and_refuses_malformed_states() -> None:
         learned_states(names, [0.0] * 5, bad.ravel())
     with pytest.raises(ConfigError, match="state: log_k11 is nan"):
         learned_states(names, [0.0, 0.0, math.nan, 0.0, 0.0], p.ravel())
+    with pytest.raises(ConfigError, match=r"state: log_drag_scale is 6.0, beyond \+-5 \(a factor 148\)"):
+        learned_states(names, [0.0, 0.0, 0.0, 0.0, 6.0], p.ravel())
     with pytest.raises(ConfigError, match=r"log_scales: log_k33 must be finite and within \+-5"):
         learned_system(load_system("default"), {"log_k33": 7.0})

@@ -94,8 +94,9 @@ def learned_states(names: Sequence[str], state: ArrayLike, covariance: ArrayLike
     """The learned log-scales of a filter state and their covariance block.
 
     ``names``: the state names (n), ``state``: n values, ``covariance``: n x n row-major (n*n
-    values) or an n x n array. Returns ({} , 0 x 0) when the state carries none. Raises
-    :class:`ConfigError` naming the field on a size mismatch or a non-finite value of the block."""
+    values) or an n x n array. Returns ({}, 0 x 0) when the state carries none. Raises
+    :class:`ConfigError` naming the field on a size mismatch, a non-finite or absurd (beyond
+    :data:`LOG_LIMIT`) log-scale or a malformed covariance block (:func:`check_covariance`)."""
     names = list(names)
     x = np.asarray(state, dtype=float).ravel()
     p = np.asarray(covariance, dtype=float).ravel()
@@ -112,6 +113,9 @@ def learned_states(names: Sequence[str], state: ArrayLike, covariance: ArrayLike
     for k, v in scales.items():
         if not math.isfinite(v):
             raise ConfigError(f"state: {k} is {v!r}")
+        if abs(v) > LOG_LIMIT:
+            raise ConfigError(f"state: {k} is {v!r}, beyond +-{LOG_LIMIT:g} (a factor "
+                              f"{math.exp(LOG_LIMIT):.0f}): not an identification")
     return scales, check_covariance(block, list(scales))
 
 
