@@ -17,7 +17,7 @@ bool ground_level                  # true: computed at the fixed ground altitude
 float64 altitude                   # m above mean sea level
 float64 air_density                # kg/m^3 (standard atmosphere at altitude)
 float64 trim_speed                 # m/s, V0 of the vertical trim
-float64 spin_rate                  # rad/s about the symmetry axis the analysis assumed (pitch-plane model: 0)
+float64 spin_rate                  # rad/s, the estimate's spin rate the margins were computed at (planar roots: the same in both planes)
 
 # ---- roots of the linearised pitch motion
 float64[] roots_real               # 1/s, real parts (> 0: grows)
