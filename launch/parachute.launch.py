@@ -5,6 +5,8 @@ Arguments (``ros2 launch parachute_ros parachute.launch.py --show-args``):
 * ``namespace`` (''): namespace of both nodes and of their relative topics;
 * ``use_sim_time`` (false): follow ``/clock`` (e.g. ``ros2 bag play --clock`` or ``parachute-ros play``);
 * ``system`` ('default'): system YAML file or preset name of the installed ``config/systems``;
+* ``model`` ('pitch_plane'): the estimator's filter, ``pitch_plane`` or ``spatial`` (the 3-D
+  quaternion UKF for stores that spin and cone; parameter ``node.model``);
 * ``estimator_params``, ``estimator_node_params``, ``stability_params``: parameter files, by default
   ``config/estimator.yaml``, ``config/estimator_node.yaml``, ``config/stability.yaml`` of the
   installed share (``share/parachute_ros/config``);
@@ -33,6 +35,7 @@ ARGUMENTS = (
     ("namespace", "", "namespace of both nodes"),
     ("use_sim_time", "false", "follow /clock"),
     ("system", "default", "system YAML file or preset name in the installed config/systems"),
+    ("model", "pitch_plane", "the estimator's filter: pitch_plane or spatial (3-D, spinning stores)"),
     ("estimator_params", _config("estimator.yaml"), "the filter's parameter file"),
     ("estimator_node_params", _config("estimator_node.yaml"), "the estimator node's parameter file"),
     ("stability_params", _config("stability.yaml"), "the stability node's parameter file"),
@@ -49,7 +52,7 @@ def generate_launch_description() -> LaunchDescription:
     ros_args = ["--log-level", arg("log_level")]
     estimator = Node(
         package=PACKAGE, executable="descent_estimator", name="descent_estimator", namespace=arg("namespace"),
-        parameters=[arg("estimator_params"), arg("estimator_node_params"), common],
+        parameters=[arg("estimator_params"), arg("estimator_node_params"), common, {"node.model": arg("model")}],
         remappings=[("imu/data", arg("imu_topic")), ("baro", arg("baro_topic")),
                     ("estimate", arg("estimate_topic"))],
         ros_arguments=ros_args, output="screen")

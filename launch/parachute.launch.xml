@@ -4,6 +4,7 @@
   <arg name="namespace" default="" description="namespace of both nodes"/>
   <arg name="use_sim_time" default="false" description="follow /clock"/>
   <arg name="system" default="default" description="system YAML file or preset name in the installed config/systems"/>
+  <arg name="model" default="pitch_plane" description="the estimator's filter: pitch_plane or spatial (3-D, spinning stores)"/>
   <arg name="estimator_params" default="$(find-pkg-share parachute_ros)/config/estimator.yaml" description="the filter's parameter file"/>
   <arg name="estimator_node_params" default="$(find-pkg-share parachute_ros)/config/estimator_node.yaml" description="the estimator node's parameter file"/>
   <arg name="stability_params" default="$(find-pkg-share parachute_ros)/config/stability.yaml" description="the stability node's parameter file"/>
@@ -18,6 +19,7 @@
     <param from="$(var estimator_node_params)"/>
     <param name="use_sim_time" value="$(var use_sim_time)"/>
     <param name="system" value="$(var system)"/>
+    <param name="node.model" value="$(var model)"/>
     <remap from="imu/data" to="$(var imu_topic)"/>
     <remap from="baro" to="$(var baro_topic)"/>
     <remap from="estimate" to="$(var estimate_topic)"/>

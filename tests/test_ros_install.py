@@ -151,6 +151,6 @@ def test_the_launch_files_name_installed_executables_files_and_declared_paramete
     est = nodes[0]
     assert [Path(f) for f in est["files"]] == [prefix / "share/parachute_ros/config" / n
                                                for n in ("estimator.yaml", "estimator_node.yaml")]
-    assert est["overrides"] == {"use_sim_time": "false", "system": "default"}
+    assert est["overrides"] == {"use_sim_time": "false", "system": "default", "node.model": "pitch_plane"}
     assert est["remappings"] == [("imu/data", "imu/data"), ("baro", "baro"), ("estimate", "estimate")]
     assert check_xml_launch(share / "parachute.launch.xml", prefix) == nodes  # the twin: the same nodes

@@ -103,15 +103,6 @@ def _estimator_params(out: Path) -> list[str]:
     return [str(path), str(config_dir() / "estimator_node.yaml")]
 
 
-def _spatial_params(out: Path) -> str:
-    """A parameters file selecting the 3-D filter (``node.model: spatial``), after the others."""
-    import yaml
-
-    path = out / "estimator_spatial.yaml"
-    path.write_text(yaml.safe_dump({"/**/descent_estimator": {"ros__parameters": {"node": {"model": "spatial"}}}}))
-    return str(path)
-
-
 def _pipeline(system_name: str, out: Path, *, bag_duration: float, rate: float, spin: Options3D | None) -> int:
     from parachute_ros.bag.reader import read_truth
     from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
@@ -130,12 +121,12 @@ def _pipeline(system_name: str, out: Path, *, bag_duration: float, rate: float, 
                                  spin_rate_dps=None if spin is None else spin.spin_rate_dps,
                                  coning_deg=None if spin is None else spin.coning_deg))
     _private_domain()
-    params = _estimator_params(out) + ([] if spin is None else [_spatial_params(out)])
     print(f"replaying it live through descent_estimator ({'pitch-plane' if spin is None else '3-D'} filter) and "
           f"stability_margins at rate {rate:g} (ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}), recording to "
           f"{live} ...", flush=True)
     pipeline = Pipeline(PipelineOptions(bag=str(bag), rate=rate, record=str(live), force=True, system=system_name,
-                                        estimator_params=params, quiet=True))
+                                        model="pitch_plane" if spin is None else "spatial",
+                                        estimator_params=_estimator_params(out), quiet=True))
     code = pipeline.run()
     if code != 0 or not (live / "metadata.yaml").is_file():
         raise ConfigError(f"the live pipeline failed (exit codes {pipeline.exit_codes})")

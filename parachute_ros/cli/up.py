@@ -34,6 +34,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--force", action="store_true", help="overwrite an existing --record bag")
     parser.add_argument("--system", help="system YAML or preset for both nodes (default: as in the "
                                          "parameter files)")
+    parser.add_argument("--model", choices=("pitch_plane", "spatial"),
+                        help="the estimator's filter (node.model): pitch_plane, or spatial for stores that spin "
+                             "and cone (default: as in the parameter files)")
     parser.add_argument("--estimator-params", nargs="+", metavar="YAML",
                         default=[str(config_dir() / "estimator.yaml"), str(config_dir() / "estimator_node.yaml")],
                         help="--params-file(s) of descent_estimator (default: config/estimator.yaml "
@@ -62,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--duration must be > 0, got {args.duration!r}")
     options = PipelineOptions(
         bag=args.bag, rate=args.rate, loop=args.loop, record=args.record, duration=args.duration,
-        force=args.force, system=args.system,
+        force=args.force, system=args.system, model=args.model,
         estimator_params=args.estimator_params, stability_params=args.stability_params,
         sim_time=False if args.no_sim_time else None, quiet=args.quiet, foxglove=args.foxglove,
         status=args.status)

@@ -125,7 +125,7 @@ class DescentEstimatorNode(ParameterNode):
             JumpThreshold(min_forward=None, min_backward=threshold, on_clock_change=True),
             post_callback=self._on_jump)
         log(self).info(
-            f"system {self.system.name!r}, {self.p.text('node.model')} filter, mode {self.cfg.mode!r}; inputs "
+            f"system {self.system.name!r}, mode {self.cfg.mode!r}, {self.p.text('node.model')} filter; inputs "
             f"{self.input_topics['imu']}, {self.input_topics['baro']}; outputs under "
             f"{self.pub_odom.topic_name.rsplit('/', 1)[0]}/")
         # the compiled filter step loaded now (with a cold numba cache it compiles: 30-90 s), not

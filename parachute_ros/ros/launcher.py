@@ -75,6 +75,7 @@ class PipelineOptions:
     record_extra: Sequence[str] = ()  # more topics to record
     force: bool = False
     system: str | None = None  # overrides the system of both parameter files
+    model: str | None = None  # overrides the estimator's node.model (pitch_plane | spatial)
     estimator_params: Sequence[str] = field(default_factory=lambda: [
         str(config_dir() / "estimator.yaml"), str(config_dir() / "estimator_node.yaml")])
     stability_params: Sequence[str] = field(default_factory=lambda: [str(config_dir() / "stability.yaml")])
@@ -91,7 +92,9 @@ class PipelineOptions:
     status_period_s: float = 1.0
 
 
-def _ros_args(params: Sequence[str], *, sim_time: bool, system: str | None) -> list[str]:
+def _ros_args(params: Sequence[str], *, sim_time: bool, system: str | None, **values: str | None) -> list[str]:
+    """``--ros-args`` with the parameter files, ``use_sim_time``, ``system`` and ``values``
+    (parameter name -> value; None: not given)."""
     args = ["--ros-args"]
     for p in params:
         if not Path(p).is_file():
@@ -100,6 +103,9 @@ def _ros_args(params: Sequence[str], *, sim_time: bool, system: str | None) -> l
     args += ["-p", f"use_sim_time:={'true' if sim_time else 'false'}"]
     if system is not None:
         args += ["-p", f"system:={system}"]
+    for name, value in values.items():
+        if value is not None:
+            args += ["-p", f"{name}:={value}"]
     return args
 
 
@@ -184,7 +190,8 @@ class Pipeline:
         probe: Probe | None = None
         try:
             self._start("descent_estimator", [*py, "parachute_ros.ros.descent_estimator",
-                                              *_ros_args(o.estimator_params, sim_time=sim_time, system=o.system)])
+                                              *_ros_args(o.estimator_params, sim_time=sim_time, system=o.system,
+                                                         **{"node.model": o.model})])
             self._start("stability_margins", [*py, "parachute_ros.ros.stability_margins",
                                               *_ros_args(o.stability_params, sim_time=sim_time, system=o.system)])
             if o.record:
