@@ -19,8 +19,6 @@ import math
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from parachute_ros.bag.reader import log_epoch_s, read_reference, read_series, read_truth
 from parachute_ros.campaign.bag_estimate import estimator_config, sensor_draws
 from parachute_ros.campaign.statistics import descent_statistics
@@ -30,8 +28,8 @@ from parachute_ros.cli.flight import detect_flight
 from parachute_ros.core.errors import ConfigError
 from parachute_ros.core.estimation.consistency import chi2_band
 from parachute_ros.core.evaluation.offline import compare_reference, nees_series, run_offline, summarize
-from parachute_ros.core.evaluation.phased import phase_metrics, run_phases
-from parachute_ros.core.evaluation.phases import Flight, reference_descent_rate, running_median
+from parachute_ros.core.evaluation.phased import descent_reference, phase_metrics, run_phases
+from parachute_ros.core.evaluation.phases import Flight
 from parachute_ros.core.model.system import load_system
 from parachute_ros.core.model.system_phases import load_phase_systems
 from parachute_ros.core.sensors.series import SampleSeries
@@ -202,11 +200,8 @@ def flight_summary(flight: Flight, t0: float) -> dict[str, Any]:
 def phases_summary(series: SampleSeries, parts: list[Any], cfg: Any, reference: dict[str, Any] | None,
                    t0: float) -> dict[str, Any]:
     """Per steady phase: resets, NIS, the descent rate against the 3 s barometric derivative."""
-    from parachute_ros.core.model import atmosphere
-
     b = series.baro
-    ref_v = reference_descent_rate(b.t, running_median(b.t, atmosphere.altitude_from_pressure(
-        np.clip(b.pressure_pa, 1000.0, 113000.0)), 0.5)) if b.t.size else np.zeros(0)
+    ref_v = descent_reference(b.t, b.pressure_pa)
     sensors = FUSED[cfg.mode][:3]
     return {phase.name: phase_metrics(phase, system, res, b.t, ref_v, sensors=sensors, epoch_s=t0,
                                       band_probability=cfg.health.band_probability, logger=reference)

@@ -5,7 +5,9 @@ Reads the IMU (``/imu/data``) and barometer (``/baro``) topics, runs the filter 
 writes ``estimates.csv`` (tilt, its azimuth, alpha_t, spin rate, descent rate, horizontal air
 speed, altitude, vertical wind, orientation quaternion and its covariance) and ``summary.json``
 (counts, NIS per sensor, baseline differences; with a 3-D synthetic bag's truth the ``rms``
-block and the NEES) into ``--out``.
+block and the NEES) into ``--out``. With a phases system file (``phases: {drogue: ..., main: ...}``,
+e.g. ``config/systems/firm_jackpot3.yaml``) a real log is estimated phase by phase with the
+log's sensor calibration (:mod:`.estimate3d_real`).
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import numpy as np
 
 from parachute_ros.bag import topics
 from parachute_ros.bag.reader import read_baro_arrays, read_imu_arrays, read_truth
+from parachute_ros.cli import estimate3d_real
 from parachute_ros.cli.common import add_system_arguments, output_path, system_from_args
 from parachute_ros.core.errors import ConfigError
 from parachute_ros.core.estimation3d.config import Config3D
@@ -30,6 +33,8 @@ from parachute_ros.core.estimation3d.offline import (
     truth_from_bag,
     variance_from_cov,
 )
+from parachute_ros.core.model.system import System
+from parachute_ros.core.model.system_phases import load_phase_systems
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -43,6 +48,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="overrides of the filter options (Config3D fields), e.g. '{\"gust_tau_s\": 0.05}'")
     parser.add_argument("--after", type=float, default=5.0, help="s of estimates left out of the RMS (default 5)")
     parser.add_argument("--reference", action="store_true", help="the plain filterpy path (slow)")
+    estimate3d_real.add_arguments(parser)
 
 
 def config_from_json(text: str) -> Config3D:
@@ -61,11 +67,19 @@ def config_from_json(text: str) -> Config3D:
 
 
 def run(args: argparse.Namespace) -> int:
-    system = system_from_args(args)
+    phase_systems: dict[str, System] = {}
+    if args.phases != "off":
+        system, phase_systems = load_phase_systems(args.system, overrides=list(args.overrides))
+    if not phase_systems:
+        system = system_from_args(args)
     cfg = config_from_json(args.config)
     out = Path(args.out)
     csv_path = output_path(out / "estimates.csv", force=args.force, what="estimates")
     json_path = output_path(out / "summary.json", force=args.force, what="summary")
+    if phase_systems or args.phases == "on":
+        if args.reference:
+            raise ConfigError("estimate3d: --reference runs the whole bag (give --phases off)")
+        return estimate3d_real.run_phased(args, system, phase_systems, cfg, csv_path, json_path)
     imu = read_imu_arrays(args.bag, args.imu_topic)
     baro = read_baro_arrays(args.bag, args.baro_topic)
     inputs = Inputs3D(

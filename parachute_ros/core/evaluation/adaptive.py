@@ -17,6 +17,7 @@ import math
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 from scipy.stats import chi2
 
 from parachute_ros.core.estimation.config import EstimatorConfig
@@ -30,11 +31,22 @@ def variance_scales(res: OfflineResult, sensors: tuple[str, ...]) -> dict[str, f
     """Median NIS over the chi-square median, by sensor with NIS values (unbounded)."""
     out = {}
     for s in sensors:
-        v = res.columns[f"nis_{s}"]
-        v = v[np.isfinite(v)]
-        if v.size >= 20:
-            out[s] = float(np.median(v) / chi2.median(DIMENSIONS[s]))
+        k = nis_scale(res.columns[f"nis_{s}"], DIMENSIONS[s])
+        if k is not None:
+            out[s] = k
     return out
+
+
+def nis_scale(nis: NDArray[np.float64], dof: int) -> float | None:
+    """Median of the finite NIS values over the chi-square median of ``dof`` degrees of freedom
+    (the factor by which the innovation covariance is too small); None for fewer than 20."""
+    v = nis[np.isfinite(nis)]
+    return float(np.median(v) / chi2.median(dof)) if v.size >= 20 else None
+
+
+def bounded(total: float, *, low: float = 0.25, high: float = 100.0) -> float:
+    """A total variance scale clipped to [low, high] (the bound of :func:`adapted_config`)."""
+    return min(max(total, low), high)
 
 
 def adapted_config(cfg: EstimatorConfig, base: EstimatorConfig, res: OfflineResult, sensors: tuple[str, ...],
@@ -45,7 +57,7 @@ def adapted_config(cfg: EstimatorConfig, base: EstimatorConfig, res: OfflineResu
     totals = {}
     for s, k in variance_scales(res, sensors).items():
         total = (float(cfg[KEYS[s]]) / float(base[KEYS[s]])) ** 2 * k
-        total = min(max(total, low), high)
+        total = bounded(total, low=low, high=high)
         totals[s] = total
         updates[KEYS[s]] = float(base[KEYS[s]]) * math.sqrt(total)
     return cfg.with_updates(updates), totals

@@ -24,7 +24,8 @@ from parachute_ros.core.estimation.consistency import fraction_in_band
 from parachute_ros.core.estimation.health import DIMENSIONS
 from parachute_ros.core.evaluation.adaptive import adapted_config
 from parachute_ros.core.evaluation.offline import OfflineResult, merge_health, run_offline
-from parachute_ros.core.evaluation.phases import Flight, Phase
+from parachute_ros.core.evaluation.phases import Flight, Phase, reference_descent_rate, running_median
+from parachute_ros.core.model import atmosphere
 from parachute_ros.core.model.system import System
 from parachute_ros.core.sensors.series import SampleSeries
 
@@ -75,7 +76,7 @@ def join(results: list[OfflineResult]) -> OfflineResult:
                          {k: int(samples.get(k, 0)) for k in first.samples})
 
 
-def _ten_second_means(t: Array, diff: Array, std: Array, block_s: float) -> tuple[int, float]:
+def ten_second_means(t: Array, diff: Array, std: Array, block_s: float) -> tuple[int, float]:
     """(blocks, fraction whose mean difference lies within 2 x their mean std)."""
     if t.size == 0:
         return 0, math.nan
@@ -88,6 +89,16 @@ def _ten_second_means(t: Array, diff: Array, std: Array, block_s: float) -> tupl
     return len(inside), (float(np.mean(inside)) if inside else math.nan)
 
 
+def descent_reference(t: Array, pressure: Array) -> Array:
+    """The 3 s barometric-derivative reference of the descent rate (m/s, down +) at the
+    barometer stamps ``t`` (s) from the pressures (Pa): ISA altitude, spikes removed by a 0.5 s
+    running median, :func:`~parachute_ros.core.evaluation.phases.reference_descent_rate`."""
+    if not t.size:
+        return np.zeros(0)
+    h = atmosphere.altitude_from_pressure(np.clip(pressure, 1000.0, 113000.0))
+    return reference_descent_rate(t, running_median(t, h, 0.5))
+
+
 def phase_metrics(phase: Phase, system: System, res: OfflineResult, ref_t: Array, ref_v: Array, *,
                   sensors: tuple[str, ...], band_probability: float, epoch_s: float = 0.0,
                   logger: dict[str, Array] | None = None, block_s: float = 10.0) -> dict[str, Any]:
@@ -98,7 +109,7 @@ def phase_metrics(phase: Phase, system: System, res: OfflineResult, ref_t: Array
     diff = v - ref
     ok = np.isfinite(diff)
     assert phase.steady is not None
-    blocks, inside = _ten_second_means(t, diff, s, block_s)
+    blocks, inside = ten_second_means(t, diff, s, block_s)
     out: dict[str, Any] = {
         "steady_s": [phase.steady[0] - epoch_s, phase.steady[1] - epoch_s], "system": system.name,
         "estimates": int(t.size), "resets": res.health["resets"], "reset_reasons": res.health["reset_reasons"],

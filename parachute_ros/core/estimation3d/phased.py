@@ -1,0 +1,184 @@
+"""The 3-D filter phase by phase on a real log: a fresh filter per steady window, its noise
+matched to the phase's innovations.
+
+:func:`run_phases` runs :func:`.offline.estimate` (the filter and the Fusion AHRS baseline on the
+same samples) on the samples of every steady window of a
+:class:`~parachute_ros.core.evaluation.phases.Flight`, re-initialised at the start of each, with
+the system of its phase and the calibrated per-sample sensor noise (:class:`Noise3D`).
+Saturated IMU samples (an axis at or beyond the calibrated limit) and pressure spikes
+(:mod:`parachute_ros.core.estimation.spikes`) are left out, counted.
+
+Per phase, two facts of the data set the filter's model error and the mounting's sign:
+
+* **the model error from the data** (:func:`model_error_from_data`): the canopy-store model
+  does not predict a section tumbling on a shock cord or the centripetal force of an IMU off
+  the spin axis; the phase's own angular-acceleration steps (gyro differences, their sensor
+  noise removed) and the accelerometer's deviation from its 2 s running median (its noise
+  removed) are the largest model error a model that predicts nothing of them would make, and
+  the starting ``rate_psd`` and ``accel_model_std`` (never below the defaults);
+* **the hanging direction** (:func:`hanging_system`): in a steady descent the mean specific
+  force points along the line, towards the canopy; a section hanging the other way up from its
+  pad mounting (a nose cone hanging tip down) gets the mounting turned 180 degrees about the
+  store's x axis.
+
+Adaptive noise (``adaptive=True``, bounded innovation-based covariance matching as
+:mod:`parachute_ros.core.evaluation.adaptive`): the median NIS of the phase is brought to the
+chi-square median, ``iterations`` rounds. The barometer's NIS scales its variance; the IMU's
+(accelerometer and gyro fused together, 6 dof) scales the filter's *model-error* variances,
+:data:`MODEL_ERROR_FIELDS`, not the sensors' noise: a tumbling store is a model error, not a
+noisier gyro, and inflating the gyro's variance would leave the rates to the model. Both scales
+are bounded to [0.25, 100] (the planar path's bounds): at the bound the misfit stays visible.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from parachute_ros.core.estimation.spikes import SPIKE_MAX_S, SPIKE_WINDOW_S, SpikeDetector
+from parachute_ros.core.estimation3d.config import Config3D
+from parachute_ros.core.estimation3d.estimator import Estimator3D
+from parachute_ros.core.estimation3d.offline import Inputs3D, estimate
+from parachute_ros.core.estimation3d.outputs import descent_rate_std
+from parachute_ros.core.estimation3d.run import run_compiled
+from parachute_ros.core.evaluation.adaptive import bounded, nis_scale
+from parachute_ros.core.evaluation.phases import Flight, Phase, running_median
+from parachute_ros.core.model.kinematics import rpy_matrix
+from parachute_ros.core.model.system import System
+from parachute_ros.core.sensors.calibration import rpy_from_rows
+
+Array = NDArray[np.float64]
+MODEL_ERROR_FIELDS = ("rate_psd", "velocity_psd", "accel_model_std")
+HANG_MIN_G = 0.5  # |mean specific force| / g below which a phase does not show its hanging direction
+
+
+@dataclass(frozen=True, kw_only=True)
+class Noise3D:
+    """Per-sample sensor noise (1 sigma) used where the messages give no covariance, and the
+    limits of the samples fused."""
+
+    accel_std: float  # m/s^2
+    gyro_std: float  # rad/s
+    baro_std: float  # Pa
+    accel_limit_mps2: float = 0.0  # an axis at or beyond: saturated, left out (0: off)
+    gyro_limit_rps: float = 0.0
+    spike_pa: float = 0.0  # pressure spike threshold (spikes.py; 0: off)
+
+
+@dataclass(frozen=True)
+class PhaseRun:
+    phase: Phase
+    system: System
+    cfg: Config3D  # the phase's filter options (after adaptation)
+    cols: dict[str, Array]  # offline.estimate's columns and descent_rate_std_mps
+    summary: dict[str, Any]  # offline.estimate's summary
+    nis: dict[str, Array]  # imu (6 dof), baro (1 dof), per fused sample
+    scales: dict[str, float]  # adapted variance scales: imu_model_error, baro
+    left_out: dict[str, int]  # saturated, pressure_spike
+    model_error_from_data: dict[str, float]  # rate_psd, accel_model_std (model_error_from_data)
+    turned: bool  # the mounting turned to the phase's hanging direction (hanging_system)
+
+
+def phase_inputs(inputs: Inputs3D, a: float, b: float, noise: Noise3D,
+                 baro_scale: float = 1.0) -> tuple[Inputs3D, dict[str, int]]:
+    """The samples stamped in [a, b] (s), saturated IMU samples and pressure spikes removed;
+    the barometer variance times ``baro_scale``."""
+    si = (inputs.t_imu >= a) & (inputs.t_imu <= b)
+    sb = (inputs.t_baro >= a) & (inputs.t_baro <= b)
+    with np.errstate(invalid="ignore"):
+        sat = np.zeros(inputs.t_imu.size, dtype=bool)
+        for values, limit in ((inputs.accel, noise.accel_limit_mps2), (inputs.gyro, noise.gyro_limit_rps)):
+            if limit > 0.0:
+                sat |= np.max(np.abs(values), axis=1) >= limit
+    spikes = np.zeros(inputs.t_baro.size, dtype=bool)
+    if noise.spike_pa > 0.0 and np.any(sb):
+        det = SpikeDetector(threshold_pa=noise.spike_pa, window_s=SPIKE_WINDOW_S, max_s=SPIKE_MAX_S)
+        spikes[sb] = det.scan(inputs.t_baro[sb], inputs.pressure[sb])
+    left = {"saturated": int(np.count_nonzero(si & sat)), "pressure_spike": int(np.count_nonzero(spikes))}
+    si &= ~sat
+    sb &= ~spikes
+    part = Inputs3D(t_imu=inputs.t_imu[si], accel=np.ascontiguousarray(inputs.accel[si]),
+                    gyro=np.ascontiguousarray(inputs.gyro[si]), accel_var=inputs.accel_var[si],
+                    gyro_var=inputs.gyro_var[si], t_baro=inputs.t_baro[sb], pressure=inputs.pressure[sb],
+                    baro_var=inputs.baro_var[sb] * baro_scale)
+    return part, left
+
+
+def model_error_from_data(part: Inputs3D) -> tuple[float, float]:
+    """(rate_psd rad/s^2/sqrt(Hz), accel_model_std m/s^2) of the phase's samples (module
+    docstring): medians over the three axes, the per-sample sensor variances removed."""
+    t = part.t_imu
+    dt = float(np.median(np.diff(t)))
+    step_var = np.var(np.diff(part.gyro, axis=0), axis=0) - 2.0 * float(np.median(part.gyro_var))
+    rate_psd = math.sqrt(max(float(np.median(step_var)), 0.0) / dt)
+    dev = part.accel - np.column_stack([running_median(t, part.accel[:, j], 2.0) for j in range(3)])
+    acc_var = np.var(dev, axis=0) - float(np.median(part.accel_var))
+    return rate_psd, math.sqrt(max(float(np.median(acc_var)), 0.0))
+
+
+def hanging_system(system: System, accel: Array, g: float) -> tuple[System, bool]:
+    """(``system`` with its mounting turned 180 deg about the store x axis when the mean specific
+    force ``accel`` (N, 3), sensor axes, m/s^2, points along store -z, and whether it turned)."""
+    r = rpy_matrix(*np.radians(system.imu.mounting_rpy_deg))  # rows: store axes in sensor axes
+    mean = np.mean(accel, axis=0)
+    if float(np.linalg.norm(mean)) < HANG_MIN_G * g or float(r[2] @ mean) >= 0.0:
+        return system, False
+    rpy = rpy_from_rows(np.diag([1.0, -1.0, -1.0]) @ r)
+    return dataclasses.replace(system, imu=dataclasses.replace(system.imu, mounting_rpy_deg=rpy)), True
+
+
+def with_model_error_scale(cfg: Config3D, scale: float) -> Config3D:
+    """``cfg`` with the variances of :data:`MODEL_ERROR_FIELDS` times ``scale``."""
+    k = math.sqrt(scale)
+    return dataclasses.replace(cfg, **{f: float(getattr(cfg, f)) * k for f in MODEL_ERROR_FIELDS})
+
+
+def _adapt(system: System, part: Inputs3D, cfg: Config3D, iterations: int) -> tuple[Config3D, float, float]:
+    """(phase options, model-error scale, barometer scale) after ``iterations`` rounds of
+    covariance matching (module docstring)."""
+    k_imu = k_baro = 1.0
+    cfg_k = cfg
+    for _ in range(iterations):
+        est = Estimator3D(system, cfg_k)
+        scaled = dataclasses.replace(part, baro_var=part.baro_var * k_baro)
+        run = run_compiled(est, scaled.t_imu, scaled.accel, scaled.gyro, scaled.accel_var, scaled.gyro_var,
+                           scaled.t_baro, scaled.pressure, scaled.baro_var)
+        si, sb = nis_scale(run.nis["imu"], 6), nis_scale(run.nis["baro"], 1)
+        if si is not None:
+            k_imu = bounded(k_imu * si)
+        if sb is not None:
+            k_baro = bounded(k_baro * sb)
+        cfg_k = with_model_error_scale(cfg, k_imu)
+    return cfg_k, k_imu, k_baro
+
+
+def run_phases(inputs: Inputs3D, flight: Flight, default: System, systems: Mapping[str, System], cfg: Config3D,
+               noise: Noise3D, *, adaptive: bool = True, iterations: int = 3) -> list[PhaseRun]:
+    """One :class:`PhaseRun` per steady phase with samples (stamps of ``inputs``)."""
+    out: list[PhaseRun] = []
+    for phase in flight.steady():
+        assert phase.steady is not None
+        part, left = phase_inputs(inputs, *phase.steady, noise)
+        if part.t_imu.size < 20 or part.t_baro.size < 1:
+            continue
+        system, turned = hanging_system(systems.get(phase.name, default), part.accel,
+                                        default.gravity_mps2)
+        d_rate, d_accel = model_error_from_data(part)
+        cfg_p = dataclasses.replace(cfg, rate_psd=max(cfg.rate_psd, d_rate),
+                                    accel_model_std=max(cfg.accel_model_std, d_accel))
+        cfg_k, k_imu, k_baro = _adapt(system, part, cfg_p, iterations) if adaptive else (cfg_p, 1.0, 1.0)
+        part = dataclasses.replace(part, baro_var=part.baro_var * k_baro)
+        cols, summary, run = estimate(system, part, cfg=cfg_k)
+        cols["descent_rate_std_mps"] = descent_rate_std(run.x, run.P)
+        scales = {"imu_model_error": k_imu, "baro": k_baro} if adaptive else {}
+        out.append(PhaseRun(phase, system, cfg_k, cols, summary, dict(run.nis), scales, left,
+                            {"rate_psd": d_rate, "accel_model_std": d_accel}, turned))
+    if not out:
+        raise ValueError("estimate3d: no samples in any steady phase")
+    return out
