@@ -136,7 +136,8 @@ def hanging_system(system: System, accel: Array, g: float) -> tuple[System, bool
 def with_model_error_scale(cfg: Config3D, scale: float) -> Config3D:
     """``cfg`` with the variances of :data:`MODEL_ERROR_FIELDS` times ``scale``."""
     k = math.sqrt(scale)
-    return dataclasses.replace(cfg, **{f: float(getattr(cfg, f)) * k for f in MODEL_ERROR_FIELDS})
+    return dataclasses.replace(cfg, rate_psd=cfg.rate_psd * k, velocity_psd=cfg.velocity_psd * k,
+                               accel_model_std=cfg.accel_model_std * k)
 
 
 def _adapt(system: System, part: Inputs3D, cfg: Config3D, iterations: int) -> tuple[Config3D, float, float]:
