@@ -163,3 +163,29 @@ def test_phase_inputs_leave_out_saturated_samples_and_pressure_spikes() -> None:
                                                        accel_limit_mps2=180.0, spike_pa=500.0))
     assert left == {"saturated": 3, "pressure_spike": 1}
     assert part.t_imu.size == 997 and part.t_baro.size == inp.t_baro.size - 1
+
+
+def test_phases_on_refuses_a_bag_without_flight_phases(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bag = tmp_path / "bag"
+    assert main(["make-bag", "--out", str(bag), "--duration", "2", "--imu-rate", "100", "--spin-rate-dps", "90",
+                 "--seed", "2"]) == 0
+    capsys.readouterr()
+    assert main(["estimate3d", str(bag), "--out", str(tmp_path / "est"), "--phases", "on"]) == 1
+    assert "no flight phase found" in capsys.readouterr().err
+
+
+def test_a_sensors_file_gives_the_mounting_and_the_noise(tmp_path: Path,
+                                                         nosecone: tuple[dict[str, Any], Path]) -> None:
+    sensors = tmp_path / "sensors.yaml"
+    assert main(["calibrate", str(NOSECONE), "--out", str(sensors)]) == 0
+    out = tmp_path / "est"
+    assert main(["estimate3d", str(NOSECONE), "--system", "firm_subscale", "--sensors", str(sensors),
+                 "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["sensors"]["source"] == f"--sensors {sensors}"
+    own = nosecone[0]["sensors"]["imu.mounting_rpy_deg"]
+    assert summary["sensors"]["imu.mounting_rpy_deg"] == pytest.approx(own, abs=1e-3)
+    for name, p in summary["phases"].items():
+        assert p["resets"] == 0
+        assert p["descent_rate_median_mps"] == pytest.approx(
+            nosecone[0]["phases"][name]["descent_rate_median_mps"], abs=0.3)

@@ -1,9 +1,12 @@
 """``estimate3d`` on a real log, phase by phase (a phases system file, or ``--phases on``).
 
 The same sensor handling and phases as ``estimate`` (:mod:`.estimate_real`, :mod:`.flight`):
-the sensors given (``--sensors FILE``) or calibrated from the log (``--no-calibrate`` to skip):
-per-sample noise (the larger of the still segment's and the steady phases' residual), saturation
-limits, the IMU mounting applied to every phase's system, the gyro bias removed from the rates;
+the sensors given (``--sensors FILE``: its values, its in-flight noise included) or calibrated
+from the log (``--no-calibrate`` to skip): the IMU's per-sample noise of the still segment (the
+motion in flight that the model does not predict is model error, set per phase by
+:mod:`parachute_ros.core.estimation3d.phased`), the barometer's the larger of the still segment's
+and the steady phases' residual (flow on the port is sensor noise), saturation limits, the IMU
+mounting applied to every phase's system, the gyro bias removed from the rates;
 the flight phases found on the barometer, the IMU and the logger's state. Every steady window is
 estimated by a fresh 3-D filter with its phase's system and its noise matched to the phase's
 innovations (:mod:`parachute_ros.core.estimation3d.phased`, ``--adaptive-noise off`` to keep the
