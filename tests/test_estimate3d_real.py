@@ -68,9 +68,9 @@ def test_the_nose_cone_hangs_tip_down_and_the_mounting_follows(nosecone: tuple[d
     summary, _ = nosecone
     pad = rpy_matrix(*np.radians(summary["sensors"]["imu.mounting_rpy_deg"]))[2]
     for p in summary["phases"].values():
-        assert p["mounting_turned_to_hanging"] is True
+        assert p["mounting_from_hanging"] == "aligned"
         z = rpy_matrix(*np.radians(p["mounting_rpy_deg"]))[2]
-        assert float(z @ pad) == pytest.approx(-1.0, abs=1e-6)
+        assert float(z @ pad) < -0.9  # the other way up from the pad, within 25 deg
 
 
 def test_estimates_csv_holds_the_steady_windows_in_the_log_clock(nosecone: tuple[dict[str, Any], Path]) -> None:
@@ -139,16 +139,21 @@ def test_model_error_from_data_removes_the_sensor_noise_and_sees_the_motion() ->
     assert rate_psd == pytest.approx(expected, rel=0.05)
 
 
-def test_hanging_system_turns_the_mounting_only_for_a_section_hanging_the_other_way_up() -> None:
+def test_hanging_system_sets_the_axis_a_steady_phase_hangs_along() -> None:
     system = load_system("firm_subscale_main")
-    z = rpy_matrix(*np.radians(system.imu.mounting_rpy_deg))[2]  # store +z in sensor axes
-    same, turned = hanging_system(system, np.tile(9.8 * z, (50, 1)), 9.80665)
-    assert not turned and same is system
-    flipped, turned = hanging_system(system, np.tile(-9.8 * z, (50, 1)), 9.80665)
-    assert turned
-    assert rpy_matrix(*np.radians(flipped.imu.mounting_rpy_deg))[2] == pytest.approx(-z, abs=1e-6)
-    _, turned = hanging_system(system, np.tile(-2.0 * z, (50, 1)), 9.80665)  # tumbling: no direction
-    assert not turned
+    r = rpy_matrix(*np.radians(system.imu.mounting_rpy_deg))  # rows: store axes in sensor axes
+    same, how = hanging_system(system, np.tile(9.8 * r[2], (50, 1)), 9.80665)
+    assert how is None and same is system
+    tilted = math.cos(0.1) * r[2] + math.sin(0.1) * r[1]  # 5.7 deg off, about store x
+    aligned, how = hanging_system(system, np.tile(9.8 * tilted, (50, 1)), 9.80665)
+    ra = rpy_matrix(*np.radians(aligned.imu.mounting_rpy_deg))
+    assert how == "aligned"
+    assert ra[2] == pytest.approx(tilted, abs=1e-6) and ra[0] == pytest.approx(r[0], abs=1e-6)
+    flipped, how = hanging_system(system, np.tile(-6.0 * r[2], (50, 1)), 9.80665)  # 0.6 g, other way up
+    assert how == "turned"
+    assert rpy_matrix(*np.radians(flipped.imu.mounting_rpy_deg))[2] == pytest.approx(-r[2], abs=1e-6)
+    _, how = hanging_system(system, np.tile(-2.0 * r[2], (50, 1)), 9.80665)  # tumbling: no direction
+    assert how is None
 
 
 def test_phase_inputs_leave_out_saturated_samples_and_pressure_spikes() -> None:

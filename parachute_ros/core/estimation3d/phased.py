@@ -17,9 +17,10 @@ Per phase, two facts of the data set the filter's model error and the mounting's
   removed) are the largest model error a model that predicts nothing of them would make, and
   the starting ``rate_psd`` and ``accel_model_std`` (never below the defaults);
 * **the hanging direction** (:func:`hanging_system`): in a steady descent the mean specific
-  force points along the line, towards the canopy; a section hanging the other way up from its
-  pad mounting (a nose cone hanging tip down) gets the mounting turned 180 degrees about the
-  store's x axis.
+  force points along the line, towards the canopy. The pad's specific force (the calibration's
+  mounting) is the airframe axis only up to the launch rail's tilt (the FIRM mains hang 2-8 deg
+  from it, the nose cone 17 deg), and a section may hang the other way up (a nose cone hangs tip
+  down): a phase whose mean specific force shows its axis has the store's +z set along it.
 
 Adaptive noise (``adaptive=True``, bounded innovation-based covariance matching as
 :mod:`parachute_ros.core.evaluation.adaptive`): the median NIS of the phase is brought to the
@@ -55,7 +56,8 @@ from parachute_ros.core.sensors.calibration import rpy_from_rows
 
 Array = NDArray[np.float64]
 MODEL_ERROR_FIELDS = ("rate_psd", "velocity_psd", "accel_model_std")
-HANG_MIN_G = 0.5  # |mean specific force| / g below which a phase does not show its hanging direction
+ALIGN_MIN_G = 0.9  # |mean specific force| / g from which a phase shows the axis it hangs along
+HANG_MIN_G = 0.5  # ... below which it does not show which way up it hangs
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -82,7 +84,7 @@ class PhaseRun:
     scales: dict[str, float]  # adapted variance scales: imu_model_error, baro
     left_out: dict[str, int]  # saturated, pressure_spike
     model_error_from_data: dict[str, float]  # rate_psd, accel_model_std (model_error_from_data)
-    turned: bool  # the mounting turned to the phase's hanging direction (hanging_system)
+    hanging: str | None  # the mounting set from the phase's hanging direction: aligned, turned (hanging_system)
 
 
 def phase_inputs(inputs: Inputs3D, a: float, b: float, noise: Noise3D,
@@ -122,15 +124,31 @@ def model_error_from_data(part: Inputs3D) -> tuple[float, float]:
     return rate_psd, math.sqrt(max(float(np.median(acc_var)), 0.0))
 
 
-def hanging_system(system: System, accel: Array, g: float) -> tuple[System, bool]:
-    """(``system`` with its mounting turned 180 deg about the store x axis when the mean specific
-    force ``accel`` (N, 3), sensor axes, m/s^2, points along store -z, and whether it turned)."""
+def hanging_system(system: System, accel: Array, g: float) -> tuple[System, str | None]:
+    """(``system`` with the store's +z set from the mean specific force ``accel`` (N, 3), sensor
+    axes, m/s^2, of a steady phase, and how: ``aligned``, ``turned`` or None; module docstring).
+    ``aligned``: the mean is at least :data:`ALIGN_MIN_G` g (the section hangs steadily along
+    one body direction; spinning about it averages the tilt's lateral part out): +z is turned
+    onto it by the smallest rotation, which keeps the pitch axis as near as it can be.
+    ``turned``: the mean is between :data:`HANG_MIN_G` and :data:`ALIGN_MIN_G` g and points along
+    store -z: the mounting turned 180 deg about the store x axis."""
     r = rpy_matrix(*np.radians(system.imu.mounting_rpy_deg))  # rows: store axes in sensor axes
     mean = np.mean(accel, axis=0)
-    if float(np.linalg.norm(mean)) < HANG_MIN_G * g or float(r[2] @ mean) >= 0.0:
-        return system, False
-    rpy = rpy_from_rows(np.diag([1.0, -1.0, -1.0]) @ r)
-    return dataclasses.replace(system, imu=dataclasses.replace(system.imu, mounting_rpy_deg=rpy)), True
+    norm = float(np.linalg.norm(mean))
+    c = float(r[2] @ mean) / norm if norm > 0.0 else 1.0
+    if norm >= ALIGN_MIN_G * g and c < 1.0 - 1e-12:
+        axis = np.cross(r[2], mean / norm)
+        s = float(np.linalg.norm(axis))
+        axis = r[0] if s < 1e-9 else axis / s  # exactly opposite: about the store x axis
+        k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+        rot = np.eye(3) + s * k + (1.0 - c) * (k @ k)  # Rodrigues: r[2] onto the mean's direction
+        rows, how = r @ rot.T, "aligned"
+    elif norm >= HANG_MIN_G * g and c < 0.0:
+        rows, how = np.diag([1.0, -1.0, -1.0]) @ r, "turned"
+    else:
+        return system, None
+    rpy = rpy_from_rows(rows)
+    return dataclasses.replace(system, imu=dataclasses.replace(system.imu, mounting_rpy_deg=rpy)), how
 
 
 def with_model_error_scale(cfg: Config3D, scale: float) -> Config3D:
@@ -168,7 +186,7 @@ def run_phases(inputs: Inputs3D, flight: Flight, default: System, systems: Mappi
         part, left = phase_inputs(inputs, *phase.steady, noise)
         if part.t_imu.size < 20 or part.t_baro.size < 1:
             continue
-        system, turned = hanging_system(systems.get(phase.name, default), part.accel,
+        system, hanging = hanging_system(systems.get(phase.name, default), part.accel,
                                         default.gravity_mps2)
         d_rate, d_accel = model_error_from_data(part)
         cfg_p = dataclasses.replace(cfg, rate_psd=max(cfg.rate_psd, d_rate),
@@ -179,7 +197,7 @@ def run_phases(inputs: Inputs3D, flight: Flight, default: System, systems: Mappi
         cols["descent_rate_std_mps"] = descent_rate_std(run.x, run.P)
         scales = {"imu_model_error": k_imu, "baro": k_baro} if adaptive else {}
         out.append(PhaseRun(phase, system, cfg_k, cols, summary, dict(run.nis), scales, left,
-                            {"rate_psd": d_rate, "accel_model_std": d_accel}, turned))
+                            {"rate_psd": d_rate, "accel_model_std": d_accel}, hanging))
     if not out:
         raise ValueError("estimate3d: no samples in any steady phase")
     return out
