@@ -5,7 +5,8 @@
   (horizontal projection of the canopy direction -z_B, in ENU (east, north) = (-C_xz, C_yz));
 * alpha_t (rad): total angle of attack of the canopy point z_c, atan2(|(u_r + q z_c, v_r - p z_c)|, w_r);
 * spin rate (rad/s): the rate about the store's upward axis, -r;
-* descent rate (m/s, down +): -h' = (C v_r)_z - w_up;
+* descent rate (m/s, down +): -h' = (C v_r)_z - w_up; its 1-sigma (:func:`descent_rate_std`)
+  from the error covariance P, linearised in the attitude error, air velocity and vertical wind;
 * horizontal air speed (m/s): |horizontal part of C v_r|, the air-relative speed of O;
 * u, v, w (m/s): the air-relative velocity of O in B; p, q, r (rad/s): the body rates; speed
   (m/s): |v_r|; east air velocity (m/s): the east component of C v_r;
@@ -21,6 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from parachute_ros.core.estimation3d.state import IH, IQ, IV, IW, IWUP, quat_model_to_enu
+from parachute_ros.core.estimation3d.synthetic import _rot
 from parachute_ros.core.jit import jit
 
 Array = NDArray[np.float64]
@@ -78,3 +80,19 @@ def outputs(x: Array, z_c: float) -> dict[str, Array]:
     for k, name in enumerate(("x", "y", "z", "w")):
         o[f"orientation_{name}"] = ori[:, k]
     return o
+
+
+def descent_rate_std(x: Array, P: Array) -> Array:
+    """1-sigma (m/s) of the descent rate (C v_r)_z - w_up of states ``x`` (K, N_X) with error
+    covariances ``P`` (K, N_E, N_E). The body-frame attitude error (the GRP equal the rotation
+    vector to first order) dtheta moves C v_r by C (dtheta x v_r), so the gradient is
+    (v_r x C_z, C_z, -1) on (attitude, air velocity, vertical wind), C_z the third row of C."""
+    q = x[:, IQ:IQ + 4] / np.linalg.norm(x[:, IQ:IQ + 4], axis=1)[:, None]
+    cz = _rot(q)[:, 2, :]
+    v = x[:, IV:IV + 3]
+    j = np.zeros((x.shape[0], P.shape[1]))
+    j[:, 0:3] = np.cross(v, cz)
+    j[:, IV - 1:IV + 2] = cz
+    j[:, IWUP - 1] = -1.0
+    out: Array = np.sqrt(np.maximum(np.einsum("ni,nij,nj->n", j, P, j), 0.0))
+    return out
