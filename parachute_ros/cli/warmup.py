@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import time
 
+from parachute_ros.core import jit
 from parachute_ros.core.estimation import DescentEstimator, EstimatorConfig
 from parachute_ros.core.model.system import load_system
 from parachute_ros.core.paths import config_dir
@@ -53,8 +54,11 @@ def run(args: argparse.Namespace) -> int:
     print(f"live estimator ready in {t2 - t1:.1f} s ({n} samples of {bag})", flush=True)
     from parachute_ros.core.estimation3d.live import LiveEstimator3D
 
+    # the 3-D steps need only their first calls (one barometer and a few IMU steps after the
+    # initialisation); uncompiled (no numba) each IMU step takes tens of ms
+    n3 = 200 if jit.AVAILABLE else 20
     est3 = LiveEstimator3D(system, EstimatorConfig.defaults())
-    for s in samples[:800]:
+    for s in samples[:n3]:
         if isinstance(s, ImuSample):
             est3.process_imu(s)
         elif isinstance(s, BaroSample):
@@ -72,8 +76,10 @@ def run(args: argparse.Namespace) -> int:
     from parachute_ros.core.estimation3d.estimator import Estimator3D
     from parachute_ros.core.estimation3d.run import run_compiled
 
-    part = series.part(0, 800)
-    imu, baro = part.imu, part.baro
-    run_compiled(Estimator3D(system), imu.t, imu.accel, imu.gyro, 0.05**2, 0.005**2, baro.t, baro.pressure_pa, 9.0)
+    t_end = float(series.t[n3])  # the same first samples (a part keeps whole columns: cut them by time)
+    imu, baro = series.imu, series.baro
+    ki, kb = imu.t <= t_end, baro.t <= t_end
+    run_compiled(Estimator3D(system), imu.t[ki], imu.accel[ki], imu.gyro[ki], 0.05**2, 0.005**2, baro.t[kb],
+                 baro.pressure_pa[kb], 9.0)
     print(f"offline 3-D estimator ready in {time.perf_counter() - t3:.1f} s")
     return 0
