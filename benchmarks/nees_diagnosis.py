@@ -48,7 +48,8 @@ from estimator_data import Drop, full_states, make_drop
 
 from parachute_ros.campaign.ensemble import ensemble_nees
 from parachute_ros.core.estimation import EstimatorConfig
-from parachute_ros.core.estimation.consistency import chi2_band, conditional_on_draws, fraction_in_band, nees
+from parachute_ros.core.estimation.consistency import chi2_band
+from parachute_ros.core.evaluation.consistency import conditional_on_draws, fraction_in_band, nees
 from parachute_ros.core.evaluation.offline import run_offline, summarize
 from parachute_ros.core.model.apparent_mass import ConstantApparentMass
 from parachute_ros.core.model.dynamics import ModelParams, accelerations

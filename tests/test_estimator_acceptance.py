@@ -20,7 +20,8 @@ import pytest
 from estimator_data import Drop, full_states, make_drop
 
 from parachute_ros.core.estimation import DescentEstimator, EstimatorConfig
-from parachute_ros.core.estimation.consistency import chi2_band, conditional_on_draws, fraction_in_band, nees
+from parachute_ros.core.estimation.consistency import chi2_band
+from parachute_ros.core.evaluation.consistency import conditional_on_draws, fraction_in_band, nees
 from parachute_ros.core.evaluation.offline import OfflineResult, run_offline, summarize
 from parachute_ros.core.model.system import load_system
 from parachute_ros.core.sensors.samples import ImuSample

@@ -17,8 +17,8 @@ import pytest
 from estimator_data import make_drop
 
 from parachute_ros.core.estimation import DescentEstimator, EstimatorConfig
-from parachute_ros.core.estimation.consistency import conditional_on_draws, fraction_in_band, nees
 from parachute_ros.core.estimation.sensors import imu_measurements
+from parachute_ros.core.evaluation.consistency import conditional_on_draws, fraction_in_band, nees
 from parachute_ros.core.sensors.samples import ImuSample
 
 CFG = EstimatorConfig.defaults().with_updates({"model.consider_gyro_scale": True})

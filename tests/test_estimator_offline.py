@@ -15,7 +15,7 @@ from parachute_ros.bag.reader import bag_custom_data, bag_topics, read_samples, 
 from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
 from parachute_ros.cli.main import main
 from parachute_ros.core.estimation import FIELDS, EstimatorConfig
-from parachute_ros.core.estimation.consistency import conditional_on_draws, fraction_in_band, nees
+from parachute_ros.core.evaluation.consistency import conditional_on_draws, fraction_in_band, nees
 from parachute_ros.core.evaluation.draws import accel_bias_x_path, draw_states
 from parachute_ros.core.evaluation.offline import run_offline
 from parachute_ros.core.model.system import load_system

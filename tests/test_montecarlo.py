@@ -13,7 +13,8 @@ import pytest
 from parachute_ros.campaign.ensemble import ensemble_nees, spread
 from parachute_ros.campaign.montecarlo import SeedTask, run_seed, truth_system
 from parachute_ros.core.estimation import EstimatorConfig
-from parachute_ros.core.estimation.consistency import chi2_band, nees
+from parachute_ros.core.estimation.consistency import chi2_band
+from parachute_ros.core.evaluation.consistency import nees
 from parachute_ros.core.model.system import load_system
 from parachute_ros.core.sensors.models import load_sensor_profile
 

@@ -2,38 +2,25 @@
 
 The filter's constant apparent-mass model is wrong in proportion to the motion: the apparent
 masses multiply the accelerations and, through the Munk moment (a33 - a11) u w, the angle of
-attack. A canopy that keeps oscillating has a large model error, one whose oscillation dies out a
-small one. Measured along the true paths of the acceptance drops (``benchmarks/nees_diagnosis.py
---model-error``, truth with the variable apparent-mass table, filter constants learned): rms error
-of (u', w', q') 0.23 m/s^2, 0.055 m/s^2, 0.057 rad/s^2 for the hemispherical canopy (statically
-unstable at alpha = 0: the filter's own model swings at 30-40 deg) against 0.003, 0.0002, 0.0004
-for the cruciform 4:1 (stable: a 10 deg release decays below 1 deg within 5 s). One fixed budget
-cannot serve both: sized for the hemispherical it left the cruciform cautious (NEES in band
-0.58-0.67 for 2 of 5 seeds), sized for the cruciform it made the hemispherical overconfident.
-
-``disturbance.budget: motion`` (the default; ``fixed`` is the alternative) sizes the budget per
-system, before any data:
+attack. A canopy that keeps oscillating (the hemispherical, statically unstable at alpha = 0)
+has a large model error, one whose oscillation dies out (the cruciform 4:1) a small one, so one
+fixed budget cannot serve both. ``disturbance.budget: motion`` (the default; ``fixed`` uses the
+floors alone) sizes the budget per system, before any data:
 
     std_i = hypot(floor_i, S_i),   S_i = rms over REFERENCE_WINDOW_S of |change of a_i|
 
 where ``change of a_i`` is the change of the model's acceleration i (u', w', q') when the filter's
 k11 or k33 changes by the fraction ``disturbance.motion_variation`` (the two changes in
-quadrature, as :meth:`ProcessModel.apparent_mass_sensitivity`), along a descent of the filter's
-own model (its constant coefficients, no time lag unless the filter models it) released at
-``disturbance.reference_pitch_deg`` from :data:`REFERENCE_ALTITUDE_M`. The floors
-``disturbance.{u,w,q}_std`` cover what the reference motion does not (gusts, a stable canopy
-disturbed). ``disturbance.budget: fixed`` uses the floors alone. With ``model.apparent_mass:
-system`` the filter's coefficients are not constants and S = 0.
+quadrature), along a descent of the filter's own model (its constant coefficients, no time lag
+unless the filter models it) released at ``disturbance.reference_pitch_deg`` from
+:data:`REFERENCE_ALTITUDE_M`. The floors ``disturbance.{u,w,q}_std`` cover what the reference
+motion does not (gusts, a stable canopy disturbed). With ``model.apparent_mass: system`` the
+filter's coefficients are not constants and S = 0.
 
-The default floors (0.002, 0.0005, 0.002) are near the cruciform 4:1's own model error; ``q_std``
-is no lower because in the imu_only mode the speed is seen only through the model's swing.
-
-A reference descent that tumbles (|theta| reaches 90 deg, or the state overflows: e.g. the flat
-circular canopy with the paper's constants, whose own model overturns after 28 s) is used up to
-that point. The reference descent is integrated here with the numpy process model (RK4, fixed step), not the
-compiled kernel, so that building an estimator never triggers a numba compilation (the node
-builds one before it spins); 0.5-1.0 s per system measured on a loaded 2-core machine, cached
-per process (and only computed with ``disturbance.budget: motion``).
+A reference descent that tumbles (|theta| reaches 90 deg, or the state overflows) is used up to
+that point. It is integrated here with the NumPy model (RK4, fixed step), not the compiled
+kernel, so that building an estimator never triggers a numba compilation (the node builds one
+before it spins); cached per process.
 """
 
 from __future__ import annotations

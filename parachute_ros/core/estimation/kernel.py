@@ -137,14 +137,6 @@ def pack_filter(process: ProcessModel, imu_point: Array) -> FilterData:
     return FilterData(pack(process.params), idx, cst, np.ascontiguousarray(atm_lp))
 
 
-@inline
-def tables(d: KernelData) -> Tables:
-    """The arrays of ``d`` as a plain tuple (prm, cn_x, cn_c, ct_x, ct_c, kd, ka, k11p, k33p,
-    atm_h, atm_lr)."""
-    return (d.prm, d.cn_x, d.cn_c, d.ct_x, d.ct_c, d.kd, d.ka, d.k11p, d.k33p, d.atm_h,
-            d.atm_lr)
-
-
 def scratch_for(f: FilterData) -> Array | None:
     """The ``scratch`` argument of the kernels: None (constant apparent mass) or a work array."""
     return None if f.model.prm[VARIABLE] == 0.0 else np.empty(N_OUT)

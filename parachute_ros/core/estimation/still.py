@@ -1,8 +1,7 @@
 """The still (not yet released) state: a store on the pad, on the ground, hanging from a crane.
 
 A descent filter fed a store that does not move takes it for a steady descent that disagrees
-with every sample (measured: 5.46 m/s reported, 3 156 of 3 525 barometer samples gated and 14
-resets in 75 s of a still store at 1 000 m). :class:`StillMonitor` watches the raw samples:
+with every sample (gated samples, resets). :class:`StillMonitor` watches the raw samples:
 over the last ``WINDOW_S`` (2 s) every specific force has a magnitude within
 ``ACCEL_TOL_MPS2`` (0.5 m/s^2) of g, every rate component is below ``GYRO_TOL_RPS`` (0.05 rad/s) and the
 pressure's least-squares trend is below ``PRESSURE_RATE_PA_S`` (6 Pa/s) (about 0.5 m/s). While it

@@ -14,10 +14,11 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from parachute_ros.core.estimation.consistency import chi2_band, nees
+from parachute_ros.core.estimation.consistency import chi2_band
 from parachute_ros.core.estimation3d.outputs import outputs
 from parachute_ros.core.estimation3d.state import IH, IQ, IV, IW, IWUP, quat_to_grp
 from parachute_ros.core.estimation3d.synthetic import _rot
+from parachute_ros.core.evaluation.consistency import nees
 
 Array = NDArray[np.float64]
 NEES_DOF = 10

@@ -19,7 +19,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from parachute_ros.core.estimation.consistency import fraction_in_band
 from parachute_ros.core.estimation3d.baseline import ahrs_tilt, baro_rate
 from parachute_ros.core.estimation3d.config import Config3D, canopy_offset
 from parachute_ros.core.estimation3d.estimator import Estimator3D
@@ -28,6 +27,7 @@ from parachute_ros.core.estimation3d.outputs import outputs
 from parachute_ros.core.estimation3d.run import Run3D, run_arrays, run_compiled
 from parachute_ros.core.estimation3d.state import IQ, quat_model_to_enu
 from parachute_ros.core.estimation3d.synthetic import _rot
+from parachute_ros.core.evaluation.consistency import fraction_in_band
 from parachute_ros.core.model.system import System
 
 Array = NDArray[np.float64]

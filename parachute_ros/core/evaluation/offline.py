@@ -28,7 +28,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from parachute_ros.core.estimation.config import EstimatorConfig
-from parachute_ros.core.estimation.consistency import conditional_on_draws, fraction_in_band, nees
 from parachute_ros.core.estimation.estimator import DescentEstimator
 from parachute_ros.core.estimation.health import DIMENSIONS, SENSORS
 from parachute_ros.core.estimation.kernel import SENSOR_CODES
@@ -37,6 +36,7 @@ from parachute_ros.core.estimation.state import StateLayout
 from parachute_ros.core.estimation.stream import SOURCES, SeriesOutput, run_series
 from parachute_ros.core.evaluation.baseline_series import NAMES as BASELINE_NAMES
 from parachute_ros.core.evaluation.baseline_series import baseline_columns
+from parachute_ros.core.evaluation.consistency import conditional_on_draws, fraction_in_band, nees
 from parachute_ros.core.model.system import System
 from parachute_ros.core.sensors.samples import BaroSample, ImuSample
 from parachute_ros.core.sensors.series import IMU, SampleSeries

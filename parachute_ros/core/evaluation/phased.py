@@ -20,9 +20,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from parachute_ros.core.estimation.config import EstimatorConfig
-from parachute_ros.core.estimation.consistency import fraction_in_band
 from parachute_ros.core.estimation.health import DIMENSIONS
 from parachute_ros.core.evaluation.adaptive import adapted_config
+from parachute_ros.core.evaluation.consistency import fraction_in_band
 from parachute_ros.core.evaluation.offline import OfflineResult, merge_health, run_offline
 from parachute_ros.core.evaluation.phases import Flight, Phase
 from parachute_ros.core.model.system import System
