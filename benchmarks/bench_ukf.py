@@ -6,15 +6,14 @@
 
 Same model and inputs for every backend: a default-configuration filter (hemispherical preset)
 warmed up on 1 s of a seeded synthetic 400 Hz drop; its state (x, P), the next IMU sample's
-measurements and the process noise Q are then fed to each backend again and again:
-``predict(1/400 s, Q)``, accelerometer ``innovate`` + ``commit``, gyro ``innovate`` + ``commit``
-(x and P restored before each repetition); the compiled backend does all of it (with the gate
-and the P conditioning) in its one-call ``step``, as the estimator uses it. Printed: median and
-p90 per sample for each backend, the ratio reference/compiled (target >= 40) and the compiled median (target <= 50 us);
+measurements are then fed to each backend's ``step`` again and again (prediction over 1/400 s,
+accelerometer and gyro updates with the gate and the P conditioning, as the estimator uses it;
+x and P restored before each repetition). Printed: median and p90 per sample for each backend,
+the ratio reference/compiled (target >= 40) and the compiled median (target <= 50 us);
 then the scaling against the state dimension (bias, parameter and lag states switched on one
 after the other) and against the IMU rate, the end-to-end ``DescentEstimator.process_imu``
-cost, a split of the compiled step into its calls, a cProfile summary of process_imu, and the
-first-call (numba compile or cache load) time with a cold and a warm cache (subprocesses).
+cost, a cProfile summary of process_imu, and the first-call (numba compile or cache load) time
+with a cold and a warm cache (subprocesses).
 """
 
 from __future__ import annotations
@@ -40,11 +39,8 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from estimator_data import make_drop  # noqa: E402
 
-from parachute_ros.core.estimation.compiled import CompiledUKF  # noqa: E402
 from parachute_ros.core.estimation.config import EstimatorConfig  # noqa: E402
 from parachute_ros.core.estimation.estimator import DescentEstimator  # noqa: E402
-from parachute_ros.core.estimation.kernel import SENSOR_CODES  # noqa: E402
-from parachute_ros.core.estimation.process import process_noise  # noqa: E402
 from parachute_ros.core.estimation.sensors import imu_measurements  # noqa: E402
 from parachute_ros.core.model.system import load_system  # noqa: E402
 from parachute_ros.core.sensors.samples import ImuSample  # noqa: E402
@@ -85,16 +81,9 @@ class Case:
         nxt = next(s for s in imu if s.t > warm.t)
         self.dt = 1.0 / rate_hz  # nominal IMU period (the stamps jitter)
         self.x, self.P = warm.x, warm.P
-        self.Q = process_noise(warm.layout, warm._noise.densities, self.dt)
         self.meas = imu_measurements(nxt, warm.frames, self.cfg)
         self.n = warm.layout.n
         self.samples = drop.samples
-        # inputs of the compiled backend's one-call step (what DescentEstimator uses)
-        k = len(self.meas)
-        self.z, self.R = np.zeros((k, 2)), np.zeros((k, 2, 2))
-        for i, m in enumerate(self.meas):
-            self.z[i, :m.z.size], self.R[i, :m.z.size, :m.z.size] = m.z, m.R
-        self.codes = np.array([SENSOR_CODES[m.sensor] for m in self.meas], dtype=np.int64)
         self.gate = warm.gate()._replace(consecutive=np.zeros(4, dtype=np.int64))
 
     def backend(self, name: str) -> Any:
@@ -103,12 +92,7 @@ class Case:
 
     def step(self, b: Any) -> None:
         b.x, b.P = self.x.copy(), self.P.copy()
-        if isinstance(b, CompiledUKF) and b.fused:  # one compiled call per sample
-            b.step(self.dt, self.codes, self.z, self.R, np.zeros(len(self.meas)), self.gate)
-            return
-        b.predict(self.dt, self.Q)
-        for m in self.meas:
-            b.commit(b.innovate(m))
+        b.step(self.dt, self.meas, self.gate)
 
     def time(self, name: str, reps: int) -> list[float]:
         b = self.backend(name)
@@ -140,28 +124,6 @@ def per_sample(reps: int) -> None:
     print(f"ratio reference/compiled = {r:.1f}x (target >= 40x: {'met' if r >= 40 else 'NOT met'});"
           f" compiled median {med['compiled'] * 1e6:.1f} us (target <= 50 us: "
           f"{'met' if med['compiled'] <= 50e-6 else 'NOT met'})")
-    split(case, reps)
-
-
-def split(case: Case, reps: int) -> None:
-    b = case.backend("compiled")
-    parts: dict[str, list[float]] = {"predict": [], "innovate accel": [], "commit accel": [],
-                                     "innovate gyro": [], "commit gyro": []}
-    for _ in range(reps):
-        b.x, b.P = case.x.copy(), case.P.copy()
-        t0 = time.perf_counter()
-        b.predict(case.dt, case.Q)
-        parts["predict"].append(time.perf_counter() - t0)
-        for m in case.meas:
-            t0 = time.perf_counter()
-            p = b.innovate(m)
-            t1 = time.perf_counter()
-            b.commit(p)
-            parts[f"innovate {m.sensor}"].append(t1 - t0)
-            parts[f"commit {m.sensor}"].append(time.perf_counter() - t1)
-    print("compiled backend as separate calls (predict, innovate, commit from Python; median us): "
-          + ", ".join(
-        f"{k} {statistics.median(v) * 1e6:.1f}" for k, v in parts.items() if v))
 
 
 def scaling_state(reps: int) -> None:

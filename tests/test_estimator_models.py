@@ -53,8 +53,8 @@ def test_accelerometer_and_gyro_models_match_the_sensor_kinematics(run) -> None:
                                               c["w_dot"], c["q_dot"], point, 9.80665)).T
     w_s = to_sensor(r_sb, gyro_body(c["q"])).T
     x = _states(est, c)
-    f_model = est.model.accel(x)
-    g_model = est.model.gyro(x)
+    f_model = est.model.measure(x, "accel")
+    g_model = est.model.measure(x, "gyro")
     for k in (0, 150, 420):
         meas = imu_measurements(ImuSample(t=float(c["t"][k]), accel=tuple(f_s[k]),
                                           gyro=tuple(w_s[k])), est.frames, CFG)
@@ -71,7 +71,7 @@ def test_barometer_model_reads_the_pressure_at_the_imu_point(run) -> None:  # ty
     x = _states(est, c)
     p = imu_point_body(system)
     h_imu = c["altitude"] + p[0] * np.sin(c["theta"]) - p[2] * np.cos(c["theta"])
-    assert np.allclose(est.model.baro(x)[:, 0], atmosphere.pressure(h_imu), rtol=1e-12)
+    assert np.allclose(est.model.measure(x, "baro")[:, 0], atmosphere.pressure(h_imu), rtol=1e-12)
 
 
 def test_prediction_follows_the_simulator_when_the_model_is_exact(run) -> None:  # type: ignore[no-untyped-def]
@@ -81,7 +81,7 @@ def test_prediction_follows_the_simulator_when_the_model_is_exact(run) -> None: 
     est = DescentEstimator(system, CFG.with_updates({"model.estimate_apparent_mass": False}))
     x = _states(est, c)
     for k in (0, 200):
-        y = est.process.propagate(x[k], 1.0)
+        y = est.model.propagate(x[k], 1.0)
         for i, name in enumerate(("altitude", "theta", "u", "w", "q")):
             assert y[i] == pytest.approx(c[name][k + 100], abs=2e-5), name
 
@@ -94,9 +94,15 @@ def test_fast_and_per_point_process_models_agree() -> None:
     x[:, 0] = 1000 + rng.normal(0, 50, 9)
     x[:, 1:5] = rng.normal(0, [0.2, 1.0, 1.0, 0.3], (9, 4)) + np.array([0.0, 0.0, 7.5, 0.0])
     x[:, 5:] = rng.normal(0, 0.05, (9, est.layout.n - 5))
-    batch = est.process.propagate(x, 0.023)
-    single = np.array([est.process.propagate(xi, 0.023) for xi in x])
+    batch = est.model.propagate(x, 0.023)
+    single = np.array([est.model.propagate(xi, 0.023) for xi in x])
     assert np.max(np.abs(batch - single)) < 1e-12
+
+
+def _derivative(est: DescentEstimator, x: np.ndarray, h: float = 1e-4) -> np.ndarray:
+    """Time derivative of the filter's model at x: central difference of its propagation."""
+    out: np.ndarray = (est.model.propagate(x, h) - est.model.propagate(x, -h)) / (2.0 * h)
+    return out
 
 
 def test_drag_scale_changes_the_terminal_speed_as_one_over_root_s() -> None:
@@ -107,10 +113,10 @@ def test_drag_scale_changes_the_terminal_speed_as_one_over_root_s() -> None:
     x = np.zeros(est.layout.n)
     x[0], x[3] = 1000.0, v0
     i = est.layout.index("log_drag_scale")
-    assert est.process.derivative(x)[3] == pytest.approx(0.0, abs=1e-9)
+    assert _derivative(est, x)[3] == pytest.approx(0.0, abs=1e-9)
     x[i] = math.log(1.44)
     x[3] = v0 / 1.2
-    assert est.process.derivative(x)[3] == pytest.approx(0.0, abs=1e-9)
+    assert _derivative(est, x)[3] == pytest.approx(0.0, abs=1e-9)
 
 
 def test_orientation_measurement_recovers_pitch_through_the_mounting_rotation() -> None:
@@ -155,9 +161,9 @@ def test_pade_lag_states_track_the_canopy_velocity_and_delay_the_force() -> None
     x = np.zeros(lo.n)
     x[0], x[3] = 1000.0, v0
     x[lo.index("lag_w")] = v0
-    d = est.process.derivative(x)
-    assert d[3] == pytest.approx(0.0, abs=1e-9) and d[lo.index("lag_w")] == 0.0
+    d = _derivative(est, x)
+    assert d[3] == pytest.approx(0.0, abs=1e-9) and d[lo.index("lag_w")] == pytest.approx(0.0, abs=1e-9)
     x[lo.index("lag_w")] = v0 - 1.0  # lag behind: the derivative closes the gap at 2 / tau
-    assert est.process.derivative(x)[lo.index("lag_w")] == pytest.approx(2.0 / 0.3)
+    assert _derivative(est, x)[lo.index("lag_w")] == pytest.approx(2.0 / 0.3)
     # and a lagged (lower) aerodynamic velocity 2 lag - w means less drag: w accelerates
-    assert est.process.derivative(x)[3] > 0.5
+    assert _derivative(est, x)[3] > 0.5

@@ -31,7 +31,7 @@ est = DescentEstimator(system, EstimatorConfig.defaults())
 for s in samples:
     est.process_imu(s) if isinstance(s, ImuSample) else est.process_baro(s)
 print(json.dumps({"jit": jit.AVAILABLE, "compiled": isinstance(est.backend, CompiledUKF),
-                  "fused": est.backend.fused, "x": est.x.tolist(), "P": est.P.tolist()}))
+                  "x": est.x.tolist(), "P": est.P.tolist()}))
 """
 
 
@@ -45,7 +45,7 @@ def test_without_numba_the_compiled_step_runs_as_python_with_the_same_numbers(
                           text=True, cwd=REPO, timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     got = json.loads(proc.stdout.strip().splitlines()[-1])
-    assert got["jit"] is False and got["compiled"] is True and got["fused"] is True
+    assert got["jit"] is False and got["compiled"] is True
     est = DescentEstimator(drop.filter_system, EstimatorConfig.defaults())
     assert isinstance(est.backend, CompiledUKF)
     for s in drop.samples[:SAMPLES]:

@@ -2,24 +2,31 @@
 
 Same seeded synthetic drop (variable apparent mass in the truth, consumer sensors) through
 both; every estimate field and NIS agrees to 1e-6. The compiled process and
-measurement models also agree with the numpy ones state by state, for the model options the
-drop does not exercise (variable apparent-mass tables, Pade lag, orientation, every sensor).
+measurement models also agree state by state with a NumPy oracle written here on the model's
+own functions (``core.model.dynamics``, ``core.model.kinematics``, ``core.model.atmosphere``),
+for the model options the drop does not exercise (variable apparent-mass tables, Pade lag,
+orientation, every sensor).
 """
 
 from __future__ import annotations
 
-from typing import Any
+import math
+from dataclasses import replace
+from typing import Any, cast
 
 import numpy as np
 import pytest
 from estimator_data import make_drop
 
-from parachute_ros.core.estimation import kernel
 from parachute_ros.core.estimation.compiled import CompiledUKF
 from parachute_ros.core.estimation.config import EstimatorConfig
 from parachute_ros.core.estimation.estimator import DescentEstimator
-from parachute_ros.core.estimation.sensors import Measurement
+from parachute_ros.core.estimation.state import StateLayout
 from parachute_ros.core.jit import AVAILABLE
+from parachute_ros.core.model import atmosphere
+from parachute_ros.core.model.apparent_mass import ConstantApparentMass
+from parachute_ros.core.model.dynamics import ModelParams, accelerations, kinematics
+from parachute_ros.core.model.kinematics import specific_force_body
 from parachute_ros.core.model.system import load_system
 from parachute_ros.core.sensors.samples import ImuSample
 
@@ -87,6 +94,86 @@ def test_heun_prediction_equals_across_backends_and_stays_within_rk4_truncation(
     assert max(abs(a.theta_std - b.theta_std) for a, b in pairs) < np.radians(0.01)
 
 
+class NumpyModel:
+    """The filter's process and measurement models (docs/model.md §2, §6, §9) in NumPy, for
+    states (..., n): the oracle of the compiled kernel."""
+
+    def __init__(self, est: DescentEstimator, system: Any) -> None:
+        self.lo: StateLayout = est.layout
+        self.p = ModelParams.from_system(est.system)
+        self.point = est.imu_point
+        self.tau = system.time_lag_s if est.cfg.model.time_lag == "pade" else 0.0
+        self.tau_d, self.heun, self.max_step = 0.05, est.cfg.model.integrator == "heun", est.cfg.model.max_step_s
+
+    def _opt(self, name: str) -> int | None:
+        return self.lo.optional(name)
+
+    def body_accelerations(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        th, u, w, q = x[..., 1], x[..., 2], x[..., 3], x[..., 4]
+        params, am = self.p, self.p.am
+        if (i_k := self._opt("log_k11")) is not None and isinstance(am, ConstantApparentMass):
+            k11 = am.k11 * np.exp(np.clip(x[..., i_k], -5.0, 5.0))
+            k33 = am.k33 * np.exp(np.clip(x[..., i_k + 1], -5.0, 5.0))
+            params = replace(params, am=replace(am, k11=cast(float, k11), k33=cast(float, k33)))
+        aero = None
+        i_lag, i_s = self._opt("lag_uc"), self._opt("log_drag_scale")
+        if i_lag is not None or i_s is not None:
+            uc, wc = u + q * self.p.z_c, w
+            if i_lag is not None:
+                uc, wc = 2.0 * x[..., i_lag] - uc, 2.0 * x[..., i_lag + 1] - wc
+            if i_s is not None:
+                root = np.exp(0.5 * np.clip(x[..., i_s], -10.0, 10.0))
+                uc, wc = root * uc, root * wc
+            aero = (uc, wc)
+        rho = atmosphere.density_clamped(x[..., 0] - self.p.z_c * np.cos(th))
+        acc = accelerations(params, th, u, w, q, x[..., 0], rho=rho, aero_velocity=aero)
+        if (i_d := self._opt("dist_u")) is None:
+            return acc.u_dot, acc.w_dot, acc.q_dot
+        return acc.u_dot + x[..., i_d], acc.w_dot + x[..., i_d + 1], acc.q_dot + x[..., i_d + 2]
+
+    def derivative(self, x: np.ndarray) -> np.ndarray:
+        d = np.zeros_like(x)
+        d[..., 0] = kinematics(x[..., 1], x[..., 2], x[..., 3])[1]
+        d[..., 1] = x[..., 4]
+        d[..., 2], d[..., 3], d[..., 4] = self.body_accelerations(x)
+        if (i_d := self._opt("dist_u")) is not None:
+            d[..., i_d:i_d + 3] = -x[..., i_d:i_d + 3] / self.tau_d
+        if (i_lag := self._opt("lag_uc")) is not None and self.tau > 0.0:
+            k = 2.0 / self.tau
+            d[..., i_lag] = k * (x[..., 2] + x[..., 4] * self.p.z_c - x[..., i_lag])
+            d[..., i_lag + 1] = k * (x[..., 3] - x[..., i_lag + 1])
+        return d
+
+    def propagate(self, x: np.ndarray, dt: float) -> np.ndarray:
+        n = max(1, math.ceil(dt / self.max_step - 1e-9))
+        h, y, f = dt / n, x.copy(), self.derivative
+        for _ in range(n):
+            k1 = f(y)
+            if self.heun:
+                y = y + (0.5 * h) * (k1 + f(y + h * k1))
+                continue
+            k2 = f(y + 0.5 * h * k1)
+            k3 = f(y + 0.5 * h * k2)
+            y = y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + f(y + h * k3))
+        return y
+
+    def measure(self, x: np.ndarray, sensor: str, theta_measured: float) -> np.ndarray:
+        lo, th = self.lo, x[..., 1]
+        if sensor == "accel":
+            f = specific_force_body(th, x[..., 2], x[..., 3], x[..., 4], *self.body_accelerations(x),
+                                    self.point, self.p.g)
+            i = lo.index("accel_bias_x")
+            return np.stack([f[0] + x[..., i], f[2] + x[..., i + 1]], axis=-1)
+        if sensor == "gyro":
+            i_s = self._opt("gyro_scale")
+            q = x[..., 4] if i_s is None else (1.0 + x[..., i_s]) * x[..., 4]
+            return np.stack([q + x[..., lo.index("gyro_bias")]], axis=-1)
+        if sensor == "baro":
+            h = x[..., 0] + self.point[0] * np.sin(th) - self.point[2] * np.cos(th)
+            return np.stack([atmosphere.pressure_clamped(h) + x[..., lo.index("baro_bias")]], axis=-1)
+        return np.stack([np.mod(th - theta_measured + np.pi, 2.0 * np.pi) - np.pi], axis=-1)
+
+
 @pytest.mark.parametrize("options", [
     {}, {"model.apparent_mass": "system"}, {"model.time_lag": "pade"}, {"model.integrator": "heun"},
     {"model.disturbance_states": False, "model.estimate_apparent_mass": False,
@@ -109,17 +196,10 @@ def test_compiled_process_and_measurement_models_equal_the_numpy_ones(options: d
     if lo.has("lag_uc"):
         xs[:, lo.index("lag_uc")] = xs[:, lo.u] + 0.3
         xs[:, lo.index("lag_w")] = xs[:, lo.w] - 0.5
-    backend = CompiledUKF(lo.n, est.process, est.model, alpha=1.0, beta=2.0, kappa=0.0)
+    oracle = NumpyModel(est, system)
     for dt in (0.0025, 0.013):
-        np.testing.assert_allclose(backend.propagate(xs, dt), est.process.propagate(xs, dt),
+        np.testing.assert_allclose(est.model.propagate(xs, dt), oracle.propagate(xs, dt),
                                    rtol=1e-12, atol=1e-10)
-    meas = [Measurement("accel", np.zeros(2), np.eye(2)), Measurement("gyro", np.zeros(1), np.eye(1)),
-            Measurement("baro", np.zeros(1), np.eye(1)),
-            Measurement("orientation", np.zeros(1), np.eye(1), theta_measured=3.0)]
-    scratch = kernel.scratch_for(backend.data)
-    for m in meas:
-        expected = est._hx(xs, m)
-        got, status = kernel.measure_many(*backend.data.args(), kernel.SENSOR_CODES[m.sensor],
-                                          xs, m.theta_measured, scratch)
-        assert status == kernel.OK
-        np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-9, err_msg=m.sensor)
+    for sensor, theta in (("accel", 0.0), ("gyro", 0.0), ("baro", 0.0), ("orientation", 3.0)):
+        np.testing.assert_allclose(est.model.measure(xs, sensor, theta), oracle.measure(xs, sensor, theta),
+                                   rtol=1e-12, atol=1e-9, err_msg=sensor)

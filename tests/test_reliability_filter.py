@@ -1,7 +1,9 @@
 """Filter faults: non-positive-definite covariance, divergence (NIS beyond its band), integration
 failure, unexpected exceptions. Each is detected, repaired or reset, and reported; nothing escapes.
 
-The estimator is driven in-process with faults injected into its backend or process model; the
+The estimator is driven in-process with faults injected into its state, or into the model and the
+update of the test oracle's step (``backend="reference"``: the estimator's handling of a failed
+step is the same for both backends); the
 node (``DescentEstimatorNode``, created in this process on the test domain, no DDS traffic needed)
 is driven through its own callbacks with the estimator made to fail.
 """
@@ -23,7 +25,7 @@ from reliability_harness import baro_msg, imu_msg
 
 from parachute_ros.core.errors import SolverError
 from parachute_ros.core.estimation import DescentEstimator, EstimatorConfig
-from parachute_ros.core.estimation.ukf import condition
+from parachute_ros.core.estimation.reference import condition
 from parachute_ros.core.sensors.samples import BaroSample, ImuSample
 from parachute_ros.ros import conversions as cv
 
@@ -39,10 +41,10 @@ def _feed(est: DescentEstimator, s: Sample) -> Any:
     return est.process_imu(s) if isinstance(s, ImuSample) else est.process_baro(s)
 
 
-@lru_cache(maxsize=1)
-def _warm() -> DescentEstimator:
+@lru_cache(maxsize=2)
+def _warm(backend: str = "compiled") -> DescentEstimator:
     """An estimator after 2 s of good samples."""
-    est = DescentEstimator(_drop().filter_system, EstimatorConfig.defaults())
+    est = DescentEstimator(_drop().filter_system, EstimatorConfig.defaults(), backend=backend)
     for s in _drop().samples:
         if s.t >= 2.0:
             break
@@ -76,21 +78,21 @@ def test_condition_repairs_a_non_positive_definite_covariance() -> None:
 
 
 def test_covariance_made_indefinite_by_an_update_is_repaired_and_counted() -> None:
-    est = copy.deepcopy(_warm())
-    commit = est.backend.commit
+    est = copy.deepcopy(_warm("reference"))
+    commit = est.backend.commit  # type: ignore[attr-defined]
 
     def bad_commit(pending: Any) -> None:
         commit(pending)
         w, v = np.linalg.eigh(est.backend.P)
         est.backend.P = est.backend.P - 2.0 * w[-1] * np.outer(v[:, -1], v[:, -1])  # largest eigenvalue -> < 0
 
-    est.backend.commit = bad_commit  # type: ignore[method-assign]
+    est.backend.commit = bad_commit  # type: ignore[attr-defined]
     outs = _rest(est, 2.0, 2.2)
     h = est.health()
     assert h["repairs"] >= len([o for o in outs if o is not None]) > 5
     assert h["resets"] == 0 and _finite(outs)
     np.linalg.cholesky(est.P)
-    est.backend.commit = commit  # type: ignore[method-assign]
+    est.backend.commit = commit  # type: ignore[attr-defined]
     outs = _rest(est, 2.2, 3.0)
     assert _finite(outs) and sum(o is not None for o in outs) == len(outs)
 
@@ -110,8 +112,8 @@ def test_indefinite_or_non_finite_covariance_before_a_prediction_resets_and_reco
 @pytest.mark.parametrize(("failure", "reason"), [
     ("raise", "numerical_failure"), ("nan", "non_finite_state"), ("bug", "exception_ZeroDivisionError")])
 def test_model_integration_failure_resets_and_recovers(failure: str, reason: str) -> None:
-    est = copy.deepcopy(_warm())
-    fx = est.backend.fx
+    est = copy.deepcopy(_warm("reference"))
+    fx = est.backend.fx  # type: ignore[attr-defined]
     calls = {"n": 0}
 
     def failing(x: Any, dt: float) -> Any:
@@ -124,7 +126,7 @@ def test_model_integration_failure_resets_and_recovers(failure: str, reason: str
             return x * np.nan
         return fx(x, dt)
 
-    est.backend.fx = failing  # type: ignore[assignment]
+    est.backend.fx = failing  # type: ignore[attr-defined]
     outs = _rest(est)
     h = est.health()
     assert h["reset_reasons"] == {reason: 1}

@@ -28,14 +28,14 @@ from __future__ import annotations
 import hashlib
 import math
 import pickle
+from dataclasses import replace
+from typing import cast
 
 import numpy as np
 
-from parachute_ros.core.estimation.process import ProcessModel
-from parachute_ros.core.estimation.state import StateLayout
 from parachute_ros.core.model import atmosphere
 from parachute_ros.core.model.apparent_mass import ConstantApparentMass
-from parachute_ros.core.model.dynamics import ModelParams
+from parachute_ros.core.model.dynamics import Accelerations, ModelParams, accelerations, kinematics
 
 DISTURBANCE_TAU_S = 0.05  # correlation time of dist_u, dist_w, dist_q, s: shorter than the pitch
 # period (1-3 s) so the states absorb model error without becoming a second slow dynamics
@@ -74,28 +74,75 @@ def reference_sensitivity(params: ModelParams, *, tau_s: float, variation: float
     return _CACHE[key]
 
 
+def _accelerations(params: ModelParams, tau_s: float, x: Array) -> Accelerations:
+    """The model's (u', w', q') at state(s) x = (altitude, theta, u, w, q[, lag_uc, lag_w]) (..., n):
+    density at the canopy point, the lagged canopy velocity 2 lag - v of the Pade states."""
+    th, u, w, q = x[..., 1], x[..., 2], x[..., 3], x[..., 4]
+    aero = None if tau_s <= 0.0 else (2.0 * x[..., 5] - (u + q * params.z_c), 2.0 * x[..., 6] - w)
+    rho = atmosphere.density_clamped(x[..., 0] - params.z_c * np.cos(th))
+    return accelerations(params, th, u, w, q, x[..., 0], rho=rho, aero_velocity=aero)
+
+
+def _derivative(params: ModelParams, tau_s: float, x: Array) -> Array:
+    acc = _accelerations(params, tau_s, x)
+    u, w, q = x[..., 2], x[..., 3], x[..., 4]
+    d = np.zeros_like(x)
+    d[..., 0] = kinematics(x[..., 1], u, w)[1]
+    d[..., 1] = q
+    d[..., 2], d[..., 3], d[..., 4] = acc.u_dot, acc.w_dot, acc.q_dot
+    if tau_s > 0.0:  # Pade lag states: lag' = (2 / tau) (v - lag) for v in (u_c, w)
+        k = 2.0 / tau_s
+        d[..., 5] = k * (u + q * params.z_c - x[..., 5])
+        d[..., 6] = k * (w - x[..., 6])
+    return d
+
+
+def _rk4(params: ModelParams, tau_s: float, x: Array, h: float) -> Array:
+    k1 = _derivative(params, tau_s, x)
+    k2 = _derivative(params, tau_s, x + 0.5 * h * k1)
+    k3 = _derivative(params, tau_s, x + 0.5 * h * k2)
+    k4 = _derivative(params, tau_s, x + h * k3)
+    out: Array = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return out
+
+
+def _sensitivity(params: ModelParams, tau_s: float, states: Array, variation: float) -> Array:
+    """|change of (u', w', q')| at ``states`` (steps, n) when k11 or k33 changes by the fraction
+    ``variation``, the two in quadrature: (3 axes, steps)."""
+    am = params.am
+    assert isinstance(am, ConstantApparentMass)
+    xs = np.stack([states, states, states])  # (3 variants, steps, n)
+    one = 1.0 + variation
+    f11 = np.broadcast_to(np.array([1.0, one, 1.0]).reshape(3, 1), xs.shape[:-1])
+    f33 = np.broadcast_to(np.array([1.0, 1.0, one]).reshape(3, 1), xs.shape[:-1])
+    k11, k33 = np.full(xs.shape[:-1], am.k11) * f11, np.full(xs.shape[:-1], am.k33) * f33
+    # ConstantApparentMass broadcasts its coefficients, so arrays work per state
+    varied = replace(params, am=replace(am, k11=cast(float, k11), k33=cast(float, k33)))
+    acc = _accelerations(varied, tau_s, xs)
+    a = np.stack([acc.u_dot, acc.w_dot, acc.q_dot])  # (3 axes, 3 variants, steps)
+    out: Array = np.hypot(a[:, 1] - a[:, 0], a[:, 2] - a[:, 0])
+    return out
+
+
 def _compute(params: ModelParams, tau_s: float, variation: float, pitch_deg: float,
              altitude_m: float, speed_mps: float) -> tuple[float, float, float]:
-    layout = StateLayout.build(imu=False, baro=False, drag_scale=False, lag=tau_s > 0.0)
-    process = ProcessModel(params, layout, REFERENCE_STEP_S, tau_s, 1.0, "rk4")
-    x = np.zeros(layout.n)
+    x = np.zeros(7 if tau_s > 0.0 else 5)  # altitude, theta, u, w, q[, lag_uc, lag_w]
     th = math.radians(pitch_deg)  # release as core.simulation.simulate: vertical descent, axis tilted
-    x[layout.altitude], x[layout.theta] = altitude_m, th
-    x[layout.u], x[layout.w] = -speed_mps * math.sin(th), speed_mps * math.cos(th)
-    i_lag = layout.optional("lag_uc")
+    x[0], x[1] = altitude_m, th
+    x[2], x[3] = -speed_mps * math.sin(th), speed_mps * math.cos(th)
     t0, t1 = REFERENCE_WINDOW_S
     n_skip, n_end = round(t0 / REFERENCE_STEP_S), round(t1 / REFERENCE_STEP_S)
-    if i_lag is not None:  # lag states start at the current velocity (steady)
-        x[i_lag], x[i_lag + 1] = x[layout.u] + x[layout.q] * params.z_c, x[layout.w]
+    if tau_s > 0.0:  # lag states start at the current velocity (steady)
+        x[5], x[6] = x[2] + x[4] * params.z_c, x[3]
     path = [x]
     for _ in range(n_end):
         with np.errstate(all="ignore"):
-            x = process.propagate(x, REFERENCE_STEP_S)
-        if not (np.all(np.isfinite(x)) and abs(x[layout.theta]) < 0.5 * math.pi):
+            x = _rk4(params, tau_s, x, REFERENCE_STEP_S)
+        if not (np.all(np.isfinite(x)) and abs(x[1]) < 0.5 * math.pi):
             break  # tumbling (a model unstable beyond its tables): the motion until then
         path.append(x)
     states = np.array(path[n_skip:] if len(path) > n_skip + 1 else path)
-    change = process.apparent_mass_sensitivity(states, variation)  # (3 axes, steps)
+    change = _sensitivity(params, tau_s, states, variation)  # (3 axes, steps)
     u, w, q = (float(v) for v in np.sqrt(np.mean(change**2, axis=1)))
     return (u, w, q)
 

@@ -1,118 +1,34 @@
-"""The filter's backend: the unscented filter's operations (:mod:`.ukf`) as numba kernels.
+"""The filter: the unscented filter's step as compiled kernels (:mod:`.kernel`, :mod:`.steps`).
 
-Same operations and results (to rounding) as the test oracle (the filterpy :mod:`.reference`);
-the work is done in :mod:`.kernel` and :mod:`.steps`.
+A sample is one call (:func:`.steps.one_sample`): prediction to its stamp and the gated updates.
+Same operations and results (to rounding) as the test oracle (the filterpy :mod:`.reference`).
 Without numba (or with ``PARACHUTE_ROS_NUMBA=0``) the same kernels run as plain Python.
 
-``fx`` stays a replaceable attribute (states (k, n), dt -> states); while
-it is the compiled propagation, a prediction is one compiled call, and :meth:`CompiledUKF.step`
-runs a whole sample (prediction and gated updates) in one call (:func:`.steps.one_sample`).
+Sigma points: Van der Merwe's scaled set (filterpy ``MerweScaledSigmaPoints``) with alpha 1,
+kappa 0 (every weight positive) and beta 2 (optimal for Gaussian priors).
 """
 
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from collections.abc import Sequence
+from typing import NamedTuple, Protocol
 
 import numpy as np
+from filterpy.kalman import MerweScaledSigmaPoints
 
 from parachute_ros.core.errors import ConvergenceError
 from parachute_ros.core.estimation import kernel, steps
-from parachute_ros.core.estimation.kernel import IntArray
-from parachute_ros.core.estimation.measurement import MeasurementModel
-from parachute_ros.core.estimation.process import ProcessModel
+from parachute_ros.core.estimation.kernel import Array, IntArray
 from parachute_ros.core.estimation.sensors import Measurement
-from parachute_ros.core.estimation.ukf import ALPHA, BETA, KAPPA, Array, Backend, Fx, Hx, Pending, sigma_points
 from parachute_ros.core.model.fastpath import failure_message
 from parachute_ros.core.model.kernel import MAXIT, OK, TOL, ZC
 
-
-class CompiledUKF:
-    def __init__(self, n: int, process: ProcessModel, model: MeasurementModel, *,
-                 qdiag: Array | None = None, alpha: float = ALPHA, beta: float = BETA,
-                 kappa: float = KAPPA) -> None:
-        """``qdiag``: diagonal of Q per second of prediction (default none)."""
-        self.points = sigma_points(n, alpha, beta, kappa)
-        self.process = process
-        self.data = kernel.pack_filter(process, model.imu_point)
-        self.scratch = kernel.scratch_for(self.data)
-        self.t_idx_cst = self.data.args()[:3]
-        self.filter = steps.Filter(
-            *self.data.args(), np.ascontiguousarray(self.points.Wm, dtype=float),
-            np.ascontiguousarray(self.points.Wc, dtype=float),
-            alpha**2 * (n + kappa) - n,  # filterpy MerweScaledSigmaPoints lambda
-            np.zeros(n) if qdiag is None else np.ascontiguousarray(qdiag, dtype=float),
-            float(process.max_step_s))
-        self.x = np.zeros(n)
-        self.P = np.eye(n)
-        self.fx: Fx = self.propagate
-
-    def _raise(self, status: int, state: Array) -> None:
-        if status == steps.NOT_PD:
-            raise np.linalg.LinAlgError("Matrix is not positive definite")
-        prm = self.data.model.prm
-        raise ConvergenceError(failure_message(
-            status, float(state[1]), float(state[2]), float(state[3]), float(state[4]),
-            float(state[0]), float(prm[ZC]), int(prm[MAXIT]), float(prm[TOL])))
-
-    def propagate(self, xs: Array, dt: float) -> Array:
-        """Rows of ``xs`` (or one state) after ``dt`` s: ProcessModel.propagate, compiled."""
-        rows = np.ascontiguousarray(np.atleast_2d(xs), dtype=float)
-        out, status, r = kernel.propagate_many(*self.t_idx_cst, rows, dt, self.process.substeps(dt),
-                                                    self.scratch)
-        if status != OK:
-            self._raise(status, rows[r])
-        return out.reshape(np.shape(xs))
-
-    def predict(self, dt: float, Q: Array) -> None:
-        x = np.ascontiguousarray(self.x, dtype=float)
-        P = np.ascontiguousarray(self.P, dtype=float)
-        Qc = np.ascontiguousarray(Q, dtype=float)
-        if self.fx == self.propagate:
-            xn, Pn, status, bad = steps.predict(self.filter, x, P, Qc, dt, self.scratch)
-            if status != OK:
-                self._raise(status, bad)
-            self.x, self.P = xn, Pn
-            return
-        f = self.filter
-        sig, status = steps.sigma_points(x, P, f.lam)  # fx replaced (tests inject faults)
-        if status != OK:
-            self._raise(status, x)
-        self.x, self.P = steps.unscented_transform(
-            np.ascontiguousarray(self.fx(sig, dt), dtype=float), f.wm, f.wc, Qc)
-
-    def innovate(self, meas: Measurement) -> Pending:
-        x = np.ascontiguousarray(self.x, dtype=float)
-        y, S, SI, Pxz, nis, status = steps.innovate(
-            self.filter, x, np.ascontiguousarray(self.P, dtype=float),
-            kernel.SENSOR_CODES[meas.sensor], np.ascontiguousarray(meas.z, dtype=float),
-            np.ascontiguousarray(meas.R, dtype=float), float(meas.theta_measured), self.scratch)
-        if status != OK:
-            self._raise(status, x)
-        return Pending(meas, y, S, SI, Pxz, nis if math.isfinite(nis) else math.nan)
-
-    def commit(self, pending: Pending) -> None:
-        assert pending.Pxz is not None
-        self.x, self.P = steps.commit(self.x, self.P, pending.y, pending.S, pending.SI,
-                                       pending.Pxz)
+ALPHA, BETA, KAPPA = 1.0, 2.0, 0.0
 
 
-    @property
-    def fused(self) -> bool:
-        """Whether :meth:`step` may be used: the compiled propagation is in place and no step
-        function was replaced on the instance (tests inject faults so)."""
-        return self.fx == self.propagate and not {"predict", "innovate", "commit"} & set(
-            vars(self))
-
-    def step(self, dt: float, sensors: IntArray, z: Array, R: Array, thetas: Array,
-             gate: steps.Gate) -> StepResult:
-        """Prediction over dt and the gated updates of one sample in one compiled call
-        (:func:`.steps.one_sample`); x and P become the result as far as the step got."""
-        xn, Pn, nis, outcome, status, stage, repairs = steps.one_sample(
-            self.filter, gate, self.x, self.P, dt, sensors, sensors.size, z, R, thetas,
-            self.scratch)
-        self.x, self.P = xn, Pn
-        return StepResult(nis, outcome, int(status), int(stage), int(repairs))
+def sigma_points(n: int) -> MerweScaledSigmaPoints:
+    return MerweScaledSigmaPoints(n, alpha=ALPHA, beta=BETA, kappa=KAPPA)
 
 
 class StepResult(NamedTuple):
@@ -123,13 +39,69 @@ class StepResult(NamedTuple):
     repairs: int  # covariance repairs (eigenvalue clipping) during the step
 
 
-def make_backend(name: str, n: int, process: ProcessModel, model: MeasurementModel, fx: Fx,
-                 hx: Hx, qdiag: Array) -> Backend:
-    """The backend called ``name``: compiled (the filter; without numba its kernels run as plain
-    Python) or reference (the filterpy test oracle)."""
-    if name == "compiled":
-        return CompiledUKF(n, process, model, qdiag=qdiag)
-    if name == "reference":
-        from parachute_ros.core.estimation.reference import ReferenceUKF
-        return ReferenceUKF(n, fx, hx)
-    raise ValueError(f"backend: got {name!r}; allowed: compiled, reference")
+class Backend(Protocol):
+    """The filter (:class:`CompiledUKF`) or the test oracle (:class:`.reference.ReferenceUKF`)."""
+
+    x: Array
+    P: Array
+
+    def step(self, dt: float, meas: Sequence[Measurement], gate: steps.Gate) -> StepResult: ...
+
+
+class CompiledUKF:
+    def __init__(self, data: kernel.FilterData, *, qdiag: Array, max_step_s: float) -> None:
+        """``data``: the model (:func:`.kernel.pack_filter`); ``qdiag``: diagonal of Q per second
+        of prediction; ``max_step_s``: largest RK4 substep, s."""
+        n = int(data.idx[kernel.I_N])
+        points = sigma_points(n)
+        self.data = data
+        self.scratch = kernel.scratch_for(data)
+        self.filter = steps.Filter(
+            *data.args(), np.ascontiguousarray(points.Wm, dtype=float),
+            np.ascontiguousarray(points.Wc, dtype=float),
+            ALPHA**2 * (n + KAPPA) - n,  # filterpy MerweScaledSigmaPoints lambda
+            np.ascontiguousarray(qdiag, dtype=float), float(max_step_s))
+        self.x = np.zeros(n)
+        self.P = np.eye(n)
+
+    def _raise(self, status: int, state: Array) -> None:
+        prm = self.data.model.prm
+        raise ConvergenceError(failure_message(
+            status, float(state[1]), float(state[2]), float(state[3]), float(state[4]),
+            float(state[0]), float(prm[ZC]), int(prm[MAXIT]), float(prm[TOL])))
+
+    def propagate(self, xs: Array, dt: float) -> Array:
+        """Rows of ``xs`` (or one state) after ``dt`` s of the model (RK4 or Heun)."""
+        rows = np.ascontiguousarray(np.atleast_2d(xs), dtype=float)
+        substeps = max(1, math.ceil(dt / self.filter.max_step_s - 1e-9))
+        out, status, r = kernel.propagate_many(*self.data.args()[:3], rows, dt, substeps,
+                                               self.scratch)
+        if status != OK:
+            self._raise(status, rows[r])
+        return out.reshape(np.shape(xs))
+
+    def measure(self, xs: Array, sensor: str, theta_measured: float = 0.0) -> Array:
+        """Predicted measurement of ``sensor`` for the rows of ``xs`` (k, m), or of one state (m,);
+        ``theta_measured``: the orientation's measured pitch, rad."""
+        rows = np.ascontiguousarray(np.atleast_2d(xs), dtype=float)
+        zs, status = kernel.measure_many(*self.data.args(), kernel.SENSOR_CODES[sensor], rows,
+                                         float(theta_measured), self.scratch)
+        if status != OK:
+            self._raise(status, rows[0])
+        return zs if np.ndim(xs) == 2 else zs[0]
+
+    def step(self, dt: float, meas: Sequence[Measurement], gate: steps.Gate) -> StepResult:
+        """Prediction over dt and the gated updates of one sample in one compiled call
+        (:func:`.steps.one_sample`); x and P become the result as far as the step got."""
+        k = len(meas)
+        z, R = np.zeros((k, 2)), np.zeros((k, 2, 2))
+        for i, m in enumerate(meas):
+            d = m.z.size
+            z[i, :d] = m.z
+            R[i, :d, :d] = m.R
+        sensors = np.array([kernel.SENSOR_CODES[m.sensor] for m in meas], dtype=np.int64)
+        thetas = np.array([m.theta_measured for m in meas])
+        xn, Pn, nis, outcome, status, stage, repairs = steps.one_sample(
+            self.filter, gate, self.x, self.P, dt, sensors, k, z, R, thetas, self.scratch)
+        self.x, self.P = xn, Pn
+        return StepResult(nis, outcome, int(status), int(stage), int(repairs))

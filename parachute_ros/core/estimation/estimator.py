@@ -19,19 +19,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from parachute_ros.core.errors import ParachuteError
-from parachute_ros.core.estimation import steps
-from parachute_ros.core.estimation.budget import DISTURBANCE_TAU_S
-from parachute_ros.core.estimation.compiled import CompiledUKF, make_backend
+from parachute_ros.core.estimation import kernel, steps
+from parachute_ros.core.estimation.compiled import Backend, CompiledUKF
 from parachute_ros.core.estimation.config import EstimatorConfig
 from parachute_ros.core.estimation.consistency import chi2_gate
 from parachute_ros.core.estimation.guards import StampGuard
 from parachute_ros.core.estimation.health import DIMENSIONS, Health
 from parachute_ros.core.estimation.initialize import InitialData, initial_state
-from parachute_ros.core.estimation.kernel import SENSOR_CODES
-from parachute_ros.core.estimation.measurement import MeasurementModel
+from parachute_ros.core.estimation.kernel import SENSOR_CODES, Array
 from parachute_ros.core.estimation.noise import ProcessNoise
 from parachute_ros.core.estimation.outputs import Estimate, is_finite, make_estimate
-from parachute_ros.core.estimation.process import ProcessModel, process_noise
 from parachute_ros.core.estimation.sensors import (
     Measurement,
     SampleRejectedError,
@@ -42,7 +39,6 @@ from parachute_ros.core.estimation.sensors import (
 from parachute_ros.core.estimation.spikes import SpikeDetector
 from parachute_ros.core.estimation.state import StateLayout
 from parachute_ros.core.estimation.still import StillMonitor, hold_still
-from parachute_ros.core.estimation.ukf import Array, Backend, Pending, condition
 from parachute_ros.core.model import atmosphere
 from parachute_ros.core.model.apparent_mass import CONSTANT_PRESETS, ConstantApparentMass
 from parachute_ros.core.model.dynamics import ModelParams
@@ -89,22 +85,25 @@ class DescentEstimator:
                                         apparent_mass=cfg.model.estimate_apparent_mass
                                         and cfg.model.apparent_mass != "system",
                                         gyro_scale=cfg.model.consider_gyro_scale)
-        self._consider = self.layout.optional("gyro_scale")  # consider state (no gain), if any
         params = ModelParams.from_system(self.system)
-        tau_d = DISTURBANCE_TAU_S
-        self.process = ProcessModel(params, self.layout, cfg.model.max_step_s, tau,
-                                    tau_d, cfg.model.integrator)
+        self.z_c = params.z_c  # m, canopy reference point on the body z axis
         self.imu_point = imu_point_body(system)
-        self.model = MeasurementModel(self.process, self.imu_point)
         r_sb = sensor_from_body(system)
         self.frames = SensorFrames(r_sb=r_sb, r_s_from_sensor=R_S_FROM_B @ r_sb.T)
         self._noise = ProcessNoise(cfg, self.layout, system=self.system, tau_s=tau)
         self.noise = self._noise.densities  # process-noise densities by state name
         #: stationary std of (dist_u m/s^2, dist_w m/s^2, dist_q rad/s^2), see :mod:`.budget`
         self.disturbance_std = self._noise.disturbance_std
-        n = self.layout.n
-        self.backend: Backend = make_backend(backend, n, self.process, self.model,
-                                             self.process.propagate, self._hx, self._noise.qdiag)
+        data = kernel.pack_filter(params, self.layout, self.imu_point, tau_s=tau,
+                                  integrator=cfg.model.integrator)
+        #: the compiled filter; its model (propagate, measure) also serves the initialisation
+        self.model = CompiledUKF(data, qdiag=self._noise.qdiag, max_step_s=cfg.model.max_step_s)
+        self.backend: Backend = self.model
+        if backend == "reference":
+            from parachute_ros.core.estimation.reference import ReferenceUKF
+            self.backend = ReferenceUKF(self.model)
+        elif backend != "compiled":
+            raise ValueError(f"backend: got {backend!r}; allowed: compiled, reference")
         self._health = Health(window=cfg.health.nis_window,
                              band_probability=cfg.health.band_probability)
         self.initialized = False
@@ -190,21 +189,6 @@ class DescentEstimator:
         for s in sensors:
             self._health.sensors[s].record(None, accepted=False, reason=reason)
 
-    def _accel_model(self, x: Array) -> Array:
-        i = self.layout.optional("accel_bias_x")
-        f = self.model.accel(x)
-        return f if i is None else f - x[..., [i, i + 1]]
-
-    def _hx(self, x: Array, meas: Measurement) -> Array:
-        m = self.model
-        if meas.sensor == "accel":
-            return m.accel(x)
-        if meas.sensor == "gyro":
-            return m.gyro(x)
-        if meas.sensor == "baro":
-            return m.baro(x)
-        return m.orientation(x, meas.theta_measured)
-
     def _process(self, kind: str, t: float, meas: list[Measurement]) -> Estimate | None:
         if (jump := self._stamps.intercept(self, kind, t, self.cfg.limits.max_gap_s)) is not None:
             self._reject_all(kind, tuple(m.sensor for m in meas), jump)
@@ -233,52 +217,9 @@ class DescentEstimator:
                 return None
 
     def _step(self, kind: str, t: float, meas: list[Measurement]) -> Estimate | None:
-        if isinstance(self.backend, CompiledUKF) and self.backend.fused:
-            return self._fused_step(self.backend, kind, t, meas)
-        dt = t - self.t
-        if dt > 0.0:
-            self.backend.predict(dt, process_noise(self.layout, self._noise.densities, dt))
-            self.t = t
-            if not self._condition():
-                return None
-        nis: dict[str, float] = {}
-        accepted = True
-        for m in meas:
-            pending = self.backend.innovate(m)
-            ok = math.isfinite(pending.nis) and pending.nis >= 0.0
-            if ok and self.cfg.gating.enabled:
-                gate = chi2_gate(DIMENSIONS[m.sensor], self.cfg.gating.probability)
-                ok = pending.nis <= gate
-            h = self._health.sensors[m.sensor]
-            if math.isfinite(pending.nis):
-                nis[m.sensor] = pending.nis
-            h.record(pending.nis if math.isfinite(pending.nis) else None, accepted=ok,
-                     reason="gated" if math.isfinite(pending.nis) else "non_finite_innovation")
-            if ok:
-                self._commit(pending)
-                if not self._condition():
-                    return None
-            else:
-                accepted = False
-                if h.consecutive_gated >= self.cfg.gating.max_consecutive_rejections:
-                    self.reset(f"gating_lockout_{m.sensor}")
-                    return None
-        return self._output(t, nis, accepted, kind)
-
-    def _fused_step(self, backend: CompiledUKF, kind: str, t: float,
-                    meas: list[Measurement]) -> Estimate | None:
-        """:meth:`_step` as one compiled call (same operations, see :mod:`.steps`)."""
-        dt = t - self.t
-        k = len(meas)
-        z, R = np.zeros((k, 2)), np.zeros((k, 2, 2))
-        for i, m in enumerate(meas):
-            d = m.z.size
-            z[i, :d] = m.z
-            R[i, :d, :d] = m.R
-        sensors = np.array([SENSOR_CODES[m.sensor] for m in meas], dtype=np.int64)
+        """One sample through the backend's step (predict, gated updates, see :mod:`.steps`)."""
         health = [self._health.sensors[m.sensor] for m in meas]
-        thetas = np.array([m.theta_measured for m in meas])
-        res = backend.step(dt, sensors, z, R, thetas, self.gate())
+        res = self.backend.step(t - self.t, meas, self.gate())
         self.t = t  # (a failed step resets the filter: t matters no more)
         self._health.repairs += res.repairs
         nis: dict[str, float] = {}
@@ -310,46 +251,10 @@ class DescentEstimator:
         return np.array([self._health.sensors[s].consecutive_gated for s in SENSOR_CODES],
                         dtype=np.int64)
 
-    def _commit(self, pending: Pending) -> None:
-        """Apply an accepted update; consider states keep their value and variance.
-
-        A consider (Schmidt-Kalman) state gets no gain: its estimate and variance stay, while the
-        gain of every other state and the cross-covariances are those of the full update (the
-        Schmidt update equals the optimal update with the consider entries restored).
-        """
-        i = self._consider
-        if i is None:
-            self.backend.commit(pending)
-            return
-        xc, pcc = float(self.backend.x[i]), float(self.backend.P[i, i])
-        self.backend.commit(pending)
-        x, P = np.array(self.backend.x, dtype=float), np.array(self.backend.P, dtype=float)
-        x[i], P[i, i] = xc, pcc
-        self.backend.x, self.backend.P = x, P
-
-    def _condition(self) -> bool:
-        """Symmetrise/repair P and validate the state; False (after a reset) if unusable."""
-        x, P = self.backend.x, self.backend.P
-        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(P))):
-            self.reset("non_finite_state")
-            return False
-        P, repaired = condition(P)
-        if repaired:
-            self._health.repairs += 1
-        self.backend.P = P
-        lo = self.layout
-        speed = math.hypot(float(x[lo.u]), float(x[lo.w]))
-        h = float(x[lo.altitude])
-        if (speed > MAX_SPEED_MPS
-                or not atmosphere.H_MIN_M <= h <= atmosphere.H_MAX_M):
-            self.reset("state_out_of_range")
-            return False
-        return True
-
     def _output(self, t: float, nis: dict[str, float], accepted: bool,
                 source: str) -> Estimate | None:
-        est = make_estimate(t, self.backend.x, self.backend.P, self.layout,
-                            self.process.params.z_c, nis=nis, accepted=accepted, source=source)
+        est = make_estimate(t, self.backend.x, self.backend.P, self.layout, self.z_c, nis=nis,
+                            accepted=accepted, source=source)
         if not is_finite(est):
             self.reset("non_finite_output")
             return None
@@ -390,8 +295,8 @@ class DescentEstimator:
         still_bias = self.still.gyro_bias() if self.layout.has("gyro_bias") else None
         cfg = self.cfg if still_bias is None else self.cfg.with_updates(
             {"initial.gyro_bias_std": min(max(still_bias[1], 1e-6), 1.0)})
-        x, P = initial_state(self.system, self.layout, cfg, data, self.imu_point,
-                             self.process.params.z_c, self._accel_model if self.use_imu else None,
+        model = (lambda xs: self.model.measure(xs, "accel")) if self.use_imu else None
+        x, P = initial_state(self.system, self.layout, cfg, data, self.imu_point, self.z_c, model,
                              disturbance_std=self.disturbance_std)
         if still_bias is not None:  # the still stretch's mean rate: the bias (still.py)
             b = float((self.frames.r_sb.T @ still_bias[0])[1])

@@ -1,22 +1,28 @@
 """Compiled model of the UKF: process model, RK4 and measurement models per sigma point.
 
-The operations of :mod:`.process` and :mod:`.measurement`, written as scalar loops over the
-rows of a sigma-point array and compiled with numba (:func:`..jit.jit`, cached on disk); the
-filter algebra around them is in :mod:`.steps`:
+The filter's process and measurement models (``docs/model.md`` §2, §6, §9; the state of
+:mod:`.state`), written as scalar loops over the rows of a sigma-point array and compiled with
+numba (:func:`..jit.jit`, cached on disk); the filter algebra around them is in :mod:`.steps`:
 
-* process model per state: density at the canopy point (clamped, as
-  ``atmosphere.density_clamped``), aerodynamic velocity with Pade lag and drag scale, forces and
-  the linear solve of :mod:`..kernel` with the per-point apparent-mass coefficients (constant
-  model), or the delta loop of :func:`..fastpath.accel` (variable tables), disturbance states,
-  classical RK4 with equal substeps; sin and cos of the pitch once per model evaluation;
-* measurement models (accelerometer, gyro, barometer, orientation);
+* process model per state: altitude' = -(z_E)', theta' = q, (u', w', q') from the density at the
+  canopy point (clamped, as ``atmosphere.density_clamped``, so no sigma point raises), the
+  aerodynamic velocity with Pade lag (lag' = (2 / tau) (v - lag), lagged velocity 2 lag - v for
+  v in (u_c, w)) and drag scale s (the canopy force at sqrt(s) (u + q z_c, w): the dynamic
+  pressure scales by s, the angle of attack is unchanged), the forces and the linear solve of
+  :mod:`..kernel` with the per-point apparent-mass coefficients (constant model), or the delta
+  loop of :func:`..fastpath.accel` (variable tables), plus the disturbance states; classical RK4
+  (or Heun) with ceil(dt / ``model.max_step_s``) equal substeps; sin and cos of the pitch once
+  per model evaluation;
+* measurement models: accelerometer (specific force at the IMU point, body x and z, plus its
+  biases), gyro ((1 + gyro_scale) q + gyro bias), barometer (standard-atmosphere pressure at the
+  IMU point plus its bias), orientation (theta - theta_measured, wrapped into [-pi, pi));
 * rows equal to row 0 where a model reads them (the sigma points of the sensor-bias columns,
   ``StateLayout.dynamic``) reuse row 0's model evaluation: exactly the same numbers.
 
 Layout and constants travel as :class:`FilterData` (arrays, see :func:`pack_filter`); the
 compiled entry points take its parts as plain tuples and arrays (:meth:`FilterData.args`), which
 numba unboxes faster than nested named tuples. Failures come back as status codes;
-:mod:`.compiled` raises the exceptions of the NumPy path.
+:mod:`.compiled` raises them as exceptions.
 """
 
 from __future__ import annotations
@@ -29,12 +35,14 @@ from typing import Any, NamedTuple, TypeVar, cast
 import numpy as np
 from numpy.typing import NDArray
 
-from parachute_ros.core.estimation.process import ProcessModel
+from parachute_ros.core.estimation.budget import DISTURBANCE_TAU_S
+from parachute_ros.core.estimation.state import StateLayout
 from parachute_ros.core.jit import AVAILABLE, jit
 from parachute_ros.core.jit_cache import CacheGroup, keep_fresh
 from parachute_ros.core.model import atmosphere
 from parachute_ros.core.model import kernel as core_kernel
 from parachute_ros.core.model.apparent_mass import ConstantApparentMass
+from parachute_ros.core.model.dynamics import ModelParams
 from parachute_ros.core.model.fastpath import accel as accel_loop
 from parachute_ros.core.model.kernel import (
     GRAV,
@@ -116,11 +124,13 @@ class FilterData(NamedTuple):
         return cast(Tables, tuple(self.model)), self.idx, self.cst, self.atm_lp
 
 
-def pack_filter(process: ProcessModel, imu_point: Array) -> FilterData:
-    """Flatten the process and measurement models for the compiled kernel."""
-    lo = process.layout
-    if not (process.params.am.variable or isinstance(process.params.am, ConstantApparentMass)):
-        raise TypeError(f"compiled UKF: unsupported apparent-mass model {process.params.am!r}")
+def pack_filter(params: ModelParams, layout: StateLayout, imu_point: Array, *, tau_s: float,
+                integrator: str) -> FilterData:
+    """Flatten the filter's model for the compiled kernel: ``imu_point`` (x_P, y_P, z_P) in body
+    axes from O, m; ``tau_s`` the Pade lag, s (0: none); ``integrator`` rk4 or heun."""
+    lo = layout
+    if not (params.am.variable or isinstance(params.am, ConstantApparentMass)):
+        raise TypeError(f"compiled UKF: unsupported apparent-mass model {params.am!r}")
 
     def opt(name: str) -> int:
         i = lo.optional(name)
@@ -130,11 +140,10 @@ def pack_filter(process: ProcessModel, imu_point: Array) -> FilterData:
                     opt("baro_bias"), opt("log_drag_scale"), opt("lag_uc"), lo.dynamic,
                     opt("gyro_scale")],
                    dtype=np.int64)
-    cst = np.array([process.tau_s, process.disturbance_tau_s, float(imu_point[0]),
-                    float(imu_point[2]), atmosphere.H_MIN_M, atmosphere.H_MAX_M,
-                    1.0 if process.integrator == "heun" else 0.0])
+    cst = np.array([tau_s, DISTURBANCE_TAU_S, float(imu_point[0]), float(imu_point[2]),
+                    atmosphere.H_MIN_M, atmosphere.H_MAX_M, 1.0 if integrator == "heun" else 0.0])
     _, _, atm_lp = atmosphere._grid()
-    return FilterData(pack(process.params), idx, cst, np.ascontiguousarray(atm_lp))
+    return FilterData(pack(params), idx, cst, np.ascontiguousarray(atm_lp))
 
 
 def scratch_for(f: FilterData) -> Array | None:
@@ -198,7 +207,7 @@ def body_accelerations(t: Tables, idx: IntArray, cst: Array, x: Array, sn: float
 @inline
 def derivative(t: Tables, idx: IntArray, cst: Array, x: Array, k11: float, k33: float,
                root: float, out: Array, scratch: Array | None) -> int:
-    """Time derivative of one state into ``out`` (process.ProcessModel.derivative)."""
+    """Time derivative of one state into ``out``."""
     prm = t[0]
     sn, cs = math.sin(x[1]), math.cos(x[1])
     ud, wd, qd, status = body_accelerations(t, idx, cst, x, sn, cs, k11, k33, root, scratch)
@@ -222,7 +231,7 @@ def derivative(t: Tables, idx: IntArray, cst: Array, x: Array, k11: float, k33: 
 
 # explicit Runge-Kutta tableaux as used here: stage s evaluates f at y + C[s] h k_(s-1); the
 # step is y + (h / D) sum_s W[s] k_s (classical RK4: C = 0, 1/2, 1/2, 1, W = 1, 2, 2, 1, D = 6;
-# Heun: C = 0, 1, W = 1, 1, D = 2), the same operations as process.ProcessModel.propagate
+# Heun, the explicit trapezoid: C = 0, 1, W = 1, 1, D = 2)
 RK4_C, RK4_W = np.array([0.0, 0.5, 0.5, 1.0]), np.array([1.0, 2.0, 2.0, 1.0])
 HEUN_C, HEUN_W = np.array([0.0, 1.0]), np.array([1.0, 1.0])
 
@@ -313,8 +322,8 @@ def propagate_many(t: Tables, idx: IntArray, cst: Array, xs: Array, dt: float, s
 @inline
 def measure_rows(t: Tables, idx: IntArray, cst: Array, atm_lp: Array, sensor: int, xs: Array,
                  theta_measured: float, zs: Array, scratch: Array | None) -> int:
-    """Predicted measurement of every row of ``xs`` into the rows of ``zs``
-    (measurement.MeasurementModel); one loop per sensor, rows indexed in place (no views).
+    """Predicted measurement of every row of ``xs`` into the rows of ``zs`` (module docstring);
+    one loop per sensor, rows indexed in place (no views).
 
     The model part of a row that equals row 0 where the model reads it (accelerometer: the
     dynamic states; barometer: altitude and pitch) is row 0's; its own bias is added."""

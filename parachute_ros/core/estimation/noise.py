@@ -22,8 +22,8 @@ from parachute_ros.core.estimation.budget import (
     reference_sensitivity,
 )
 from parachute_ros.core.estimation.config import EstimatorConfig
+from parachute_ros.core.estimation.kernel import Array
 from parachute_ros.core.estimation.state import StateLayout
-from parachute_ros.core.estimation.ukf import Array
 from parachute_ros.core.model.dynamics import ModelParams
 from parachute_ros.core.model.system import System
 

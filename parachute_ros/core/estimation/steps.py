@@ -1,7 +1,7 @@
 """Compiled UKF algebra and whole filter steps (numba, cached; plain Python without numba).
 
-The operations of the unscented filter (:mod:`.ukf`) and of the estimator's step
-(:meth:`.estimator.DescentEstimator._step`), as scalar loops over the sigma points:
+The operations of the unscented filter and of the estimator's step, as scalar loops over the
+sigma points (the test oracle :mod:`.reference` does the same with filterpy):
 
 * sigma points of Van der Merwe (filterpy ``MerweScaledSigmaPoints``): X_0 = x,
   X_k = x + U_k, X_(n+k) = x - U_k, U the Cholesky factor of (lambda + n) P;
@@ -12,9 +12,9 @@ The operations of the unscented filter (:mod:`.ukf`) and of the estimator's step
   consider state gyro_scale it is (1 + gyro_scale) q + gyro bias, through the sigma points;
 * commit x += K y, P -= K S K^T with K = Pxz S^-1; a consider state (gyro_scale) then gets its
   value and variance back (Schmidt-Kalman: no gain for it, the cross covariances updated);
-* conditioning after every step as :func:`.ukf.condition` and ``DescentEstimator._condition``:
-  finite test, symmetrisation, Cholesky test, eigenvalue clipping when it fails, then the range
-  test of the state (speed, altitude).
+* conditioning after every step: finite test, symmetrisation, Cholesky test, eigenvalue
+  clipping when it fails (floor: ``L_FLOOR`` times the largest eigenvalue, at least ``L_FLOOR``),
+  then the range test of the state (speed, altitude).
 
 :func:`one_sample` runs a whole sample (prediction to its stamp, then each of its measurements
 with the gate) in one call: the Python-to-numba call costs about as much as a measurement
@@ -46,7 +46,7 @@ from parachute_ros.core.estimation.kernel import (
 from parachute_ros.core.jit import jit
 from parachute_ros.core.model.kernel import OK
 
-NOT_PD = 10  # Cholesky factorisation of (lambda + n) P failed (LinAlgError in the NumPy path)
+NOT_PD = 10  # Cholesky factorisation of (lambda + n) P failed (reset numerical_failure)
 NON_FINITE = 11  # a state or covariance entry is NaN or infinite (reset non_finite_state)
 OUT_OF_RANGE = 12  # speed or altitude beyond the limits (reset state_out_of_range)
 LOCKOUT = 13  # too many gated measurements of one sensor in a row (reset gating_lockout_*)
@@ -84,7 +84,7 @@ class Gate(NamedTuple):
 
 @inline
 def substeps(f: Filter, dt: float) -> int:
-    """Equal RK4 substeps of a prediction over dt (``ProcessModel.substeps``)."""
+    """Equal RK4 substeps of a prediction over dt."""
     return max(1, math.ceil(dt / f.max_step_s - 1e-9))
 
 
@@ -320,45 +320,3 @@ def one_sample(f: Filter, gate: Gate, x: Array, P: Array, dt: float, sensors: In
         elif outcome[k] == GATED and gate.consecutive[sensor] + 1 >= gate.max_consecutive:
             return xn, Pn, nis, outcome, LOCKOUT, k, repairs
     return xn, Pn, nis, outcome, OK, -1, repairs
-
-
-# single operations, for a filter whose fx or commit was replaced (tests inject faults)
-@jit
-def innovate(f: Filter, x: Array, P: Array, sensor: int, z: Array, R: Array,
-             theta_measured: float, scratch: Array | None
-             ) -> tuple[Array, Array, Array, Array, float, int]:
-    """(y, S, S^-1, Pxz, NIS, status) of one measurement from fresh sigma points of (x, P)."""
-    return _innovate(f, x, P, sensor, z, R, theta_measured, scratch)
-
-
-@jit
-def commit(x: Array, P: Array, y: Array, S: Array, SI: Array, Pxz: Array) -> tuple[Array, Array]:
-    """x + K y and P - K S K^T with K = Pxz S^-1."""
-    xn, Pn = x.copy(), P.copy()
-    _commit(xn, Pn, y, S, SI, Pxz)
-    return xn, Pn
-
-
-@jit
-def predict(f: Filter, x: Array, P: Array, Q: Array, dt: float, scratch: Array | None
-            ) -> tuple[Array, Array, int, Array]:
-    """Sigma points, RK4 of each, unscented transform: (x, P, status, failing state)."""
-    cov = Q.copy()
-    mean, status, row = _predict(f, x, P, cov, dt, scratch)
-    if status != OK:
-        bad = x if row < 0 else _sigma_points(x, P, f.lam)[0][row]
-        return x, P, status, bad
-    return mean, cov, OK, x
-
-
-@jit
-def sigma_points(x: Array, P: Array, lam: float) -> tuple[Array, int]:
-    """Merwe sigma points (2n+1, n) and a status."""
-    return _sigma_points(x, P, lam)
-
-
-@jit
-def unscented_transform(sig: Array, wm: Array, wc: Array, noise: Array) -> tuple[Array, Array]:
-    """Weighted mean and covariance of the rows of ``sig`` plus ``noise``."""
-    cov = noise.copy()
-    return _unscented_transform(sig, wm, wc, cov), cov

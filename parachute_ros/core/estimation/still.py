@@ -208,4 +208,4 @@ def hold_still(est: DescentEstimator, kind: str, t: float, meas: list[Measuremen
     est.backend.x, est.backend.P = x, P
     est.t = t
     est._health.last_stamp = t
-    return make_estimate(t, x, P, lo, est.process.params.z_c, nis={}, accepted=True, source="still")
+    return make_estimate(t, x, P, lo, est.z_c, nis={}, accepted=True, source="still")

@@ -6,7 +6,7 @@ through the compiled loop :func:`.blocks.run_block` in long runs, and the estima
 is brought up to date after each run exactly as the per-sample path would have counted them;
 every other sample (before initialisation, refused, stamp trouble, failures, orientation) goes
 through ``process_imu``/``process_baro``. Both give the same numbers (tests/test_stream.py);
-without the compiled backend every sample takes the per-sample path.
+with the reference backend (the test oracle) every sample takes the per-sample path.
 """
 
 from __future__ import annotations
@@ -89,8 +89,7 @@ def run_series(est: DescentEstimator, series: SampleSeries, *,
         still, still_p = est.still.scan(series.kind, stamps, a, g, p, seen)
         slow |= still
     backend = est.backend
-    # the compiled runs take one Q per second for the whole run: only with constant noise
-    fused = isinstance(backend, CompiledUKF) and backend.fused
+    fused = isinstance(backend, CompiledUKF)  # the oracle takes the per-sample path
     outcome = np.zeros((k_total, 4), dtype=np.int64)
     i = 0
     while i < k_total:

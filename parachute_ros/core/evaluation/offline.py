@@ -138,7 +138,7 @@ def run_offline(samples: Iterable[ImuSample | BaroSample] | SampleSeries, system
     counts["baro"] = int(np.count_nonzero(~imu))
     counts["orientation"] = int(np.count_nonzero(
         series.imu.orientation_cov[series.index[imu], 0] != -1.0))
-    cols, block, block_mean = _collect(parts, est.layout, est.process.params.z_c)
+    cols, block, block_mean = _collect(parts, est.layout, est.z_c)
     bcols = {n: np.concatenate([b[n] for b in base]) for n in BASELINE_NAMES}
     health = est.health() if done is None else merge_health(done, est.health())
     names = tuple(est.layout.names[i] for i in parts[0][1].sub)
