@@ -1,15 +1,12 @@
 """Compiled loop of the offline estimator: many ordinary samples in one call.
 
 :func:`run_block` feeds samples ``start, start + 1, ...`` of a series (:mod:`.series`) through
-:func:`.steps.one_sample`, the operations of the live filter's compiled step, and writes each
-result into the output rows. It stops *before* the first sample that is not ordinary, leaving
-the filter as it was before that sample, and returns its index; the caller
-(:mod:`.stream`) gives that sample to the per-sample path, which handles it exactly as the live
-filter does (counted refusal, stamp guard, reset, gating lockout, orientation, repair of a
-non-finite output), then calls :func:`run_block` again. Not ordinary: a sample marked slow
-(refused by the checks, or with an orientation), a stamp that is not after the previous one of
-its stream, before the filter time or more than ``max_gap_s`` after it, any failure of the step
-(status of :mod:`.steps`), a gating lockout, or a state or variance beyond 1e150.
+:func:`.steps.one_sample`, the live filter's step, writes each result into the output rows, and
+stops *before* the first sample that is not ordinary (the filter as before it), returning its
+index; :mod:`.stream` gives that sample to the per-sample path of the live filter. Not ordinary:
+a sample marked slow (refused by the checks, or with an orientation), a stamp not after the
+previous one of its stream, before the filter time or more than ``max_gap_s`` after it, a failed
+step, a gating lockout, or a state or variance beyond 1e150.
 """
 
 from __future__ import annotations

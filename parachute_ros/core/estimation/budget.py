@@ -1,4 +1,11 @@
-"""Stationary std of the model-error states dist_u, dist_w, dist_q from the system's own motion.
+"""Process noise of the filter: the random walks of :class:`ProcessNoise` and the stationary std
+of the model-error states dist_u, dist_w, dist_q from the system's own motion (the budget).
+
+Q per second, diagonal, does not depend on the state. The dist states are first-order
+Gauss-Markov processes with correlation time :data:`DISTURBANCE_TAU_S` and stationary std sigma,
+so their white driving density is sigma sqrt(2 / tau_d). The kinematic states (altitude aside)
+get no noise of their own: theta' = q is exact in the pitch-plane model and the model error of
+u', w', q' is carried by the dist states.
 
 The filter's constant apparent-mass model is wrong in proportion to the motion: the apparent
 masses multiply the accelerations and, through the Munk moment (a33 - a11) u w, the angle of
@@ -33,13 +40,19 @@ from typing import cast
 
 import numpy as np
 
+from parachute_ros.core.errors import ConfigError
+from parachute_ros.core.estimation.config import EstimatorConfig
+from parachute_ros.core.estimation.state import StateLayout
 from parachute_ros.core.model import atmosphere
 from parachute_ros.core.model.apparent_mass import ConstantApparentMass
 from parachute_ros.core.model.dynamics import Accelerations, ModelParams, accelerations, kinematics
+from parachute_ros.core.model.system import System
 
 DISTURBANCE_TAU_S = 0.05  # correlation time of dist_u, dist_w, dist_q, s: shorter than the pitch
 # period (1-3 s) so the states absorb model error without becoming a second slow dynamics
 REFERENCE_ALTITUDE_M = 1000.0  # release altitude of the reference descent of the budget, m MSL
+BARO_BIAS_WALK = 0.5  # barometer offset random walk, Pa/sqrt(s) (weather drift over a descent)
+APPARENT_MASS_WALK = 0.01  # log_k11, log_k33 random walk, 1/sqrt(s): slow learning of the coefficients
 
 Array = np.ndarray
 
@@ -152,3 +165,44 @@ def disturbance_std(floors: tuple[float, float, float], sensitivity: tuple[float
     """Stationary std of (dist_u m/s^2, dist_w m/s^2, dist_q rad/s^2): floors and S in quadrature."""
     u, w, q = (math.hypot(f, s) for f, s in zip(floors, sensitivity, strict=True))
     return (u, w, q)
+
+
+class ProcessNoise:
+    """Densities per state (unit of the state per sqrt(s)) and the diagonal of Q per second."""
+
+    def __init__(self, cfg: EstimatorConfig, layout: StateLayout, *, system: System,
+                 tau_s: float) -> None:
+        """``system``: the filter's system (its model parameters and steady descent speed);
+        ``tau_s``: Pade lag of the filter's model, s (0: none)."""
+        pn = cfg.process_noise
+        #: process-noise density by state name (states not listed: none)
+        self.densities: dict[str, float] = {
+            "altitude": pn.altitude, "gyro_bias": pn.gyro_bias, "accel_bias_x": pn.accel_bias,
+            "accel_bias_z": pn.accel_bias, "baro_bias": BARO_BIAS_WALK,
+            "log_drag_scale": pn.drag_scale, "log_k11": APPARENT_MASS_WALK,
+            "log_k33": APPARENT_MASS_WALK}
+        #: stationary std of (dist_u m/s^2, dist_w m/s^2, dist_q rad/s^2), see :mod:`.budget`
+        self.disturbance_std = _budget(cfg, layout, system, tau_s)
+        if layout.has("dist_u"):
+            root = math.sqrt(2.0 / DISTURBANCE_TAU_S)  # Gauss-Markov driving density
+            for axis, std in zip(("u", "w", "q"), self.disturbance_std, strict=True):
+                self.densities[f"dist_{axis}"] = std * root
+        #: diagonal of Q per second of prediction
+        self.qdiag: Array = np.array([self.densities.get(name, 0.0) ** 2 for name in layout.names])
+
+
+def _budget(cfg: EstimatorConfig, layout: StateLayout, system: System,
+            tau_s: float) -> tuple[float, float, float]:
+    d = cfg.disturbance
+    floors = (d.u_std, d.w_std, d.q_std)
+    if not layout.has("dist_u") or d.budget == "fixed":
+        return floors
+    h = REFERENCE_ALTITUDE_M
+    try:
+        sens = reference_sensitivity(
+            ModelParams.from_system(system), tau_s=tau_s, variation=d.motion_variation,
+            pitch_deg=d.reference_pitch_deg, altitude_m=h,
+            speed_mps=system.derived(altitude_m=h).V0)
+    except ValueError as err:
+        raise ConfigError(f"disturbance.budget: motion: {err}") from err
+    return disturbance_std(floors, sens)

@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 
 from parachute_ros.core.errors import ParachuteError
 from parachute_ros.core.estimation import kernel, steps
+from parachute_ros.core.estimation.budget import ProcessNoise
 from parachute_ros.core.estimation.compiled import Backend, CompiledUKF
 from parachute_ros.core.estimation.config import EstimatorConfig
 from parachute_ros.core.estimation.consistency import chi2_gate
@@ -27,7 +28,6 @@ from parachute_ros.core.estimation.guards import StampGuard
 from parachute_ros.core.estimation.health import DIMENSIONS, Health
 from parachute_ros.core.estimation.initialize import InitialData, initial_state
 from parachute_ros.core.estimation.kernel import SENSOR_CODES, Array
-from parachute_ros.core.estimation.noise import ProcessNoise
 from parachute_ros.core.estimation.outputs import Estimate, is_finite, make_estimate
 from parachute_ros.core.estimation.sensors import (
     Measurement,
@@ -90,14 +90,13 @@ class DescentEstimator:
         self.imu_point = imu_point_body(system)
         r_sb = sensor_from_body(system)
         self.frames = SensorFrames(r_sb=r_sb, r_s_from_sensor=R_S_FROM_B @ r_sb.T)
-        self._noise = ProcessNoise(cfg, self.layout, system=self.system, tau_s=tau)
-        self.noise = self._noise.densities  # process-noise densities by state name
+        noise = ProcessNoise(cfg, self.layout, system=self.system, tau_s=tau)
         #: stationary std of (dist_u m/s^2, dist_w m/s^2, dist_q rad/s^2), see :mod:`.budget`
-        self.disturbance_std = self._noise.disturbance_std
+        self.disturbance_std = noise.disturbance_std
         data = kernel.pack_filter(params, self.layout, self.imu_point, tau_s=tau,
                                   integrator=cfg.model.integrator)
         #: the compiled filter; its model (propagate, measure) also serves the initialisation
-        self.model = CompiledUKF(data, qdiag=self._noise.qdiag, max_step_s=cfg.model.max_step_s)
+        self.model = CompiledUKF(data, qdiag=noise.qdiag, max_step_s=cfg.model.max_step_s)
         self.backend: Backend = self.model
         if backend == "reference":
             from parachute_ros.core.estimation.reference import ReferenceUKF

@@ -1,22 +1,18 @@
-"""Stamp-jump guard of the running filter: a lone wild stamp is refused, a real jump resets.
+"""Stamp-jump guard of the running filter: a lone wild stamp is refused, a real jump resets
+(the cases and their tests: the stamp rows of docs/reliability.md).
 
-The filter orders samples by their header stamps. Two stamp faults would otherwise hurt it:
-
-* **backwards jump** (sensor driver restarted, two recordings concatenated, a bag looped without
-  a ``/clock`` the node can follow): every later sample is older than the filter time and would
-  be refused as ``out_of_order`` for ever. Here, once ``confirmations`` consecutive samples of one
-  stream are more than ``limits.max_gap_s`` behind the filter time *and form a run of the new
-  time base* (strictly increasing stamps, each at most ``limits.max_gap_s`` after the previous
-  one, spanning at least ``confirm_span_s``), the filter is reset (reason
-  ``stamps_jumped_back``) and re-initialises from that sample on; the earlier ones of the run are
-  counted as ``out_of_order``. A few wild stamps (a burst of messages stamped an hour back, or
-  with one and the same stamp) are only refused: they are not a sensor that went on.
-* **forward outlier** (one corrupted or mis-stamped message far in the future): without a clock
-  to compare with, it would look like a gap above ``limits.max_gap_s`` and reset the filter, after
-  which every good sample is "late". Here a sample more than ``limits.max_gap_s`` ahead is refused
-  (``stamp_jump_unconfirmed``) unless the previous sample of the same stream was also that far
-  ahead and no more than ``limits.max_gap_s`` before it: a real gap (every sensor silent, then
-  back) is confirmed by the second sample after it and handled as before (reset ``time_gap``).
+* **backwards jump** (driver restarted, recordings concatenated, a bag looped without a
+  ``/clock``): every later sample would be older than the filter time and refused for ever.
+  Once ``confirmations`` consecutive samples of one stream are more than ``limits.max_gap_s``
+  behind the filter time *and form a run of the new time base* (strictly increasing, each at most
+  ``limits.max_gap_s`` after the previous one, spanning at least ``confirm_span_s``), the filter
+  resets (``stamps_jumped_back``); the earlier ones of the run count as ``out_of_order``, and a
+  few wild stamps alone are only refused.
+* **forward outlier** (one message stamped far ahead): it would look like a gap and reset the
+  filter, after which every good sample is late. A sample more than ``limits.max_gap_s`` ahead is
+  refused (``stamp_jump_unconfirmed``) unless the previous sample of its stream was also that far
+  ahead and at most ``limits.max_gap_s`` before it: a real gap is confirmed by the second sample
+  after it (reset ``time_gap``).
 
 The guard only applies while the filter is initialised; before, any stamp may start it.
 """

@@ -1,29 +1,17 @@
-"""Initial state and covariance from the first samples (steady-descent assumption).
+"""Initial state and covariance from the first samples (steady-descent assumption; the
+"Initialisation" section of msg_docs/estimator.md).
 
-Assumption: at the first barometer sample the system descends steadily and vertically at the
-model's terminal speed V0 = sqrt(2 m g / (rho A CT(0))) at that altitude, with no pitch rate
-beyond what the gyro shows. Then
+At the first barometer sample the system is taken to descend steadily and vertically at the
+model's terminal speed V0 = sqrt(2 m g / (rho A CT(0))) at that altitude, with the gyro's pitch
+rate. The tilt is the one on a 0.25 deg grid over +-60 deg whose model specific force (vertical
+velocity V0, the gyro's q) is closest to the measured one: the direction of the specific force,
+atan2(f_x, -f_z), equals the tilt only when nothing accelerates, and right after release the
+pendulum acceleration at the store makes it wrong by tens of degrees.
 
-* altitude: from the first pressure through the standard atmosphere (barometer at the IMU point,
-  moved to the origin O); in imu_only mode ``initial.altitude_m``;
-* theta: from the latest specific force (at most ``estimator.IMU_WINDOW_S`` old) through the model:
-  the tilt on a 0.25 deg grid over +-60 deg whose predicted specific force (vertical velocity V0,
-  the gyro's q) is closest to the measured one. (An accelerometer alone gives the direction of
-  the specific force, atan2(f_x, -f_z), which equals the tilt only when the acceleration is
-  zero; right after release the pendulum acceleration at the store makes it wrong by tens of
-  degrees.) 0 without IMU;
-* u = -V0 sin(theta), w = V0 cos(theta) (velocity vertical, as the mean: its direction has its
-  own std below); q = the gyro's pitch rate or 0;
-* biases 0, log_drag_scale 0, Pade lag states equal to the current canopy velocity.
-
-The covariance is J D J^T over independent error sources: tilt (``initial.theta_std_deg``, it
-must cover the angle of attack, which an accelerometer cannot see), velocity direction
-(``initial.flight_path_std_deg``: in a swinging descent the velocity of O is not vertical; held at
-0, the accelerometer's angle of attack would fix the tilt, msg_docs/estimator.md), speed
-(:data:`SPEED_STD_FRACTION` of V0), drag scale (V ~ s^-1/2, so a drag-scale error moves the
-speed), barometer bias and noise (-> altitude, dh = dp / (rho g)), gyro bias and noise (-> q),
-accelerometer biases. Correlations (u with theta, w with the drag scale, altitude with the baro
-bias, q with the gyro bias) are therefore in P0 from the start.
+The covariance is J D J^T over independent error sources (tilt, velocity direction, speed, drag
+scale, barometer bias and noise, gyro bias and noise, accelerometer biases, disturbances,
+apparent masses), so the correlations (u with theta, w with the drag scale, altitude with the
+baro bias, q with the gyro bias) are in P0 from the start.
 """
 
 from __future__ import annotations

@@ -1,23 +1,14 @@
 """Compiled model of the UKF: process model, RK4 and measurement models per sigma point.
 
-The filter's process and measurement models (``docs/model.md`` §2, §6, §9; the state of
-:mod:`.state`), written as scalar loops over the rows of a sigma-point array and compiled with
-numba (:func:`..jit.jit`, cached on disk); the filter algebra around them is in :mod:`.steps`:
-
-* process model per state: altitude' = -(z_E)', theta' = q, (u', w', q') from the density at the
-  canopy point (clamped, as ``atmosphere.density_clamped``, so no sigma point raises), the
-  aerodynamic velocity with Pade lag (lag' = (2 / tau) (v - lag), lagged velocity 2 lag - v for
-  v in (u_c, w)) and drag scale s (the canopy force at sqrt(s) (u + q z_c, w): the dynamic
-  pressure scales by s, the angle of attack is unchanged), the forces and the linear solve of
-  :mod:`..kernel` with the per-point apparent-mass coefficients (constant model), or the delta
-  loop of :func:`..fastpath.accel` (variable tables), plus the disturbance states; classical RK4
-  (or Heun) with ceil(dt / ``model.max_step_s``) equal substeps; sin and cos of the pitch once
-  per model evaluation;
-* measurement models: accelerometer (specific force at the IMU point, body x and z, plus its
-  biases), gyro ((1 + gyro_scale) q + gyro bias), barometer (standard-atmosphere pressure at the
-  IMU point plus its bias), orientation (theta - theta_measured, wrapped into [-pi, pi));
-* rows equal to row 0 where a model reads them (the sigma points of the sensor-bias columns,
-  ``StateLayout.dynamic``) reuse row 0's model evaluation: exactly the same numbers.
+The filter's process and measurement models (the equations: docs/model.md §2, §6, §9 and the
+"Process model" and "Measurement models" sections of msg_docs/estimator.md), written as scalar
+loops over the rows of a sigma-point array and compiled with numba (:func:`..jit.jit`, cached on
+disk); the filter algebra around them is in :mod:`.steps`. The density is clamped into the
+atmosphere table, so no sigma point raises. A constant apparent mass takes the forces and the
+linear solve of :mod:`..kernel` with the per-point coefficients, variable tables the delta loop
+of :func:`..fastpath.accel`; sin and cos of the pitch are taken once per model evaluation. Rows
+equal to row 0 where a model reads them (the sigma points of the sensor-bias columns,
+``StateLayout.dynamic``) reuse row 0's model evaluation: exactly the same numbers.
 
 Layout and constants travel as :class:`FilterData` (arrays, see :func:`pack_filter`); the
 compiled entry points take its parts as plain tuples and arrays (:meth:`FilterData.args`), which

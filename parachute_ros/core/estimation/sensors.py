@@ -56,7 +56,7 @@ def _vector(values: Sequence[float], n: int) -> Array:
     return np.asarray(values, dtype=float)
 
 
-def _covariance(values: Sequence[float] | None) -> Array | None:
+def covariance(values: Sequence[float] | None) -> Array | None:
     """3x3 covariance or None when not given (None or all zeros).
 
     Drivers send the same covariance with every message: the check (an eigenvalue
@@ -133,7 +133,7 @@ def check_imu(s: ImuSample, cfg: EstimatorConfig) -> CheckedImu:
     if saturated(f_s, cfg.accel.saturation_mps2) or saturated(
             w_s, cfg.gyro.saturation_rps):
         raise SampleRejectedError("saturated")
-    return CheckedImu(f_s, w_s, _covariance(s.accel_cov), _covariance(s.gyro_cov))
+    return CheckedImu(f_s, w_s, covariance(s.accel_cov), covariance(s.gyro_cov))
 
 
 def imu_measurements(s: ImuSample, frames: SensorFrames, cfg: EstimatorConfig,
@@ -175,7 +175,7 @@ def _orientation(s: ImuSample, frames: SensorFrames, cfg: EstimatorConfig) -> Me
     ])
     r_enu_s = r_enu_sensor @ frames.r_s_from_sensor.T
     theta = math.atan2(float(r_enu_s[2, 0]), float(r_enu_s[0, 0]))
-    co = _covariance(s.orientation_cov)
+    co = covariance(s.orientation_cov)
     var = ORIENTATION_STD_RAD ** 2 if co is None else float(co[1, 1])
     return Measurement("orientation", np.zeros(1), np.array([[max(var, 1e-18)]]),
                        theta_measured=theta)

@@ -16,7 +16,14 @@ from numpy.typing import NDArray
 
 from parachute_ros.core.estimation.config import EstimatorConfig
 from parachute_ros.core.estimation.kernel import ACCEL, BARO, GYRO
-from parachute_ros.core.estimation.sensors import MAX_ACCEL_MPS2, MAX_GYRO_RPS, SensorFrames, white_gyro_scale_std
+from parachute_ros.core.estimation.sensors import (
+    MAX_ACCEL_MPS2,
+    MAX_GYRO_RPS,
+    SampleRejectedError,
+    SensorFrames,
+    covariance,
+    white_gyro_scale_std,
+)
 from parachute_ros.core.sensors.series import BAROMETER, IMU, SampleSeries
 
 Array = NDArray[np.float64]
@@ -35,25 +42,24 @@ class MeasurementColumns:
 
 
 def _covariances(cov: Array) -> tuple[Array, NDArray[np.bool_], NDArray[np.bool_]]:
-    """(symmetrised 3x3, given, bad) as sensors._covariance for each row of (N, 9)."""
+    """(symmetrised 3x3, given, bad) for each row of (N, 9): the check of
+    :func:`.sensors.covariance`, once per distinct row (drivers send one covariance with every
+    message)."""
+    if not cov.shape[0]:
+        return cov.reshape(-1, 3, 3), np.zeros(0, dtype=bool), np.zeros(0, dtype=bool)
+    if bool(np.all(cov == cov[0])):
+        rows, inverse = cov[:1], np.zeros(cov.shape[0], dtype=np.int64)
+    else:
+        rows, inverse = np.unique(cov, axis=0, return_inverse=True)
+    given, bad = np.zeros(rows.shape[0], dtype=bool), np.zeros(rows.shape[0], dtype=bool)
+    for j, row in enumerate(rows):
+        try:
+            given[j] = covariance(tuple(row.tolist())) is not None
+        except SampleRejectedError:
+            bad[j] = True
     c = cov.reshape(-1, 3, 3)
-    finite = np.all(np.isfinite(c), axis=(1, 2))
-    given = np.any(c != 0.0, axis=(1, 2)) | ~finite
-    c = 0.5 * (c + np.swapaxes(c, 1, 2))
-    bad = ~finite
-    check = given & finite
-    if np.any(check):
-        flat = c[check].reshape(-1, 9)
-        if bool(np.all(flat == flat[0])):  # the usual case: one covariance for every message
-            rows, inverse = flat[:1], np.zeros(flat.shape[0], dtype=np.int64)
-        else:
-            rows, inverse = np.unique(flat, axis=0, return_inverse=True)
-        m = rows.reshape(-1, 3, 3)
-        scale = np.maximum(1.0, np.max(m, axis=(1, 2)))
-        neg = np.any(np.diagonal(m, axis1=1, axis2=2) < 0.0, axis=1) | (
-            np.min(np.linalg.eigvalsh(m), axis=1) < -1e-9 * scale)
-        bad[check] = neg[inverse.reshape(-1)]
-    return c, given & ~bad, bad
+    inverse = inverse.reshape(-1)
+    return 0.5 * (c + np.swapaxes(c, 1, 2)), given[inverse], bad[inverse]
 
 
 def measurements(series: SampleSeries, frames: SensorFrames, cfg: EstimatorConfig

@@ -1,20 +1,15 @@
 """Pressure spikes: a barometer sample far from the recent readings is refused (``pressure_spike``).
 
-An ejection charge fired in the logger's bay, or the shock of a deployment, moves the pressure
-the barometer reads by hundreds to thousands of pascals for a fraction of a second (the FIRM
-nose-cone boards jump by 1.4 kPa at main deployment, 2.6-6.9 kPa at apogee). The filter's NIS
-gate would refuse those samples too, but as ``gated``: a burst of them counts towards the gating
-lockout and resets the filter. Here, before the filter sees it, a sample whose pressure differs
-by more than ``baro.spike_pa`` from the median of the samples taken over the last
-``SPIKE_WINDOW_S`` is refused with its own reason. A deviation that lasts longer than
-``SPIKE_MAX_S`` is not a spike but a new level: the history restarts from it and the
-filter sees it (and gates it, if it disagrees with the state).
-
-The detector looks at the raw pressure stream only (not the filter state), so the live node and
-the offline run (:meth:`SpikeDetector.scan` over a whole column) take the same decisions. A
-sample stamped before the newest one in the history (a lone stamp far ahead, then the stream
-going on) drops the history stamped after it: a wild stamp cannot make the samples before it
-spikes.
+An ejection charge fired in the logger's bay, or a deployment shock, moves the pressure the
+barometer reads by hundreds to thousands of pascals for a fraction of a second (the FIRM
+nose-cone boards: 1.4 kPa at main deployment, 2.6-6.9 kPa at apogee). The NIS gate would refuse
+those samples as ``gated``, and a burst of them would lock the filter out. Here a sample further
+than ``baro.spike_pa`` from the median of the last ``SPIKE_WINDOW_S`` is refused with its own
+reason; a deviation lasting longer than ``SPIKE_MAX_S`` is a new level (the history restarts).
+The detector reads the raw pressure stream only, so the live node and the offline run
+(:meth:`SpikeDetector.scan`) take the same decisions; a sample stamped before the newest one in
+the history drops the history stamped after it (a wild stamp cannot make the samples before it
+spikes).
 """
 
 from __future__ import annotations

@@ -1,35 +1,14 @@
-"""State layout of the descent filter.
+"""State layout of the descent filter (names, units, the option adding each: the state table of
+msg_docs/estimator.md).
 
-Always present (the pitch-plane model of docs/model.md §2, origin O of the system file):
-
-====================  ======  =====================================================
-``altitude``          m       altitude of O above MSL (ENU up)
-``theta``             rad     tilt of the body z axis from the downward vertical
-``u``, ``w``          m/s     velocity of O along body x and z
-``q``                 rad/s   pitch rate about body y
-====================  ======  =====================================================
-
-Optional, by mode and options:
-
-* IMU (modes imu_baro, imu_only): ``gyro_bias`` (rad/s, about body y, added to q by the gyro),
-  ``accel_bias_x``, ``accel_bias_z`` (m/s^2, body x/z components of the accelerometer bias).
-  The gyro scale error is not estimated (an estimated scale absorbs model error, a wrong pendulum
-  amplitude, instead of the sensor's 0.5 %): it is a noise term (``gyro.scale_error_std``), or,
-  with ``model.consider_gyro_scale``, a *consider* state
-  ``gyro_scale`` (the gyro reads (1 + gyro_scale) q + gyro_bias) that no update changes
-  (:meth:`DescentEstimator._commit`): its std stays ``gyro.scale_error_std`` and its value 0;
-* barometer (modes imu_baro, baro_only): ``baro_bias`` (Pa, added to the standard-atmosphere
-  pressure);
-* ``log_drag_scale`` (model.estimate_drag_scale): ln of a factor on the canopy force (dynamic
-  pressure times CN, CT), so the scale stays positive at every sigma point;
-* ``dist_u``, ``dist_w`` (m/s^2), ``dist_q`` (rad/s^2) (model.disturbance_states): model-error
-  accelerations added to the model's u', w', q' in the prediction *and* in the accelerometer
-  model, first-order Gauss-Markov with correlation time ``budget.DISTURBANCE_TAU_S``;
-* ``log_k11``, ``log_k33`` (model.estimate_apparent_mass): ln of the filter's constant
-  apparent-mass coefficients relative to the configured ones, as slowly varying parameters
-  (random walks), so k = k_config exp(log_k) stays positive at every sigma point;
-* ``lag_uc``, ``lag_w`` (model.time_lag = pade, system tau > 0): first-order Pade states of the
-  canopy-point velocity, the lagged velocity is ``2 lag - current``.
+Always present, the pitch-plane model of docs/model.md §2 at the origin O of the system file:
+``altitude`` (m MSL, ENU up), ``theta`` (rad, tilt of the body z axis from the downward
+vertical), ``u``, ``w`` (m/s, velocity of O along body x and z), ``q`` (rad/s, about body y).
+Then, by mode and options, the model-error accelerations ``dist_u``, ``dist_w`` (m/s^2),
+``dist_q`` (rad/s^2), the log parameters ``log_k11``, ``log_k33``, ``log_drag_scale`` (a log
+keeps every sigma point physical), the Pade states ``lag_uc``, ``lag_w`` (m/s), and the sensor
+biases last: ``gyro_bias`` (rad/s), ``accel_bias_x``, ``accel_bias_z`` (m/s^2), the consider
+state ``gyro_scale`` (never updated: its std stays ``gyro.scale_error_std``), ``baro_bias`` (Pa).
 """
 
 from __future__ import annotations

@@ -1,19 +1,15 @@
-"""The still (not yet released) state: a store on the pad, on the ground, hanging from a crane.
+"""The still (not yet released) state: a store on the pad, on the ground, hanging from a crane
+(behaviour and figures: docs/real_logs.md).
 
 A descent filter fed a store that does not move takes it for a steady descent that disagrees
-with every sample (gated samples, resets). :class:`StillMonitor` watches the raw samples:
-over the last ``WINDOW_S`` (2 s) every specific force has a magnitude within
-``ACCEL_TOL_MPS2`` (0.5 m/s^2) of g, every rate component is below ``GYRO_TOL_RPS`` (0.05 rad/s) and the
-pressure's least-squares trend is below ``PRESSURE_RATE_PA_S`` (6 Pa/s) (about 0.5 m/s). While it
-holds, the estimator reports the still state (mode ``still``: zero velocity with std
-``VELOCITY_STD_MPS``, the altitude of the pressure, the tilt of the accelerometer) and
-keeps no descent filter; the first sample that breaks it (the release) starts the descent filter
-from that sample, with the gyro bias of the still stretch (its mean rate, std sigma / sqrt(n))
-as the initial bias (``initial.gyro_bias_std`` otherwise). Without a barometer (``imu_only``)
-a steady descent looks still: the monitor is off. Samples used while still are counted as ``still`` (not rejections).
-
-The monitor looks at the raw streams only, like the spike test: the offline run
-(:meth:`StillMonitor.scan`) and the live node take the same decisions.
+with every sample. :class:`StillMonitor` watches the raw samples: over the last ``WINDOW_S`` every
+specific force within ``ACCEL_TOL_MPS2`` of g, every rate component below ``GYRO_TOL_RPS`` and
+the pressure's least-squares trend below ``PRESSURE_RATE_PA_S``. While it holds, the estimator
+reports the still state (mode ``still``) and keeps no descent filter; the first sample that
+breaks it starts the descent filter, with the mean rate of the still stretch as the gyro bias
+(std sigma / sqrt(n)). Off without a barometer (``imu_only``: a steady descent looks still). Like
+the spike test it reads the raw streams only: the offline run (:meth:`StillMonitor.scan`) and the
+live node take the same decisions.
 """
 
 from __future__ import annotations
@@ -175,22 +171,6 @@ class StillMonitor:
             self._replay = None
 
 
-def still_state(n: int, layout_altitude: int, layout_theta: int, pressure_pa: float, tilt: float,
-                *, velocity_std: float, baro_std_pa: float, velocity_index: tuple[int, int, int]
-                ) -> tuple[Array, Array]:
-    """(x, P) of the still state: zero velocity and rate, the altitude of ``pressure_pa``, the
-    accelerometer's ``tilt`` (rad); every other state at 0 with a unit variance."""
-    x, P = np.zeros(n), np.eye(n)
-    h = float(atmosphere.altitude_from_pressure(np.clip(pressure_pa, 1000.0, 113000.0)))
-    x[layout_altitude], x[layout_theta] = h, tilt
-    rho = float(atmosphere.density_clamped(h))
-    P[layout_altitude, layout_altitude] = (baro_std_pa / (rho * G0)) ** 2
-    P[layout_theta, layout_theta] = math.radians(2.0) ** 2
-    for i in velocity_index:
-        P[i, i] = velocity_std**2
-    return x, P
-
-
 def hold_still(est: DescentEstimator, kind: str, t: float, meas: list[Measurement]) -> Estimate:
     """The estimate of a still sample: no descent filter (forgotten if one ran: a landing, a
     store lifted back), the still state in the backend, the sample counted as ``still``."""
@@ -201,10 +181,17 @@ def hold_still(est: DescentEstimator, kind: str, t: float, meas: list[Measuremen
     for m in meas:
         if m.sensor == "accel":
             mon.tilt = math.atan2(float(m.z[0]), -float(m.z[1]))
+    # zero velocity and rate, the altitude of the window's pressure, the accelerometer's tilt;
+    # every other state at 0 with a unit variance
     lo = est.layout
-    x, P = still_state(lo.n, lo.altitude, lo.theta, mon.pressure(), mon.tilt,
-                       velocity_std=VELOCITY_STD_MPS,
-                       baro_std_pa=est.cfg.baro.noise_std, velocity_index=(lo.u, lo.w, lo.q))
+    x, P = np.zeros(lo.n), np.eye(lo.n)
+    h = float(atmosphere.altitude_from_pressure(np.clip(mon.pressure(), 1000.0, 113000.0)))
+    x[lo.altitude], x[lo.theta] = h, mon.tilt
+    rho = float(atmosphere.density_clamped(h))
+    P[lo.altitude, lo.altitude] = (est.cfg.baro.noise_std / (rho * G0)) ** 2
+    P[lo.theta, lo.theta] = math.radians(2.0) ** 2
+    for i in (lo.u, lo.w, lo.q):
+        P[i, i] = VELOCITY_STD_MPS**2
     est.backend.x, est.backend.P = x, P
     est.t = t
     est._health.last_stamp = t
