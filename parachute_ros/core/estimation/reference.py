@@ -14,7 +14,8 @@ and a consider state that keeps its value and variance. The only other additions
 * the innovation and its NIS are computed first with filterpy's ``unscented_transform`` so that
   the step can gate it before ``update`` is called.
 
-``fx`` and ``commit`` are replaceable attributes: the tests inject faults through them.
+``fx`` (filterpy's process function) and ``commit`` are replaceable attributes: the tests inject
+faults through them.
 """
 
 from __future__ import annotations
@@ -51,36 +52,22 @@ def condition(P: Array, *, floor: float = 1e-12) -> tuple[Array, bool]:
     return 0.5 * (Pr + Pr.T), True
 
 
-def _unused(*_: object) -> Array:
-    raise RuntimeError("fx and hx are passed per call")
+def _unused(x: Array) -> Array:
+    raise RuntimeError("hx is passed per call")
 
 
-class ReferenceUKF:
+class ReferenceUKF(UnscentedKalmanFilter):  # type: ignore[misc]
+    x: Array  # filterpy's state and covariance
+    P: Array
+
     def __init__(self, model: CompiledUKF) -> None:
         """``model``: the compiled filter whose model (fx, hx), Q and consider state it uses."""
         n = model.x.size
         self.points = sigma_points(n)
-        self.fx = model.propagate  # states, dt -> states
+        super().__init__(dim_x=n, dim_z=1, dt=0.01, hx=_unused, fx=model.propagate,
+                         points=self.points)
         self._model = model
         self._consider = int(model.filter.idx[kernel.I_GSCALE])  # -1: none
-        self.ukf = UnscentedKalmanFilter(dim_x=n, dim_z=1, dt=0.01, hx=_unused, fx=_unused,
-                                         points=self.points)
-
-    @property
-    def x(self) -> Array:
-        return np.asarray(self.ukf.x, dtype=float)
-
-    @x.setter
-    def x(self, value: Array) -> None:
-        self.ukf.x = np.array(value, dtype=float)
-
-    @property
-    def P(self) -> Array:
-        return np.asarray(self.ukf.P, dtype=float)
-
-    @P.setter
-    def P(self, value: Array) -> None:
-        self.ukf.P = np.array(value, dtype=float)
 
     def _hx(self, x: Array, meas: Measurement) -> Array:
         return np.atleast_1d(self._model.measure(x, meas.sensor, meas.theta_measured))
@@ -97,8 +84,8 @@ class ReferenceUKF:
 
     def innovate(self, meas: Measurement) -> float:
         """NIS of ``meas`` from fresh sigma points of (x, P)."""
-        sig = self.points.sigma_points(self.ukf.x, self.ukf.P)
-        self.ukf.sigmas_f = sig
+        sig = self.points.sigma_points(self.x, self.P)
+        self.sigmas_f = sig
         zs = np.atleast_2d([self._hx(s, meas) for s in sig])
         zp, S = unscented_transform(zs, self.points.Wm, self.points.Wc, meas.R)
         y = meas.z - zp
@@ -106,7 +93,7 @@ class ReferenceUKF:
 
     def commit(self, meas: Measurement) -> None:
         """filterpy's update with ``meas``."""
-        self.ukf.update(meas.z, R=meas.R, hx=lambda x: self._hx(x, meas))
+        self.update(meas.z, R=meas.R, hx=lambda x: self._hx(x, meas))
 
     def step(self, dt: float, meas: Sequence[Measurement], gate: steps.Gate) -> StepResult:
         """As :meth:`.compiled.CompiledUKF.step`; model failures raise (as exceptions)."""
@@ -114,13 +101,12 @@ class ReferenceUKF:
         nis, outcome = np.full(count, math.nan), np.zeros(count, dtype=np.int64)
         repairs = 0
         if dt > 0.0:
-            self.ukf.Q = np.diag(self._model.filter.qdiag * dt)
-            fx = self.fx
+            self.Q = np.diag(self._model.filter.qdiag * dt)
             # If only the redraw of the sigma points at the end of filterpy's predict fails (P not
             # positive definite, or not finite), x and P already are the predicted ones; the
             # conditioning checks and repairs them next.
             with contextlib.suppress(np.linalg.LinAlgError, ValueError):
-                self.ukf.predict(dt=dt, fx=lambda x, dt: fx(x, dt))
+                self.predict(dt=dt)
             status, rep = self._condition(gate.limits)
             repairs += rep
             if status != OK:

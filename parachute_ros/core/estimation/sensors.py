@@ -43,7 +43,7 @@ class Measurement:
     sensor: str  # accel | gyro | baro | orientation
     z: Array
     R: Array
-    theta_measured: float = 0.0  # rad, orientation only (z is then 0, see measurement.py)
+    theta_measured: float = 0.0  # rad, orientation only (z is then 0: the model is the wrapped theta - theta_measured)
 
 
 def _finite(values: Sequence[float]) -> bool:
