@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from parachute_ros.core.estimation.kernel import Array, IntArray
-from parachute_ros.core.estimation.steps import ACCEPTED, GATED, L_MAXGAP, Filter, Gate, one_sample
+from parachute_ros.core.estimation.steps import ACCEPTED, GATED, L_MAXGAP, Filter, Gate, Measurements, one_sample
 from parachute_ros.core.jit import jit
 from parachute_ros.core.model.kernel import OK
 
@@ -71,9 +71,8 @@ def run_block(f: Filter, gate: Gate, x: Array, P: Array, run: Run, start: int, s
         ft = state[S_T]
         if run.slow[k] or not (ts > state[last] and ts >= ft and ts - ft <= max_gap_s):
             return x, P, k
-        xn, Pn, nis, outcome, status, _, repairs = one_sample(
-            f, gate, x, P, ts - ft, run.sensors[k], run.counts[k], run.z[k], run.R[k], thetas,
-            scratch)
+        meas = Measurements(run.sensors[k], run.counts[k], run.z[k], run.R[k], thetas)
+        xn, Pn, nis, outcome, status, _, repairs = one_sample(f, gate, x, P, ts - ft, meas, scratch)
         if status != OK:
             return x, P, k
         for i in range(n):

@@ -102,6 +102,7 @@ class CompiledUKF:
         sensors = np.array([kernel.SENSOR_CODES[m.sensor] for m in meas], dtype=np.int64)
         thetas = np.array([m.theta_measured for m in meas])
         xn, Pn, nis, outcome, status, stage, repairs = steps.one_sample(
-            self.filter, gate, self.x, self.P, dt, sensors, k, z, R, thetas, self.scratch)
+            self.filter, gate, self.x, self.P, dt, steps.Measurements(sensors, k, z, R, thetas),
+            self.scratch)
         self.x, self.P = xn, Pn
         return StepResult(nis, outcome, int(status), int(stage), int(repairs))

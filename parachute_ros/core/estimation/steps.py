@@ -72,6 +72,18 @@ class Filter(NamedTuple):
     max_step_s: float
 
 
+class Measurements(NamedTuple):
+    """The measurements of one sample: ``n`` of them; measurement k of sensor code
+    ``sensors[k]`` with ``z[k, :m]`` and ``R[k, :m, :m]`` (m = 2 for the accelerometer, else 1)
+    and, for the orientation, the measured pitch ``thetas[k]``, rad."""
+
+    sensors: IntArray
+    n: int
+    z: Array
+    R: Array
+    thetas: Array
+
+
 class Gate(NamedTuple):
     """The gate of a step: NIS bound by sensor code, gated measurements in a row so far by sensor
     code (updated by the offline loop), the lockout count, and ``limits`` (L_* above)."""
@@ -262,13 +274,11 @@ def _condition(x: Array, P: Array, limits: Array) -> tuple[int, int]:
 
 
 @jit  # not inlined: compiled once, called by the live filter and by blocks.run_block (offline)
-def one_sample(f: Filter, gate: Gate, x: Array, P: Array, dt: float, sensors: IntArray,
-               count: int, z: Array, R: Array, thetas: Array, scratch: Array | None
-               ) -> tuple[Array, Array, Array, IntArray, int, int, int]:
+def one_sample(f: Filter, gate: Gate, x: Array, P: Array, dt: float, meas: Measurements,
+               scratch: Array | None) -> tuple[Array, Array, Array, IntArray, int, int, int]:
     """One sample on copies of (x, P): predict over dt (if > 0) with Q = diag(f.qdiag) dt,
-    condition, then for each of the ``count`` measurements k (``sensors[k]``, ``z[k, :m]``,
-    ``R[k, :m, :m]``, orientation ``thetas[k]``) innovate, gate (NIS <= ``gate.gates[sensor]``),
-    commit if accepted, condition. ``scratch``: see :func:`.kernel.body_accelerations`.
+    condition, then for each measurement of ``meas`` innovate, gate (NIS <=
+    ``gate.gates[sensor]``), commit if accepted, condition. ``scratch``: see :func:`.kernel.body_accelerations`.
 
     Returns (x, P, nis, outcome, status, stage, repairs): ``outcome[k]`` one of NOT_REACHED,
     ACCEPTED, GATED, NON_FINITE_INNOVATION; ``stage`` -1 for the prediction, else the index of
@@ -277,6 +287,7 @@ def one_sample(f: Filter, gate: Gate, x: Array, P: Array, dt: float, sensors: In
     the step got.
     """
     xn, Pn = x.copy(), P.copy()
+    count, z, R = meas.n, meas.z, meas.R
     nis = np.full(count, math.nan)
     outcome = np.zeros(count, dtype=np.int64)
     repairs = 0
@@ -294,10 +305,10 @@ def one_sample(f: Filter, gate: Gate, x: Array, P: Array, dt: float, sensors: In
         if status != OK:
             return xn, Pn, nis, outcome, status, -1, repairs
     for k in range(count):
-        sensor = sensors[k]
+        sensor = meas.sensors[k]
         m = 2 if sensor == ACCEL else 1
         y, S, SI, Pxz, v, status = _innovate(f, xn, Pn, sensor, z[k, :m].copy(),
-                                            R[k, :m, :m].copy(), thetas[k], scratch)
+                                            R[k, :m, :m].copy(), meas.thetas[k], scratch)
         if status != OK:
             return xn, Pn, nis, outcome, status, k, repairs
         if math.isfinite(v):
