@@ -1,6 +1,6 @@
 """The test oracle: the filter's step with filterpy's ``UnscentedKalmanFilter``.
 
-The textbook use of filterpy (``predict(dt, fx=...)``, ``update(z, R, hx=...)``, one sigma point
+The textbook use of filterpy (``predict(dt)`` with its ``fx``, ``update(z, R, hx=...)``, one sigma point
 per fx/hx call, fx and hx the compiled model of :class:`.compiled.CompiledUKF`), kept so that the
 compiled step can be checked against it (``backend="reference"`` of ``DescentEstimator``; the
 tests require both to agree to 1e-6). Around filterpy the step does what
