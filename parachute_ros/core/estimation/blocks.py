@@ -1,15 +1,12 @@
 """Compiled loop of the offline estimator: many ordinary samples in one call.
 
 :func:`run_block` feeds samples ``start, start + 1, ...`` of a series (:mod:`.series`) through
-:func:`.steps.one_sample`, the operations of the live filter's compiled step, and writes each
-result into the output rows. It stops *before* the first sample that is not ordinary, leaving
-the filter as it was before that sample, and returns its index; the caller
-(:mod:`.stream`) gives that sample to the per-sample path, which handles it exactly as the live
-filter does (counted refusal, stamp guard, reset, gating lockout, orientation, repair of a
-non-finite output), then calls :func:`run_block` again. Not ordinary: a sample marked slow
-(refused by the checks, or with an orientation), a stamp that is not after the previous one of
-its stream, before the filter time or more than ``max_gap_s`` after it, any failure of the step
-(status of :mod:`.steps`), a gating lockout, or a state or variance beyond 1e150.
+:func:`.steps.one_sample`, the live filter's step, writes each result into the output rows, and
+stops *before* the first sample that is not ordinary (the filter as before it), returning its
+index; :mod:`.stream` gives that sample to the per-sample path of the live filter. Not ordinary:
+a sample marked slow (refused by the checks, or with an orientation), a stamp not after the
+previous one of its stream, before the filter time or more than ``max_gap_s`` after it, a failed
+step, a gating lockout, or a state or variance beyond 1e150.
 """
 
 from __future__ import annotations
@@ -20,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from parachute_ros.core.estimation.kernel import Array, IntArray
-from parachute_ros.core.estimation.steps import ACCEPTED, GATED, L_MAXGAP, Filter, Gate, one_sample
+from parachute_ros.core.estimation.steps import ACCEPTED, GATED, L_MAXGAP, Filter, Gate, Measurements, one_sample
 from parachute_ros.core.jit import jit
 from parachute_ros.core.model.kernel import OK
 
@@ -74,9 +71,8 @@ def run_block(f: Filter, gate: Gate, x: Array, P: Array, run: Run, start: int, s
         ft = state[S_T]
         if run.slow[k] or not (ts > state[last] and ts >= ft and ts - ft <= max_gap_s):
             return x, P, k
-        xn, Pn, nis, outcome, status, _, repairs = one_sample(
-            f, gate, x, P, ts - ft, run.sensors[k], run.counts[k], run.z[k], run.R[k], thetas,
-            scratch)
+        meas = Measurements(run.sensors[k], run.counts[k], run.z[k], run.R[k], thetas)
+        xn, Pn, nis, outcome, status, _, repairs = one_sample(f, gate, x, P, ts - ft, meas, scratch)
         if status != OK:
             return x, P, k
         for i in range(n):

@@ -1,39 +1,33 @@
-"""Stationary std of the model-error states dist_u, dist_w, dist_q from the system's own motion.
+"""Process noise of the filter: the random walks of :class:`ProcessNoise` and the stationary std
+of the model-error states dist_u, dist_w, dist_q from the system's own motion (the budget).
+
+Q per second, diagonal, does not depend on the state. The dist states are first-order
+Gauss-Markov processes with correlation time :data:`DISTURBANCE_TAU_S` and stationary std sigma,
+so their white driving density is sigma sqrt(2 / tau_d). The kinematic states (altitude aside)
+get no noise of their own: theta' = q is exact in the pitch-plane model and the model error of
+u', w', q' is carried by the dist states.
 
 The filter's constant apparent-mass model is wrong in proportion to the motion: the apparent
 masses multiply the accelerations and, through the Munk moment (a33 - a11) u w, the angle of
-attack. A canopy that keeps oscillating has a large model error, one whose oscillation dies out a
-small one. Measured along the true paths of the acceptance drops (``benchmarks/nees_diagnosis.py
---model-error``, truth with the variable apparent-mass table, filter constants learned): rms error
-of (u', w', q') 0.23 m/s^2, 0.055 m/s^2, 0.057 rad/s^2 for the hemispherical canopy (statically
-unstable at alpha = 0: the filter's own model swings at 30-40 deg) against 0.003, 0.0002, 0.0004
-for the cruciform 4:1 (stable: a 10 deg release decays below 1 deg within 5 s). One fixed budget
-cannot serve both: sized for the hemispherical it left the cruciform cautious (NEES in band
-0.58-0.67 for 2 of 5 seeds), sized for the cruciform it made the hemispherical overconfident.
-
-``disturbance.budget: motion`` (the default; ``fixed`` is the alternative) sizes the budget per
-system, before any data:
+attack. A canopy that keeps oscillating (the hemispherical, statically unstable at alpha = 0)
+has a large model error, one whose oscillation dies out (the cruciform 4:1) a small one, so one
+fixed budget cannot serve both. ``disturbance.budget: motion`` (the default; ``fixed`` uses the
+floors alone) sizes the budget per system, before any data:
 
     std_i = hypot(floor_i, S_i),   S_i = rms over REFERENCE_WINDOW_S of |change of a_i|
 
 where ``change of a_i`` is the change of the model's acceleration i (u', w', q') when the filter's
 k11 or k33 changes by the fraction ``disturbance.motion_variation`` (the two changes in
-quadrature, as :meth:`ProcessModel.apparent_mass_sensitivity`), along a descent of the filter's
-own model (its constant coefficients, no time lag unless the filter models it) released at
-``disturbance.reference_pitch_deg`` from :data:`REFERENCE_ALTITUDE_M`. The floors
-``disturbance.{u,w,q}_std`` cover what the reference motion does not (gusts, a stable canopy
-disturbed). ``disturbance.budget: fixed`` uses the floors alone. With ``model.apparent_mass:
-system`` the filter's coefficients are not constants and S = 0.
+quadrature), along a descent of the filter's own model (its constant coefficients, no time lag
+unless the filter models it) released at ``disturbance.reference_pitch_deg`` from
+:data:`REFERENCE_ALTITUDE_M`. The floors ``disturbance.{u,w,q}_std`` cover what the reference
+motion does not (gusts, a stable canopy disturbed). With ``model.apparent_mass: system`` the
+filter's coefficients are not constants and S = 0.
 
-The default floors (0.002, 0.0005, 0.002) are near the cruciform 4:1's own model error; ``q_std``
-is no lower because in the imu_only mode the speed is seen only through the model's swing.
-
-A reference descent that tumbles (|theta| reaches 90 deg, or the state overflows: e.g. the flat
-circular canopy with the paper's constants, whose own model overturns after 28 s) is used up to
-that point. The reference descent is integrated here with the numpy process model (RK4, fixed step), not the
-compiled kernel, so that building an estimator never triggers a numba compilation (the node
-builds one before it spins); 0.5-1.0 s per system measured on a loaded 2-core machine, cached
-per process (and only computed with ``disturbance.budget: motion``).
+A reference descent that tumbles (|theta| reaches 90 deg, or the state overflows) is used up to
+that point. It is integrated here with the NumPy model (RK4, fixed step), not the compiled
+kernel, so that building an estimator never triggers a numba compilation (the node builds one
+before it spins); cached per process.
 """
 
 from __future__ import annotations
@@ -41,18 +35,24 @@ from __future__ import annotations
 import hashlib
 import math
 import pickle
+from dataclasses import replace
+from typing import cast
 
 import numpy as np
 
-from parachute_ros.core.estimation.process import ProcessModel
+from parachute_ros.core.errors import ConfigError
+from parachute_ros.core.estimation.config import EstimatorConfig
 from parachute_ros.core.estimation.state import StateLayout
 from parachute_ros.core.model import atmosphere
 from parachute_ros.core.model.apparent_mass import ConstantApparentMass
-from parachute_ros.core.model.dynamics import ModelParams
+from parachute_ros.core.model.dynamics import Accelerations, ModelParams, accelerations, kinematics
+from parachute_ros.core.model.system import System
 
 DISTURBANCE_TAU_S = 0.05  # correlation time of dist_u, dist_w, dist_q, s: shorter than the pitch
 # period (1-3 s) so the states absorb model error without becoming a second slow dynamics
 REFERENCE_ALTITUDE_M = 1000.0  # release altitude of the reference descent of the budget, m MSL
+BARO_BIAS_WALK = 0.5  # barometer offset random walk, Pa/sqrt(s) (weather drift over a descent)
+APPARENT_MASS_WALK = 0.01  # log_k11, log_k33 random walk, 1/sqrt(s): slow learning of the coefficients
 
 Array = np.ndarray
 
@@ -87,28 +87,75 @@ def reference_sensitivity(params: ModelParams, *, tau_s: float, variation: float
     return _CACHE[key]
 
 
+def _accelerations(params: ModelParams, tau_s: float, x: Array) -> Accelerations:
+    """The model's (u', w', q') at state(s) x = (altitude, theta, u, w, q[, lag_uc, lag_w]) (..., n):
+    density at the canopy point, the lagged canopy velocity 2 lag - v of the Pade states."""
+    th, u, w, q = x[..., 1], x[..., 2], x[..., 3], x[..., 4]
+    aero = None if tau_s <= 0.0 else (2.0 * x[..., 5] - (u + q * params.z_c), 2.0 * x[..., 6] - w)
+    rho = atmosphere.density_clamped(x[..., 0] - params.z_c * np.cos(th))
+    return accelerations(params, th, u, w, q, x[..., 0], rho=rho, aero_velocity=aero)
+
+
+def _derivative(params: ModelParams, tau_s: float, x: Array) -> Array:
+    acc = _accelerations(params, tau_s, x)
+    u, w, q = x[..., 2], x[..., 3], x[..., 4]
+    d = np.zeros_like(x)
+    d[..., 0] = kinematics(x[..., 1], u, w)[1]
+    d[..., 1] = q
+    d[..., 2], d[..., 3], d[..., 4] = acc.u_dot, acc.w_dot, acc.q_dot
+    if tau_s > 0.0:  # Pade lag states: lag' = (2 / tau) (v - lag) for v in (u_c, w)
+        k = 2.0 / tau_s
+        d[..., 5] = k * (u + q * params.z_c - x[..., 5])
+        d[..., 6] = k * (w - x[..., 6])
+    return d
+
+
+def _rk4(params: ModelParams, tau_s: float, x: Array, h: float) -> Array:
+    k1 = _derivative(params, tau_s, x)
+    k2 = _derivative(params, tau_s, x + 0.5 * h * k1)
+    k3 = _derivative(params, tau_s, x + 0.5 * h * k2)
+    k4 = _derivative(params, tau_s, x + h * k3)
+    out: Array = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return out
+
+
+def _sensitivity(params: ModelParams, tau_s: float, states: Array, variation: float) -> Array:
+    """|change of (u', w', q')| at ``states`` (steps, n) when k11 or k33 changes by the fraction
+    ``variation``, the two in quadrature: (3 axes, steps)."""
+    am = params.am
+    assert isinstance(am, ConstantApparentMass)
+    xs = np.stack([states, states, states])  # (3 variants, steps, n)
+    one = 1.0 + variation
+    f11 = np.broadcast_to(np.array([1.0, one, 1.0]).reshape(3, 1), xs.shape[:-1])
+    f33 = np.broadcast_to(np.array([1.0, 1.0, one]).reshape(3, 1), xs.shape[:-1])
+    k11, k33 = np.full(xs.shape[:-1], am.k11) * f11, np.full(xs.shape[:-1], am.k33) * f33
+    # ConstantApparentMass broadcasts its coefficients, so arrays work per state
+    varied = replace(params, am=replace(am, k11=cast(float, k11), k33=cast(float, k33)))
+    acc = _accelerations(varied, tau_s, xs)
+    a = np.stack([acc.u_dot, acc.w_dot, acc.q_dot])  # (3 axes, 3 variants, steps)
+    out: Array = np.hypot(a[:, 1] - a[:, 0], a[:, 2] - a[:, 0])
+    return out
+
+
 def _compute(params: ModelParams, tau_s: float, variation: float, pitch_deg: float,
              altitude_m: float, speed_mps: float) -> tuple[float, float, float]:
-    layout = StateLayout.build(imu=False, baro=False, drag_scale=False, lag=tau_s > 0.0)
-    process = ProcessModel(params, layout, REFERENCE_STEP_S, tau_s, 1.0, "rk4")
-    x = np.zeros(layout.n)
+    x = np.zeros(7 if tau_s > 0.0 else 5)  # altitude, theta, u, w, q[, lag_uc, lag_w]
     th = math.radians(pitch_deg)  # release as core.simulation.simulate: vertical descent, axis tilted
-    x[layout.altitude], x[layout.theta] = altitude_m, th
-    x[layout.u], x[layout.w] = -speed_mps * math.sin(th), speed_mps * math.cos(th)
-    i_lag = layout.optional("lag_uc")
+    x[0], x[1] = altitude_m, th
+    x[2], x[3] = -speed_mps * math.sin(th), speed_mps * math.cos(th)
     t0, t1 = REFERENCE_WINDOW_S
     n_skip, n_end = round(t0 / REFERENCE_STEP_S), round(t1 / REFERENCE_STEP_S)
-    if i_lag is not None:  # lag states start at the current velocity (steady)
-        x[i_lag], x[i_lag + 1] = x[layout.u] + x[layout.q] * params.z_c, x[layout.w]
+    if tau_s > 0.0:  # lag states start at the current velocity (steady)
+        x[5], x[6] = x[2] + x[4] * params.z_c, x[3]
     path = [x]
     for _ in range(n_end):
         with np.errstate(all="ignore"):
-            x = process.propagate(x, REFERENCE_STEP_S)
-        if not (np.all(np.isfinite(x)) and abs(x[layout.theta]) < 0.5 * math.pi):
+            x = _rk4(params, tau_s, x, REFERENCE_STEP_S)
+        if not (np.all(np.isfinite(x)) and abs(x[1]) < 0.5 * math.pi):
             break  # tumbling (a model unstable beyond its tables): the motion until then
         path.append(x)
     states = np.array(path[n_skip:] if len(path) > n_skip + 1 else path)
-    change = process.apparent_mass_sensitivity(states, variation)  # (3 axes, steps)
+    change = _sensitivity(params, tau_s, states, variation)  # (3 axes, steps)
     u, w, q = (float(v) for v in np.sqrt(np.mean(change**2, axis=1)))
     return (u, w, q)
 
@@ -118,3 +165,44 @@ def disturbance_std(floors: tuple[float, float, float], sensitivity: tuple[float
     """Stationary std of (dist_u m/s^2, dist_w m/s^2, dist_q rad/s^2): floors and S in quadrature."""
     u, w, q = (math.hypot(f, s) for f, s in zip(floors, sensitivity, strict=True))
     return (u, w, q)
+
+
+class ProcessNoise:
+    """Densities per state (unit of the state per sqrt(s)) and the diagonal of Q per second."""
+
+    def __init__(self, cfg: EstimatorConfig, layout: StateLayout, *, system: System,
+                 tau_s: float) -> None:
+        """``system``: the filter's system (its model parameters and steady descent speed);
+        ``tau_s``: Pade lag of the filter's model, s (0: none)."""
+        pn = cfg.process_noise
+        #: process-noise density by state name (states not listed: none)
+        self.densities: dict[str, float] = {
+            "altitude": pn.altitude, "gyro_bias": pn.gyro_bias, "accel_bias_x": pn.accel_bias,
+            "accel_bias_z": pn.accel_bias, "baro_bias": BARO_BIAS_WALK,
+            "log_drag_scale": pn.drag_scale, "log_k11": APPARENT_MASS_WALK,
+            "log_k33": APPARENT_MASS_WALK}
+        #: stationary std of (dist_u m/s^2, dist_w m/s^2, dist_q rad/s^2), see :mod:`.budget`
+        self.disturbance_std = _budget(cfg, layout, system, tau_s)
+        if layout.has("dist_u"):
+            root = math.sqrt(2.0 / DISTURBANCE_TAU_S)  # Gauss-Markov driving density
+            for axis, std in zip(("u", "w", "q"), self.disturbance_std, strict=True):
+                self.densities[f"dist_{axis}"] = std * root
+        #: diagonal of Q per second of prediction
+        self.qdiag: Array = np.array([self.densities.get(name, 0.0) ** 2 for name in layout.names])
+
+
+def _budget(cfg: EstimatorConfig, layout: StateLayout, system: System,
+            tau_s: float) -> tuple[float, float, float]:
+    d = cfg.disturbance
+    floors = (d.u_std, d.w_std, d.q_std)
+    if not layout.has("dist_u") or d.budget == "fixed":
+        return floors
+    h = REFERENCE_ALTITUDE_M
+    try:
+        sens = reference_sensitivity(
+            ModelParams.from_system(system), tau_s=tau_s, variation=d.motion_variation,
+            pitch_deg=d.reference_pitch_deg, altitude_m=h,
+            speed_mps=system.derived(altitude_m=h).V0)
+    except ValueError as err:
+        raise ConfigError(f"disturbance.budget: motion: {err}") from err
+    return disturbance_std(floors, sens)

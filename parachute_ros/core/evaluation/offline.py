@@ -28,7 +28,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from parachute_ros.core.estimation.config import EstimatorConfig
-from parachute_ros.core.estimation.consistency import conditional_on_draws, fraction_in_band, nees
 from parachute_ros.core.estimation.estimator import DescentEstimator
 from parachute_ros.core.estimation.health import DIMENSIONS, SENSORS
 from parachute_ros.core.estimation.kernel import SENSOR_CODES
@@ -37,6 +36,7 @@ from parachute_ros.core.estimation.state import StateLayout
 from parachute_ros.core.estimation.stream import SOURCES, SeriesOutput, run_series
 from parachute_ros.core.evaluation.baseline_series import NAMES as BASELINE_NAMES
 from parachute_ros.core.evaluation.baseline_series import baseline_columns
+from parachute_ros.core.evaluation.consistency import conditional_on_draws, fraction_in_band, nees
 from parachute_ros.core.model.system import System
 from parachute_ros.core.sensors.samples import BaroSample, ImuSample
 from parachute_ros.core.sensors.series import IMU, SampleSeries
@@ -138,7 +138,7 @@ def run_offline(samples: Iterable[ImuSample | BaroSample] | SampleSeries, system
     counts["baro"] = int(np.count_nonzero(~imu))
     counts["orientation"] = int(np.count_nonzero(
         series.imu.orientation_cov[series.index[imu], 0] != -1.0))
-    cols, block, block_mean = _collect(parts, est.layout, est.process.params.z_c)
+    cols, block, block_mean = _collect(parts, est.layout, est.z_c)
     bcols = {n: np.concatenate([b[n] for b in base]) for n in BASELINE_NAMES}
     health = est.health() if done is None else merge_health(done, est.health())
     names = tuple(est.layout.names[i] for i in parts[0][1].sub)
