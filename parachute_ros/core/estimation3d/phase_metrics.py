@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from parachute_ros.core.estimation.consistency import fraction_in_band
 from parachute_ros.core.estimation3d.phased import PhaseRun
+from parachute_ros.core.evaluation.consistency import fraction_in_band
 from parachute_ros.core.evaluation.phased import ten_second_means
 
 Array = NDArray[np.float64]
