@@ -45,9 +45,9 @@ def bench(rate: float, duration: float, integrator: str) -> None:
     times, cpu = [], []
     for k in range(1, r.t.size):
         x, P = r.x[k - 1].copy(), r.P[k - 1].copy()
-        z = np.concatenate([d.imu.accel[k], d.imu.gyro[k]])
+        meas = ukf.Measurement(np.concatenate([d.imu.accel[k], d.imu.gyro[k]]), R, 0.0)
         c1, t1 = time.thread_time_ns(), time.perf_counter_ns()
-        ukf.imu_step(est.model, x, P, Q, dt, z, R, est.wm, est.wc, est.lam, 0.0, cfg.floor)
+        ukf.imu_step(est.model, est.ut, x, P, Q, dt, meas)
         times.append(time.perf_counter_ns() - t1)
         cpu.append(time.thread_time_ns() - c1)
     us = np.asarray(times[10:], dtype=float) / 1e3

@@ -44,7 +44,7 @@ class Estimator3D:
         self.cfg = cfg or Config3D()
         self.system = system
         self.model = filter_model(system, self.cfg)
-        self.wm, self.wc, self.lam = ukf.weights(N_E, self.cfg.alpha, self.cfg.beta, self.cfg.kappa)
+        self.ut = ukf.unscented(N_E, self.cfg.alpha, self.cfg.beta, self.cfg.kappa, self.cfg.floor)
         self.gate_imu = chi2_gate(6, self.cfg.gate_probability) if self.cfg.gate_probability > 0 else 0.0
         self.gate_baro = chi2_gate(1, self.cfg.gate_probability) if self.cfg.gate_probability > 0 else 0.0
         self.v0 = system.derived(altitude_m=1000.0).V0
@@ -120,8 +120,8 @@ class Estimator3D:
         if self._ref is not None:
             status, nis, ok = self._ref.imu_step(self.x, self.P, Q, dt, z, R, self.gate_imu)
         else:
-            status, nis, ok = ukf.imu_step(self.model, self.x, self.P, Q, dt, z, R, self.wm, self.wc,
-                                           self.lam, self.gate_imu, self.cfg.floor)
+            status, nis, ok = ukf.imu_step(self.model, self.ut, self.x, self.P, Q, dt,
+                                           ukf.Measurement(z, R, self.gate_imu))
         self.t = t
         self.counts.imu += 1
         self.counts.model_failures += int(status != 0)
@@ -139,8 +139,8 @@ class Estimator3D:
         if self._ref is not None:
             nis, ok = self._ref.baro_step(self.x, self.P, dt, pressure, variance, self.gate_baro)
         else:
-            nis, ok = ukf.baro_step(self.model, self.x, self.P, dt, pressure, variance, self.wm, self.wc,
-                                    self.lam, self.gate_baro, self.cfg.floor)
+            z, R = np.array([pressure], dtype=float), np.array([[variance]], dtype=float)
+            nis, ok = ukf.baro_step(self.model, self.ut, self.x, self.P, dt, ukf.Measurement(z, R, self.gate_baro))
         self.counts.baro += 1
         self.counts.gated["baro"] += int(not ok)
         self.nis["baro"].append(nis)

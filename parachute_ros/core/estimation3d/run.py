@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -53,24 +54,62 @@ def run_arrays(est: Estimator3D, t_imu: Array, accel: Array, gyro: Array, accel_
                  {k: np.asarray(v, dtype=float) for k, v in est.nis.items()})
 
 
+class Samples3D(NamedTuple):
+    """The samples of one run, each sensor's in stamp order (IMU axes as sensed)."""
+    t_imu: Array  # (n,) IMU stamps, s
+    accel: Array  # (n, 3) specific force, m/s^2
+    gyro: Array  # (n, 3) angular rate, rad/s
+    accel_var: Array  # (n,) accelerometer noise variance per axis, (m/s^2)^2
+    gyro_var: Array  # (n,) gyro noise variance per axis, (rad/s)^2
+    t_baro: Array  # (m,) barometer stamps, s
+    pressure: Array  # (m,) static pressure, Pa
+    baro_var: Array  # (m,) its noise variance, Pa^2
+
+
+class Constants3D(NamedTuple):
+    """What every step of a run uses besides the model."""
+    ut: ukf.Unscented  # sigma-point weights and the covariance repair floor
+    qd: Array  # (N_E,) process-noise density: Q = diag(qd) dt over an IMU interval dt (s)
+    model_var: float  # accelerometer model error added to each axis's noise variance, (m/s^2)^2
+    gate_imu: float  # NIS gate of an IMU sample (6 dof chi-square quantile); 0: none
+    gate_baro: float  # NIS gate of a pressure (1 dof); 0: none
+
+
+class Buffers3D(NamedTuple):
+    """The outputs of a run, filled in place."""
+    xs: Array  # (n, N_X) nominal state after each IMU sample (NaN: none)
+    ps: Array  # (n, N_E, N_E) its error covariance
+    ok: NDArray[np.bool_]  # (n,) an estimate after that IMU sample
+    nis_imu: Array  # (n,) NIS of each fused IMU sample, in order
+    nis_baro: Array  # (m,) NIS of each fused pressure, in order
+    counts: NDArray[np.int64]  # (5,) IMU samples, pressures, gated IMU, gated pressures, model failures
+
+
+class Resume(NamedTuple):
+    """Where the compiled loop starts: a ready state at time ``t``."""
+    i: int  # first IMU sample to fuse
+    j: int  # first pressure to fuse
+    t: float  # time of the state, s
+
+
 @jit
-def _loop(m: FilterModel, t_imu: Array, accel: Array, gyro: Array, av: Array, gv: Array, t_baro: Array,
-          pressure: Array, bv: Array, i0: int, j0: int, t0: float, qd: Array, model_var: float, wm: Array,
-          wc: Array, lam: float, gates: Array, floor: float, x: Array, P: Array, xs: Array, ps: Array,
-          ok: NDArray[np.bool_], nis_imu: Array, nis_baro: Array, counts: NDArray[np.int64]) -> tuple[int, int]:
-    """Samples i0.. (IMU) and j0.. (barometer) from a ready state at t0; stops after a non-finite
-    state (returns the indices to resume at). counts: imu, baro, gated imu, gated baro, model
-    failures."""
+def _loop(m: FilterModel, f: Constants3D, s: Samples3D, out: Buffers3D, x: Array, P: Array,
+          start: Resume) -> tuple[int, int]:
+    """Samples start.i.. (IMU) and start.j.. (barometer) from the ready state (x, P) at start.t;
+    stops after a non-finite state (returns the indices to resume at)."""
+    t_imu, t_baro, counts = s.t_imu, s.t_baro, out.counts
     n, nb = t_imu.size, t_baro.size
     Q = np.zeros((x.size - 1, x.size - 1))
     R = np.zeros((6, 6))
     z = np.empty(6)
-    t = t0
-    j = j0
-    for i in range(i0, n):
+    imu = ukf.Measurement(z, R, f.gate_imu)
+    t = start.t
+    j = start.j
+    for i in range(start.i, n):
         while j < nb and t_baro[j] <= t_imu[i]:
-            nis, good = ukf.baro_step(m, x, P, t_baro[j] - t, pressure[j], bv[j], wm, wc, lam, gates[1], floor)
-            nis_baro[counts[1]] = nis
+            baro = ukf.Measurement(np.array([s.pressure[j]]), np.array([[s.baro_var[j]]]), f.gate_baro)
+            nis, good = ukf.baro_step(m, f.ut, x, P, t_baro[j] - t, baro)
+            out.nis_baro[counts[1]] = nis
             counts[1] += 1
             counts[3] += 0 if good else 1
             j += 1
@@ -80,23 +119,23 @@ def _loop(m: FilterModel, t_imu: Array, accel: Array, gyro: Array, av: Array, gv
         if not dt > 0.0:
             continue
         for k in range(Q.shape[0]):
-            Q[k, k] = qd[k] * dt
+            Q[k, k] = f.qd[k] * dt
         for k in range(3):
-            R[k, k] = av[i] + model_var
-            R[3 + k, 3 + k] = gv[i]
-            z[k] = accel[i, k]
-            z[3 + k] = gyro[i, k]
-        status, nis, good = ukf.imu_step(m, x, P, Q, dt, z, R, wm, wc, lam, gates[0], floor)
+            R[k, k] = s.accel_var[i] + f.model_var
+            R[3 + k, 3 + k] = s.gyro_var[i]
+            z[k] = s.accel[i, k]
+            z[3 + k] = s.gyro[i, k]
+        status, nis, good = ukf.imu_step(m, f.ut, x, P, Q, dt, imu)
         t = t_imu[i]
-        nis_imu[counts[0]] = nis
+        out.nis_imu[counts[0]] = nis
         counts[0] += 1
         counts[2] += 0 if good else 1
         counts[4] += 0 if status == 0 else 1
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(P))):
             return i + 1, j
-        xs[i] = x
-        ps[i] = P
-        ok[i] = True
+        out.xs[i] = x
+        out.ps[i] = P
+        out.ok[i] = True
     return n, j
 
 
@@ -113,9 +152,11 @@ def run_compiled(est: Estimator3D, t_imu: Array, accel: Array, gyro: Array, acce
     ok = np.zeros(n, dtype=bool)
     nis_imu, nis_baro = np.full(n, math.nan), np.full(m, math.nan)
     counts = np.zeros(5, dtype=np.int64)
+    out = Buffers3D(xs, ps, ok, nis_imu, nis_baro, counts)
     qd = np.ascontiguousarray(np.diag(est.cfg.process_noise(1.0)))
-    gates = np.array([est.gate_imu, est.gate_baro])
+    f = Constants3D(est.ut, qd, float(est.cfg.accel_model_std**2), float(est.gate_imu), float(est.gate_baro))
     accel, gyro = np.ascontiguousarray(accel, dtype=float), np.ascontiguousarray(gyro, dtype=float)
+    samples = Samples3D(t_imu, accel, gyro, av, gv, t_baro, pressure, bv)
     i = j = 0
     while i < n:
         while not est.ready and i < n:  # the Python path until the filter is initialised
@@ -127,9 +168,7 @@ def run_compiled(est: Estimator3D, t_imu: Array, accel: Array, gyro: Array, acce
             i += 1
         if i >= n:
             break
-        i, j = _loop(est.model, t_imu, accel, gyro, av, gv, t_baro, pressure, bv, i, j, est.t, qd,
-                     est.cfg.accel_model_std**2, est.wm, est.wc, est.lam, gates, est.cfg.floor, est.x, est.P, xs,
-                     ps, ok, nis_imu, nis_baro, counts)
+        i, j = _loop(est.model, f, samples, out, est.x, est.P, Resume(i, j, float(est.t)))
         if i < n or not (np.all(np.isfinite(est.x)) and np.all(np.isfinite(est.P))):
             est.counts.resets += 1
             est.t = math.nan

@@ -18,6 +18,7 @@ result is the same as propagating each; the reference path does, tests/test_esti
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -35,6 +36,42 @@ from parachute_ros.core.estimation3d.state import IQ, N_DYN_E, N_DYN_X, N_E, N_X
 from parachute_ros.core.jit import jit
 
 Array = NDArray[np.float64]
+
+
+class Unscented(NamedTuple):
+    """The constants of every step: the scaled unscented transform and the covariance repair."""
+    wm: Array  # (2 N_E + 1,) mean weights of the sigma points
+    wc: Array  # (2 N_E + 1,) covariance weights
+    lam: float  # lambda of the transform: the sigma points sit sqrt(N_E + lam) standard deviations out
+    floor: float  # eigenvalue floor of the repair (condition), relative to the largest eigenvalue
+
+
+class Sigmas(NamedTuple):
+    """Sigma points of one step (scratch, filled by :func:`predict` or :func:`sigma_states`)."""
+    X: Array  # (2 N_E + 1, N_X) nominal states
+    E: Array  # (2 N_E + 1, N_E) their error coordinates about q_ref
+    em: Array  # (N_E,) weighted mean of E (the predicted error estimate)
+    q_ref: Array  # (4,) attitude quaternion the error coordinates refer to
+
+
+class Measurement(NamedTuple):
+    """One reading to fuse."""
+    z: Array  # (nz,) the reading: accelerometer (m/s^2, 3) and gyro (rad/s, 3), or pressure (Pa, 1)
+    R: Array  # (nz, nz) its noise covariance, the reading's units squared
+    gate: float  # NIS gate (chi-square quantile); a larger NIS leaves the prediction; 0: no gate
+
+
+def unscented(n: int, alpha: float, beta: float, kappa: float, floor: float) -> Unscented:
+    """:class:`Unscented` of :func:`weights` and the repair floor."""
+    wm, wc, lam = weights(n, alpha, beta, kappa)
+    return Unscented(wm, wc, lam, floor)
+
+
+@jit
+def _sigmas() -> Sigmas:
+    """Empty :class:`Sigmas` of the 3-D filter."""
+    n_s = 2 * N_E + 1
+    return Sigmas(np.empty((n_s, N_X)), np.empty((n_s, N_E)), np.empty(N_E), np.empty(4))
 
 
 def weights(n: int, alpha: float, beta: float, kappa: float) -> tuple[Array, Array, float]:
@@ -116,13 +153,14 @@ def _column(i: int) -> int:
 
 
 @jit
-def predict(m: FilterModel, x: Array, P: Array, Q: Array, dt: float, wm: Array, wc: Array,
-            lam: float, X: Array, E: Array, em: Array, q_ref: Array) -> int:
-    """Propagate over dt (s): sigma points X (propagated), their error coordinates E about
-    q_ref (the propagated central point), the predicted error mean em and covariance P (in
-    place, + Q). Returns 0 or a model status of a failed evaluation."""
+def predict(m: FilterModel, ut: Unscented, x: Array, P: Array, Q: Array, dt: float, sp: Sigmas) -> int:
+    """Propagate over dt (s): into ``sp`` the sigma points X (propagated), their error
+    coordinates E about q_ref (the propagated central point), the predicted error mean em; the
+    predicted covariance into P (in place, + Q). Returns 0 or a model status of a failed
+    evaluation."""
     n = N_E
-    sigma_states(x, P, lam, X, E)
+    X, E = sp.X, sp.E
+    sigma_states(x, P, ut.lam, X, E)
     work, c = np.empty(N_WORK), np.empty((3, 3))
     status = propagate(m, X[0], dt, work, c)
     for i in range(1, 2 * n + 1):
@@ -132,10 +170,10 @@ def predict(m: FilterModel, x: Array, P: Array, Q: Array, dt: float, wm: Array, 
         else:
             for k in range(N_DYN_X):
                 X[i, k] = X[0, k]
-    q_ref[:] = X[0, IQ:IQ + 4]
+    sp.q_ref[:] = X[0, IQ:IQ + 4]
     for i in range(2 * n + 1):
-        to_error(X[i], q_ref, E[i])
-    _mean_cov(E, wm, wc, em, P)
+        to_error(X[i], sp.q_ref, E[i])
+    _mean_cov(E, ut.wm, ut.wc, sp.em, P)
     for a in range(n):
         for b in range(n):
             P[a, b] += Q[a, b]
@@ -165,11 +203,12 @@ def _mean_cov(E: Array, wm: Array, wc: Array, em: Array, P: Array) -> None:
 
 
 @jit
-def update(x: Array, P: Array, E: Array, em: Array, q_ref: Array, Z: Array, z: Array,
-           R: Array, wm: Array, wc: Array, gate: float, floor: float) -> tuple[float, bool]:
-    """Fuse measurement z (R its covariance) with the sigma-point predictions Z; the new
-    nominal state into x, covariance into P. Returns (NIS, accepted); a NIS above ``gate`` (if
-    > 0) leaves the prediction (em, P) as the estimate."""
+def update(ut: Unscented, x: Array, P: Array, sp: Sigmas, Z: Array, meas: Measurement) -> tuple[float, bool]:
+    """Fuse ``meas`` with the sigma-point predictions Z (rows: the readings of sp's points); the
+    new nominal state into x, covariance into P. Returns (NIS, accepted); a NIS above the gate
+    (if > 0) leaves the prediction (em, P) as the estimate."""
+    wm, wc, E, em = ut.wm, ut.wc, sp.E, sp.em
+    z, R, gate = meas.z, meas.R, meas.gate
     n_s, nz, n = Z.shape[0], z.size, E.shape[1]
     zm = np.empty(nz)
     S = np.empty((nz, nz))
@@ -191,21 +230,22 @@ def update(x: Array, P: Array, E: Array, em: Array, q_ref: Array, Z: Array, z: A
         K = Pxz @ Si
         e += K @ y
         P -= K @ S @ K.T
-    condition(P, floor)
-    from_error(e, q_ref, x)
+    condition(P, ut.floor)
+    from_error(e, sp.q_ref, x)
     return nis, ok
 
 
 @jit
-def imu_step(m: FilterModel, x: Array, P: Array, Q: Array, dt: float, z: Array, R: Array,
-             wm: Array, wc: Array, lam: float, gate: float, floor: float) -> tuple[int, float, bool]:
-    """Predict over dt then fuse one IMU sample z = (accel (3), gyro (3)) in the IMU's axes."""
+def imu_step(m: FilterModel, ut: Unscented, x: Array, P: Array, Q: Array, dt: float,
+             meas: Measurement) -> tuple[int, float, bool]:
+    """Predict over dt (s, Q its process noise) then fuse one IMU sample ``meas`` (z =
+    accelerometer (3), gyro (3) in the IMU's axes)."""
     n_s = 2 * N_E + 1
-    X, E = np.empty((n_s, N_X)), np.empty((n_s, N_E))
-    em, q_ref = np.empty(N_E), np.empty(4)
+    sp = _sigmas()
     s0 = freeze_apparent_mass(m, x)
-    status = predict(m, x, P, Q, dt, wm, wc, lam, X, E, em, q_ref)
+    status = predict(m, ut, x, P, Q, dt, sp)
     status = status if status != 0 else s0
+    X = sp.X
     Z = np.empty((n_s, 6))
     work, c = np.empty(N_WORK), np.empty((3, 3))
     s = imu_dynamic(m, X[0], Z[0], work, c)
@@ -218,25 +258,25 @@ def imu_step(m: FilterModel, x: Array, P: Array, Q: Array, dt: float, z: Array, 
             Z[i, :] = Z[0]
     for i in range(n_s):
         imu_add_bias(X[i], Z[i])
-    nis, ok = update(x, P, E, em, q_ref, Z, z, R, wm, wc, gate, floor)
+    nis, ok = update(ut, x, P, sp, Z, meas)
     return status, nis, ok
 
 
 @jit
-def baro_step(m: FilterModel, x: Array, P: Array, dt: float, pressure: float, var: float,
-              wm: Array, wc: Array, lam: float, gate: float, floor: float) -> tuple[float, bool]:
-    """Fuse one pressure (Pa, variance Pa^2) taken dt (s) after the state's time."""
+def baro_step(m: FilterModel, ut: Unscented, x: Array, P: Array, dt: float,
+              meas: Measurement) -> tuple[float, bool]:
+    """Fuse one pressure ``meas`` (z: (1,) Pa, R: (1, 1) Pa^2) taken dt (s) after the state's time."""
     n_s = 2 * N_E + 1
-    X, E = np.empty((n_s, N_X)), np.empty((n_s, N_E))
-    sigma_states(x, P, lam, X, E)
-    q_ref = x[IQ:IQ + 4].copy()
-    em = np.zeros(N_E)
+    sp = _sigmas()
+    X, E = sp.X, sp.E
+    sigma_states(x, P, ut.lam, X, E)
+    sp.q_ref[:] = x[IQ:IQ + 4]
+    em = sp.em
+    em[:] = 0.0
     for i in range(n_s):
-        em += wm[i] * E[i]
+        em += ut.wm[i] * E[i]
     Z = np.empty((n_s, 1))
     c = np.empty((3, 3))
     for i in range(n_s):
         Z[i, 0] = baro_pressure(m, X[i], dt, c)
-    z = np.array([pressure])
-    R = np.array([[var]])
-    return update(x, P, E, em, q_ref, Z, z, R, wm, wc, gate, floor)
+    return update(ut, x, P, sp, Z, meas)
