@@ -14,6 +14,7 @@ raises the same exceptions; the estimator and the tests may call either.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -44,26 +45,49 @@ from parachute_ros.core.model.kernel import (
 Array = NDArray[np.float64]
 
 
-@jit
-def _residual(d: KernelData, rho: float, u: float, w: float, q: float, alpha: float,
-              fx: float, fz: float, mo: float, delta: float) -> float:
-    k11, k33 = coefficients(d, delta, alpha)
-    ud, wd, qd = solve_linear(d.prm, rho, k11, k33, u, w, q, fx, fz, mo)
-    return implied_delta(d.prm, u, w, q, ud, wd, qd) - delta
+class Frozen(NamedTuple):
+    """What the apparent-mass residual g(delta) of one state holds fixed."""
+    rho: float  # air density at the canopy point, kg/m^3
+    u: float  # velocity of O along body x, m/s
+    w: float  # velocity of O along body z, m/s
+    q: float  # pitch rate, rad/s
+    alpha: float  # canopy angle of attack, rad
+    fx: float  # external force along body x, N
+    fz: float  # external force along body z, N
+    mo: float  # external pitching moment about O, N m
+
+
+class States(NamedTuple):
+    """States of :func:`accelerations_many`: 1-d arrays of one length, one state per element."""
+    th: Array  # pitch, rad
+    u: Array  # velocity of O along body x, m/s
+    w: Array  # velocity of O along body z, m/s
+    q: Array  # pitch rate, rad/s
+    h: Array  # altitude of O, m MSL
+    uc_lag: Array  # canopy-point velocity along x for the canopy force (when lagged), m/s
+    wc_lag: Array  # canopy-point velocity along z (when lagged), m/s
+    guess: Array  # warm start of the delta loop
+    rho: Array  # air density, kg/m^3 (NaN: the standard atmosphere at the canopy point)
 
 
 @jit
-def _brent_root(d: KernelData, rho: float, u: float, w: float, q: float, alpha: float,
-                fx: float, fz: float, mo: float, xa: float, xb: float, xtol: float,
+def _residual(d: KernelData, s: Frozen, delta: float) -> float:
+    k11, k33 = coefficients(d, delta, s.alpha)
+    ud, wd, qd = solve_linear(d.prm, s.rho, k11, k33, s.u, s.w, s.q, s.fx, s.fz, s.mo)
+    return implied_delta(d.prm, s.u, s.w, s.q, ud, wd, qd) - delta
+
+
+@jit
+def _brent_root(d: KernelData, s: Frozen, xa: float, xb: float, xtol: float,
                 maxiter: int) -> tuple[float, bool]:
-    """Brent's method on the delta residual, a transcription of SciPy's brentq.c.
+    """Brent's method on the delta residual of ``s`` in [xa, xb], a transcription of SciPy's brentq.c.
 
     Returns (root, ok); ok is False when [xa, xb] has no sign change or maxiter is exhausted.
     """
     xpre, xcur = xa, xb
     xblk, fblk, spre, scur = 0.0, 0.0, 0.0, 0.0
-    fpre = _residual(d, rho, u, w, q, alpha, fx, fz, mo, xpre)
-    fcur = _residual(d, rho, u, w, q, alpha, fx, fz, mo, xcur)
+    fpre = _residual(d, s, xpre)
+    fcur = _residual(d, s, xcur)
     if fpre == 0.0:
         return xpre, True
     if fcur == 0.0:
@@ -99,7 +123,7 @@ def _brent_root(d: KernelData, rho: float, u: float, w: float, q: float, alpha: 
             xcur += scur
         else:
             xcur += delta if sbis > 0.0 else -delta
-        fcur = _residual(d, rho, u, w, q, alpha, fx, fz, mo, xcur)
+        fcur = _residual(d, s, xcur)
     return xcur, False
 
 
@@ -146,14 +170,15 @@ def accel(d: KernelData, th: float, u: float, w: float, q: float, h: float, lag:
         if not converged or not math.isfinite(delta):
             # Brent on a wide bracket, as dynamics._bracket_fallback (k is clamped to the
             # table, so the implied delta is bounded and the residual changes sign)
-            r0 = _residual(d, rho, u, w, q, alpha, fx, fz, mo, 0.0)
+            frozen = Frozen(rho, u, w, q, alpha, fx, fz, mo)
+            r0 = _residual(d, frozen, 0.0)
             if not math.isfinite(r0):
                 return NO_CONVERGENCE
             bound = 1.0 + abs(r0) * 4.0 + 10.0
-            delta, ok = _brent_root(d, rho, u, w, q, alpha, fx, fz, mo, -bound, bound, tol, 200)
+            delta, ok = _brent_root(d, frozen, -bound, bound, tol, 200)
             if not ok:
                 return NO_CONVERGENCE
-            if abs(_residual(d, rho, u, w, q, alpha, fx, fz, mo, delta)) > 1e3 * tol * (1 + abs(delta)):
+            if abs(_residual(d, frozen, delta)) > 1e3 * tol * (1 + abs(delta)):
                 return NO_FIXED_POINT
     k11, k33 = coefficients(d, delta, alpha)
     ud, wd, qd = solve_linear(prm, rho, k11, k33, u, w, q, fx, fz, mo)
@@ -164,15 +189,14 @@ def accel(d: KernelData, th: float, u: float, w: float, q: float, h: float, lag:
 
 
 @jit
-def accelerations_many(d: KernelData, th: Array, u: Array, w: Array, q: Array, h: Array,
-                       lag: bool, uc_lag: Array, wc_lag: Array, guess: Array,
-                       rho: Array) -> tuple[Array, int, int]:
-    """:func:`accel` for each element of 1-d arrays; (rows (n, N_OUT), status, failing index)."""
-    n = th.size
+def accelerations_many(d: KernelData, s: States, lag: bool) -> tuple[Array, int, int]:
+    """:func:`accel` for each state of ``s`` (``lag``: the canopy force from s.uc_lag, s.wc_lag);
+    (rows (n, N_OUT), status, failing index)."""
+    n = s.th.size
     out = np.empty((n, N_OUT))
     for i in range(n):
-        status = accel(d, th[i], u[i], w[i], q[i], h[i], lag, uc_lag[i], wc_lag[i], guess[i],
-                       rho[i], out[i])
+        status = accel(d, s.th[i], s.u[i], s.w[i], s.q[i], s.h[i], lag, s.uc_lag[i], s.wc_lag[i], s.guess[i],
+                       s.rho[i], out[i])
         if status != OK:
             return out, status, i
     return out, OK, -1
@@ -230,8 +254,7 @@ def accelerations(
                                    (theta, u, w, q, altitude_m, uc, wc, delta_guess, r)))
     shape = arrays[0].shape
     flat = [np.ascontiguousarray(a.ravel()) for a in arrays]
-    out, status, i = accelerations_many(d, flat[0], flat[1], flat[2], flat[3], flat[4], lag,
-                                        flat[5], flat[6], flat[7], flat[8])
+    out, status, i = accelerations_many(d, States(*flat), lag)
     if status != OK:
         raise_for_status(status, d, *(float(flat[k][i]) for k in range(5)))
     cols = [out[:, k].reshape(shape) for k in range(N_OUT - 1)]

@@ -61,6 +61,39 @@ def _tableau() -> Tableau:
 TABLEAU = _tableau()
 
 
+class Tolerances(NamedTuple):
+    """Step-size control of a run."""
+    rtol: float  # relative tolerance of the local error
+    atol: float  # absolute tolerance, in each state component's unit
+    max_step: float  # largest step, s (at most the lag tau: the method of steps)
+    max_evals: int  # right-hand-side evaluations after which the run gives up (STALLED)
+
+
+class Stops(NamedTuple):
+    """Events that end a run at an accepted step (the event time is then found on its dense output)."""
+    use_ground: bool  # stop at the ground
+    ground: float  # ground altitude of O, m MSL (with use_ground)
+    alpha_max: float  # canopy angle of attack (|alpha|; alpha_t in 3-D) that ends the run, rad (inf: none)
+
+
+class History(NamedTuple):
+    """The accepted steps of a run (or of a run so far): its dense output, read by the lag."""
+    t0: float  # start of the run, s; before it the history is y0
+    y0: Array  # (ny,) initial state
+    n: int  # accepted steps (the first n rows of the arrays)
+    t_old: Array  # (>= n,) start of each accepted step, s
+    t_new: Array  # (>= n,) end of each accepted step, s
+    y_old: Array  # (>= n, ny) state at the start of each step
+    F: Array  # (>= n, N_POWER, ny) dense-output coefficients
+
+
+class Scratch(NamedTuple):
+    """Work arrays of the right-hand side, reused over a run."""
+    acc: Array  # (N_OUT,) accelerations of the last evaluation (fastpath.accel layout)
+    lagged: Array  # (ny,) state at t - tau
+    warm: Array  # (1,) delta of the last evaluation: the warm start of the next delta loop
+
+
 class Run(NamedTuple):
     status: int
     n_steps: int
@@ -85,36 +118,40 @@ def dense_eval(t_old: float, t_new: float, y_old: Array, F: Array, t: float, out
         out[k] = y + y_old[k]
 
 
+def history(run: Run, t0: float, y0: Array) -> History:
+    """The :class:`History` of a finished run that started at t0 (s) from y0."""
+    return History(t0, y0, run.n_steps, run.t_old, run.t_new, run.y_old, run.F)
+
+
 @jit
-def history_eval(t: float, t0: float, y0: Array, n: int, t_old: Array, t_new: Array,
-                 y_old: Array, F: Array, out: Array) -> None:
-    """State at time t from the accepted steps (y0 for t <= t0 or before the first step)."""
-    if t <= t0 or n == 0:
-        out[:] = y0
+def history_eval(hist: History, t: float, out: Array) -> None:
+    """State at time t (s) from the accepted steps (y0 for t <= t0 or before the first step)."""
+    n = hist.n
+    if t <= hist.t0 or n == 0:
+        out[:] = hist.y0
         return
-    i = min(int(np.searchsorted(t_new[:n], t, side="left")), n - 1)
-    dense_eval(t_old[i], t_new[i], y_old[i], F[i], t, out)
+    i = min(int(np.searchsorted(hist.t_new[:n], t, side="left")), n - 1)
+    dense_eval(hist.t_old[i], hist.t_new[i], hist.y_old[i], hist.F[i], t, out)
 
 
 @jit
-def sample(ts: Array, t0: float, y0: Array, n: int, t_old: Array, t_new: Array, y_old: Array,
-           F: Array) -> Array:
-    """History at each of ``ts`` (rows)."""
-    out = np.empty((ts.size, y0.size))
+def sample(hist: History, ts: Array) -> Array:
+    """History at each of ``ts`` (s; rows)."""
+    out = np.empty((ts.size, hist.y0.size))
     for j in range(ts.size):
-        history_eval(ts[j], t0, y0, n, t_old, t_new, y_old, F, out[j])
+        history_eval(hist, ts[j], out[j])
     return out
 
 
 @jit
-def _rhs(d: KernelData, t: float, y: Array, dy: Array, warm: Array, tau: float, t0: float,
-         y0: Array, n: int, t_old: Array, t_new: Array, y_old: Array, F: Array,
-         acc: Array, lagged: Array) -> int:
-    """dy/dt of [x_E, h, theta, u, w, q]; updates the delta warm start ``warm[0]``."""
+def _rhs(d: KernelData, t: float, y: Array, dy: Array, tau: float, hist: History, sc: Scratch) -> int:
+    """dy/dt of [x_E, h, theta, u, w, q] at t (s); the canopy force lagged by tau (s) when tau > 0,
+    from ``hist``; updates the delta warm start ``sc.warm[0]``."""
     lag = tau > 0.0
     uc, wc = 0.0, 0.0
+    acc, lagged, warm = sc.acc, sc.lagged, sc.warm
     if lag:
-        history_eval(t - tau, t0, y0, n, t_old, t_new, y_old, F, lagged)
+        history_eval(hist, t - tau, lagged)
         uc, wc = lagged[3] + lagged[5] * d.prm[ZC], lagged[4]
     th, u, w, q = y[2], y[3], y[4], y[5]
     status = accel(d, th, u, w, q, y[1], lag, uc, wc, warm[0], math.nan, acc)
@@ -146,25 +183,27 @@ def _norm(x: Array) -> float:
 
 
 @jit
-def integrate(d: KernelData, tab: Tableau, y0: Array, t0: float, t_end: float, rtol: float,
-              atol: float, max_step: float, tau: float, use_ground: bool,
-              ground: float, alpha_max: float, max_evals: int) -> Run:
-    """Integrate from t0 to t_end (s); see the module docstring. Returns a :class:`Run`.
+def integrate(d: KernelData, tab: Tableau, y0: Array, t0: float, t_end: float, tau: float,
+              tol: Tolerances, stops: Stops) -> Run:
+    """Integrate from t0 to t_end (s), the canopy force lagged by tau (s); see the module
+    docstring. Returns a :class:`Run`.
 
-    Stops after the first accepted step that ends at or below ``ground`` (m, when
-    ``use_ground``) or with |alpha| of the canopy point above ``alpha_max`` (rad); gives up
-    after ``max_evals`` right-hand-side evaluations.
+    Stops after the first accepted step that ends at or below ``stops.ground`` (m, when
+    ``stops.use_ground``) or with |alpha| of the canopy point above ``stops.alpha_max`` (rad);
+    gives up after ``tol.max_evals`` right-hand-side evaluations.
 
     Written as one loop over RK stages with a single right-hand-side call site (stage 0 of the
     first step and the initial-step probe are stages too), which keeps the compiled code small.
     """
+    rtol, atol, max_step, max_evals = tol
+    use_ground, ground, alpha_max = stops
     ny = y0.size
     cap = int(2.0 * (t_end - t0) / max_step) + 16
     t_old, t_new = np.empty(cap), np.empty(cap)
     y_old, F = np.empty((cap, ny)), np.empty((cap, N_POWER, ny))
     n = 0
     K = np.empty((N_STAGES_ALL, ny))
-    acc, lagged, warm = np.zeros(N_OUT), np.empty(ny), np.zeros(1)
+    sc = Scratch(np.zeros(N_OUT), np.empty(ny), np.zeros(1))
     ys, y, f1 = y0.copy(), y0.copy(), np.empty(ny)
     y_new = np.empty(ny)
     nfev, status, fail_t = 0, OK, math.nan
@@ -202,7 +241,7 @@ def integrate(d: KernelData, tab: Tableau, y0: Array, t0: float, t_end: float, r
         if nfev > max_evals:
             status, fail_t = STALLED, t
             break
-        status = _rhs(d, t_s, ys, row, warm, tau, t0, y0, n, t_old, t_new, y_old, F, acc, lagged)
+        status = _rhs(d, t_s, ys, row, tau, History(t0, y0, n, t_old, t_new, y_old, F), sc)
         if status != OK:
             fail_t = t_s
             break
@@ -227,7 +266,7 @@ def integrate(d: KernelData, tab: Tableau, y0: Array, t0: float, t_end: float, r
             continue
         if s == 12:
             y_new[:] = ys
-            err = _error_norm(tab, K, y, y_new, h, rtol, atol)
+            err = _error_norm(tab, K, y, y_new, h, tol)
             if err < 1.0:
                 factor = _MAX_FACTOR if err == 0.0 else min(_MAX_FACTOR, _SAFETY * err**_ERROR_EXPONENT)
                 if rejected:
@@ -289,9 +328,9 @@ def integrate(d: KernelData, tab: Tableau, y0: Array, t0: float, t_end: float, r
 
 
 @jit
-def _error_norm(tab: Tableau, K: Array, y: Array, y_new: Array, h: float, rtol: float,
-                atol: float) -> float:
+def _error_norm(tab: Tableau, K: Array, y: Array, y_new: Array, h: float, tol: Tolerances) -> float:
     """DOP853's combined 5th/3rd-order error norm (scipy DOP853._estimate_error_norm)."""
+    rtol, atol = tol.rtol, tol.atol
     e5, e3 = 0.0, 0.0
     for k in range(y.size):
         sc = atol + max(abs(y[k]), abs(y_new[k])) * rtol

@@ -15,6 +15,7 @@ roll phi(t) - phi(t - tau) accumulated in between (:func:`.kernel3d.lagged_air_v
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -42,8 +43,11 @@ from parachute_ros.core.simulation.dop853 import (
     STALLED,
     STEP_TOO_SMALL,
     TUMBLED,
+    History,
     Run,
+    Stops,
     Tableau,
+    Tolerances,
     _error_norm,
     _finite,
     _grow,
@@ -56,14 +60,23 @@ from parachute_ros.core.simulation.dop853 import (
 Array = NDArray[np.float64]
 
 
+class Scratch3D(NamedTuple):
+    """Work arrays of the 3-D right-hand side, reused over a run."""
+    acc: Array  # (N_OUT3,) accelerations of the last evaluation (kernel3d.accel3 layout)
+    lagged: Array  # (ny,) state at t - tau
+    warm: Array  # (1,) delta of the last evaluation: the warm start of the next delta loop
+    va: Array  # (3,) lagged canopy-point air velocity in the current body axes, m/s
+    wk: Array  # (N_WK,) the kernel's scratch
+
+
 @jit
-def _rhs3(k3: Kernel3D, t: float, y: Array, dy: Array, warm: Array, tau: float, t0: float,
-          y0: Array, n: int, t_old: Array, t_new: Array, y_old: Array, F: Array,
-          acc: Array, lagged: Array, va: Array, wk: Array) -> int:
-    """dy/dt of the 3-D state (:mod:`.kernel3d` layout); updates the delta warm start."""
+def _rhs3(k3: Kernel3D, t: float, y: Array, dy: Array, tau: float, hist: History, sc: Scratch3D) -> int:
+    """dy/dt of the 3-D state (:mod:`.kernel3d` layout) at t (s), the canopy force lagged by tau
+    (s) when tau > 0, from ``hist``; updates the delta warm start ``sc.warm[0]``."""
     lag = tau > 0.0
+    acc, lagged, warm, va, wk = sc.acc, sc.lagged, sc.warm, sc.va, sc.wk
     if lag:
-        history_eval(t - tau, t0, y0, n, t_old, t_new, y_old, F, lagged)
+        history_eval(hist, t - tau, lagged)
         lagged_air_velocity(k3, t - tau, lagged, y[13], va, wk)
     status = accel3(k3, t, y, lag, va, warm[0], math.nan, acc, wk)
     if status != OK:
@@ -74,18 +87,20 @@ def _rhs3(k3: Kernel3D, t: float, y: Array, dy: Array, warm: Array, tau: float, 
 
 
 @jit
-def integrate3(k3: Kernel3D, tab: Tableau, y0: Array, t0: float, t_end: float, rtol: float,
-              atol: float, max_step: float, tau: float, use_ground: bool,
-              ground: float, alpha_max: float, max_evals: int) -> Run:
+def integrate3(k3: Kernel3D, tab: Tableau, y0: Array, t0: float, t_end: float, tau: float,
+               tol: Tolerances, stops: Stops) -> Run:
     """:func:`.dop853.integrate` for the 3-D state (the same loop, line for line, with
-    :func:`_rhs3`): stops at the ground (h = y[2]) or with alpha_t above ``alpha_max``."""
+    :func:`_rhs3`): stops at the ground (h = y[2]) or with alpha_t above ``stops.alpha_max``."""
+    rtol, atol, max_step, max_evals = tol
+    use_ground, ground, alpha_max = stops
     ny = y0.size
     cap = int(2.0 * (t_end - t0) / max_step) + 16
     t_old, t_new = np.empty(cap), np.empty(cap)
     y_old, F = np.empty((cap, ny)), np.empty((cap, N_POWER, ny))
     n = 0
     K = np.empty((N_STAGES_ALL, ny))
-    acc, lagged, warm, va, wk = np.zeros(N_OUT3), np.empty(ny), np.zeros(1), np.zeros(3), np.zeros(N_WK)
+    sc = Scratch3D(np.zeros(N_OUT3), np.empty(ny), np.zeros(1), np.zeros(3), np.zeros(N_WK))
+    wk = sc.wk
     ys, y, f1 = y0.copy(), y0.copy(), np.empty(ny)
     y_new = np.empty(ny)
     nfev, status, fail_t = 0, OK, math.nan
@@ -123,7 +138,7 @@ def integrate3(k3: Kernel3D, tab: Tableau, y0: Array, t0: float, t_end: float, r
         if nfev > max_evals:
             status, fail_t = STALLED, t
             break
-        status = _rhs3(k3, t_s, ys, row, warm, tau, t0, y0, n, t_old, t_new, y_old, F, acc, lagged, va, wk)
+        status = _rhs3(k3, t_s, ys, row, tau, History(t0, y0, n, t_old, t_new, y_old, F), sc)
         if status != OK:
             fail_t = t_s
             break
@@ -148,7 +163,7 @@ def integrate3(k3: Kernel3D, tab: Tableau, y0: Array, t0: float, t_end: float, r
             continue
         if s == 12:
             y_new[:] = ys
-            err = _error_norm(tab, K, y, y_new, h, rtol, atol)
+            err = _error_norm(tab, K, y, y_new, h, tol)
             if err < 1.0:
                 factor = _MAX_FACTOR if err == 0.0 else min(_MAX_FACTOR, _SAFETY * err**_ERROR_EXPONENT)
                 if rejected:
@@ -210,17 +225,16 @@ def integrate3(k3: Kernel3D, tab: Tableau, y0: Array, t0: float, t_end: float, r
 
 
 @jit
-def evaluate3(k3: Kernel3D, ts: Array, ys: Array, tau: float, t0: float, y0: Array, n: int,
-              t_old: Array, t_new: Array, y_old: Array, F: Array) -> tuple[Array, int, int]:
-    """Accelerations (rows, layout N_OUT3) of the states ``ys`` at times ``ts`` of a run, the
-    lagged canopy velocity from its history; (rows, status, failing index)."""
+def evaluate3(k3: Kernel3D, hist: History, tau: float, ts: Array, ys: Array) -> tuple[Array, int, int]:
+    """Accelerations (rows, layout N_OUT3) of the states ``ys`` at times ``ts`` (s) of a run, the
+    canopy velocity lagged by tau (s) from its history; (rows, status, failing index)."""
     m = ts.size
     out = np.zeros((m, N_OUT3))
-    lagged, va, wk = np.empty(y0.size), np.zeros(3), np.zeros(N_WK)
+    lagged, va, wk = np.empty(hist.y0.size), np.zeros(3), np.zeros(N_WK)
     lag = tau > 0.0
     for j in range(m):
         if lag:
-            history_eval(ts[j] - tau, t0, y0, n, t_old, t_new, y_old, F, lagged)
+            history_eval(hist, ts[j] - tau, lagged)
             lagged_air_velocity(k3, ts[j] - tau, lagged, ys[j, 13], va, wk)
         status = accel3(k3, ts[j], ys[j], lag, va, 0.0, math.nan, out[j], wk)
         if status != OK:

@@ -172,17 +172,18 @@ def integrate_compiled(p: ModelParams, s: Setup) -> Outcome:
     t0 = 0.0
     g = float(s.ground) if s.ground is not None else 0.0
     y0 = np.ascontiguousarray(s.y0, dtype=float)
-    run = dop853.integrate(pack(p), dop853.TABLEAU, y0, t0, s.t_end, s.rtol, s.atol, s.max_step,
-                           s.tau, s.ground is not None, g, s.alpha_max, s.max_evals)
+    tol = dop853.Tolerances(s.rtol, s.atol, s.max_step, s.max_evals)
+    run = dop853.integrate(pack(p), dop853.TABLEAU, y0, t0, s.t_end, s.tau, tol,
+                           dop853.Stops(s.ground is not None, g, s.alpha_max))
+    hist = dop853.history(run, t0, y0)
 
     def history(t: float) -> Array:
         out = np.empty(y0.size)
-        dop853.history_eval(t, t0, y0, run.n_steps, run.t_old, run.t_new, run.y_old, run.F, out)
+        dop853.history_eval(hist, t, out)
         return out
 
     def sample(ts: Array) -> Array:
-        return dop853.sample(np.ascontiguousarray(ts, dtype=float), t0, y0, run.n_steps,
-                             run.t_old, run.t_new, run.y_old, run.F)
+        return dop853.sample(hist, np.ascontiguousarray(ts, dtype=float))
 
     status = run.status
     if status in (NO_CONVERGENCE, NO_FIXED_POINT, ALTITUDE_RANGE):

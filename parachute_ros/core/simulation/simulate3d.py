@@ -120,8 +120,9 @@ def simulate3d(system: System, options: SimulationOptions | None = None, o3: Opt
     max_step = opts.max_step_s if tau <= 0.0 else min(opts.max_step_s, tau)
     alpha_max = float(system.canopy.cn.x[-1]) if opts.stop_beyond_tables else math.inf
     y0 = np.ascontiguousarray(y0)
-    run = dop853_3d.integrate3(k3, dop853.TABLEAU, y0, 0.0, opts.duration_s, opts.rtol, opts.atol, max_step,
-                               tau, ground is not None, float(ground or 0.0), alpha_max, max_evals)
+    tol = dop853.Tolerances(opts.rtol, opts.atol, max_step, max_evals)
+    stops = dop853.Stops(ground is not None, float(ground or 0.0), alpha_max)
+    run = dop853_3d.integrate3(k3, dop853.TABLEAU, y0, 0.0, opts.duration_s, tau, tol, stops)
     _raise_for(run, system)
     t_end, stop = opts.duration_s, ""
     if run.status in (dop853.GROUND, dop853.TUMBLED):
@@ -131,9 +132,9 @@ def simulate3d(system: System, options: SimulationOptions | None = None, o3: Opt
     ts = np.asarray(opts.output_dt_s * np.arange(n), dtype=np.float64)
     if stop and ts[-1] < t_end:
         ts = np.append(ts, t_end)
-    ys = dop853.sample(ts, 0.0, y0, run.n_steps, run.t_old, run.t_new, run.y_old, run.F)
-    acc, status, j = dop853_3d.evaluate3(k3, ts, ys, tau, 0.0, y0, run.n_steps, run.t_old, run.t_new,
-                                         run.y_old, run.F)
+    hist = dop853.history(run, 0.0, y0)
+    ys = dop853.sample(hist, ts)
+    acc, status, j = dop853_3d.evaluate3(k3, hist, tau, ts, ys)
     if status != OK:
         raise SolverError(f"simulation of {system.name!r} failed at t = {ts[j]:.4f} s: status {status}")
     result = SimulationResult(columns(ts, ys, acc), derived, system, opts, stop == "ground",
