@@ -107,6 +107,7 @@ def integrate3(k3: Kernel3D, tab: Tableau, y0: Array, t0: float, t_end: float, t
     t, h, h_abs, min_step, t_target = t0, 0.0, 0.0, 0.0, t0
     scale, nd1 = np.empty(ny), 0.0
     rejected = False
+    hist = History(t0, y0, n, t_old, t_new, y_old, F)  # renewed after each accepted step
     # s = -2: f(t0, y0); s = -1: initial-step probe; 1..12: step stages (12 = y_new, FSAL);
     # 13..15: dense-output stages
     s = -2
@@ -138,7 +139,7 @@ def integrate3(k3: Kernel3D, tab: Tableau, y0: Array, t0: float, t_end: float, t
         if nfev > max_evals:
             status, fail_t = STALLED, t
             break
-        status = _rhs3(k3, t_s, ys, row, tau, History(t0, y0, n, t_old, t_new, y_old, F), sc)
+        status = _rhs3(k3, t_s, ys, row, tau, hist, sc)
         if status != OK:
             fail_t = t_s
             break
@@ -203,6 +204,7 @@ def integrate3(k3: Kernel3D, tab: Tableau, y0: Array, t0: float, t_end: float, t
         t_old[n], t_new[n] = t, t_target
         y_old[n] = y
         n += 1
+        hist = History(t0, y0, n, t_old, t_new, y_old, F)
         t = t_target
         y[:] = y_new
         K[0] = K[12]
