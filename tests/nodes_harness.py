@@ -220,6 +220,17 @@ class Listener:
         rclpy.shutdown(context=self.ctx)
 
 
+def wait_until_drained(lis: Listener, topic: str = "/estimate/odometry", timeout: float = 30.0) -> None:
+    """Until no new message arrived on ``topic`` for a second (the node worked through its queue)."""
+    previous, deadline = -1, time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        time.sleep(1.0)
+        n = len(lis.get(topic))
+        if n == previous and n > 0:
+            return
+        previous = n
+
+
 def statuses(diag_msgs: Iterable[Any], prefix: str) -> list[dict[str, Any]]:
     """DiagnosticStatus entries whose name starts with ``prefix``, as dicts (level int, values dict)."""
     out = []

@@ -9,7 +9,6 @@ node with ``node.model:=spatial`` gives typed ``MODEL_SPATIAL`` estimates that t
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -200,7 +199,7 @@ def test_every_scalar_has_a_standard_deviation(live: tuple[LiveEstimator3D, list
 @pytest.mark.slow
 def test_a_spinning_drop_replayed_through_the_node_in_spatial_mode(bag: Path, tmp_path: Path) -> None:
     from nav_msgs.msg import Odometry
-    from nodes_harness import Listener, estimator, play
+    from nodes_harness import Listener, estimator, play, wait_until_drained
     from parachute_ros_interfaces.msg import DescentEstimate
 
     lis = Listener()
@@ -211,13 +210,7 @@ def test_a_spinning_drop_replayed_through_the_node_in_spatial_mode(bag: Path, tm
     try:
         lis.wait_for_publishers(["/estimate/odometry"])
         play(bag, "--rate", "1.0")
-        previous, deadline = -1, time.monotonic() + 30.0
-        while time.monotonic() < deadline:  # until the node has worked through its queue
-            time.sleep(1.0)
-            n = len(lis.get("/estimate/odometry"))
-            if n == previous and n > 0:
-                break
-            previous = n
+        wait_until_drained(lis)
         msgs, odo = lis.get("/estimate"), lis.get("/estimate/odometry")
     finally:
         code = node.stop()

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import math
-import time
 from pathlib import Path
 from typing import Any
 
@@ -19,7 +18,16 @@ import pytest
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
-from nodes_harness import Listener, estimator, play, stability, stability_cli_json, stamp_ns, statuses
+from nodes_harness import (
+    Listener,
+    estimator,
+    play,
+    stability,
+    stability_cli_json,
+    stamp_ns,
+    statuses,
+    wait_until_drained,
+)
 from parachute_ros_interfaces.msg import DescentEstimate, StabilityMargins
 from ros_helpers import cli
 from std_msgs.msg import String
@@ -79,13 +87,7 @@ def replay(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     try:
         lis.wait_for_publishers(["/estimate/odometry", "/stability/report"])
         res = play(bag, "--rate", "1.0")
-        previous, deadline = -1, time.monotonic() + 30.0
-        while time.monotonic() < deadline:  # until the node has worked through its queue
-            time.sleep(1.0)
-            n = len(lis.get("/estimate/odometry"))
-            if n == previous and n > 0:
-                break
-            previous = n
+        wait_until_drained(lis)
         diag = lis.get("/diagnostics")
         data = {"bag": bag, "cfg": cfg, "play": res.stdout, "msgs": {t: lis.get(t) for t in topics}, "diag": diag}
     finally:

@@ -62,12 +62,7 @@ def descent_estimate(e: Estimate, stamp: Time, *, world_frame: str, child_frame:
     m.angle_of_attack, m.angle_of_attack_sigma = float(e.alpha), float(e.alpha_std)
     m.total_angle_of_attack, m.total_angle_of_attack_sigma = abs(float(e.alpha)), float(e.alpha_std)
     _fill_state(m, state_names, state, covariance)
-    m.mode = mode
-    m.source = e.source
-    m.accepted = bool(e.accepted)
-    m.nis_sensors = list(e.nis)
-    m.nis = [float(v) for v in e.nis.values()]
-    m.resets = int(resets)
+    _fill_health(m, e, mode=mode, resets=resets)
     return m
 
 
@@ -80,6 +75,15 @@ def _fill_state(m: DescentEstimate, state_names: Sequence[str], state: Any, cova
     m.state_names = list(state_names)
     m.state = x.tolist()
     m.covariance = p.tolist()
+
+
+def _fill_health(m: DescentEstimate, e: Estimate | SpatialEstimate, *, mode: str, resets: int) -> None:
+    m.mode = mode
+    m.source = e.source
+    m.accepted = bool(e.accepted)
+    m.nis_sensors = list(e.nis)
+    m.nis = [float(v) for v in e.nis.values()]
+    m.resets = int(resets)
 
 
 def is_finite(m: DescentEstimate) -> bool:
@@ -119,10 +123,5 @@ def spatial_descent_estimate(e: SpatialEstimate, stamp: Time, *, world_frame: st
     m.wind_sigma.x = m.wind_sigma.y = NOT_ESTIMATED
     m.wind_sigma.z = float(e.stds["wind_up"])
     _fill_state(m, state_names, state, covariance)
-    m.mode = "imu_baro"
-    m.source = e.source
-    m.accepted = bool(e.accepted)
-    m.nis_sensors = list(e.nis)
-    m.nis = [float(v) for v in e.nis.values()]
-    m.resets = int(resets)
+    _fill_health(m, e, mode="imu_baro", resets=resets)
     return m
