@@ -8,11 +8,6 @@ from pathlib import Path
 
 CORE = Path(__file__).resolve().parents[1] / "parachute_ros" / "core"
 LIMIT = 10
-#: the filter package is reshaped on its own (its kernels are counted there)
-OWN_PACKAGES = ("estimation",)
-#: kernels above the limit until their call sites in core/estimation/kernel.py take the bundles
-#: of model/kernel.py (Motion, Planar, Canopy): module path -> function -> parameters today
-PENDING = {"model/kernel.py": {"forces_of": 13}, "model/fastpath.py": {"accel": 12}}
 
 
 def _compiled(node: ast.FunctionDef) -> bool:
@@ -25,8 +20,6 @@ def _counts() -> dict[str, dict[str, int]]:
     out: dict[str, dict[str, int]] = {}
     for path in sorted(CORE.rglob("*.py")):
         rel = path.relative_to(CORE).as_posix()
-        if rel.split("/")[0] in OWN_PACKAGES:
-            continue
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.FunctionDef) and _compiled(node):
                 a = node.args
@@ -39,7 +32,8 @@ def test_compiled_kernels_take_at_most_ten_parameters() -> None:
     # the scan sees the kernels this test is about
     assert counts["estimation3d/run.py"]["_loop"] == 7
     assert counts["simulation/dop853_3d.py"]["_rhs3"] == 7
+    assert counts["model/kernel.py"]["forces_of"] <= 7 and counts["model/fastpath.py"]["accel"] <= 5
     assert sum(len(v) for v in counts.values()) > 60
     over = {f"{rel}::{name}": n for rel, funcs in counts.items() for name, n in funcs.items()
-            if n > PENDING.get(rel, {}).get(name, LIMIT)}
+            if n > LIMIT}
     assert over == {}

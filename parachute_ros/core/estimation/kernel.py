@@ -181,11 +181,12 @@ def body_accelerations(t: Tables, idx: IntArray, cst: Array, x: Array, sn: float
     if idx[I_DRAG] >= 0:
         uc, wc = root * uc, root * wc
     if scratch is None:  # constant apparent mass (a compile-time branch)
-        fx, fz, mo = _forces(prm, cn_x, cn_c, ct_x, ct_c, rho, sn, cs, u, w, q, uc, wc)
+        fx, fz, mo = _forces(prm, cn_x, cn_c, ct_x, ct_c, rho, core_kernel.Motion(sn, cs, u, w, q, uc, wc))
         ud, wd, qd = solve_linear(prm, rho, k11, k33, u, w, q, fx, fz, mo)
     else:
         d = KernelData(prm, cn_x, cn_c, ct_x, ct_c, t[5], t[6], t[7], t[8], atm_h, atm_lr)
-        status = accel_loop(d, th, u, w, q, x[0], lag, uc, wc, 0.0, rho, scratch)
+        status = accel_loop(d, core_kernel.Planar(th, u, w, q, x[0]), core_kernel.Canopy(lag, uc, wc, rho), 0.0,
+                            scratch)
         if status != OK:
             return 0.0, 0.0, 0.0, status
         ud, wd, qd = scratch[0], scratch[1], scratch[2]

@@ -33,7 +33,10 @@ from parachute_ros.core.model.kernel import (
     TOL,
     VARIABLE,
     ZC,
+    Canopy,
     KernelData,
+    Motion,
+    Planar,
     coefficients,
     density,
     forces,
@@ -128,21 +131,21 @@ def _brent_root(d: KernelData, s: Frozen, xa: float, xb: float, xtol: float,
 
 
 @jit
-def accel(d: KernelData, th: float, u: float, w: float, q: float, h: float, lag: bool,
-          uc_lag: float, wc_lag: float, guess: float, rho_given: float, out: Array) -> int:
-    """Accelerations of one state into ``out`` (layout N_OUT); returns a status code.
+def accel(d: KernelData, x: Planar, c: Canopy, guess: float, out: Array) -> int:
+    """Accelerations of state ``x`` into ``out`` (layout N_OUT); returns a status code.
 
-    h: altitude of O (m MSL); the density is taken at the canopy point h - z_c cos(theta)
-    unless ``rho_given`` (kg/m^3) is finite. ``lag``: use (uc_lag, wc_lag) for the canopy force.
+    The density is taken at the canopy point x.h - z_c cos(theta) unless c.rho (kg/m^3) is
+    finite; with c.lag the canopy force uses (c.uc, c.wc). ``guess``: warm start of the delta loop.
     """
     prm = d.prm
-    rho = rho_given
+    th, u, w, q, h = x
+    rho = c.rho
     if not math.isfinite(rho):
         rho = density(d.atm_h, d.atm_lr, h - prm[ZC] * math.cos(th))
         if not math.isfinite(rho):
             return ALTITUDE_RANGE
-    uc, wc = (uc_lag, wc_lag) if lag else (u + q * prm[ZC], w)
-    fx, fz, mo = forces(d, rho, th, u, w, q, uc, wc)
+    uc, wc = (c.uc, c.wc) if c.lag else (u + q * prm[ZC], w)
+    fx, fz, mo = forces(d, rho, Motion(math.sin(th), math.cos(th), u, w, q, uc, wc))
     alpha = math.atan2(u + q * prm[ZC], w)
     out[3] = alpha
     iterations = 1
@@ -195,8 +198,8 @@ def accelerations_many(d: KernelData, s: States, lag: bool) -> tuple[Array, int,
     n = s.th.size
     out = np.empty((n, N_OUT))
     for i in range(n):
-        status = accel(d, s.th[i], s.u[i], s.w[i], s.q[i], s.h[i], lag, s.uc_lag[i], s.wc_lag[i], s.guess[i],
-                       s.rho[i], out[i])
+        status = accel(d, Planar(s.th[i], s.u[i], s.w[i], s.q[i], s.h[i]),
+                       Canopy(lag, s.uc_lag[i], s.wc_lag[i], s.rho[i]), s.guess[i], out[i])
         if status != OK:
             return out, status, i
     return out, OK, -1

@@ -57,6 +57,34 @@ class KernelData(NamedTuple):
     atm_lr: Array  # log density on that grid
 
 
+class Motion(NamedTuple):
+    """One pitch-plane state's motion, as the external forces see it."""
+    sn: float  # sin(theta), theta the pitch
+    cs: float  # cos(theta)
+    u: float  # velocity of O along body x, m/s
+    w: float  # velocity of O along body z, m/s
+    q: float  # pitch rate, rad/s
+    uc: float  # velocity of the canopy point used for the canopy force (current or lagged), body x, m/s
+    wc: float  # the same along body z, m/s
+
+
+class Planar(NamedTuple):
+    """One pitch-plane state of the accelerations."""
+    th: float  # pitch, rad
+    u: float  # velocity of O along body x, m/s
+    w: float  # velocity of O along body z, m/s
+    q: float  # pitch rate, rad/s
+    h: float  # altitude of O, m MSL
+
+
+class Canopy(NamedTuple):
+    """What the canopy force of :func:`.fastpath.accel` is evaluated with."""
+    lag: bool  # the canopy force from (uc, wc) below (lagged) instead of the current canopy-point velocity
+    uc: float  # lagged canopy-point velocity along body x, m/s (with lag)
+    wc: float  # the same along body z, m/s
+    rho: float  # air density, kg/m^3; NaN: the standard atmosphere at the canopy point
+
+
 def pack(p: ModelParams) -> KernelData:
     """Flatten :class:`ModelParams` into arrays for the compiled kernel."""
     am = p.am
@@ -145,12 +173,11 @@ def density(atm_h: Array, atm_lr: Array, h: float) -> float:
 
 @jit
 def forces_of(prm: Array, cn_x: Array, cn_c: Array, ct_x: Array, ct_c: Array, rho: float,
-              sn: float, cs: float, u: float, w: float, q: float, uc: float, wc: float
-              ) -> tuple[float, float, float]:
+              m: Motion) -> tuple[float, float, float]:
     """(F_x, F_z, M_O) as dynamics.external_forces, from the parameter and CN/CT table arrays
-    one by one and the pitch as (sn, cs) = (sin, cos) (the compiled UKF inlines this: taking the
-    arrays out of a data tuple inside its RK4 loop costs more than the force evaluation);
-    (uc, wc): velocity of the canopy point used for the canopy force (current or lagged)."""
+    one by one (the compiled UKF inlines this: taking the arrays out of a data tuple inside its
+    RK4 loop costs more than the force evaluation), density rho (kg/m^3) and the motion ``m``."""
+    sn, cs, u, w, q, uc, wc = m
     fx, fz, mo = 0.0, 0.0, 0.0
     if prm[GRAVITY] != 0.0:
         mg = prm[M] * prm[GRAV]
@@ -176,11 +203,9 @@ def forces_of(prm: Array, cn_x: Array, cn_c: Array, ct_x: Array, ct_c: Array, rh
 
 
 @jit
-def forces(d: KernelData, rho: float, th: float, u: float, w: float, q: float,
-           uc: float, wc: float) -> tuple[float, float, float]:
+def forces(d: KernelData, rho: float, m: Motion) -> tuple[float, float, float]:
     """(F_x, F_z, M_O) as dynamics.external_forces (:func:`forces_of` of ``d``'s arrays)."""
-    return forces_of(d.prm, d.cn_x, d.cn_c, d.ct_x, d.ct_c, rho, math.sin(th), math.cos(th),
-                     u, w, q, uc, wc)
+    return forces_of(d.prm, d.cn_x, d.cn_c, d.ct_x, d.ct_c, rho, m)
 
 
 @jit

@@ -22,7 +22,7 @@ from scipy.integrate import DOP853
 
 from parachute_ros.core.jit import jit
 from parachute_ros.core.model.fastpath import accel
-from parachute_ros.core.model.kernel import N_OUT, OK, ZC, KernelData
+from parachute_ros.core.model.kernel import N_OUT, OK, ZC, Canopy, KernelData, Planar
 
 Array = NDArray[np.float64]
 
@@ -154,7 +154,7 @@ def _rhs(d: KernelData, t: float, y: Array, dy: Array, tau: float, hist: History
         history_eval(hist, t - tau, lagged)
         uc, wc = lagged[3] + lagged[5] * d.prm[ZC], lagged[4]
     th, u, w, q = y[2], y[3], y[4], y[5]
-    status = accel(d, th, u, w, q, y[1], lag, uc, wc, warm[0], math.nan, acc)
+    status = accel(d, Planar(th, u, w, q, y[1]), Canopy(lag, uc, wc, math.nan), warm[0], acc)
     if status != OK:
         return status
     warm[0] = acc[4]
