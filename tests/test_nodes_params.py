@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import json
 import subprocess
@@ -182,15 +183,21 @@ def test_stability_parameters_change_at_runtime(tmp_path: Path, listener: Listen
             msg.altitude = h
             pub.publish(msg)
 
-        send(812.5, 100)
-        lis.wait_for(lambda: len(lis.get("/stability/report")) >= 1, 10.0, "a stability report")
+        # the first report may go out before DDS has matched this listener with the node's report
+        # publisher (volatile: it is not repeated), so estimates with new stamps are sent until one arrives
+        for sec in range(100, 120):
+            send(812.5, sec)
+            with contextlib.suppress(TimeoutError):
+                lis.wait_for(lambda: len(lis.get("/stability/report")) >= 1, 0.5, "a stability report")
+                break
+        lis.wait_for(lambda: len(lis.get("/stability/report")) >= 1, 1.0, "a stability report")
         first = json.loads(lis.get("/stability/report")[-1].data)
         assert first == stability_cli_json(812.5)
         res = lis.set_parameters("stability_margins", {"set.store.mass_kg": 0.0})
         assert not res[0].successful and "store.mass_kg: must be > 0, got 0.0" in res[0].reason
         res = lis.set_parameters("stability_margins", {"set.store.mass_kg": 80.0})
         assert res[0].successful, res[0].reason
-        send(812.5, 101)
+        send(812.5, 200)
         lis.wait_for(lambda: json.loads(lis.get("/stability/report")[-1].data)["derived"]["m"] != first["derived"]["m"],
                      10.0, "a report for the heavier store")
         assert json.loads(lis.get("/stability/report")[-1].data) == stability_cli_json(
