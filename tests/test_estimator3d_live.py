@@ -75,6 +75,10 @@ def test_the_live_filter_is_the_offline_filter_step_by_step(bag: Path, live: tup
     h = est.health()
     assert h["resets"] == 0 and h["sensors"]["imu"]["accepted"] == s.imu.t.size - 1  # the first initialises
     assert h["sample_rejections"]["baro"] == {"before_init": 1}  # the first pressure starts the filter
+    # every fused sample's NIS reaches the estimate and the health window, none piles up in the filter
+    nis = [e.nis["imu"] for e in imu_est if "imu" in e.nis]
+    assert len(nis) == s.imu.t.size - 1 and all(math.isfinite(v) and v >= 0.0 for v in nis)
+    assert est.filter.nis == {"imu": [], "baro": []}
 
 
 def test_estimates_and_their_sigmas_track_the_truth(bag: Path, live: tuple[LiveEstimator3D, list[Any]]) -> None:

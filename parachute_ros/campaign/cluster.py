@@ -10,8 +10,11 @@ that raises (or whose worker dies) yields its exception instead of stopping the 
 The local cluster's workers run without dask's statistical profiler and without its
 ``MALLOC_TRIM_THRESHOLD_=65536`` (glibc then returns freed memory to the system at once, and the
 estimator's many small NumPy temporaries cost a third more CPU: 2.0 s instead of 1.5 s for
-``bags/hemispherical_drop``); on a remote cluster set ``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False``
-and leave ``MALLOC_TRIM_THRESHOLD_`` unset in the workers' environment for the same effect. The
+``bags/hemispherical_drop``), and with dask's periodic work slowed (:data:`QUIET_WORKER`). On a
+remote cluster set the same in the workers' environment for the same effect
+(``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False``, ``DASK_DISTRIBUTED__ADMIN__TICK__INTERVAL=1s``,
+``DASK_DISTRIBUTED__ADMIN__SYSTEM_MONITOR__INTERVAL=2s``,
+``DASK_DISTRIBUTED__WORKER__MEMORY__MONITOR_INTERVAL=2s``, ``MALLOC_TRIM_THRESHOLD_`` unset). The
 dashboard listens on a free local port (``client.dashboard_link``).
 
 The workers import ``parachute_ros`` themselves: on a remote cluster it must be installed in
@@ -27,6 +30,14 @@ from contextlib import contextmanager
 from typing import Any
 
 from parachute_ros.core.errors import ConfigError
+
+#: Dask's periodic work in a worker process, slowed from its defaults (tick 20 ms, system monitor
+#: 500 ms, memory monitor 100 ms): each wake-up takes the GIL from the task's thread, and at the
+#: defaults a task costs ~8 % more CPU on a worker than in a plain process
+#: (``benchmarks/bench_campaign.py``). The event-loop watchdog then warns after 3 s blocked
+#: instead of 3 ticks, and memory limits are checked every 2 s.
+QUIET_WORKER = {"distributed.admin.tick.interval": "1s", "distributed.admin.system-monitor.interval": "2s",
+                "distributed.worker.memory.monitor-interval": "2s"}
 
 
 def default_workers() -> int:
@@ -60,7 +71,7 @@ def open_client(*, workers: int | None = None, scheduler: str | None = None) -> 
     env = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ", {}).items()
            if k != "MALLOC_TRIM_THRESHOLD_"}
     settings = {"distributed.worker.profile.enabled": False, "distributed.nanny.pre-spawn-environ": env,
-                "distributed.scheduler.worker-saturation": 1.0}
+                "distributed.scheduler.worker-saturation": 1.0, **QUIET_WORKER}
     with dask.config.set(settings), \
             dist.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address="127.0.0.1:0",
                               silence_logs=logging.ERROR) as cluster, dist.Client(cluster) as client:

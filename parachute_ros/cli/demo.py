@@ -144,7 +144,7 @@ def _pipeline(system_name: str, out: Path, *, bag_duration: float, rate: float, 
     if cov is not None:
         lines += cov.lines()
     print("\n".join(lines))
-    recording.plot(est, truth, reports, out / "live.png")
+    recording.plot(est, truth, reports, out / "live.png", spatial=spin is not None)
     (out / "summary.json").write_text(strict_dumps({
         "filter": "pitch_plane" if spin is None else "spatial",
         "drop": None if spin is None else {"spin_rate_dps": spin.spin_rate_dps, "coning_deg": spin.coning_deg},

@@ -121,7 +121,9 @@ def summary_lines(errors: dict[str, float], n_estimates: int, report: dict[str, 
 
 
 def plot(est: dict[str, Array], truth: dict[str, Array] | None, reports: list[tuple[float, dict[str, Any]]],
-         path: Path) -> None:
+         path: Path, *, spatial: bool = False) -> None:
+    """The recorded estimates with their 2-sigma bands, the truth and the margins over time;
+    ``spatial``: the node ran the 3-D filter, whose pitch and angle of attack are the tilt and alpha_t."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -129,8 +131,10 @@ def plot(est: dict[str, Array], truth: dict[str, Array] | None, reports: list[tu
 
     t0 = est["t"][0]
     t = est["t"] - t0
-    rows = [("altitude", "altitude (m MSL)", 1.0), ("theta", "pitch θ (deg)", math.degrees(1.0)),
-            ("alpha", "angle of attack α (deg)", math.degrees(1.0)), ("descent_rate", "descent rate (m/s)", 1.0)]
+    theta, alpha = ("tilt θt (deg)", "total angle of attack αt (deg)") if spatial else \
+        ("pitch θ (deg)", "angle of attack α (deg)")
+    rows = [("altitude", "altitude (m MSL)", 1.0), ("theta", theta, math.degrees(1.0)),
+            ("alpha", alpha, math.degrees(1.0)), ("descent_rate", "descent rate (m/s)", 1.0)]
     fig, axes = plt.subplots(len(rows) + 1, 1, figsize=(9, 12), sharex=True)
     for ax, (field, label, k) in zip(axes, rows, strict=False):
         if field not in est:

@@ -40,7 +40,8 @@ class Counts:
 class Estimator3D:
     """One filter; ``reference=True`` runs the plain filterpy path (:mod:`.reference`)."""
 
-    def __init__(self, system: System, cfg: Config3D | None = None, *, reference: bool = False) -> None:
+    def __init__(self, system: System, cfg: Config3D | None = None, *, reference: bool = False,
+                 keep_nis: bool = True) -> None:
         self.cfg = cfg or Config3D()
         self.system = system
         self.model = filter_model(system, self.cfg)
@@ -53,7 +54,10 @@ class Estimator3D:
         self.t = math.nan
         self.pressure: float | None = None
         self.counts = Counts()
+        # every sample's NIS (offline); a live filter keeps only the last (``keep_nis=False``)
         self.nis: dict[str, list[float]] = {"imu": [], "baro": []}
+        self.last_nis = {"imu": math.nan, "baro": math.nan}
+        self._keep_nis = keep_nis
         self._ref: ReferenceUKF | None = None
         if reference:
             self._ref = ReferenceUKF(self.model, alpha=self.cfg.alpha, beta=self.cfg.beta, kappa=self.cfg.kappa,
@@ -126,7 +130,9 @@ class Estimator3D:
         self.counts.imu += 1
         self.counts.model_failures += int(status != 0)
         self.counts.gated["imu"] += int(not ok)
-        self.nis["imu"].append(nis)
+        self.last_nis["imu"] = nis
+        if self._keep_nis:
+            self.nis["imu"].append(nis)
         self._check()
         return True
 
@@ -143,7 +149,9 @@ class Estimator3D:
             nis, ok = ukf.baro_step(self.model, self.ut, self.x, self.P, dt, ukf.Measurement(z, R, self.gate_baro))
         self.counts.baro += 1
         self.counts.gated["baro"] += int(not ok)
-        self.nis["baro"].append(nis)
+        self.last_nis["baro"] = nis
+        if self._keep_nis:
+            self.nis["baro"].append(nis)
         self._check()
 
     def _check(self) -> None:

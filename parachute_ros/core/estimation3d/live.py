@@ -76,14 +76,14 @@ class LiveEstimator3D:
             raise ConfigError(f"mode: the 3-D filter fuses the IMU and the barometer (imu_baro), got {cfg.mode!r}")
         self.cfg = cfg
         self.system = system
-        self.filter = Estimator3D(system, cfg3d)
+        self.filter = Estimator3D(system, cfg3d, keep_nis=False)
         self.z_c = canopy_offset(self.filter.model)
         self.layout = ErrorLayout()
         self._health = Health(window=cfg.health.nis_window, band_probability=cfg.health.band_probability,
                               sensors=SENSORS)
         self.spikes = SpikeDetector.from_config(cfg)
         self.still = StillMonitor(cfg, use_imu=True, use_baro=True)
-        self._still_imu: tuple[Array, Array] | None = None  # (accel, gyro) of the last still IMU sample
+        self._still_imu: Array | None = None  # specific force of the last still IMU sample (sensor axes, m/s^2)
         self._was_still = False
         self._stamps = StampGuard()
         self._resets_seen = 0  # Estimator3D's own count of non-finite states
@@ -119,7 +119,7 @@ class LiveEstimator3D:
             return None
         t = float(sample.t)
         if self.still.update_imu(t, c.accel, c.gyro):
-            self._still_imu = (c.accel, c.gyro)
+            self._still_imu = c.accel
             return self._hold_still("imu", t)
         if (reason := self._stamp_reason("imu", t)) is not None:
             self._refuse("imu", reason)
@@ -131,7 +131,7 @@ class LiveEstimator3D:
         initializing = not f.ready
         var_a = _variance(c.accel_cov, self.cfg.accel.noise_std)
         var_g = _variance(c.gyro_cov, self.cfg.gyro.noise_std)
-        nis_before = len(f.nis["imu"])
+        f.last_nis["imu"] = math.nan
         gated_before = f.counts.gated["imu"]
         try:
             taken = f.imu(t, c.accel, c.gyro, var_a, var_g)
@@ -148,7 +148,7 @@ class LiveEstimator3D:
             self._bias_from_still()
             h.last_stamp = t
             return spatial_estimate(f.x, f.P, t, self.z_c, nis={}, accepted=True, source="init")
-        nis = f.nis["imu"][-1] if len(f.nis["imu"]) > nis_before else math.nan
+        nis = f.last_nis["imu"]
         ok = f.counts.gated["imu"] == gated_before
         h.sensors["imu"].record(nis if math.isfinite(nis) else None, accepted=ok)
         h.last_stamp = t
@@ -186,7 +186,7 @@ class LiveEstimator3D:
             return None
         if self._lost_state():
             return None
-        nis = f.nis["baro"][-1]
+        nis = f.last_nis["baro"]
         ok = f.counts.gated["baro"] == gated_before
         h.sensors["baro"].record(nis if math.isfinite(nis) else None, accepted=ok)
         return spatial_estimate(f.x, f.P, f.t, self.z_c, nis={"baro": nis} if math.isfinite(nis) else {},
@@ -216,7 +216,7 @@ class LiveEstimator3D:
         if self._still_imu is None:  # a still pressure before any IMU sample: nothing to report yet
             f.t = math.nan
             return None
-        accel, _ = self._still_imu
+        accel = self._still_imu
         f.initialize(t, accel, np.zeros(3), float(self.still.pressure()))
         x, P = f.x.copy(), f.P.copy()
         f.t = math.nan  # the descent filter starts at the release
