@@ -275,3 +275,23 @@ def test_a_task_that_raises_is_yielded_with_its_error_and_the_others_complete(sc
                                desc="test", progress=False), key=lambda r: r[0])
     assert [(i, r) for i, r, _ in out] == [(0, 2.0), (1, None), (2, 3.0)]
     assert isinstance(out[1][2], ValueError) and out[0][2] is None
+
+
+def _worker_settings() -> dict[str, Any]:
+    import os
+
+    import dask
+
+    return {"tick": dask.config.get("distributed.admin.tick.interval"),
+            "memory": dask.config.get("distributed.worker.memory.monitor-interval"),
+            "profile": dask.config.get("distributed.worker.profile.enabled"),
+            "malloc_trim": os.environ.get("MALLOC_TRIM_THRESHOLD_")}
+
+
+@pytest.mark.slow
+def test_local_workers_run_without_the_profiler_and_with_slow_periodic_checks() -> None:
+    # each dask wake-up takes the GIL from the task's thread: measured ~10 % more CPU per task at
+    # dask's defaults (benchmarks/bench_campaign.py)
+    with open_client(workers=1) as client:
+        (settings,) = client.run(_worker_settings).values()
+    assert settings == {"tick": "1s", "memory": "2s", "profile": False, "malloc_trim": None}

@@ -33,9 +33,9 @@ from parachute_ros.core.errors import ConfigError
 
 #: Dask's periodic work in a worker process, slowed from its defaults (tick 20 ms, system monitor
 #: 500 ms, memory monitor 100 ms): each wake-up takes the GIL from the task's thread, and at the
-#: defaults a task costs ~8 % more CPU on a worker than in a plain process
-#: (``benchmarks/bench_campaign.py``). The event-loop watchdog then warns after 3 s blocked
-#: instead of 3 ticks, and memory limits are checked every 2 s.
+#: defaults a task costs 5-12 % more CPU on a worker than in a plain process, with these settings
+#: within 4 % (docs/performance.md). The event-loop watchdog then warns after 3 s blocked instead
+#: of 3 ticks, and memory limits are checked every 2 s.
 QUIET_WORKER = {"distributed.admin.tick.interval": "1s", "distributed.admin.system-monitor.interval": "2s",
                 "distributed.worker.memory.monitor-interval": "2s"}
 

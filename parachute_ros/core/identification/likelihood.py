@@ -182,16 +182,20 @@ class Criterion:
                 t = series.t
                 t0 = ev.result.t[0] if ev.result.t.size else (t[0] if t.size else 0.0)
                 keep = t >= t0 + self.skip_s
-                imu = series.kind == IMU
-                self._masks.append({"accel": keep & imu, "gyro": keep & imu,
-                                    "baro": keep & (series.kind == BAROMETER)})
+                imu = (series.kind == IMU) & (self.cfg.mode != "baro_only")  # only what the filter fuses
+                baro = (series.kind == BAROMETER) & (self.cfg.mode != "imu_only")
+                self._masks.append({"accel": keep & imu, "gyro": keep & imu, "baro": keep & baro})
                 self._stamps.append(t)
         parts, weights, times = [], [], []
         for b, (ev, mask, ref) in enumerate(zip(evs, self._masks, self._stamps, strict=True)):
-            aligned = _aligned(ref, ev.result.t)
             for k in SENSORS:
+                # the sensor's samples matched by stamp to the estimate rows that innovated it (an
+                # IMU and a barometer sample may share a stamp: loggers that read both at once)
+                rows = np.flatnonzero(mask[k])
+                innovated = np.flatnonzero(np.isfinite(ev.nis[k]))
+                a, c = _aligned(ref[rows], ev.result.t[innovated])
                 full = np.full(ref.size, np.nan)
-                full[aligned[0]] = ev.nis[k][aligned[1]]
+                full[rows[a]] = ev.nis[k][innovated[c]]
                 v = full[mask[k]]
                 parts.append(np.sqrt(np.where(np.isfinite(v), np.maximum(v, 0.0), MISSING_NIS)))
                 weights.append(np.full(v.size, 2.0 if DIMENSION[k] == 2 else 1.0))
