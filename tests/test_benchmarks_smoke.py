@@ -1,7 +1,8 @@
 """Every benchmark script runs in its ``--smoke`` mode and prints its figures (CI guard).
 
 The scripts are discovered as ``run_all.py`` discovers them (``benchmarks/bench_*.py``), plus the
-NEES diagnosis; a script without an entry in ``FIGURE`` is still run and must exit with 0.
+NEES diagnosis and the identification on the real logs; a script without an entry in ``FIGURE``
+is still run and must exit with 0.
 """
 
 from __future__ import annotations
@@ -26,9 +27,10 @@ FIGURE = {
     "bench_stability.py": "largest relative difference on 20 samples",
     "bench_ukf.py": "compiled median",
     "nees_diagnosis.py": "cases >= 0.8",
+    "identify_real.py": "identified phases within 5 % of the measured descent rate: 1 of 1",
 }
 ROS = {"bench_live.py", "bench_nodes_replay.py", "bench_soak.py"}
-SCRIPTS = [*sorted(p.name for p in BENCH.glob("bench_*.py")), "nees_diagnosis.py"]
+SCRIPTS = [*sorted(p.name for p in BENCH.glob("bench_*.py")), "nees_diagnosis.py", "identify_real.py"]
 
 
 def _run(*args: str, timeout: float) -> subprocess.CompletedProcess[str]:

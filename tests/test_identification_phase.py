@@ -75,3 +75,40 @@ def test_phase_errors_name_what_was_found(tmp_path: Path, capsys) -> None:
     assert "--phase 'descent': the phases file 'prometheus' has no system for it; its phases: drogue, main" in err
     assert "--phase 'main' selects the phase's steady window; it cannot be combined with --start/--end" in err
     assert not (tmp_path / "a" / "identification.json").exists()
+
+
+JACKPOT3 = REPO / "bags/ncsu_firm/jackpot_launch_3"
+
+
+def test_a_logger_stamping_imu_and_baro_together_identifies_the_drag_from_the_barometer(tmp_path: Path,
+                                                                                          capsys) -> None:
+    # FIRM reads both sensors at once: an IMU and a barometer sample share each stamp, and every
+    # barometer innovation used to be matched to the IMU row and lost ("no information")
+    out = tmp_path / "ident"
+    rc = main(["identify", str(JACKPOT3), "--system", "firm_jackpot3", "--phase", "main", "--params", "ct0",
+               "--mode", "baro_only", "--out", str(out), "--margin-samples", "4", "--no-plots"])
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "sensors from the log itself (parachute-ros calibrate): {'baro.noise_std':" in text
+    doc = json.loads((out / "identification.json").read_text())
+    assert doc["parameters"]["ct0"]["identifiable"]
+    assert doc["samples"]["accel"] == doc["samples"]["gyro"] == 0 and doc["samples"]["baro"] >= 30
+    assert doc["nis_per_dimension"] < 20.0  # a missing innovation counts 100
+    part, _ = phase_window(JACKPOT3, read_series(JACKPOT3, missing="skip"), "main")
+    t, h = _baro(part)
+    d = doc["descent_rate"]
+    assert d["measured_mps"] == pytest.approx(float(np.nanmedian(reference_descent_rate(t, h))), rel=0.02)
+    assert d["identified_mps"] == pytest.approx(d["measured_mps"], rel=0.05)
+    assert f"steady descent {d['identified_mps']:.3f} m/s identified" in text
+
+
+def test_the_pitch_plane_model_on_a_spinning_body_warns_and_a_mode_needs_its_sensors(tmp_path: Path,
+                                                                                     capsys) -> None:
+    args = ["--params", "ct0", "--margin-samples", "0", "--no-plots"]
+    assert main(["identify", str(JACKPOT3), "--system", "firm_jackpot3", "--phase", "main",
+                 "--out", str(tmp_path / "a"), *args]) == 0  # the default: IMU and barometer
+    err = capsys.readouterr().err
+    assert "warning: the innovations are" in err and "--mode baro_only --params ct0" in err
+    assert main(["identify", str(PROMETHEUS), "--system", "prometheus", "--phase", "main", "--mode", "imu_baro",
+                 "--out", str(tmp_path / "b"), *args]) == 1
+    assert "--mode 'imu_baro': the bag has only baro" in capsys.readouterr().err

@@ -6,13 +6,15 @@ trust-region least squares); standard errors, correlations and the identifiabili
 come from the Fisher information of the innovations. Writes into ``--out DIR``:
 ``identified.yaml`` (a system file for simulate / stability / estimate), ``identification.json``
 (``parameters`` {name: {value, std, identifiable}}, ``correlation``, ``log_likelihood``,
-``samples``, margins, slices), ``report.md`` and PNG plots.
+``samples``, margins, slices, ``descent_rate``: the identified system's steady descent against the
+barometer's), ``report.md`` and PNG plots.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -20,6 +22,10 @@ from parachute_ros.cli.common import add_system_arguments, output_path
 from parachute_ros.core.errors import ConfigError
 
 OUTPUTS = ("identified.yaml", "identification.json", "report.md")
+MODES = ("auto", "imu_baro", "baro_only", "imu_only")
+# NIS per dimension above which the model does not describe the data (a consistent fit is ~1;
+# model error inflates it a few times; the planar model on a spinning store's IMU gives 1e4-1e5)
+MISFIT_NIS = 100.0
 SENSORS_OF_MODE = {"imu_baro": {"imu", "baro"}, "imu_only": {"imu"}, "baro_only": {"baro"}}
 
 
@@ -27,6 +33,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("bags", nargs="+", metavar="BAG", help="input bag(s) of the same canopy")
     add_system_arguments(parser)
     parser.add_argument("--config", help="estimator parameters (config/estimator.yaml layout)")
+    parser.add_argument("--mode", choices=MODES, default="auto",
+                        help="sensors fused; auto: the config's mode where the bag has its sensors, else "
+                             "the sensors present (default). baro_only fits ct0 from the descent alone "
+                             "(a spinning body's IMU does not follow the pitch-plane model)")
     parser.add_argument("--params", default="cn_alpha,ct0,k11,k33,tau",
                         help="parameters to identify, comma-separated from cn_alpha, ct0, k11, k33, "
                              "tau, z_c (default cn_alpha,ct0,k11,k33,tau)")
@@ -34,7 +44,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--end", type=float, help="ignore samples after this time, s after the first")
     parser.add_argument("--phase", help="identify from the steady window of this flight phase of each bag "
                                         "(drogue, main or descent, detected from the data as estimate does), "
-                                        "with a phases system file that phase's system")
+                                        "with a phases system file that phase's system; the sensors "
+                                        "calibrated from the log as estimate does")
+    parser.add_argument("--sensors", help="with --phase: a sensors file (written by calibrate) instead of "
+                                          "the calibration from the log")
+    parser.add_argument("--no-calibrate", action="store_true",
+                        help="with --phase: do not calibrate the sensors from the log (estimate's --no-calibrate)")
     parser.add_argument("--decimate", type=int, default=16,
                         help="IMU samples averaged per filter step (default 16: 400 Hz -> 25 Hz; "
                              "the barometer is averaged to about the same rate)")
@@ -61,14 +76,19 @@ def _window(series: Any, args: argparse.Namespace) -> Any:
     return series.select((t >= lo) & (t <= hi))
 
 
-def _config(path: str | None, series: Any) -> Any:
-    """The estimator configuration of ``--config``; its mode replaced by the one the sensors of
-    the first bag allow when they lack one it needs (a barometer-only log runs baro_only)."""
+def _config(path: str | None, series: Any, mode: str = "auto") -> Any:
+    """The estimator configuration of ``--config`` with ``--mode``; under ``auto`` its mode
+    replaced by the one the sensors of the first bag allow when they lack one it needs (a
+    barometer-only log runs baro_only). ConfigError when ``mode`` needs a sensor the bag lacks."""
     from parachute_ros.campaign.bag_estimate import estimator_config
     from parachute_ros.core.estimation import load_estimator_config
 
     cfg = load_estimator_config(path)
     auto = estimator_config(series, config=path)  # the mode of the sensors present
+    if mode != "auto":
+        if not SENSORS_OF_MODE[mode] <= SENSORS_OF_MODE[auto.mode]:
+            raise ConfigError(f"--mode {mode!r}: the bag has only {', '.join(sorted(SENSORS_OF_MODE[auto.mode]))}")
+        return cfg.with_updates({"mode": mode})
     return cfg if SENSORS_OF_MODE[cfg.mode] <= SENSORS_OF_MODE[auto.mode] else auto
 
 
@@ -96,15 +116,26 @@ def run(args: argparse.Namespace) -> int:
             raise ConfigError(f"--system {args.system!r} holds one system per flight phase "
                               f"({', '.join(phase_systems)}): identify one with --phase NAME")
         series = [_window(read_series(Path(b), missing="skip"), args) for b in args.bags]
+        cfg = _config(args.config, series[0], args.mode)
     else:
-        from parachute_ros.cli.identify_phase import phase_system, phase_window
+        from parachute_ros.cli.identify_phase import calibrated, phase_system, phase_window
         system = phase_system(args.system, args.phase, overrides=list(args.overrides))
         series = []
-        for b in args.bags:
-            part, (a, z) = phase_window(Path(b), read_series(Path(b), missing="skip"), args.phase)
+        base: Any = None
+        for i, b in enumerate(args.bags):
+            full = read_series(Path(b), missing="skip")
+            if base is None:
+                base = _config(args.config, full, args.mode)
+            full, cfg_b, system_b, flight, info = calibrated(Path(b), full, base, system, sensors=args.sensors,
+                                                             no_calibrate=args.no_calibrate,
+                                                             overrides=list(args.overrides))
+            if i == 0:  # the first bag's calibration sets the noise (bags of one canopy and logger)
+                cfg, system = cfg_b, system_b
+                applied = {k: round(v, 6) for k, v in info.get("parameters", {}).items()}
+                print(f"{b}: sensors from {info['source']}: {applied or 'nothing applied'}")
+            part, (a, z) = phase_window(Path(b), full, args.phase, flight=flight)
             print(f"{b}: phase {args.phase} steady {a:.1f}..{z:.1f} s (log clock), system {system.name}")
             series.append(part)
-    cfg = _config(args.config, series[0])
     truth = read_truth(Path(args.bags[0]))
     truth_pitch = (truth["t"], truth["theta"]) if truth is not None else None
     with tqdm(desc="identify", unit="filter run", leave=False) as bar:
@@ -129,5 +160,14 @@ def run(args: argparse.Namespace) -> int:
         txt = (f"{v:.5g} +- {s:.2g}" if p["identifiable"] else "not identifiable: " + p["reason"])
         print(f"{name:9s} {txt}")
     print(f"log-likelihood {doc['log_likelihood']:.6g} over {sum(doc['samples'].values())} innovations")
+    d = doc["descent_rate"]
+    if d:
+        print(f"steady descent {d['identified_mps']:.3f} m/s identified ({100 * d['identified_error']:+.1f} %), "
+              f"{d['nominal_mps']:.3f} m/s nominal ({100 * d['nominal_error']:+.1f} %), "
+              f"{d['measured_mps']:.3f} m/s measured (3 s barometric derivative, median)")
+    if doc["nis_per_dimension"] > MISFIT_NIS and doc["samples"].get("gyro"):
+        print(f"warning: the innovations are {doc['nis_per_dimension']:.3g} times their expected size: the "
+              "pitch-plane model does not follow this IMU data (a spinning or coning body?); the drag "
+              "(ct0) can be identified from the barometer alone: --mode baro_only --params ct0", file=sys.stderr)
     print(f"wrote {out}")
     return 0

@@ -45,6 +45,8 @@ def document(ident: Identification, margins: dict[str, Any], altitude_m: float, 
                                 else "filter estimate"),
         "decimation": ident.decimation, "evaluations": f.evaluations, "optimizer": f.optimizer,
         "identified_values": ident.values,
+        # steady descent rate of the identified and nominal systems against the barometer's
+        "descent_rate": ident.extra.get("descent"),
     }
     if segments is not None:
         doc["tau_per_segment"] = segments
@@ -103,6 +105,14 @@ def report_markdown(doc: dict[str, Any], figs: list[str]) -> str:
                   f"Residual RMS against the measured pitch ({doc['pitch_measured_from']}): identified "
                   f"{_fmt(math.degrees(pr['identified']) if pr['identified'] is not None else None)} deg, "
                   f"nominal {_fmt(math.degrees(pr['nominal']) if pr['nominal'] is not None else None)} deg."]
+    d = doc.get("descent_rate")
+    if d:
+        lines += ["", "## Steady descent rate", "",
+                  f"Median of the 3 s barometric-derivative descent rate over the fitted samples "
+                  f"{d['measured_mps']:.3f} m/s (mean altitude {d['altitude_m']:.0f} m); steady descent of the "
+                  f"identified system {d['identified_mps']:.3f} m/s ({100 * d['identified_error']:+.1f} %), of the "
+                  f"nominal system {d['nominal_mps']:.3f} m/s ({100 * d['nominal_error']:+.1f} %); trim angle of "
+                  f"attack {d['trim_alpha_deg']:.1f} deg."]
     seg = doc.get("tau_per_segment")
     if seg:
         lines += ["", "## tau per segment", "", "| segment | t0 s | t1 s | amplitude deg | frequency rad/s "

@@ -18,8 +18,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from parachute_ros.core.errors import ConfigError
+from parachute_ros.core.errors import ConfigError, SolverError
 from parachute_ros.core.estimation.config import EstimatorConfig
+from parachute_ros.core.identification.descent import descent_check
 from parachute_ros.core.identification.fit import FitResult, fit, learned_start
 from parachute_ros.core.identification.likelihood import Criterion, baro_factor, decimate, identification_config
 from parachute_ros.core.identification.parameters import DEFAULT_PARAMETERS, PARAMETERS, nominal_values, system_with
@@ -95,13 +96,15 @@ def identify(series: Sequence[SampleSeries], system: System, cfg: EstimatorConfi
                 progress(f"slice {n}")
         slices[n] = pts
     _, _, evs = crit.residuals(values)
-    pitch = resimulate(evs[0].result.columns, system, identified, skip_s=crit.skip_s,
-                       truth=truth_pitch)
+    pitch: dict[str, Array] = {}  # no pitch is measured without the IMU
+    if crit.counts().get("gyro", 0):
+        pitch = resimulate(evs[0].result.columns, system, identified, skip_s=crit.skip_s, truth=truth_pitch)
     cols = evs[0].result.columns
     extra: dict[str, Any] = {
         "mean_altitude_m": float(np.mean(cols["altitude"])) if cols["t"].size else 1000.0,
         "nis": {k: (cols["t"] - cols["t"][0], v) for k, v in evs[0].nis.items()},
-        "skip_s": crit.skip_s, "criterion": crit}
+        "skip_s": crit.skip_s, "criterion": crit,
+        "descent": descent_check(series, system, identified, skip_s=crit.skip_s)}
     return Identification(names, nominal_values(system), result, identified, values, slices, pitch,
                           decimation, extra)
 
@@ -134,7 +137,11 @@ def resimulate(cols: dict[str, Array], nominal: System, identified: System, *, s
             continue
         opts = SimulationOptions(duration_s=dur, initial_state=y0, output_dt_s=0.02,
                                  ground_altitude_m=None)
-        sim = simulate(sys_k, opts)
+        try:
+            sim = simulate(sys_k, opts)
+        except SolverError:  # a start state far from the model's motion (the filter misfit the data):
+            out[key] = np.full(grid.size, math.nan)  # no re-simulated pitch, the fit itself stands
+            continue
         out[key] = np.interp(grid - t[i0], sim.t, sim["theta"])
     return out
 

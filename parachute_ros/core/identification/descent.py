@@ -1,0 +1,53 @@
+"""The steady descent rate of the identified system against the one the barometer measured.
+
+The drag area the fit identifies (CT0, :mod:`.parameters`) sets the steady descent rate
+V0 = sqrt(2 m g / (rho (A CT0 + CdS_store))) (docs/model.md, section 2.6 "Steady descent"; the
+speed of the trim, :func:`parachute_ros.core.stability.linearize.find_trim`, which is the descent
+rate when the trim is at alpha = 0; a gliding trim descends slower than its speed, and the check
+reports its angle). The check compares it for the identified and the nominal system, at the mean
+ISA altitude of the fitted pressures, with the median of the 3 s barometric-derivative descent
+rate (:func:`parachute_ros.core.evaluation.phased.descent_reference`) over the same samples.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from parachute_ros.core.evaluation.phased import descent_reference
+from parachute_ros.core.model import atmosphere
+from parachute_ros.core.model.system import System
+from parachute_ros.core.sensors.series import BAROMETER, SampleSeries
+from parachute_ros.core.stability.linearize import find_trim
+
+
+def descent_check(series: Sequence[SampleSeries], nominal: System, identified: System, *,
+                  skip_s: float = 0.0) -> dict[str, Any] | None:
+    """``{altitude_m, measured_mps, identified_mps, nominal_mps, identified_error, nominal_error,
+    trim_alpha_deg}``
+    (rates m/s down; errors relative to the measured rate), from the barometer samples of every
+    series ``skip_s`` (s) after its first sample; None without barometer samples."""
+    rates, pressures = [], []
+    for s in series:
+        rows = s.index[s.kind == BAROMETER]  # the series' own barometer samples (a window selects rows)
+        t, p = s.baro.t[rows], s.baro.pressure_pa[rows]
+        if t.size < 5:
+            continue
+        keep = t >= t[0] + skip_s
+        ref = descent_reference(t, p)[keep]
+        rates.append(ref[np.isfinite(ref)])
+        pressures.append(p[keep])
+    measured = np.concatenate(rates) if rates else np.zeros(0)
+    if not measured.size:
+        return None
+    altitude = float(np.mean(atmosphere.altitude_from_pressure(np.concatenate(pressures))))
+    v = float(np.median(measured))
+    trim = find_trim(identified, altitude_m=altitude)
+    v_id, v_nom = trim.V0, find_trim(nominal, altitude_m=altitude).V0
+    return {"altitude_m": altitude, "measured_mps": v, "identified_mps": v_id, "nominal_mps": v_nom,
+            "identified_error": (v_id - v) / v if v > 0.0 else math.nan,
+            "nominal_error": (v_nom - v) / v if v > 0.0 else math.nan,
+            "trim_alpha_deg": math.degrees(trim.alpha_rad)}
