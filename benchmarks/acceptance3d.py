@@ -25,7 +25,7 @@ from parachute_ros.core.estimation3d.config import Config3D, canopy_offset
 from parachute_ros.core.estimation3d.estimator import Estimator3D
 from parachute_ros.core.estimation3d.metrics import evaluate, monte_carlo_nees, truth_at
 from parachute_ros.core.estimation3d.run import run_arrays
-from parachute_ros.core.estimation3d.synthetic import drop3d
+from parachute_ros.core.estimation3d.synthetic import DropSpec, drop3d
 from parachute_ros.core.model.system import load_system
 from parachute_ros.core.sensors.models import load_sensor_profile
 
@@ -36,8 +36,8 @@ def one_run(system_name: str, rate: float, spin: float, wind: float, turb: float
             after: float, cfg: dict[str, Any]) -> dict[str, Any]:
     system = load_system(system_name)
     prof = load_sensor_profile("consumer")
-    d = drop3d(system, prof, rate_hz=rate, spin_dps=spin, coning_deg=15.0, wind_mps=wind, turbulence_mps=turb,
-               seed=seed, duration_s=duration)
+    d = drop3d(system, prof, DropSpec(spin_dps=spin, coning_deg=15.0, wind_mps=wind, turbulence_mps=turb,
+                                   duration_s=duration), rate_hz=rate, seed=seed)
     est = Estimator3D(system, Config3D(**cfg))
     t0 = time.perf_counter()
     r = run_arrays(est, d.imu.stamps_s, d.imu.accel, d.imu.gyro, d.imu.accel_variance, d.imu.gyro_variance,

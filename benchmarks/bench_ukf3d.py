@@ -21,15 +21,15 @@ from parachute_ros.core.estimation3d import ukf
 from parachute_ros.core.estimation3d.config import Config3D
 from parachute_ros.core.estimation3d.estimator import Estimator3D
 from parachute_ros.core.estimation3d.run import run_compiled
-from parachute_ros.core.estimation3d.synthetic import drop3d
+from parachute_ros.core.estimation3d.synthetic import DropSpec, drop3d
 from parachute_ros.core.model.system import load_system
 from parachute_ros.core.sensors.models import load_sensor_profile
 
 
 def bench(rate: float, duration: float, integrator: str) -> None:
     system = load_system("default")
-    d = drop3d(system, load_sensor_profile("consumer"), rate_hz=rate, spin_dps=360.0, coning_deg=15.0,
-               duration_s=duration, seed=1)
+    d = drop3d(system, load_sensor_profile("consumer"),
+               DropSpec(spin_dps=360.0, coning_deg=15.0, duration_s=duration), rate_hz=rate, seed=1)
     cfg = Config3D(integrator=integrator)
     n_warm = min(50, d.imu.stamps_s.size)  # loads the compiled loop (numba cache) before timing
     run_compiled(Estimator3D(system, cfg), d.imu.stamps_s[:n_warm], d.imu.accel[:n_warm], d.imu.gyro[:n_warm],

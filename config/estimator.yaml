@@ -96,8 +96,6 @@
     # being seen through the model's swing only), rad/s^2 [0 .. 100]
     disturbance.q_std: 0.002
     # ---- accel -------------------------------------------------------------
-    # fuse the accelerometer
-    accel.enabled: true
     # accelerometer noise per sample when the message gives no covariance, m/s^2 [1e-06 .. 100]
     accel.noise_std: 0.05
     # an IMU sample with an accelerometer axis at or beyond this magnitude is refused
@@ -105,8 +103,6 @@
     # log's flat tops), m/s^2 [0 .. 1e5]
     accel.saturation_mps2: 0.0
     # ---- gyro --------------------------------------------------------------
-    # fuse the gyro (pitch axis only)
-    gyro.enabled: true
     # gyro noise per sample when the message gives no covariance, rad/s [1e-07 .. 10]
     gyro.noise_std: 0.003
     # gyro scale-factor error (fraction): adds (value * measured pitch rate)^2 to the gyro variance;
@@ -120,14 +116,11 @@
     baro.noise_std: 3.0
     # a barometer sample further than this from the median of the last 0.5 s of
     # samples is refused (pressure_spike: an ejection charge in the bay, a deployment shock;
-    # core/estimation/spikes.py); 0: off, Pa [0 .. 1e6]
+    # core/sensors/spikes.py); 0: off, Pa [0 .. 1e6]
     baro.spike_pa: 500.0
-    # ---- orientation -------------------------------------------------------
-    # fuse the IMU orientation when a sample provides one
-    orientation.enabled: true
     # ---- still -----------------------------------------------------------
     # recognise a store that does not move (specific force about g, no rotation, constant pressure
-    # over 2 s; the criteria: core/estimation/still.py): report it as mode still with zero
+    # over 2 s; the criteria: core/sensors/still_monitor.py): report it as mode still with zero
     # velocity instead of a descent, start the descent filter at the release; off without a
     # barometer (imu_only)
     still.enabled: true

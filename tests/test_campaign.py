@@ -15,7 +15,7 @@ import yaml
 pytest.importorskip("dask.distributed")
 
 from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
-from parachute_ros.campaign.bag_estimate import estimate_bag
+from parachute_ros.campaign.bag_estimate import EstimateOptions, estimate_bag
 from parachute_ros.campaign.cluster import open_client
 from parachute_ros.campaign.inputs import input_hash, result_key
 from parachute_ros.campaign.manifest import ALL, bags_from_arguments, load_manifest, parse_manifest
@@ -117,7 +117,7 @@ def test_a_corrupt_bag_gets_its_error_in_its_row_and_the_others_complete(tables:
 @pytest.mark.slow
 def test_a_phase_row_is_the_estimate_over_its_window(tables: dict[str, Any], bags: dict[str, Path]) -> None:
     rows = {r["phase"]: r for r in tables["w1"][2] if r["bag"] == "cruc"}
-    run = estimate_bag(bags["cruc"], load_system("cruciform_4to1"), start_s=4.0)
+    run = estimate_bag(bags["cruc"], load_system("cruciform_4to1"), EstimateOptions(start_s=4.0))
     s = run.summary
     late = rows["late"]
     assert late["estimates"] == s["estimates"] and late["samples_baro"] == s["samples"]["baro"]

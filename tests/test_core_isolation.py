@@ -136,7 +136,7 @@ LAYERS = {
     "core.intake": {"core"},
     "core.simulation": {"core", "core.model"},
     "core.stability": {"core", "core.model", "core.simulation"},
-    "core.estimation": {"core", "core.model", "core.sensors"},
+    "core.estimation": {"core", "core.model", "core.sensors", "core.intake"},
     "core.evaluation": {"core", "core.model", "core.sensors", "core.estimation"},
     "bag": {"core", "core.model", "core.sensors", "core.simulation"},
 }

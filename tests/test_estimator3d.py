@@ -30,7 +30,7 @@ from parachute_ros.core.estimation3d.state import (
     quat_to_grp,
     to_error,
 )
-from parachute_ros.core.estimation3d.synthetic import drop3d
+from parachute_ros.core.estimation3d.synthetic import DropSpec, drop3d
 from parachute_ros.core.estimation3d.ukf import condition
 from parachute_ros.core.model.kernel import VARIABLE
 from parachute_ros.core.model.system import load_system
@@ -78,8 +78,8 @@ def test_model_predicts_the_specific_force_of_a_spinning_coning_body(system) -> 
     """At the true state the measurement model gives the simulated IMU's specific force,
     including the lever-arm terms, while the lateral specific force is far from zero (so reading
     it as gravity would tilt the estimate)."""
-    d = drop3d(system, load_sensor_profile("ideal"), rate_hz=100.0, spin_dps=360.0, coning_deg=15.0,
-               duration_s=3.0, seed=1)
+    d = drop3d(system, load_sensor_profile("ideal"), DropSpec(spin_dps=360.0, coning_deg=15.0, duration_s=3.0),
+               rate_hz=100.0, seed=1)
     m = filter_model(system, Config3D(freeze_apparent_mass=False))
     assert m.k.d.prm[VARIABLE] != 0.0
     tr = d.truth
@@ -118,8 +118,8 @@ def test_reference_path_gives_the_same_estimates_on_a_bag(tmp_path: Path, system
 
 @pytest.fixture(scope="module")
 def spinning_run(system):  # type: ignore[no-untyped-def]
-    d = drop3d(system, load_sensor_profile("consumer"), rate_hz=100.0, spin_dps=90.0, coning_deg=15.0,
-               duration_s=12.0, seed=2)
+    d = drop3d(system, load_sensor_profile("consumer"), DropSpec(spin_dps=90.0, coning_deg=15.0, duration_s=12.0),
+               rate_hz=100.0, seed=2)
     est = Estimator3D(system)
     r = run_arrays(est, d.imu.stamps_s, d.imu.accel, d.imu.gyro, d.imu.accel_variance, d.imu.gyro_variance,
                    d.baro.stamps_s, d.baro.pressure_pa, d.baro.variance_pa2)

@@ -58,8 +58,8 @@ def test_wrong_choice_and_wrong_type_are_refused() -> None:
             "parameter 'mode': got 'gps'; allowed: one of ['imu_baro', 'baro_only', 'imu_only']")):
         cfg.with_updates({"mode": "gps"})
     with pytest.raises(ConfigError, match=re.escape(
-            "parameter 'accel.enabled': got 1; allowed: true or false")):
-        cfg.with_updates({"accel.enabled": 1})
+            "parameter 'still.enabled': got 1; allowed: true or false")):
+        cfg.with_updates({"still.enabled": 1})
     with pytest.raises(ConfigError, match="allowed: an integer in"):
         cfg.with_updates({"health.nis_window": 10.5})
     with pytest.raises(ConfigError, match="got nan"):
@@ -81,7 +81,7 @@ def test_with_updates_returns_a_new_config_and_keeps_the_old() -> None:
 
 def test_parameter_specs_have_ros_declarable_shape() -> None:
     specs = EstimatorConfig.parameter_specs()
-    assert len(specs) == len(SPECS) == 46  # msg_docs/estimator_parameters.md; the fixed values are constants
+    assert len(specs) == len(SPECS) == 43  # msg_docs/estimator_parameters.md; the fixed values are constants
     for name, default, description, constraint in specs:
         assert re.fullmatch(r"[a-z_]+(\.[a-z_0-9]+)*", name)
         assert isinstance(default, bool | int | float | str) and description

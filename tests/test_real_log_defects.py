@@ -101,9 +101,9 @@ def test_pressure_spikes_are_refused_with_their_reason_and_cause_no_reset(drop: 
 
 
 def test_a_lone_stamp_far_ahead_does_not_make_the_samples_before_it_spikes() -> None:
-    from parachute_ros.core.estimation.spikes import SpikeDetector
+    from parachute_ros.core.sensors.spikes import SpikeDetector
 
-    det = SpikeDetector.from_config(EstimatorConfig.defaults())
+    det = SpikeDetector(threshold_pa=EstimatorConfig.defaults().baro.spike_pa)
     t = 1000.0 + 0.04 * np.arange(50)  # 25 Hz at a steady 89 kPa
     assert not det.scan(t, np.full(t.size, 89000.0)).any()
     assert not det.check(float(t[-1]) + 2.3, 1000.0)  # wild stamp and pressure, no recent history

@@ -33,8 +33,8 @@ from reliability_faults import ALL_FAULTS, BARO_FAULTS, IMU_FAULTS, NODE_ONLY, F
 from reliability_harness import EPOCH_S, Feeder, baro_msg, imu_msg, odometry_is_finite
 
 from parachute_ros.core.estimation import DescentEstimator, EstimatorConfig
-from parachute_ros.core.estimation.spikes import SPIKE_MAX_S
 from parachute_ros.core.sensors.samples import BaroSample, ImuSample
+from parachute_ros.core.sensors.spikes import SPIKE_MAX_S
 from parachute_ros.ros import conversions as cv
 from parachute_ros.ros.estimate_message import is_finite as estimate_is_finite
 

@@ -17,7 +17,7 @@ from estimator_data import make_drop
 from nodes_harness import estimator, stamp_ns
 
 from parachute_ros.core.estimation import DescentEstimator, EstimatorConfig
-from parachute_ros.core.estimation.guards import StampGuard
+from parachute_ros.core.intake.stamps import StampGuard
 from parachute_ros.core.sensors.samples import ImuSample
 from parachute_ros.ros.stamp_lead import MIN_LEAD_S, LeadGuard
 

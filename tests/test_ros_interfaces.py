@@ -18,7 +18,7 @@ from parachute_ros.core.estimation.state import StateLayout
 from parachute_ros.core.model.system import load_system
 from parachute_ros.core.stability.margins import analyze
 from parachute_ros.ros.conversions import time_msg
-from parachute_ros.ros.estimate_message import NOT_ESTIMATED, descent_estimate, is_finite
+from parachute_ros.ros.estimate_message import NOT_ESTIMATED, FilterState, descent_estimate, is_finite
 from parachute_ros.ros.margins_message import stability_margins
 from parachute_ros.ros.markers import CANOPY, LINES, STORE, VELOCITY, MarkerSet
 
@@ -40,8 +40,8 @@ def _filter_step() -> tuple[object, StateLayout, np.ndarray, np.ndarray]:
 def _estimate_message() -> tuple[DescentEstimate, object, StateLayout, np.ndarray]:
     est, layout, x, P = _filter_step()
     msg = descent_estimate(est, time_msg(12_500_000_000), world_frame="odom", child_frame="base_link",
-                           system_name="default", mode="baro_only", state_names=layout.names, state=x,
-                           covariance=P, resets=3)
+                           system_name="default", mode="baro_only",
+                           state=FilterState(layout.names, x, P), resets=3)
     return msg, est, layout, P
 
 
@@ -83,7 +83,7 @@ def test_a_state_that_does_not_match_its_names_is_refused() -> None:
     est, layout, x, P = _filter_step()
     with pytest.raises(ValueError, match="state of 5 and covariance of 36 values for 6 state names"):
         descent_estimate(est, messages.stamp(1), world_frame="odom", child_frame="base_link", system_name="s",
-                         mode="baro_only", state_names=layout.names, state=x[:5], covariance=P, resets=0)
+                         mode="baro_only", state=FilterState(layout.names, x[:5], P), resets=0)
 
 
 def _to_rosbags(msg: object) -> object:

@@ -23,8 +23,9 @@ the top-level one of the same name (``overrides`` and ``params`` are merged key 
 
 Relative paths (bags, system files, config) are taken from the manifest's directory; a system
 that is no file there is a preset name. A bag without ``phases`` is one phase ``all`` (the whole
-bag). Each phase is estimated like ``parachute-ros estimate BAG --system S --start T0 --end T1``
-(a fresh filter over the window) and gives one row of the campaign table, keyed (bag, phase);
+bag). Each phase is estimated like ``parachute-ros estimate BAG --system S --start T0 --end T1
+--no-calibrate`` (``bag_estimate.estimate_bag``, the same computation; a fresh filter over the
+window, times after the bag's first sample) and gives one row of the campaign table, keyed (bag, phase);
 ``bag`` is the path as written in the manifest (or on the command line). Every system is loaded
 when the manifest is read, so a bad field fails before any work starts, with its place
 (``bags[2].phases[0].system``) and value in the message.

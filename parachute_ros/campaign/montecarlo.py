@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
-from parachute_ros.campaign.bag_estimate import estimate_bag
+from parachute_ros.campaign.bag_estimate import EstimateOptions, estimate_bag
 from parachute_ros.campaign.ensemble import ensemble_nees, spread
 from parachute_ros.campaign.manifest import parse_assignments
 from parachute_ros.campaign.rows import error_text
@@ -78,8 +78,8 @@ def _estimate_seed(task: SeedTask, bag: Path) -> dict[str, Any]:
                              imu_rate_hz=s.imu_rate_hz, baro_rate_hz=s.baro_rate_hz,
                              truth_rate_hz=min(100.0, s.imu_rate_hz), seed=task.seed, force=True)
     make_drop_bag(task.truth, task.profile, bag, options)
-    run = estimate_bag(bag, task.system, config=task.config, params=task.params,
-                       convergence_time_s=s.convergence_time_s)
+    run = estimate_bag(bag, task.system, EstimateOptions(config=task.config, params=task.params,
+                                                         convergence_time_s=s.convergence_time_s))
     assert run.truth is not None  # a synthetic bag has truth
     series = nees_series(run.result, run.truth, convergence_time_s=s.convergence_time_s, draws=run.draws)
     summary = run.summary

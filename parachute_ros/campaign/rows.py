@@ -24,7 +24,7 @@ import math
 import time
 from typing import Any
 
-from parachute_ros.campaign.bag_estimate import estimate_bag
+from parachute_ros.campaign.bag_estimate import EstimateOptions, estimate_bag
 from parachute_ros.campaign.manifest import BagSpec, PhaseSpec
 from parachute_ros.core.estimation.health import SENSORS
 from parachute_ros.core.stability.margins import analyze
@@ -107,9 +107,10 @@ def run_bag(spec: BagSpec) -> dict[str, Any]:
     rows = []
     for phase in spec.phases:
         try:
-            run = estimate_bag(spec.path, phase.system, config=spec.config, params=spec.params, mode=spec.mode,
-                               start_s=phase.start_s, end_s=phase.end_s,
-                               convergence_time_s=spec.convergence_time_s)
+            options = EstimateOptions(config=spec.config, params=spec.params, mode=spec.mode,
+                                      start_s=phase.start_s, end_s=phase.end_s,
+                                      convergence_time_s=spec.convergence_time_s)
+            run = estimate_bag(spec.path, phase.system, options)
             rows.append(summary_row(spec, phase, run.summary))
         except Exception as err:  # a bad bag is reported in its row, never stops the campaign
             rows.append(empty_row(spec, phase, error_text(err)))

@@ -19,18 +19,17 @@ import math
 from pathlib import Path
 from typing import Any
 
-from parachute_ros.bag.reader import log_epoch_s, read_reference, read_series, read_truth
-from parachute_ros.campaign.bag_estimate import estimator_config, sensor_draws
-from parachute_ros.campaign.statistics import descent_statistics
+from parachute_ros.campaign.bag_estimate import EstimateOptions, Prepared, estimate_bag
 from parachute_ros.cli.common import add_system_arguments, output_path
 from parachute_ros.cli.estimate_real import apply_sensors
 from parachute_ros.cli.flight import detect_flight
 from parachute_ros.core.errors import ConfigError
+from parachute_ros.core.estimation.config import EstimatorConfig
 from parachute_ros.core.estimation.consistency import chi2_band
-from parachute_ros.core.evaluation.offline import compare_reference, nees_series, run_offline, summarize
-from parachute_ros.core.evaluation.phased import descent_reference, phase_metrics, run_phases
+from parachute_ros.core.evaluation.offline import nees_series
+from parachute_ros.core.evaluation.phased import descent_reference, phase_metrics
 from parachute_ros.core.evaluation.phases import Flight
-from parachute_ros.core.model.system import load_system
+from parachute_ros.core.model.system import System, load_system
 from parachute_ros.core.model.system_phases import load_phase_systems
 from parachute_ros.core.sensors.series import SampleSeries
 from parachute_ros.core.simulation.analysis import format_table
@@ -78,15 +77,15 @@ def _parse_value(text: str) -> Any:
     return yaml.safe_load(text)
 
 
-def _config(args: argparse.Namespace, series: SampleSeries) -> Any:
-    """The estimator parameters of ``--config``, ``--param`` and ``--mode`` (``estimator_config``)."""
+def _params(args: argparse.Namespace) -> dict[str, Any]:
+    """The estimator parameters of ``--param`` (name -> value)."""
     updates: dict[str, Any] = {}
     for item in args.param:
         if "=" not in item:
             raise ConfigError(f"--param {item!r}: expected name=value, e.g. baro.noise_std=25")
         name, value = item.split("=", 1)
         updates[name.strip()] = _parse_value(value)
-    return estimator_config(series, config=args.config, params=updates, mode=args.mode)
+    return updates
 
 
 def _split(text: str, n: int, what: str) -> list[str]:
@@ -118,55 +117,44 @@ def run(args: argparse.Namespace) -> int:
     for p in targets + extra:  # refuse before anything is written
         output_path(p, force=args.force, what="output")
     system, phase_systems = load_phase_systems(args.system, overrides=list(args.overrides))
-    series = read_series(bag, missing="skip")
-    if not len(series):
-        raise ConfigError(f"bag {str(bag)!r}: no /imu/data or /baro samples")
-    stamps = series.t
-    t0 = log_epoch_s(bag)  # times on the command line and in the outputs: the log's clock
-    lo = -math.inf if args.start is None else t0 + args.start
-    hi = math.inf if args.end is None else t0 + args.end
-    series = series.select((stamps >= lo) & (stamps <= hi))
-    if not len(series):
-        raise ConfigError(f"--start/--end: no sample of {str(bag)!r} in [{lo - t0:g}, {hi - t0:g}] s "
-                          f"(log clock); the log runs {stamps[0] - t0:g} .. {stamps[-1] - t0:g} s")
-    cfg = _config(args, series)
-    manual = args.start is not None or args.end is not None or bool(args.switch_system)
-    flight = detect_flight(bag, series) if args.phases == "auto" and not manual else None
-    names = list(phase_systems)
-    series, cfg, fixed, sensors_info = apply_sensors(args, series, cfg, [system, *phase_systems.values()],
-                                                     flight, t0)
-    system, phase_systems = fixed[0], dict(zip(names, fixed[1:], strict=True))
     switches = []
     for item in args.switch_system:
         t_text, path = _split(item, 2, "--switch-system")
-        switches.append((t0 + _seconds(t_text, "--switch-system"), load_system(path)))
+        switches.append((_seconds(t_text, "--switch-system"), load_system(path)))
     windows = {}
     for item in args.window:
         name, a, b = _split(item, 3, "--window")
-        windows[name] = (t0 + _seconds(a, "--window"), t0 + _seconds(b, "--window"))
-    parts: list[Any] = []
-    with tqdm(total=len(series), unit="sample", desc="estimate", leave=False) as bar:
-        if flight is not None:
-            adaptive = FUSED[cfg.mode][:3] if args.adaptive_noise == "phase" else ()
-            res, parts = run_phases(series, flight, system, phase_systems, cfg, progress=bar.update,
-                                    adaptive_sensors=adaptive)
-        else:
-            res = run_offline(series, system, cfg, switches=switches, progress=bar.update)
-    truth = read_truth(bag)
-    reference = read_reference(bag)
-    draws = sensor_draws(bag, system, truth) if truth is not None else None
-    summary = summarize(res, truth, convergence_time_s=args.convergence_time,
-                        band_probability=cfg.health.band_probability, draws=draws)
-    summary = only_fused(summary, cfg.mode)
-    summary["descent"] = descent_statistics(res, convergence_time_s=args.convergence_time,
-                                            attitude=cfg.mode != "baro_only")
-    summary.update(bag=str(bag), system=system.name, mode=cfg.mode, t0=t0)
-    if reference is not None:
-        summary["reference"] = compare_reference(res, reference, windows)
-    summary["sensors"] = sensors_info
-    if flight is not None:
-        summary["flight"] = flight_summary(flight, t0)
-        summary["phases"] = phases_summary(series, parts, cfg, reference, t0)
+        windows[name] = (_seconds(a, "--window"), _seconds(b, "--window"))
+    manual = args.start is not None or args.end is not None or bool(args.switch_system)
+
+    def prepare(series: SampleSeries, cfg: EstimatorConfig, systems: list[System], t0: float) -> Prepared:
+        """The real-log step (cli/estimate_real.py): the flight phases, the sensors applied."""
+        flight = detect_flight(bag, series) if args.phases == "auto" and not manual else None
+        series, cfg, systems, info = apply_sensors(args, series, cfg, systems, flight, t0)
+        adaptive = FUSED[cfg.mode][:3] if args.adaptive_noise == "phase" else ()
+        return Prepared(series, cfg, systems, flight, info, adaptive)
+
+    bars: list[Any] = []
+
+    def progress(total: int) -> Any:
+        bars.append(tqdm(total=total, unit="sample", desc="estimate", leave=False))
+        return bars[-1].update
+
+    options = EstimateOptions(
+        config=args.config, params=_params(args), mode=args.mode, start_s=args.start, end_s=args.end,
+        switches=switches, windows=windows, convergence_time_s=args.convergence_time, log_clock=True,
+        phase_systems=phase_systems, prepare=prepare)
+    try:
+        done = estimate_bag(bag, system, options, progress=progress)
+    finally:
+        for bar in bars:
+            bar.close()
+    res, cfg, t0, system, truth, reference = done.result, done.config, done.t0, done.system, done.truth, done.reference
+    summary = only_fused(done.summary, cfg.mode)
+    summary["sensors"] = done.sensors
+    if done.flight is not None:
+        summary["flight"] = flight_summary(done.flight, t0)
+        summary["phases"] = phases_summary(done.series, done.parts, cfg, reference, t0)
     header = [f"parachute-ros estimate {bag} --system {system.name} (mode {cfg.mode})",
               "units: SI, angles in rad; altitude of the model origin O, m MSL"]
     write_columns(targets[0], {"t": res.t - t0, **{k: v for k, v in res.columns.items()
@@ -179,7 +167,7 @@ def run(args: argparse.Namespace) -> int:
         plots.mkdir(parents=True, exist_ok=True)
         plot_estimates(plots, res, t0, truth=truth, reference=reference, title=bag.name)
         if truth is not None:
-            consistency = nees_series(res, truth, convergence_time_s=args.convergence_time, draws=draws)
+            consistency = nees_series(res, truth, convergence_time_s=args.convergence_time, draws=done.draws)
             plot_consistency(plots, consistency, t0, title=bag.name,
                              band=chi2_band(4, cfg.health.band_probability))
     if not args.no_mcap:

@@ -10,7 +10,7 @@ The planar (pitch-plane) filter fills the fields of the 3-D model (msg_docs/topi
 
 The 3-D filter's estimate: :func:`spatial_descent_estimate`.
 
-``state_names`` / ``state`` / ``covariance``: the filter's whole state (the kinematic block
+:class:`FilterState` (``names``, ``x``, ``P``): the filter's whole state (the kinematic block
 altitude, theta, u, w, q first, then the parameter states of the configuration) and its n x n
 covariance, row-major; the message is built right after the step that produced the estimate, so
 they belong to it.
@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -32,11 +32,19 @@ from parachute_ros.core.estimation3d.spatial_estimate import SpatialEstimate
 NOT_ESTIMATED = DescentEstimate.SIGMA_NOT_ESTIMATED
 
 
+class FilterState(NamedTuple):
+    """The filter right after the step of an estimate: ``x`` (n,) and ``P`` (n, n) over ``names``."""
+
+    names: Sequence[str]
+    x: Any
+    P: Any
+
+
 def descent_estimate(e: Estimate, stamp: Time, *, world_frame: str, child_frame: str, system_name: str,
-                     mode: str, state_names: Sequence[str], state: Any, covariance: Any, resets: int,
+                     mode: str, state: FilterState, resets: int,
                      msg: DescentEstimate | None = None) -> DescentEstimate:
-    """The message of ``e``; ``state`` (n,) and ``covariance`` (n, n) over ``state_names`` are the
-    filter's after the step of ``e``. ``msg``: a message to fill in place of a new one."""
+    """The message of ``e``; ``state``: the filter's after the step of ``e``. ``msg``: a message
+    to fill in place of a new one."""
     m = DescentEstimate() if msg is None else msg
     m.header.stamp = stamp
     m.header.frame_id = world_frame
@@ -61,18 +69,18 @@ def descent_estimate(e: Estimate, stamp: Time, *, world_frame: str, child_frame:
     m.spin_rate, m.spin_rate_sigma = 0.0, NOT_ESTIMATED
     m.angle_of_attack, m.angle_of_attack_sigma = float(e.alpha), float(e.alpha_std)
     m.total_angle_of_attack, m.total_angle_of_attack_sigma = abs(float(e.alpha)), float(e.alpha_std)
-    _fill_state(m, state_names, state, covariance)
+    _fill_state(m, state)
     _fill_health(m, e, mode=mode, resets=resets)
     return m
 
 
-def _fill_state(m: DescentEstimate, state_names: Sequence[str], state: Any, covariance: Any) -> None:
-    x = np.asarray(state, dtype=np.float64).ravel()
-    p = np.asarray(covariance, dtype=np.float64).ravel()
-    n = len(state_names)
+def _fill_state(m: DescentEstimate, state: FilterState) -> None:
+    x = np.asarray(state.x, dtype=np.float64).ravel()
+    p = np.asarray(state.P, dtype=np.float64).ravel()
+    n = len(state.names)
     if x.size != n or p.size != n * n:
         raise ValueError(f"state of {x.size} and covariance of {p.size} values for {n} state names")
-    m.state_names = list(state_names)
+    m.state_names = list(state.names)
     m.state = x.tolist()
     m.covariance = p.tolist()
 
@@ -94,8 +102,8 @@ def is_finite(m: DescentEstimate) -> bool:
 
 
 def spatial_descent_estimate(e: SpatialEstimate, stamp: Time, *, world_frame: str, child_frame: str,
-                             system_name: str, state_names: Sequence[str], state: Any, covariance: Any,
-                             resets: int, msg: DescentEstimate | None = None) -> DescentEstimate:
+                             system_name: str, state: FilterState, resets: int,
+                             msg: DescentEstimate | None = None) -> DescentEstimate:
     """The message of a 3-D filter estimate (``model`` MODEL_SPATIAL). Field mapping:
     ``pitch`` = tilt (the planar meaning of the scalar topics), ``angle_of_attack`` =
     ``total_angle_of_attack`` = alpha_t, ``pitch_rate`` = q, ``lateral_velocity`` = the east
@@ -122,6 +130,6 @@ def spatial_descent_estimate(e: SpatialEstimate, stamp: Time, *, world_frame: st
     m.wind.z = float(e.values["wind_up"])
     m.wind_sigma.x = m.wind_sigma.y = NOT_ESTIMATED
     m.wind_sigma.z = float(e.stds["wind_up"])
-    _fill_state(m, state_names, state, covariance)
+    _fill_state(m, state)
     _fill_health(m, e, mode="imu_baro", resets=resets)
     return m

@@ -23,7 +23,7 @@ from visualization_msgs.msg import MarkerArray
 
 from parachute_ros.core.estimation3d.spatial_estimate import SpatialEstimate
 from parachute_ros.ros import conversions as cv
-from parachute_ros.ros.estimate_message import descent_estimate, spatial_descent_estimate
+from parachute_ros.ros.estimate_message import FilterState, descent_estimate, spatial_descent_estimate
 from parachute_ros.ros.markers import MarkerSet
 from parachute_ros.ros.runtime import log, reliable
 
@@ -105,15 +105,14 @@ class EstimateOutputs:
         self.counts["odometry"] += 1
         if self.estimate_throttle.due(est.t, p.number("node.estimate_rate_hz")):
             filt = node.estimator
+            state = FilterState(filt.layout.names, filt.x, filt.P)
             if spatial:
                 msg = spatial_descent_estimate(est, stamp, world_frame=world, child_frame=child,
-                                               system_name=node.system.name, state_names=filt.layout.names,
-                                               state=filt.x, covariance=filt.P, resets=self.resets,
+                                               system_name=node.system.name, state=state, resets=self.resets,
                                                msg=self._estimate)
             else:
                 msg = descent_estimate(est, stamp, world_frame=world, child_frame=child,
-                                       system_name=node.system.name, mode=node.cfg.mode,
-                                       state_names=filt.layout.names, state=filt.x, covariance=filt.P,
+                                       system_name=node.system.name, mode=node.cfg.mode, state=state,
                                        resets=self.resets, msg=self._estimate)
             self.pub_estimate.publish(msg)
             self.counts["estimate"] += 1

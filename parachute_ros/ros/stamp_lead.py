@@ -2,7 +2,7 @@
 
 The filter moves its time to every accepted stamp and refuses samples stamped before it
 (``out_of_order``). One message stamped 0.5 s ahead (a driver glitch, a corrupted message) would
-therefore cost every sample of the next 0.5 s; the core's own guard (``core/estimation/guards.py``)
+therefore cost every sample of the next 0.5 s; the core's own guard (``core/intake/stamps.py``)
 only catches jumps beyond ``limits.max_gap_s`` (2 s). :class:`LeadGuard` looks at each input
 sample before it is ordered and fused: its *lead* over the filter time (``stamp - filter t``, s).
 Ordinarily the lead is at most about one period of the fastest input (2.5 ms at 400 Hz; 20 ms

@@ -24,7 +24,6 @@ from parachute_ros.core.estimation.budget import ProcessNoise
 from parachute_ros.core.estimation.compiled import Backend, CompiledUKF
 from parachute_ros.core.estimation.config import EstimatorConfig
 from parachute_ros.core.estimation.consistency import chi2_gate
-from parachute_ros.core.estimation.guards import StampGuard
 from parachute_ros.core.estimation.health import DIMENSIONS, Health
 from parachute_ros.core.estimation.initialize import InitialData, initial_state
 from parachute_ros.core.estimation.kernel import SENSOR_CODES, Array
@@ -36,9 +35,9 @@ from parachute_ros.core.estimation.sensors import (
     baro_measurement,
     imu_measurements,
 )
-from parachute_ros.core.estimation.spikes import SpikeDetector
 from parachute_ros.core.estimation.state import StateLayout
-from parachute_ros.core.estimation.still import StillMonitor, hold_still
+from parachute_ros.core.estimation.still import hold_still
+from parachute_ros.core.intake.stamps import StampGuard
 from parachute_ros.core.model import atmosphere
 from parachute_ros.core.model.apparent_mass import CONSTANT_PRESETS, ConstantApparentMass
 from parachute_ros.core.model.dynamics import ModelParams
@@ -46,6 +45,8 @@ from parachute_ros.core.model.kernel import OK
 from parachute_ros.core.model.kinematics import R_S_FROM_B, imu_point_body, sensor_from_body
 from parachute_ros.core.model.system import System
 from parachute_ros.core.sensors.samples import BaroSample, ImuSample
+from parachute_ros.core.sensors.spikes import SpikeDetector
+from parachute_ros.core.sensors.still_monitor import StillMonitor
 
 MAX_SPEED_MPS = 400.0  # a state faster than this is not a descent under a canopy: reset (state_out_of_range)
 IMU_WINDOW_S = 0.5  # an IMU sample at most this old seeds theta and q at initialisation, s
@@ -110,10 +111,10 @@ class DescentEstimator:
         self._last = {"imu": -math.inf, "baro": -math.inf}
         self._latest_imu: tuple[float, list[Measurement]] | None = None
         self._latest_baro: tuple[float, Measurement] | None = None
-        self.spikes = SpikeDetector.from_config(cfg)  # pressure_spike refusals (spikes.py)
-        self.still = StillMonitor(cfg, use_imu=self.use_imu, use_baro=self.use_baro)  # still.py
+        self.spikes = SpikeDetector(threshold_pa=cfg.baro.spike_pa)  # pressure_spike refusals
+        self.still = StillMonitor(enabled=cfg.still.enabled, use_imu=self.use_imu, use_baro=self.use_baro)
         self._distrust = ""  # sensor locked out last: not used to seed the next initialisation
-        self._stamps = StampGuard()  # wild stamps refused, backwards jumps reset (guards.py)
+        self._stamps = StampGuard()  # wild stamps refused, backwards jumps reset (intake/stamps.py)
         gating = cfg.gating.enabled
         self._gates = np.array([chi2_gate(DIMENSIONS[s], cfg.gating.probability)
                                 if gating else math.inf for s in SENSOR_CODES])  # by code
@@ -297,7 +298,7 @@ class DescentEstimator:
         model = (lambda xs: self.model.measure(xs, "accel")) if self.use_imu else None
         x, P = initial_state(self.system, self.layout, cfg, data, self.imu_point, self.z_c, model,
                              disturbance_std=self.disturbance_std)
-        if still_bias is not None:  # the still stretch's mean rate: the bias (still.py)
+        if still_bias is not None:  # the still stretch's mean rate: the bias (still_monitor.py)
             b = float((self.frames.r_sb.T @ still_bias[0])[1])
             x[self.layout.index("gyro_bias")] = b
             x[self.layout.q] -= b

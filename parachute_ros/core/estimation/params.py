@@ -154,8 +154,6 @@ class Disturbance:
 class Accel:
     """The accelerometer (body x and z specific force)."""
 
-    enabled: bool = param(True, FLAG,
-        "fuse the accelerometer")
     noise_std: float = param(0.05, (1e-06, 100.0),
         "accelerometer noise per sample when the message gives no covariance, m/s^2")
     saturation_mps2: float = param(0.0, (0.0, 1e5),
@@ -168,8 +166,6 @@ class Accel:
 class Gyro:
     """The gyro (pitch axis)."""
 
-    enabled: bool = param(True, FLAG,
-        "fuse the gyro (pitch axis only)")
     noise_std: float = param(0.003, (1e-07, 10.0),
         "gyro noise per sample when the message gives no covariance, rad/s")
     scale_error_std: float = param(0.005, (0.0, 0.5),
@@ -190,24 +186,16 @@ class Baro:
     spike_pa: float = param(500.0, (0.0, 1e6),
         "a barometer sample further than this from the median of the last 0.5 s "
         "of samples is refused (pressure_spike: an ejection charge in the bay, a deployment "
-        "shock; core/estimation/spikes.py); 0: off, Pa")
-
-
-@dataclass(frozen=True)
-class Orientation:
-    """A provided IMU orientation (pitch)."""
-
-    enabled: bool = param(True, FLAG,
-        "fuse the IMU orientation when a sample provides one")
+        "shock; core/sensors/spikes.py); 0: off, Pa")
 
 
 @dataclass(frozen=True)
 class Still:
-    """The still (not yet released) state (core/estimation/still.py)."""
+    """The still (not yet released) state (core/sensors/still_monitor.py)."""
 
     enabled: bool = param(True, FLAG,
         "recognise a store that does not move (specific force about g, no rotation, constant "
-        "pressure over 2 s; the criteria: core/estimation/still.py): report it as mode still "
+        "pressure over 2 s; the criteria: core/sensors/still_monitor.py): report it as mode still "
         "with zero velocity instead of a descent, start the descent filter at the release; off "
         "without a barometer (imu_only)")
 
@@ -260,7 +248,6 @@ class Parameters:
     accel: Accel = field(default_factory=Accel)
     gyro: Gyro = field(default_factory=Gyro)
     baro: Baro = field(default_factory=Baro)
-    orientation: Orientation = field(default_factory=Orientation)
     still: Still = field(default_factory=Still)
     gating: Gating = field(default_factory=Gating)
     health: Health = field(default_factory=Health)

@@ -143,21 +143,19 @@ def imu_measurements(s: ImuSample, frames: SensorFrames, cfg: EstimatorConfig,
     f_s, w_s, ca, cg = c.accel, c.gyro, c.accel_cov, c.gyro_cov
     r_bs = frames.r_sb.T
     out: list[Measurement] = []
-    if cfg.accel.enabled:
-        f_b = r_bs @ f_s
-        if ca is None:
-            cov = np.eye(2) * cfg.accel.noise_std ** 2
-        else:
-            cb = r_bs @ ca @ r_bs.T
-            cov = cb[np.ix_([0, 2], [0, 2])]
-        out.append(Measurement("accel", np.array([f_b[0], f_b[2]]), cov))
-    if cfg.gyro.enabled:
-        w_b = r_bs @ w_s
-        var = (cfg.gyro.noise_std ** 2 if cg is None
-               else float((r_bs @ cg @ r_bs.T)[1, 1]))
-        var += (white_gyro_scale_std(cfg) * float(w_b[1])) ** 2
-        out.append(Measurement("gyro", np.array([w_b[1]]), np.array([[max(var, 1e-18)]])))
-    if s.orientation is not None and cfg.orientation.enabled:
+    f_b = r_bs @ f_s
+    if ca is None:
+        cov = np.eye(2) * cfg.accel.noise_std ** 2
+    else:
+        cb = r_bs @ ca @ r_bs.T
+        cov = cb[np.ix_([0, 2], [0, 2])]
+    out.append(Measurement("accel", np.array([f_b[0], f_b[2]]), cov))
+    w_b = r_bs @ w_s
+    var = (cfg.gyro.noise_std ** 2 if cg is None
+           else float((r_bs @ cg @ r_bs.T)[1, 1]))
+    var += (white_gyro_scale_std(cfg) * float(w_b[1])) ** 2
+    out.append(Measurement("gyro", np.array([w_b[1]]), np.array([[max(var, 1e-18)]])))
+    if s.orientation is not None:
         out.append(_orientation(s, frames, cfg))
     return out
 

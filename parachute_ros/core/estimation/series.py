@@ -106,25 +106,17 @@ def _imu(series: SampleSeries, rows: IntArray, frames: SensorFrames, cfg: Estima
     ca, ca_given, ca_bad = _covariances(a.accel_cov[i])
     cg, cg_given, cg_bad = _covariances(a.gyro_cov[i])
     ok &= ~ca_bad & ~cg_bad
-    with_orientation = (a.orientation_cov[i, 0] != -1.0) & cfg.orientation.enabled
-    slow[rows] = ~ok | with_orientation
+    slow[rows] = ~ok | (a.orientation_cov[i, 0] != -1.0)  # with an orientation
     r_bs = frames.r_sb.T
-    j = np.zeros(rows.size, dtype=np.int64)
-    if cfg.accel.enabled:
-        f_b = np.einsum("ij,kj->ki", r_bs, f_s)
-        cb = np.einsum("ij,kjl,ml->kim", r_bs, ca, r_bs)[:, [0, 2]][:, :, [0, 2]]
-        cov = np.where(ca_given[:, None, None], cb, np.eye(2) * cfg.accel.noise_std ** 2)
-        sensors[rows, 0] = ACCEL
-        z[rows, 0, 0], z[rows, 0, 1] = f_b[:, 0], f_b[:, 2]
-        R[rows, 0] = cov
-        j += 1
-    if cfg.gyro.enabled:
-        w_b = np.einsum("ij,kj->ki", r_bs, w_s)[:, 1]
-        var_m = np.einsum("j,kjl,l->k", r_bs[1], cg, r_bs[1])
-        var = np.where(cg_given, var_m, cfg.gyro.noise_std ** 2)
-        var = np.maximum(var + (white_gyro_scale_std(cfg) * w_b) ** 2, 1e-18)
-        sensors[rows, j] = GYRO
-        z[rows, j, 0] = w_b
-        R[rows, j, 0, 0] = var
-        j += 1
-    count[rows] = j
+    f_b = np.einsum("ij,kj->ki", r_bs, f_s)
+    cb = np.einsum("ij,kjl,ml->kim", r_bs, ca, r_bs)[:, [0, 2]][:, :, [0, 2]]
+    sensors[rows, 0] = ACCEL
+    z[rows, 0, 0], z[rows, 0, 1] = f_b[:, 0], f_b[:, 2]
+    R[rows, 0] = np.where(ca_given[:, None, None], cb, np.eye(2) * cfg.accel.noise_std ** 2)
+    w_b = np.einsum("ij,kj->ki", r_bs, w_s)[:, 1]
+    var_m = np.einsum("j,kjl,l->k", r_bs[1], cg, r_bs[1])
+    var = np.where(cg_given, var_m, cfg.gyro.noise_std ** 2)
+    sensors[rows, 1] = GYRO
+    z[rows, 1, 0] = w_b
+    R[rows, 1, 0, 0] = np.maximum(var + (white_gyro_scale_std(cfg) * w_b) ** 2, 1e-18)
+    count[rows] = 2

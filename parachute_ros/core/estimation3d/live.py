@@ -4,13 +4,13 @@
 what a live input needs, with the planar filter's rules and reasons (docs/estimator3d.md "Live"):
 
 * the sample checks of :mod:`..estimation.sensors` (``non_finite``, ``bad_covariance``,
-  ``absurd_value``, ``saturated``) and the pressure-spike test of :mod:`..estimation.spikes`;
+  ``absurd_value``, ``saturated``) and the pressure-spike test of :mod:`..sensors.spikes`;
 * stamps: an IMU sample not after the filter time is ``out_of_order`` (``duplicate_stamp`` at
-  the same stamp); :class:`..estimation.guards.StampGuard` refuses a lone wild stamp and resets on
+  the same stamp); :class:`..intake.stamps.StampGuard` refuses a lone wild stamp and resets on
   a confirmed backwards jump; a gap above ``limits.max_gap_s`` resets (``time_gap``) and the
   sample re-initialises the filter;
-* the still state of :mod:`..estimation.still` (a store on the pad, on the ground, hanging from a
-  crane): while :class:`~..estimation.still.StillMonitor` holds, no descent filter runs, the
+* the still state of :mod:`..sensors.still_monitor` (a store on the pad, on the ground, hanging from a
+  crane): while :class:`~..sensors.still_monitor.StillMonitor` holds, no descent filter runs, the
   estimates are those of the store at rest (``source`` ``still``: zero velocity and rates, the
   accelerometer's attitude, the altitude of the window's pressure), the samples count as
   ``still``; the first sample that breaks it starts the filter, with the still stretch's mean rate
@@ -37,17 +37,18 @@ from numpy.typing import NDArray
 
 from parachute_ros.core.errors import ConfigError
 from parachute_ros.core.estimation.config import EstimatorConfig
-from parachute_ros.core.estimation.guards import StampGuard
 from parachute_ros.core.estimation.health import Health
 from parachute_ros.core.estimation.sensors import SampleRejectedError, baro_measurement, check_imu
-from parachute_ros.core.estimation.spikes import SpikeDetector
-from parachute_ros.core.estimation.still import VELOCITY_STD_MPS, StillMonitor
+from parachute_ros.core.estimation.still import VELOCITY_STD_MPS
 from parachute_ros.core.estimation3d.config import Config3D, canopy_offset
 from parachute_ros.core.estimation3d.estimator import Estimator3D
 from parachute_ros.core.estimation3d.spatial_estimate import SpatialEstimate, spatial_estimate
 from parachute_ros.core.estimation3d.state import ERROR_NAMES, IBG, IQ, IV, IW, N_E
+from parachute_ros.core.intake.stamps import StampGuard
 from parachute_ros.core.model.system import System
 from parachute_ros.core.sensors.samples import BaroSample, ImuSample
+from parachute_ros.core.sensors.spikes import SpikeDetector
+from parachute_ros.core.sensors.still_monitor import StillMonitor
 
 Array = NDArray[np.float64]
 SENSORS = ("imu", "baro")
@@ -81,8 +82,8 @@ class LiveEstimator3D:
         self.layout = ErrorLayout()
         self._health = Health(window=cfg.health.nis_window, band_probability=cfg.health.band_probability,
                               sensors=SENSORS)
-        self.spikes = SpikeDetector.from_config(cfg)
-        self.still = StillMonitor(cfg, use_imu=True, use_baro=True)
+        self.spikes = SpikeDetector(threshold_pa=cfg.baro.spike_pa)
+        self.still = StillMonitor(enabled=cfg.still.enabled, use_imu=True, use_baro=True)
         self._still_imu: tuple[Array, Array] | None = None  # (accel, gyro) of the last still IMU sample
         self._was_still = False
         self._stamps = StampGuard()

@@ -6,7 +6,7 @@ same samples) on the samples of every steady window of a
 :class:`~parachute_ros.core.evaluation.phases.Flight`, re-initialised at the start of each, with
 the system of its phase and the calibrated per-sample sensor noise (:class:`Noise3D`).
 Saturated IMU samples (an axis at or beyond the calibrated limit) and pressure spikes
-(:mod:`parachute_ros.core.estimation.spikes`) are left out, counted.
+(:mod:`parachute_ros.core.sensors.spikes`) are left out, counted.
 
 Per phase, two facts of the data set the filter's model error and the mounting's sign:
 
@@ -42,7 +42,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from parachute_ros.core.estimation.spikes import SPIKE_MAX_S, SPIKE_WINDOW_S, SpikeDetector
 from parachute_ros.core.estimation3d.config import Config3D
 from parachute_ros.core.estimation3d.estimator import Estimator3D
 from parachute_ros.core.estimation3d.offline import Inputs3D, estimate
@@ -53,6 +52,7 @@ from parachute_ros.core.evaluation.phases import Flight, Phase, running_median
 from parachute_ros.core.model.kinematics import rpy_matrix
 from parachute_ros.core.model.system import System
 from parachute_ros.core.sensors.calibration import rpy_from_rows
+from parachute_ros.core.sensors.spikes import SPIKE_MAX_S, SPIKE_WINDOW_S, SpikeDetector
 
 Array = NDArray[np.float64]
 MODEL_ERROR_FIELDS = ("rate_psd", "velocity_psd", "accel_model_std")

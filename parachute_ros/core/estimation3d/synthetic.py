@@ -58,14 +58,29 @@ def _rot(q: Array) -> Array:
     return c
 
 
-def drop3d(system: System, profile: SensorProfile, *, rate_hz: float, spin_dps: float, coning_deg: float,
-           wind_mps: float = 0.0, turbulence_mps: float = 0.0, seed: int = 0, duration_s: float = 20.0,
-           altitude_m: float = 1000.0, initial_pitch_deg: float = 10.0) -> Drop3D:
-    """One drop: truth on the IMU grid (1 / rate_hz), IMU and barometer samples."""
-    opts = SimulationOptions(duration_s=duration_s, altitude_m=altitude_m, initial_pitch_deg=initial_pitch_deg,
-                             output_dt_s=1.0 / rate_hz, ground_altitude_m=None)
-    wind = WindOptions(speed_mps=wind_mps, direction_deg=270.0, turbulence_mps=turbulence_mps, seed=seed)
-    sim = simulate3d(system, opts, Options3D(spin_rate_dps=spin_dps, coning_deg=coning_deg, wind=wind))
+@dataclass(frozen=True)
+class DropSpec:
+    """The drop: spin about the store's axis at release, deg/s; coning (axis from the air-relative
+    velocity out of the tilt plane), deg; steady wind (from the west) and turbulence rms per axis,
+    m/s; simulated time, s; release altitude, m MSL; tilt at release, deg."""
+
+    spin_dps: float
+    coning_deg: float
+    wind_mps: float = 0.0
+    turbulence_mps: float = 0.0
+    duration_s: float = 20.0
+    altitude_m: float = 1000.0
+    initial_pitch_deg: float = 10.0
+
+
+def drop3d(system: System, profile: SensorProfile, drop: DropSpec, *, rate_hz: float, seed: int = 0) -> Drop3D:
+    """One drop: truth on the IMU grid (1 / rate_hz), IMU and barometer samples; ``seed`` of the
+    turbulence and the sensor errors."""
+    opts = SimulationOptions(duration_s=drop.duration_s, altitude_m=drop.altitude_m,
+                             initial_pitch_deg=drop.initial_pitch_deg, output_dt_s=1.0 / rate_hz,
+                             ground_altitude_m=None)
+    wind = WindOptions(speed_mps=drop.wind_mps, direction_deg=270.0, turbulence_mps=drop.turbulence_mps, seed=seed)
+    sim = simulate3d(system, opts, Options3D(spin_rate_dps=drop.spin_dps, coning_deg=drop.coning_deg, wind=wind))
     c = sim.columns
     t = np.asarray(c["t"], dtype=float)
     q = quat_enu_to_model(np.column_stack([c["orientation_x"], c["orientation_y"], c["orientation_z"],

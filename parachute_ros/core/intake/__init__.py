@@ -1,1 +1,1 @@
-"""ROS-free input logic of the live node: arrival ordering, late barometer samples, batching."""
+"""ROS-free input logic: arrival ordering, late barometer samples, batching, stamp jumps."""

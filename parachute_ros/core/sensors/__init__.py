@@ -1,1 +1,1 @@
-"""Sensor samples as the core sees them and the sensor error models (profiles)."""
+"""Sensor samples as the core sees them, the sensor error models (profiles), raw-sample tests."""

@@ -23,7 +23,7 @@ from typing import Protocol
 
 
 class _Filter(Protocol):
-    """What the guard needs of a filter (:class:`~.estimator.DescentEstimator`, the 3-D live one)."""
+    """What the guard needs of a filter (the planar ``DescentEstimator``, the 3-D live one)."""
 
     @property
     def initialized(self) -> bool: ...

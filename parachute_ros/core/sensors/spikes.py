@@ -21,8 +21,6 @@ from collections.abc import Iterator
 import numpy as np
 from numpy.typing import NDArray
 
-from parachute_ros.core.estimation.config import EstimatorConfig
-
 SPIKE_WINDOW_S = 0.5  # the history a sample is compared with, s (a charge's pressure pulse: 10-100 ms)
 SPIKE_MAX_S = 1.0  # a deviation lasting longer is a new level (a vent port change), not a spike, s
 
@@ -30,17 +28,14 @@ SPIKE_MAX_S = 1.0  # a deviation lasting longer is a new level (a vent port chan
 class SpikeDetector:
     """Sequential spike test of (stamp s, pressure Pa) samples (see the module docstring)."""
 
-    def __init__(self, *, threshold_pa: float, window_s: float, max_s: float) -> None:
+    def __init__(self, *, threshold_pa: float, window_s: float = SPIKE_WINDOW_S, max_s: float = SPIKE_MAX_S) -> None:
+        """``threshold_pa``: ``baro.spike_pa`` (0: off), Pa; ``window_s``, ``max_s``: s."""
         self.threshold_pa = threshold_pa
         self.window_s = window_s
         self.max_s = max_s
         self._history: deque[tuple[float, float]] = deque()
         self._last_kept = -np.inf  # stamp of the last sample not refused
         self._suspended = False
-
-    @classmethod
-    def from_config(cls, cfg: EstimatorConfig) -> SpikeDetector:
-        return cls(threshold_pa=cfg.baro.spike_pa, window_s=SPIKE_WINDOW_S, max_s=SPIKE_MAX_S)
 
     @property
     def enabled(self) -> bool:
