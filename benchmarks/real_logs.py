@@ -6,6 +6,7 @@
     .venv/bin/python benchmarks/real_logs.py --smoke              # one log (CI smoke path)
     .venv/bin/python benchmarks/real_logs.py --filter spatial     # the 3-D filter on the FIRM logs
     .venv/bin/python benchmarks/real_logs.py --filter spatial --smoke   # one FIRM log
+    .venv/bin/python benchmarks/real_logs.py --filter spatial --port-error off   # random-walk baro offset
 
 Runs ``parachute-ros estimate`` (in process, no plots, no MCAP) on the Prometheus TeleMetrum log
 and the four NCSU FIRM logs with their phases files, then prints per phase: resets, NIS in band
@@ -18,7 +19,8 @@ sigma, the logger's own speed (Prometheus); and the two boards of the subscale F
 with the log calibration) on the four FIRM logs instead and prints per phase: resets, NIS in band
 (imu 6 dof, baro), the descent-rate median and its median error against the 3 s barometric
 derivative, the 10 s means within +-2 sigma, the median tilt of the filter and of the Fusion AHRS
-on the same samples and their median difference; and the two subscale boards against each other.
+on the same samples and their median difference, the port error found in the phase's pressure
+(stationary std, time constant); and the two subscale boards against each other.
 """
 
 from __future__ import annotations
@@ -89,10 +91,15 @@ def _boards(summaries: dict[str, dict[str, Any]]) -> list[str]:
     return lines
 
 
+def _port(port: dict[str, float] | None) -> str:
+    return "-" if port is None else f"{port['std_pa']:.0f} / {port['tau_s']:.2f}"
+
+
 def spatial_table(summaries: dict[str, dict[str, Any]]) -> str:
     lines = ["| log | phase | steady window s | resets | NIS in band imu / baro | descent rate median m/s | "
              "median error vs 3 s baro derivative m/s (median abs) | 10 s means within 2σ (blocks) | median σ m/s | "
-             "tilt median UKF / AHRS ° | tilt median diff ° (median abs) |", "|" + "---|" * 11]
+             "tilt median UKF / AHRS ° | tilt median diff ° (median abs) | port error σ Pa / τ s |",
+             "|" + "---|" * 12]
     for name, s in summaries.items():
         for ph, p in s.get("phases", {}).items():
             nis = p["nis_in_band_fraction"]
@@ -104,7 +111,7 @@ def spatial_table(summaries: dict[str, dict[str, Any]]) -> str:
                 f"{_fmt(p['ten_s_means_within_2sigma_fraction'], '.2f')} ({p['ten_s_blocks']}) | "
                 f"{_fmt(p['descent_rate_std_median_mps'], '.2f')} | {_fmt(p['tilt_median_deg'], '.1f')} / "
                 f"{_fmt(p['baseline_tilt_median_deg'], '.1f')} | {_fmt(p['tilt_median_difference_deg'], '+.1f')} "
-                f"({_fmt(p['tilt_median_abs_difference_deg'], '.1f')}) |")
+                f"({_fmt(p['tilt_median_abs_difference_deg'], '.1f')}) | {_port(p.get('port_error_from_data'))} |")
     return "\n".join([*lines, "", *_boards(summaries)])
 
 
@@ -112,13 +119,15 @@ def main_() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--mode", choices=("auto", "imu_baro", "baro_only"), default="auto")
     parser.add_argument("--adaptive-noise", choices=("off", "phase"), default="phase")
+    parser.add_argument("--port-error", choices=("off", "phase"), default="phase",
+                        help="spatial: the barometer's Gauss-Markov port error per phase (default) or off")
     parser.add_argument("--filter", choices=("planar", "spatial"), default="planar",
                         help="planar: parachute-ros estimate (default); spatial: estimate3d on the FIRM logs")
     parser.add_argument("--smoke", action="store_true",
                         help="one log: Prometheus (planar), the subscale airbrakes board (spatial)")
     args = parser.parse_args()
     if args.filter == "spatial":
-        extra = ["--adaptive-noise", args.adaptive_noise]
+        extra = ["--adaptive-noise", args.adaptive_noise, "--port-error", args.port_error]
         print(spatial_table(run(extra, SPATIAL_LOGS[:1] if args.smoke else SPATIAL_LOGS, spatial=True)))
         return
     extra = ["--mode", args.mode, "--adaptive-noise", args.adaptive_noise]

@@ -53,6 +53,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--adaptive-noise", choices=("off", "phase"), default="phase",
                         help="phase (default): match the model error and the barometer noise to the innovations "
                              "of every steady phase (core/estimation3d/phased.py); off: as configured")
+    parser.add_argument("--port-error", choices=("phase", "off"), default="phase",
+                        help="phase (default): the barometer offset is a Gauss-Markov port error whose time "
+                             "constant and std are found in every steady phase's pressure "
+                             "(core/estimation3d/port_error.py); off: a random-walk offset")
 
 
 def run_phased(args: argparse.Namespace, system: System, phase_systems: dict[str, System], cfg: Config3D,
@@ -86,7 +90,8 @@ def run_phased(args: argparse.Namespace, system: System, phase_systems: dict[str
                       accel_var=variance_from_cov(imu.accel_cov, noise.accel_std),
                       gyro_var=variance_from_cov(imu.gyro_cov, noise.gyro_std), t_baro=b.t, pressure=b.pressure_pa,
                       baro_var=np.where(given_var, b.variance_pa2, noise.baro_std**2))
-    parts = run_phases(inputs, flight, system, phase_systems, cfg, noise, adaptive=args.adaptive_noise == "phase")
+    parts = run_phases(inputs, flight, system, phase_systems, cfg, noise, adaptive=args.adaptive_noise == "phase",
+                       port_error=args.port_error == "phase")
     ref_v = descent_reference(b.t, b.pressure_pa)
     phases = {p.phase.name: phase_figures(p, b.t, ref_v, epoch_s=t0) for p in parts}
     with csv_path.open("w", newline="", encoding="utf-8") as fh:
@@ -125,4 +130,13 @@ def phase_line(name: str, f: dict[str, Any]) -> str:
             f"{_f(f['descent_rate_median_mps'], '.2f')} m/s, vs 3 s baro derivative "
             f"{_f(f['median_error_mps'], '+.2f')} m/s, 10 s means within 2 sigma "
             f"{_f(f['ten_s_means_within_2sigma_fraction'], '.2f')} ({f['ten_s_blocks']}); tilt median "
-            f"{_f(f['tilt_median_deg'], '.1f')} deg, vs AHRS {_f(f['tilt_median_difference_deg'], '+.1f')} deg")
+            f"{_f(f['tilt_median_deg'], '.1f')} deg, vs AHRS {_f(f['tilt_median_difference_deg'], '+.1f')} deg"
+            + port_text(f.get("port_error_from_data")))
+
+
+def port_text(port: dict[str, float] | None) -> str:
+    """The phase's port error as printed (``port_error_from_data`` of the phase figures)."""
+    if port is None:
+        return ""
+    return (f"; port error {port['std_pa']:.0f} Pa, tau {port['tau_s']:.2f} s (pressure about a smooth descent "
+            f"{port['residual_std_pa']:.0f} Pa, white {port['white_std_pa']:.0f} Pa)")

@@ -4,6 +4,15 @@ Noise densities are continuous-time (per sqrt(s)); Q over an interval dt is dens
 (the vertical wind: the Gauss-Markov increment 2 sigma^2 dt / tau). The accelerometer's
 model-error term ``accel_model_std`` (m/s^2, per axis) is added to the sensor variance: the
 model predicts the specific force, so its error enters the innovation directly.
+
+The barometer offset ``b_p`` is a random walk (``baro_bias_rw``) about a constant sensor offset
+(initial std ``baro_bias_std``) by default. With ``baro_bias_tau_s > 0`` it is the static port's
+flow error instead: first-order Gauss-Markov, b_p' = -b_p / tau + noise, stationary std
+``baro_bias_std`` (Q: 2 sigma^2 dt / tau, as the vertical wind). It then has no constant part:
+a constant sensor offset is not separable from the altitude with the barometer alone (both move
+the pressure alike), so it stays in the altitude, which is then barometric altitude (a 150 Pa
+offset is about 13 m at 1 km; the descent rate and the model's density, 0.1 % per 10 m, do not
+notice it).
 """
 
 from __future__ import annotations
@@ -23,6 +32,7 @@ from parachute_ros.core.estimation3d.model import (
     P_MAX_STEP,
     P_RK4,
     P_TAU_A,
+    P_TAU_P,
     P_TAU_W,
     P_VARIABLE,
     FilterModel,
@@ -57,7 +67,8 @@ class Config3D:
     gust_tau_s: float = 0.03  # s, its correlation time
     gyro_bias_rw: float = 2e-4  # rad/s/sqrt(s)
     accel_bias_rw: float = 2e-3  # m/s^2/sqrt(s)
-    baro_bias_rw: float = 0.5  # Pa/sqrt(s)
+    baro_bias_rw: float = 0.5  # Pa/sqrt(s), random walk of b_p (baro_bias_tau_s = 0)
+    baro_bias_tau_s: float = 0.0  # s, > 0: b_p first-order Gauss-Markov (the port error), std baro_bias_std
     accel_model_std: float = 0.03  # m/s^2 per axis, added to the accelerometer variance
     # initial standard deviations
     tilt_std: float = 0.15  # rad, about the two horizontal axes
@@ -66,7 +77,7 @@ class Config3D:
     velocity_std: float = 2.0  # m/s
     gyro_bias_std: float = 0.01  # rad/s
     accel_bias_std: float = 0.2  # m/s^2
-    baro_bias_std: float = 150.0  # Pa (the MS5611 accuracy +-1.5 mbar as 1 sigma)
+    baro_bias_std: float = 150.0  # Pa (the MS5611 accuracy +-1.5 mbar as 1 sigma); the GM's stationary std
     gate_probability: float = 0.0  # NIS gate (0: none)
     floor: float = 1e-12  # eigenvalue clipping floor (relative)
 
@@ -79,6 +90,9 @@ class Config3D:
             v = getattr(self, name)
             if not math.isfinite(v) or v <= 0.0:
                 raise ConfigError(f"estimator3d.{name}: must be a finite number > 0, got {v!r}")
+        if not (math.isfinite(self.baro_bias_tau_s) and self.baro_bias_tau_s >= 0.0):
+            raise ConfigError(f"estimator3d.baro_bias_tau_s: must be a finite number >= 0 (0: random walk), "
+                              f"got {self.baro_bias_tau_s!r}")
         if not 0.0 <= self.gate_probability < 1.0:
             raise ConfigError(f"estimator3d.gate_probability: must be in [0, 1), got {self.gate_probability!r}")
 
@@ -93,7 +107,8 @@ class Config3D:
         q[IAW - 1:IAW + 2] = 2.0 * self.gust_accel_std**2 / self.gust_tau_s
         q[IBG - 1:IBG + 2] = self.gyro_bias_rw**2
         q[IBA - 1:IBA + 2] = self.accel_bias_rw**2
-        q[IBP - 1] = self.baro_bias_rw**2
+        q[IBP - 1] = (2.0 * self.baro_bias_std**2 / self.baro_bias_tau_s if self.baro_bias_tau_s > 0.0
+                      else self.baro_bias_rw**2)
         return np.diag(q * dt)
 
 
@@ -105,6 +120,7 @@ def filter_model(system: System, cfg: Config3D) -> FilterModel:
     prm = np.zeros(N_MPRM)
     prm[P_TAU_W] = cfg.wind_tau_s
     prm[P_TAU_A] = cfg.gust_tau_s
+    prm[P_TAU_P] = cfg.baro_bias_tau_s
     prm[P_MAX_STEP] = cfg.max_step_s
     prm[P_RK4] = 1.0 if cfg.integrator == "rk4" else 0.0
     prm[P_H_MIN], prm[P_H_MAX] = float(h[0]) + 1.0, float(h[-1]) - 1.0

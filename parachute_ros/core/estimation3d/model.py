@@ -9,7 +9,10 @@ the air-relative one is v_r' = v' - C^T a_w. A steady wind leaves the equations 
 are Galilean invariant; it only moves the frame); a gust acts on the apparent mass (the
 kernel's A_T c' term), which the accelerometer sees. Kinematics: q' = q (x) (0, omega) / 2,
 h' = -(C v_r)_z + w_up, w_up' = -a_w,z(up) - w_up / tau_w, a_w' = -a_w / tau_a. Integration:
-classical RK4 (or Heun) with ceil(dt / max_step) substeps.
+classical RK4 (or Heun) with ceil(dt / max_step) substeps. The sensor biases are constant over
+an interval, except a Gauss-Markov barometer offset (``baro_bias_tau_s`` of
+:class:`.config.Config3D`): b_p' = -b_p / tau, exactly b_p exp(-dt / tau)
+(:func:`decay_baro_offset`, applied to every sigma point after the dynamic part).
 
 Measurements, in the IMU's own axes (R = sensor-from-body rotation, r = IMU point in B from O):
 
@@ -58,8 +61,8 @@ from parachute_ros.core.model.kernel3d import (
 
 Array = NDArray[np.float64]
 # FilterModel.prm
-P_TAU_W, P_MAX_STEP, P_RK4, P_H_MIN, P_H_MAX, P_FREEZE, P_VARIABLE, P_TAU_A = range(8)
-N_MPRM = 8
+P_TAU_W, P_MAX_STEP, P_RK4, P_H_MIN, P_H_MAX, P_FREEZE, P_VARIABLE, P_TAU_A, P_TAU_P = range(9)
+N_MPRM = 9
 N_CTX = N_WK  # the kernel's scratch
 N_WORK = 5 * N_DYN_X + N_OUT3 + N_CTX  # scratch of propagate / imu_dynamic
 
@@ -71,7 +74,8 @@ class FilterModel(NamedTuple):
     atm_h: Array  # standard-atmosphere altitude grid, m
     atm_lp: Array  # log pressure on that grid, ln(Pa)
     prm: Array  # (N_MPRM,) tau_w (s), max substep (s), 1 = RK4 / 0 = Heun, altitude clamp (m),
-    # 1 = freeze the apparent mass over an interval, the model's own VARIABLE flag
+    # 1 = freeze the apparent mass over an interval, the model's own VARIABLE flag, tau_a (s),
+    # tau of the barometer offset (s; 0: a random walk, no decay)
 
 
 @jit
@@ -240,6 +244,15 @@ def imu_add_bias(x: Array, z: Array) -> None:
     for i in range(3):
         z[i] += x[IBA + i]
         z[3 + i] += x[IBG + i]
+
+
+@jit
+def decay_baro_offset(m: FilterModel, x: Array, dt: float) -> None:
+    """The barometer offset's Gauss-Markov decay over dt (s): b_p times exp(-dt / tau) when its
+    tau (``P_TAU_P``) is set; a random walk (tau 0) is left as it is."""
+    tau = m.prm[P_TAU_P]
+    if tau > 0.0:
+        x[IBP] *= math.exp(-dt / tau)
 
 
 @jit

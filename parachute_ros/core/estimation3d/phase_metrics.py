@@ -10,6 +10,7 @@ together, 6 dof) and the barometer (1 dof).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
@@ -52,6 +53,7 @@ def phase_figures(pr: PhaseRun, ref_t: Array, ref_v: Array, *, epoch_s: float = 
         "model_error_from_data": dict(pr.model_error_from_data),
         "filter_model_error": {"rate_psd": pr.cfg.rate_psd, "velocity_psd": pr.cfg.velocity_psd,
                                "accel_model_std": pr.cfg.accel_model_std},
+        "port_error_from_data": None if pr.port_error is None else dataclasses.asdict(pr.port_error),
         "mounting_rpy_deg": list(pr.system.imu.mounting_rpy_deg), "mounting_from_hanging": pr.hanging,
         "descent_rate_median_mps": _median(v),
         "descent_rate_std_median_mps": _median(sd),

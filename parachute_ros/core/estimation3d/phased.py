@@ -22,6 +22,14 @@ Per phase, two facts of the data set the filter's model error and the mounting's
   from it, the nose cone 17 deg), and a section may hang the other way up (a nose cone hangs tip
   down): a phase whose mean specific force shows its axis has the store's +z set along it.
 
+* **the port error from the data** (``port_error=True``,
+  :func:`.port_error.port_error_from_data`): the pressure's departure from a smooth descent
+  (the flow over the static port of a swinging, tumbling section: coloured, 0.1-1 Hz) as a
+  first-order Gauss-Markov process; its time constant and stationary std make the filter's
+  barometer offset that process (``baro_bias_tau_s``, ``baro_bias_std``), so the filter
+  neither follows the port error into its altitude and descent rate nor has to inflate the
+  white noise to cover it.
+
 Adaptive noise (``adaptive=True``, bounded innovation-based covariance matching as
 :mod:`parachute_ros.core.evaluation.adaptive`): the median NIS of the phase is brought to the
 chi-square median, ``iterations`` rounds. The barometer's NIS scales its variance; the IMU's
@@ -47,6 +55,7 @@ from parachute_ros.core.estimation3d.config import Config3D
 from parachute_ros.core.estimation3d.estimator import Estimator3D
 from parachute_ros.core.estimation3d.offline import Inputs3D, estimate
 from parachute_ros.core.estimation3d.outputs import descent_rate_std
+from parachute_ros.core.estimation3d.port_error import PortError, port_error_from_data
 from parachute_ros.core.estimation3d.run import run_compiled
 from parachute_ros.core.evaluation.adaptive import bounded, nis_scale
 from parachute_ros.core.evaluation.phases import Flight, Phase, running_median
@@ -85,6 +94,7 @@ class PhaseRun:
     left_out: dict[str, int]  # saturated, pressure_spike
     model_error_from_data: dict[str, float]  # rate_psd, accel_model_std (model_error_from_data)
     hanging: str | None  # the mounting set from the phase's hanging direction: aligned, turned (hanging_system)
+    port_error: PortError | None = None  # the barometer's port error found in the phase (None: not modelled)
 
 
 def phase_inputs(inputs: Inputs3D, a: float, b: float, noise: Noise3D,
@@ -178,8 +188,10 @@ def _adapt(system: System, part: Inputs3D, cfg: Config3D, iterations: int) -> tu
 
 
 def run_phases(inputs: Inputs3D, flight: Flight, default: System, systems: Mapping[str, System], cfg: Config3D,
-               noise: Noise3D, *, adaptive: bool = True, iterations: int = 3) -> list[PhaseRun]:
-    """One :class:`PhaseRun` per steady phase with samples (stamps of ``inputs``)."""
+               noise: Noise3D, *, adaptive: bool = True, iterations: int = 3,
+               port_error: bool = True) -> list[PhaseRun]:
+    """One :class:`PhaseRun` per steady phase with samples (stamps of ``inputs``); with
+    ``port_error`` the barometer offset is the phase's Gauss-Markov port error (module docstring)."""
     out: list[PhaseRun] = []
     for phase in flight.steady():
         assert phase.steady is not None
@@ -191,13 +203,16 @@ def run_phases(inputs: Inputs3D, flight: Flight, default: System, systems: Mappi
         d_rate, d_accel = model_error_from_data(part)
         cfg_p = dataclasses.replace(cfg, rate_psd=max(cfg.rate_psd, d_rate),
                                     accel_model_std=max(cfg.accel_model_std, d_accel))
+        port = port_error_from_data(part.t_baro, part.pressure) if port_error else None
+        if port is not None:
+            cfg_p = dataclasses.replace(cfg_p, baro_bias_tau_s=port.tau_s, baro_bias_std=port.std_pa)
         cfg_k, k_imu, k_baro = _adapt(system, part, cfg_p, iterations) if adaptive else (cfg_p, 1.0, 1.0)
         part = dataclasses.replace(part, baro_var=part.baro_var * k_baro)
         cols, summary, run = estimate(system, part, cfg=cfg_k)
         cols["descent_rate_std_mps"] = descent_rate_std(run.x, run.P)
         scales = {"imu_model_error": k_imu, "baro": k_baro} if adaptive else {}
         out.append(PhaseRun(phase, system, cfg_k, cols, summary, dict(run.nis), scales, left,
-                            {"rate_psd": d_rate, "accel_model_std": d_accel}, hanging))
+                            {"rate_psd": d_rate, "accel_model_std": d_accel}, hanging, port))
     if not out:
         raise ValueError("estimate3d: no samples in any steady phase")
     return out

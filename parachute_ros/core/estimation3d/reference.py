@@ -17,6 +17,7 @@ from parachute_ros.core.estimation3d.model import (
     N_WORK,
     FilterModel,
     baro_pressure,
+    decay_baro_offset,
     freeze_apparent_mass,
     imu_add_bias,
     imu_dynamic,
@@ -69,6 +70,7 @@ class ReferenceUKF:
         for i in range(X.shape[0]):
             s = propagate(self.model, X[i], dt, work, c)
             status = status or s
+            decay_baro_offset(self.model, X[i], dt)
         q_ref = X[0, IQ:IQ + 4].copy()
         E = np.empty((X.shape[0], N_E))
         for i in range(X.shape[0]):

@@ -27,6 +27,7 @@ from parachute_ros.core.estimation3d.model import (
     N_WORK,
     FilterModel,
     baro_pressure,
+    decay_baro_offset,
     freeze_apparent_mass,
     imu_add_bias,
     imu_dynamic,
@@ -170,6 +171,8 @@ def predict(m: FilterModel, ut: Unscented, x: Array, P: Array, Q: Array, dt: flo
         else:
             for k in range(N_DYN_X):
                 X[i, k] = X[0, k]
+    for i in range(2 * n + 1):
+        decay_baro_offset(m, X[i], dt)
     sp.q_ref[:] = X[0, IQ:IQ + 4]
     for i in range(2 * n + 1):
         to_error(X[i], sp.q_ref, E[i])
