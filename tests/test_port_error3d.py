@@ -122,5 +122,5 @@ def test_the_reference_path_matches_with_a_gauss_markov_offset(tmp_path: Path) -
 
 
 def test_bad_time_constant_names_the_field() -> None:
-    with pytest.raises(ConfigError, match="baro_bias_tau_s.*-1"):
+    with pytest.raises(ConfigError, match=r"baro_bias_tau_s.*-1"):
         Config3D(baro_bias_tau_s=-1.0).validate()
