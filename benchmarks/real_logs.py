@@ -6,7 +6,7 @@
     .venv/bin/python benchmarks/real_logs.py --smoke              # one log (CI smoke path)
     .venv/bin/python benchmarks/real_logs.py --filter spatial     # the 3-D filter on the FIRM logs
     .venv/bin/python benchmarks/real_logs.py --filter spatial --smoke   # one FIRM log
-    .venv/bin/python benchmarks/real_logs.py --filter spatial --port-error off   # random-walk baro offset
+    .venv/bin/python benchmarks/real_logs.py --filter spatial --port-error phase   # Gauss-Markov port error
 
 Runs ``parachute-ros estimate`` (in process, no plots, no MCAP) on the Prometheus TeleMetrum log
 and the four NCSU FIRM logs with their phases files, then prints per phase: resets, NIS in band
@@ -119,8 +119,8 @@ def main_() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--mode", choices=("auto", "imu_baro", "baro_only"), default="auto")
     parser.add_argument("--adaptive-noise", choices=("off", "phase"), default="phase")
-    parser.add_argument("--port-error", choices=("off", "phase"), default="phase",
-                        help="spatial: the barometer's Gauss-Markov port error per phase (default) or off")
+    parser.add_argument("--port-error", choices=("off", "phase"), default="off",
+                        help="spatial: the barometer's Gauss-Markov port error per phase, or off (default)")
     parser.add_argument("--filter", choices=("planar", "spatial"), default="planar",
                         help="planar: parachute-ros estimate (default); spatial: estimate3d on the FIRM logs")
     parser.add_argument("--smoke", action="store_true",

@@ -3,6 +3,7 @@ the barometer offset, better than a white-noise barometer on a drop with a colou
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -11,6 +12,7 @@ import pytest
 
 from parachute_ros.bag.reader import read_baro_arrays, read_imu_arrays
 from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
+from parachute_ros.cli.main import main
 from parachute_ros.core.errors import ConfigError
 from parachute_ros.core.estimation3d.config import Config3D, canopy_offset
 from parachute_ros.core.estimation3d.estimator import Estimator3D
@@ -124,3 +126,22 @@ def test_the_reference_path_matches_with_a_gauss_markov_offset(tmp_path: Path) -
 def test_bad_time_constant_names_the_field() -> None:
     with pytest.raises(ConfigError, match=r"baro_bias_tau_s.*-1"):
         Config3D(baro_bias_tau_s=-1.0).validate()
+
+
+def test_firm_nose_cone_with_the_port_error_modelled(tmp_path: Path) -> None:
+    """The nose cone's drogue (a section swinging under the drogue, 40 Pa of port error about a
+    smooth descent): the barometer NIS in band, which a white-noise barometer leaves at 0.75
+    (docs/estimator3d.md), is above 0.8 with the port error as the offset; the descent rate
+    stays within 1 m/s of the barometric reference."""
+    bag = Path(__file__).resolve().parents[1] / "bags" / "ncsu_firm" / "government_work_1_nosecone"
+    assert main(["estimate3d", str(bag), "--system", "firm_subscale", "--out", str(tmp_path),
+                 "--port-error", "phase"]) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    drogue = summary["phases"]["drogue"]
+    port = drogue["port_error_from_data"]
+    assert 30.0 <= port["std_pa"] <= 60.0 and 0.2 <= port["tau_s"] <= 1.2
+    assert drogue["filter_model_error"]["baro_bias_tau_s"] == port["tau_s"]
+    assert drogue["filter_model_error"]["baro_bias_std"] == port["std_pa"]
+    assert drogue["resets"] == 0
+    assert drogue["nis_in_band_fraction"]["baro"] >= 0.8
+    assert abs(drogue["median_error_mps"]) < 1.0

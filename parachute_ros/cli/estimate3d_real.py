@@ -53,10 +53,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--adaptive-noise", choices=("off", "phase"), default="phase",
                         help="phase (default): match the model error and the barometer noise to the innovations "
                              "of every steady phase (core/estimation3d/phased.py); off: as configured")
-    parser.add_argument("--port-error", choices=("phase", "off"), default="phase",
-                        help="phase (default): the barometer offset is a Gauss-Markov port error whose time "
-                             "constant and std are found in every steady phase's pressure "
-                             "(core/estimation3d/port_error.py); off: a random-walk offset")
+    parser.add_argument("--port-error", choices=("off", "phase"), default="off",
+                        help="off (default): a random-walk barometer offset and white pressure noise; phase: "
+                             "the offset is a Gauss-Markov port error whose time constant and std are found in "
+                             "every steady phase's pressure (core/estimation3d/port_error.py; docs/estimator3d.md "
+                             "'Real logs' says why it is not the default)")
 
 
 def run_phased(args: argparse.Namespace, system: System, phase_systems: dict[str, System], cfg: Config3D,
@@ -131,12 +132,13 @@ def phase_line(name: str, f: dict[str, Any]) -> str:
             f"{_f(f['median_error_mps'], '+.2f')} m/s, 10 s means within 2 sigma "
             f"{_f(f['ten_s_means_within_2sigma_fraction'], '.2f')} ({f['ten_s_blocks']}); tilt median "
             f"{_f(f['tilt_median_deg'], '.1f')} deg, vs AHRS {_f(f['tilt_median_difference_deg'], '+.1f')} deg"
-            + port_text(f.get("port_error_from_data")))
+            + port_text(f.get("port_error_from_data"), modelled=f["filter_model_error"]["baro_bias_tau_s"] > 0.0))
 
 
-def port_text(port: dict[str, float] | None) -> str:
+def port_text(port: dict[str, float] | None, *, modelled: bool) -> str:
     """The phase's port error as printed (``port_error_from_data`` of the phase figures)."""
     if port is None:
         return ""
     return (f"; port error {port['std_pa']:.0f} Pa, tau {port['tau_s']:.2f} s (pressure about a smooth descent "
-            f"{port['residual_std_pa']:.0f} Pa, white {port['white_std_pa']:.0f} Pa)")
+            f"{port['residual_std_pa']:.0f} Pa, white {port['white_std_pa']:.0f} Pa; "
+            f"{'the barometer offset' if modelled else 'not modelled, --port-error phase'})")

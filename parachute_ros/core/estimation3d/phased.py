@@ -22,7 +22,7 @@ Per phase, two facts of the data set the filter's model error and the mounting's
   from it, the nose cone 17 deg), and a section may hang the other way up (a nose cone hangs tip
   down): a phase whose mean specific force shows its axis has the store's +z set along it.
 
-* **the port error from the data** (``port_error=True``,
+* **the port error from the data** (``port_error=True``, off by default,
   :func:`.port_error.port_error_from_data`): the pressure's departure from a smooth descent
   (the flow over the static port of a swinging, tumbling section: coloured, 0.1-1 Hz) as a
   first-order Gauss-Markov process; its time constant and stationary std make the filter's
@@ -94,7 +94,8 @@ class PhaseRun:
     left_out: dict[str, int]  # saturated, pressure_spike
     model_error_from_data: dict[str, float]  # rate_psd, accel_model_std (model_error_from_data)
     hanging: str | None  # the mounting set from the phase's hanging direction: aligned, turned (hanging_system)
-    port_error: PortError | None = None  # the barometer's port error found in the phase (None: not modelled)
+    port_error: PortError | None = None  # the barometer's port error found in the phase (modelled when
+    # cfg.baro_bias_tau_s > 0)
 
 
 def phase_inputs(inputs: Inputs3D, a: float, b: float, noise: Noise3D,
@@ -189,9 +190,10 @@ def _adapt(system: System, part: Inputs3D, cfg: Config3D, iterations: int) -> tu
 
 def run_phases(inputs: Inputs3D, flight: Flight, default: System, systems: Mapping[str, System], cfg: Config3D,
                noise: Noise3D, *, adaptive: bool = True, iterations: int = 3,
-               port_error: bool = True) -> list[PhaseRun]:
+               port_error: bool = False) -> list[PhaseRun]:
     """One :class:`PhaseRun` per steady phase with samples (stamps of ``inputs``); with
-    ``port_error`` the barometer offset is the phase's Gauss-Markov port error (module docstring)."""
+    ``port_error`` the barometer offset is the phase's Gauss-Markov port error (module docstring;
+    found and reported either way)."""
     out: list[PhaseRun] = []
     for phase in flight.steady():
         assert phase.steady is not None
@@ -203,8 +205,8 @@ def run_phases(inputs: Inputs3D, flight: Flight, default: System, systems: Mappi
         d_rate, d_accel = model_error_from_data(part)
         cfg_p = dataclasses.replace(cfg, rate_psd=max(cfg.rate_psd, d_rate),
                                     accel_model_std=max(cfg.accel_model_std, d_accel))
-        port = port_error_from_data(part.t_baro, part.pressure) if port_error else None
-        if port is not None:
+        port = port_error_from_data(part.t_baro, part.pressure)  # reported either way
+        if port_error and port is not None:
             cfg_p = dataclasses.replace(cfg_p, baro_bias_tau_s=port.tau_s, baro_bias_std=port.std_pa)
         cfg_k, k_imu, k_baro = _adapt(system, part, cfg_p, iterations) if adaptive else (cfg_p, 1.0, 1.0)
         part = dataclasses.replace(part, baro_var=part.baro_var * k_baro)
