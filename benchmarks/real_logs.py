@@ -7,6 +7,7 @@
     .venv/bin/python benchmarks/real_logs.py --filter spatial     # the 3-D filter on the FIRM logs
     .venv/bin/python benchmarks/real_logs.py --filter spatial --smoke   # one FIRM log
     .venv/bin/python benchmarks/real_logs.py --filter spatial --port-error phase   # Gauss-Markov port error
+    .venv/bin/python benchmarks/real_logs.py --filter spatial --lever-arm phase    # IMU lever arm per phase
 
 Runs ``parachute-ros estimate`` (in process, no plots, no MCAP) on the Prometheus TeleMetrum log
 and the four NCSU FIRM logs with their phases files, then prints per phase: resets, NIS in band
@@ -119,6 +120,8 @@ def main_() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--mode", choices=("auto", "imu_baro", "baro_only"), default="auto")
     parser.add_argument("--adaptive-noise", choices=("off", "phase"), default="phase")
+    parser.add_argument("--lever-arm", choices=("off", "phase"), default="off",
+                        help="spatial: the IMU's lever arm fitted per phase, or off (default)")
     parser.add_argument("--port-error", choices=("off", "phase"), default="off",
                         help="spatial: the barometer's Gauss-Markov port error per phase, or off (default)")
     parser.add_argument("--filter", choices=("planar", "spatial"), default="planar",
@@ -127,7 +130,8 @@ def main_() -> None:
                         help="one log: Prometheus (planar), the subscale airbrakes board (spatial)")
     args = parser.parse_args()
     if args.filter == "spatial":
-        extra = ["--adaptive-noise", args.adaptive_noise, "--port-error", args.port_error]
+        extra = ["--adaptive-noise", args.adaptive_noise, "--port-error", args.port_error,
+                 "--lever-arm", args.lever_arm]
         print(spatial_table(run(extra, SPATIAL_LOGS[:1] if args.smoke else SPATIAL_LOGS, spatial=True)))
         return
     extra = ["--mode", args.mode, "--adaptive-noise", args.adaptive_noise]

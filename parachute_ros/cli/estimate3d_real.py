@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import math
 from pathlib import Path
 from typing import Any
 
@@ -53,6 +54,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--adaptive-noise", choices=("off", "phase"), default="phase",
                         help="phase (default): match the model error and the barometer noise to the innovations "
                              "of every steady phase (core/estimation3d/phased.py); off: as configured")
+    parser.add_argument("--lever-arm", choices=("off", "phase"), default="off",
+                        help="phase: the IMU point is the lever arm about the point the section turns about, "
+                             "fitted in every steady phase (core/estimation3d/lever_arm.py); off (default): the "
+                             "system file's IMU position")
     parser.add_argument("--port-error", choices=("off", "phase"), default="off",
                         help="off (default): a random-walk barometer offset and white pressure noise; phase: "
                              "the offset is a Gauss-Markov port error whose time constant and std are found in "
@@ -92,7 +97,7 @@ def run_phased(args: argparse.Namespace, system: System, phase_systems: dict[str
                       gyro_var=variance_from_cov(imu.gyro_cov, noise.gyro_std), t_baro=b.t, pressure=b.pressure_pa,
                       baro_var=np.where(given_var, b.variance_pa2, noise.baro_std**2))
     parts = run_phases(inputs, flight, system, phase_systems, cfg, noise, adaptive=args.adaptive_noise == "phase",
-                       port_error=args.port_error == "phase")
+                       port_error=args.port_error == "phase", lever_arm=args.lever_arm == "phase")
     ref_v = descent_reference(b.t, b.pressure_pa)
     phases = {p.phase.name: phase_figures(p, b.t, ref_v, epoch_s=t0) for p in parts}
     with csv_path.open("w", newline="", encoding="utf-8") as fh:
@@ -132,7 +137,17 @@ def phase_line(name: str, f: dict[str, Any]) -> str:
             f"{_f(f['median_error_mps'], '+.2f')} m/s, 10 s means within 2 sigma "
             f"{_f(f['ten_s_means_within_2sigma_fraction'], '.2f')} ({f['ten_s_blocks']}); tilt median "
             f"{_f(f['tilt_median_deg'], '.1f')} deg, vs AHRS {_f(f['tilt_median_difference_deg'], '+.1f')} deg"
-            + port_text(f.get("port_error_from_data"), modelled=f["filter_model_error"]["baro_bias_tau_s"] > 0.0))
+            + port_text(f.get("port_error_from_data"), modelled=f["filter_model_error"]["baro_bias_tau_s"] > 0.0)
+            + lever_text(f.get("lever_arm_from_data"), f["imu_point_body_m"]))
+
+
+def lever_text(lever: dict[str, Any] | None, point: list[float]) -> str:
+    """The phase's lever arm as printed (``lever_arm_from_data`` of the phase figures)."""
+    if lever is None:
+        return ""
+    r = ", ".join(f"{v:+.3f}" for v in lever["r_sensor_m"])
+    return (f"; lever arm ({r}) m sensor axes ({lever['explained_fraction']:.2f} of the fast specific force), "
+            f"IMU point from O {math.hypot(*point):.2f} m")
 
 
 def port_text(port: dict[str, float] | None, *, modelled: bool) -> str:

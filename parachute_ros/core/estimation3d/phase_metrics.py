@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 from parachute_ros.core.estimation3d.phased import PhaseRun
 from parachute_ros.core.evaluation.consistency import fraction_in_band
 from parachute_ros.core.evaluation.phased import ten_second_means
+from parachute_ros.core.model.kinematics import imu_point_body
 
 Array = NDArray[np.float64]
 NIS_DOF = {"imu": 6, "baro": 1}
@@ -55,6 +56,8 @@ def phase_figures(pr: PhaseRun, ref_t: Array, ref_v: Array, *, epoch_s: float = 
                                "accel_model_std": pr.cfg.accel_model_std,
                                "baro_bias_tau_s": pr.cfg.baro_bias_tau_s, "baro_bias_std": pr.cfg.baro_bias_std},
         "port_error_from_data": None if pr.port_error is None else dataclasses.asdict(pr.port_error),
+        "lever_arm_from_data": None if pr.lever_arm is None else dataclasses.asdict(pr.lever_arm),
+        "imu_point_body_m": [float(v) for v in imu_point_body(pr.system)],
         "mounting_rpy_deg": list(pr.system.imu.mounting_rpy_deg), "mounting_from_hanging": pr.hanging,
         "descent_rate_median_mps": _median(v),
         "descent_rate_std_median_mps": _median(sd),

@@ -30,6 +30,10 @@ Per phase, two facts of the data set the filter's model error and the mounting's
   neither follows the port error into its altitude and descent rate nor has to inflate the
   white noise to cover it.
 
+* **the lever arm from the data** (``lever_arm=True``, off by default, :mod:`.lever_arm`): the
+  IMU's position from the point the section turns about (0.1-0.5 m on the FIRM sections, against
+  the system files' 2.5-4.5 m from O), set as the model's IMU point.
+
 Adaptive noise (``adaptive=True``, bounded innovation-based covariance matching as
 :mod:`parachute_ros.core.evaluation.adaptive`): the median NIS of the phase is brought to the
 chi-square median, ``iterations`` rounds. The barometer's NIS scales its variance; the IMU's
@@ -53,6 +57,7 @@ from numpy.typing import NDArray
 from parachute_ros.core.estimation.spikes import SPIKE_MAX_S, SPIKE_WINDOW_S, SpikeDetector
 from parachute_ros.core.estimation3d.config import Config3D
 from parachute_ros.core.estimation3d.estimator import Estimator3D
+from parachute_ros.core.estimation3d.lever_arm import LeverArm, lever_arm_from_data, with_lever_arm
 from parachute_ros.core.estimation3d.offline import Inputs3D, estimate
 from parachute_ros.core.estimation3d.outputs import descent_rate_std
 from parachute_ros.core.estimation3d.port_error import PortError, port_error_from_data
@@ -96,6 +101,8 @@ class PhaseRun:
     hanging: str | None  # the mounting set from the phase's hanging direction: aligned, turned (hanging_system)
     port_error: PortError | None = None  # the barometer's port error found in the phase (modelled when
     # cfg.baro_bias_tau_s > 0)
+    lever_arm: LeverArm | None = None  # the IMU's lever arm found in the phase (used when the system's IMU
+    # point is it: imu_point_body(system) == R_sb^T r_sensor_m)
 
 
 def phase_inputs(inputs: Inputs3D, a: float, b: float, noise: Noise3D,
@@ -190,10 +197,11 @@ def _adapt(system: System, part: Inputs3D, cfg: Config3D, iterations: int) -> tu
 
 def run_phases(inputs: Inputs3D, flight: Flight, default: System, systems: Mapping[str, System], cfg: Config3D,
                noise: Noise3D, *, adaptive: bool = True, iterations: int = 3,
-               port_error: bool = False) -> list[PhaseRun]:
+               port_error: bool = False, lever_arm: bool = False) -> list[PhaseRun]:
     """One :class:`PhaseRun` per steady phase with samples (stamps of ``inputs``); with
     ``port_error`` the barometer offset is the phase's Gauss-Markov port error (module docstring;
-    found and reported either way)."""
+    found and reported either way); with ``lever_arm`` the IMU point is the phase's lever arm about
+    the point its section turns about (:mod:`.lever_arm`; found and reported either way)."""
     out: list[PhaseRun] = []
     for phase in flight.steady():
         assert phase.steady is not None
@@ -202,6 +210,9 @@ def run_phases(inputs: Inputs3D, flight: Flight, default: System, systems: Mappi
             continue
         system, hanging = hanging_system(systems.get(phase.name, default), part.accel,
                                         default.gravity_mps2)
+        lever = lever_arm_from_data(part.t_imu, part.accel, part.gyro)
+        if lever_arm and lever is not None:
+            system = with_lever_arm(system, lever.r_sensor_m)
         d_rate, d_accel = model_error_from_data(part)
         cfg_p = dataclasses.replace(cfg, rate_psd=max(cfg.rate_psd, d_rate),
                                     accel_model_std=max(cfg.accel_model_std, d_accel))
@@ -214,7 +225,7 @@ def run_phases(inputs: Inputs3D, flight: Flight, default: System, systems: Mappi
         cols["descent_rate_std_mps"] = descent_rate_std(run.x, run.P)
         scales = {"imu_model_error": k_imu, "baro": k_baro} if adaptive else {}
         out.append(PhaseRun(phase, system, cfg_k, cols, summary, dict(run.nis), scales, left,
-                            {"rate_psd": d_rate, "accel_model_std": d_accel}, hanging, port))
+                            {"rate_psd": d_rate, "accel_model_std": d_accel}, hanging, port, lever))
     if not out:
         raise ValueError("estimate3d: no samples in any steady phase")
     return out
