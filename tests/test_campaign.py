@@ -289,9 +289,13 @@ def _worker_settings() -> dict[str, Any]:
 
 
 @pytest.mark.slow
-def test_local_workers_run_without_the_profiler_and_with_slow_periodic_checks() -> None:
-    # each dask wake-up takes the GIL from the task's thread: measured ~10 % more CPU per task at
-    # dask's defaults (benchmarks/bench_campaign.py)
+def test_local_workers_run_without_the_profiler_and_with_slow_periodic_checks(monkeypatch: pytest.MonkeyPatch
+                                                                             ) -> None:
+    # each dask wake-up takes the GIL from the task's thread: measured 5-12 % more CPU per task at
+    # dask's defaults (docs/performance.md). A nanny writes its pre-spawn environment into this
+    # process's os.environ, so an earlier test's plain cluster would leave MALLOC_TRIM_THRESHOLD_
+    # behind: the check starts from a clean environment, as the campaign command does.
+    monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
     with open_client(workers=1) as client:
         (settings,) = client.run(_worker_settings).values()
     assert settings == {"tick": "1s", "memory": "2s", "profile": False, "malloc_trim": None}

@@ -21,7 +21,7 @@ from parachute_ros.core.estimation3d.offline import Inputs3D, estimate
 from parachute_ros.core.estimation3d.port_error import port_error_from_data
 from parachute_ros.core.estimation3d.run import run_compiled
 from parachute_ros.core.estimation3d.state import IBP
-from parachute_ros.core.estimation3d.synthetic import drop3d
+from parachute_ros.core.estimation3d.synthetic import DropSpec, drop3d
 from parachute_ros.core.evaluation.consistency import fraction_in_band
 from parachute_ros.core.model.system import load_system
 from parachute_ros.core.sensors.models import load_sensor_profile
@@ -68,8 +68,8 @@ def coloured_drop():  # type: ignore[no-untyped-def]
     """A 40 s spinning, coning drop (consumer IMU at 100 Hz, barometer 50 Hz) whose pressure has
     an injected port error: Gauss-Markov, tau 1 s, sigma 40 Pa."""
     system = load_system("default")
-    d = drop3d(system, load_sensor_profile("consumer"), rate_hz=100.0, spin_dps=90.0, coning_deg=15.0,
-               duration_s=40.0, seed=5)
+    d = drop3d(system, load_sensor_profile("consumer"), DropSpec(spin_dps=90.0, coning_deg=15.0, duration_s=40.0),
+               rate_hz=100.0, seed=5)
     pressure = d.baro.pressure_pa + gauss_markov(d.baro.stamps_s, 1.0, 40.0, 11)
     return system, d, pressure
 
