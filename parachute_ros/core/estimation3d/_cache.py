@@ -14,7 +14,7 @@ from pathlib import Path
 from parachute_ros.core import jit as _jit
 from parachute_ros.core.jit_cache import CacheGroup, keep_fresh
 
-MODULES = ("state", "model", "ukf", "run", "outputs", "spatial_estimate")
+MODULES = ("state", "rhs", "model", "ukf", "run", "outputs", "spatial_estimate")
 _HERE = Path(__file__).resolve().parent
 
 CACHE_GROUP = CacheGroup(

@@ -15,7 +15,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from parachute_ros.core.errors import ConfigError
-from parachute_ros.core.estimation3d.model import (
+from parachute_ros.core.estimation3d.model import FilterModel
+from parachute_ros.core.estimation3d.rhs import (
     N_MPRM,
     P_FREEZE,
     P_H_MAX,
@@ -25,7 +26,6 @@ from parachute_ros.core.estimation3d.model import (
     P_TAU_A,
     P_TAU_W,
     P_VARIABLE,
-    FilterModel,
 )
 from parachute_ros.core.estimation3d.state import IAW, IBA, IBG, IBP, IH, IV, IW, IWUP, N_E
 from parachute_ros.core.model import atmosphere

@@ -24,8 +24,11 @@ are evaluated once per IMU interval at the posterior mean (the apparent-mass loo
 that interval's sigma points and substeps: they vary on the time scale of the descent, not of one
 2.5-10 ms interval, and the loop is most of the model's cost. A failed model evaluation (status
 of :mod:`..kernel`) is reported; the accelerations are then
-those of free fall (forces left out), and the caller counts it.
+those of free fall (forces left out), and the caller counts it. The held-coefficient evaluation
+itself is :mod:`.rhs` (the hot path on the model's arrays); :func:`propagate_rows` and
+:func:`imu_rows` evaluate a block of sigma points with one read of the model's fields.
 """
+
 
 from __future__ import annotations
 
@@ -35,33 +38,29 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from parachute_ros.core.estimation3d.state import IAW, IBA, IBG, IBP, IH, IV, IW, IWUP, N_DYN_X, rotation
-from parachute_ros.core.jit import jit
-from parachute_ros.core.model.kernel import GRAV, K11C, K33C, OK, VARIABLE, ZC, density
-from parachute_ros.core.model.kernel3d import (
-    C_ALPHA,
-    C_CDX,
-    C_P,
-    C_RHO,
-    C_U,
-    C_UR,
-    C_VA,
-    N_OUT3,
-    N_WK,
-    R0,
-    Kernel3D,
-    accel3,
-    forces3,
-    solve3,
-    total_alpha,
+from parachute_ros.core.estimation3d.rhs import (
+    N_CTX,
+    P_FREEZE,
+    P_H_MAX,
+    P_H_MIN,
+    P_MAX_STEP,
+    P_RK4,
+    P_VARIABLE,
+    climb_rate,
+    fallback,
+    forces,
+    kinematics,
+    readings,
+    renormalise,
+    substep,
 )
+from parachute_ros.core.estimation3d.rhs import N_WORK as N_WORK  # re-export: the scratch size callers allocate
+from parachute_ros.core.estimation3d.state import IBA, IBG, IBP, IH, IV, IW, N_DYN_X, rotation
+from parachute_ros.core.jit import jit
+from parachute_ros.core.model.kernel import GRAV, K11C, K33C, OK, VARIABLE, density
+from parachute_ros.core.model.kernel3d import N_OUT3, Kernel3D, accel3
 
 Array = NDArray[np.float64]
-# FilterModel.prm
-P_TAU_W, P_MAX_STEP, P_RK4, P_H_MIN, P_H_MAX, P_FREEZE, P_VARIABLE, P_TAU_A = range(8)
-N_MPRM = 8
-N_CTX = N_WK  # the kernel's scratch
-N_WORK = 5 * N_DYN_X + N_OUT3 + N_CTX  # scratch of propagate / imu_dynamic
 
 
 class FilterModel(NamedTuple):
@@ -91,96 +90,81 @@ def freeze_apparent_mass(m: FilterModel, x: Array) -> int:
 
 
 @jit
-def _fallback(m: FilterModel, x: Array, c: Array, acc: Array) -> None:
-    """Free fall (forces left out): v' = g_B - omega x v, omega' = 0."""
-    g = m.k.d.prm[GRAV]
-    p, q, r = x[IW], x[IW + 1], x[IW + 2]
-    u, v, w = x[IV], x[IV + 1], x[IV + 2]
-    acc[0] = g * c[2, 0] - (q * w - r * v)
-    acc[1] = g * c[2, 1] - (r * u - p * w)
-    acc[2] = g * c[2, 2] - (p * v - q * u)
-    acc[3], acc[4], acc[5] = 0.0, 0.0, 0.0
-    acc[6] = math.atan2(math.hypot(u, v), w)
-
-
-@jit
 def accelerations(m: FilterModel, x: Array, acc: Array, c: Array, ctx: Array) -> int:
     """Model accelerations of nominal (or dynamic-part) state ``x`` into ``acc`` (N_OUT3 layout:
     v' (inertial, in B), omega', alpha_t; k11, k33 at 8, 9; the gust a_w included) and its
     rotation B -> E into ``c``; ``ctx`` (N_CTX) scratch.
     Returns the kernel's status (99: non-finite accelerations)."""
-    rotation(x[0:4], c)
-    d = m.k.d.prm
-    status = OK
+    kd = m.k.d
+    d = kd.prm
     k11, k33 = d[K11C], d[K33C]
-    h = min(max(x[IH], m.prm[P_H_MIN]), m.prm[P_H_MAX])
     if d[VARIABLE] != 0.0:  # the apparent-mass loop (without the gust) for k11, k33
+        rotation(x[0:4], c)
         y = np.zeros(14)
-        y[2] = h
+        y[2] = min(max(x[IH], m.prm[P_H_MIN]), m.prm[P_H_MAX])
         for i in range(4):
             y[3 + i] = x[i]
         for i in range(3):
             y[7 + i] = x[IV + i]
             y[10 + i] = x[IW + i]
         status = accel3(m.k, 0.0, y, False, np.zeros(3), 0.0, math.nan, acc, ctx)
+        if status != OK:
+            fallback(d[GRAV], x, c, acc)
+            return status
         k11, k33 = acc[8], acc[9]
-    if status == OK:
-        zc = d[ZC]
-        rho = density(m.k.d.atm_h, m.k.d.atm_lr, h - zc * c[2, 2])
-        ctx[C_RHO] = rho
-        for i in range(3):
-            for j in range(3):
-                ctx[R0 + 3 * i + j] = c[i, j]
-        for i in range(3):
-            ctx[C_U + i] = x[IV + i]
-            ctx[C_P + i] = x[IW + i]
-            ctx[C_UR + i] = x[IV + i]
-            ctx[C_CDX + i] = c[0, i] * x[IAW] + c[1, i] * x[IAW + 1] + c[2, i] * x[IAW + 2]
-        ctx[C_VA], ctx[C_VA + 1], ctx[C_VA + 2] = x[IV] + x[IW + 1] * zc, x[IV + 1] - x[IW] * zc, x[IV + 2]
-        alpha = total_alpha(ctx[C_VA], ctx[C_VA + 1], ctx[C_VA + 2])
-        ctx[C_ALPHA] = alpha
-        kd = m.k.d
-        forces3(d, m.k.p3, kd.cn_x, kd.cn_c, kd.ct_x, kd.ct_c, ctx)
-        solve3(d, m.k.p3, ctx, k11, k33, acc)
-        acc[6], acc[8], acc[9] = alpha, k11, k33
-    if status != OK or not math.isfinite(acc[0] + acc[1] + acc[2] + acc[3] + acc[4] + acc[5]):
-        _fallback(m, x, c, acc)
-        return status if status != OK else 99
-    return OK
-
-
-@jit
-def climb_rate(x: Array, c: Array) -> float:
-    """h' (m/s, up) of nominal state ``x`` with its rotation ``c``."""
-    return float(-(c[2, 0] * x[IV] + c[2, 1] * x[IV + 1] + c[2, 2] * x[IV + 2]) + x[IWUP])
+    return forces(d, m.k.p3, kd.cn_x, kd.cn_c, kd.ct_x, kd.ct_c, kd.atm_h, kd.atm_lr, m.prm, x, k11, k33, acc, c, ctx)
 
 
 @jit
 def derivative(m: FilterModel, x: Array, dx: Array, acc: Array, c: Array, ctx: Array) -> int:
     """d/dt of the dynamic part x[0:N_DYN_X] into dx[0:N_DYN_X]; the kernel's status code."""
     status = accelerations(m, x, acc, c, ctx)
-    p, q, r = x[IW], x[IW + 1], x[IW + 2]
-    q0, q1, q2, q3 = x[0], x[1], x[2], x[3]
-    dx[0] = 0.5 * (-q1 * p - q2 * q - q3 * r)
-    dx[1] = 0.5 * (q0 * p + q2 * r - q3 * q)
-    dx[2] = 0.5 * (q0 * q - q1 * r + q3 * p)
-    dx[3] = 0.5 * (q0 * r + q1 * q - q2 * p)
-    for i in range(3):
-        dx[IW + i] = acc[3 + i]
-        dx[IV + i] = acc[i] - (c[0, i] * x[IAW] + c[1, i] * x[IAW + 1] + c[2, i] * x[IAW + 2])
-        dx[IAW + i] = -x[IAW + i] / m.prm[P_TAU_A]
-    dx[IH] = climb_rate(x, c)
-    dx[IWUP] = -x[IAW + 2] - x[IWUP] / m.prm[P_TAU_W]  # a_w in E (z down), w_up up
+    kinematics(m.prm, x, acc, c, dx)
     return status
 
 
 @jit
 def propagate(m: FilterModel, x: Array, dt: float, work: Array, c: Array) -> int:
-    """Integrate the dynamic part of nominal ``x`` over ``dt`` (s) in place; 0 or the first
-    failing status. The quaternion is renormalised after each substep. ``work`` (N_WORK) and
-    ``c`` (3, 3) are scratch."""
-    n_sub = max(1, math.ceil(dt / m.prm[P_MAX_STEP] - 1e-9))
+    """Integrate the dynamic part of nominal ``x`` over ``dt`` (s) in place: classical RK4 (or
+    Heun) in ceil(dt / max_step) substeps, the quaternion renormalised after each; 0 or the
+    first failing status. ``work`` (N_WORK) and ``c`` (3, 3) are scratch."""
+    kd, mprm = m.k.d, m.prm
+    d = kd.prm
+    n_sub = max(1, math.ceil(dt / mprm[P_MAX_STEP] - 1e-9))
     h = dt / n_sub
+    if d[VARIABLE] != 0.0:
+        return _propagate_variable(m, x, h, n_sub, work, c)
+    status = OK
+    for _ in range(n_sub):
+        s = substep(d, m.k.p3, kd.cn_x, kd.cn_c, kd.ct_x, kd.ct_c, kd.atm_h, kd.atm_lr, mprm, x, h, work, c)
+        status = status if status != OK else s
+    return status
+
+
+@jit
+def propagate_rows(m: FilterModel, X: Array, lo: int, hi: int, dt: float, work: Array, c: Array) -> int:
+    """:func:`propagate` of the rows lo..hi-1 of ``X`` (same results); the first failing status."""
+    kd, mprm = m.k.d, m.prm
+    d, p3, cn_x, cn_c, ct_x, ct_c = kd.prm, m.k.p3, kd.cn_x, kd.cn_c, kd.ct_x, kd.ct_c
+    atm_h, atm_lr = kd.atm_h, kd.atm_lr
+    n_sub = max(1, math.ceil(dt / mprm[P_MAX_STEP] - 1e-9))
+    h = dt / n_sub
+    status = OK
+    for i in range(lo, hi):
+        x = X[i]
+        if d[VARIABLE] != 0.0:
+            s = _propagate_variable(m, x, h, n_sub, work, c)
+            status = status if status != OK else s
+            continue
+        for _ in range(n_sub):
+            s = substep(d, p3, cn_x, cn_c, ct_x, ct_c, atm_h, atm_lr, mprm, x, h, work, c)
+            status = status if status != OK else s
+    return status
+
+
+@jit
+def _propagate_variable(m: FilterModel, x: Array, h: float, n_sub: int, work: Array, c: Array) -> int:
+    """:func:`propagate` with the apparent-mass loop at every evaluation (not held)."""
     n = N_DYN_X
     k1, k2, k3, k4, y = work[0:n], work[n:2 * n], work[2 * n:3 * n], work[3 * n:4 * n], work[4 * n:5 * n]
     acc, ctx = work[5 * n:5 * n + N_OUT3], work[5 * n + N_OUT3:5 * n + N_OUT3 + N_CTX]
@@ -208,9 +192,7 @@ def propagate(m: FilterModel, x: Array, dt: float, work: Array, c: Array) -> int
             for i in range(n):
                 x[i] += 0.5 * h * (k1[i] + k2[i])
         status = status if status != OK else s
-        nq = math.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2] + x[3] * x[3])
-        for i in range(4):
-            x[i] /= nq
+        renormalise(x)
     return status
 
 
@@ -219,19 +201,26 @@ def imu_dynamic(m: FilterModel, x: Array, z: Array, work: Array, c: Array) -> in
     """Bias-free accelerometer (z[0:3]) and gyro (z[3:6]) readings of nominal ``x``."""
     acc, ctx = work[0:N_OUT3], work[N_OUT3:N_OUT3 + N_CTX]
     status = accelerations(m, x, acc, c, ctx)
-    p, q, r = x[IW], x[IW + 1], x[IW + 2]
-    u, v, w = x[IV], x[IV + 1], x[IV + 2]
-    rx, ry, rz = m.r_imu[0], m.r_imu[1], m.r_imu[2]
-    pd, qd, rd = acc[3], acc[4], acc[5]
-    # omega x r and omega x (omega x r)
-    wrx, wry, wrz = q * rz - r * ry, r * rx - p * rz, p * ry - q * rx
-    g = m.k.d.prm[GRAV]
-    f0 = acc[0] + (q * w - r * v) + (qd * rz - rd * ry) + (q * wrz - r * wry) - g * c[2, 0]
-    f1 = acc[1] + (r * u - p * w) + (rd * rx - pd * rz) + (r * wrx - p * wrz) - g * c[2, 1]
-    f2 = acc[2] + (p * v - q * u) + (pd * ry - qd * rx) + (p * wry - q * wrx) - g * c[2, 2]
-    for i in range(3):
-        z[i] = m.r_sb[i, 0] * f0 + m.r_sb[i, 1] * f1 + m.r_sb[i, 2] * f2
-        z[3 + i] = m.r_sb[i, 0] * p + m.r_sb[i, 1] * q + m.r_sb[i, 2] * r
+    readings(m.k.d.prm[GRAV], m.r_imu, m.r_sb, x, acc, c, z)
+    return status
+
+
+@jit
+def imu_rows(m: FilterModel, X: Array, Z: Array, lo: int, hi: int, work: Array, c: Array) -> int:
+    """:func:`imu_dynamic` of the rows lo..hi-1 of ``X`` into those of ``Z``; the first failing status."""
+    kd, mprm = m.k.d, m.prm
+    d, p3, cn_x, cn_c, ct_x, ct_c = kd.prm, m.k.p3, kd.cn_x, kd.cn_c, kd.ct_x, kd.ct_c
+    atm_h, atm_lr = kd.atm_h, kd.atm_lr
+    r_imu, r_sb = m.r_imu, m.r_sb
+    acc, ctx = work[0:N_OUT3], work[N_OUT3:N_OUT3 + N_CTX]
+    status = OK
+    for i in range(lo, hi):
+        if d[VARIABLE] != 0.0:
+            s = accelerations(m, X[i], acc, c, ctx)
+        else:
+            s = forces(d, p3, cn_x, cn_c, ct_x, ct_c, atm_h, atm_lr, mprm, X[i], d[K11C], d[K33C], acc, c, ctx)
+        readings(d[GRAV], r_imu, r_sb, X[i], acc, c, Z[i])
+        status = status if status != OK else s
     return status
 
 

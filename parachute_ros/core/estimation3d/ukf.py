@@ -29,8 +29,8 @@ from parachute_ros.core.estimation3d.model import (
     baro_pressure,
     freeze_apparent_mass,
     imu_add_bias,
-    imu_dynamic,
-    propagate,
+    imu_rows,
+    propagate_rows,
 )
 from parachute_ros.core.estimation3d.state import IQ, N_DYN_E, N_DYN_X, N_E, N_X, from_error, to_error
 from parachute_ros.core.jit import jit
@@ -162,12 +162,12 @@ def predict(m: FilterModel, ut: Unscented, x: Array, P: Array, Q: Array, dt: flo
     X, E = sp.X, sp.E
     sigma_states(x, P, ut.lam, X, E)
     work, c = np.empty(N_WORK), np.empty((3, 3))
-    status = propagate(m, X[0], dt, work, c)
+    # rows 0 (the mean) and 1..N_DYN_E, N_E + 1..N_E + N_DYN_E (the dynamic columns, both signs)
+    status = propagate_rows(m, X, 0, N_DYN_E + 1, dt, work, c)
+    s = propagate_rows(m, X, n + 1, n + 1 + N_DYN_E, dt, work, c)
+    status = status if status != 0 else s
     for i in range(1, 2 * n + 1):
-        if _column(i) < N_DYN_E:
-            s = propagate(m, X[i], dt, work, c)
-            status = status if status != 0 else s
-        else:
+        if _column(i) >= N_DYN_E:
             for k in range(N_DYN_X):
                 X[i, k] = X[0, k]
     sp.q_ref[:] = X[0, IQ:IQ + 4]
@@ -193,13 +193,19 @@ def _mean_cov(E: Array, wm: Array, wc: Array, em: Array, P: Array) -> None:
     for i in range(n_s):
         for k in range(n):
             D[i, k] = E[i, k] - em[k]
+    # P[a, b] = sum_i (wc_i D_ia) D_ib, summed over i in order; the inner loop runs along row i
     for a in range(n):
         for b in range(a, n):
-            acc = 0.0
-            for i in range(n_s):
-                acc += wc[i] * D[i, a] * D[i, b]
-            P[a, b] = acc
-            P[b, a] = acc
+            P[a, b] = 0.0
+    for i in range(n_s):
+        w = wc[i]
+        for a in range(n):
+            da = w * D[i, a]
+            for b in range(a, n):
+                P[a, b] += da * D[i, b]
+    for a in range(n):
+        for b in range(a + 1, n):
+            P[b, a] = P[a, b]
 
 
 @jit
@@ -248,13 +254,12 @@ def imu_step(m: FilterModel, ut: Unscented, x: Array, P: Array, Q: Array, dt: fl
     X = sp.X
     Z = np.empty((n_s, 6))
     work, c = np.empty(N_WORK), np.empty((3, 3))
-    s = imu_dynamic(m, X[0], Z[0], work, c)
+    s = imu_rows(m, X, Z, 0, N_DYN_E + 1, work, c)
+    status = status if status != 0 else s
+    s = imu_rows(m, X, Z, N_E + 1, N_E + 1 + N_DYN_E, work, c)
     status = status if status != 0 else s
     for i in range(1, n_s):
-        if _column(i) < N_DYN_E:
-            s = imu_dynamic(m, X[i], Z[i], work, c)
-            status = status if status != 0 else s
-        else:
+        if _column(i) >= N_DYN_E:
             Z[i, :] = Z[0]
     for i in range(n_s):
         imu_add_bias(X[i], Z[i])
