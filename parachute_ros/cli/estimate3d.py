@@ -18,6 +18,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import NDArray
 
 from parachute_ros.bag import topics
 from parachute_ros.bag.reader import read_baro_arrays, read_imu_arrays, read_truth
@@ -66,6 +67,15 @@ def config_from_json(text: str) -> Config3D:
     return cfg
 
 
+def write_csv(path: Path, names: tuple[str, ...], cols: dict[str, NDArray[np.float64]]) -> None:
+    """``names`` as the header, then one row per sample of the columns, each value ``%.9g``
+    (the csv module's dialect: comma separated, CRLF line ends; formatted a row at a time)."""
+    row = ",".join(["%.9g"] * len(names)) + "\r\n"
+    with path.open("w", newline="", encoding="utf-8") as fh:
+        csv.writer(fh).writerow(names)
+        fh.writelines(row % values for values in zip(*(cols[c].tolist() for c in names), strict=True))
+
+
 def run(args: argparse.Namespace) -> int:
     phase_systems: dict[str, System] = {}
     if args.phases != "off":
@@ -92,11 +102,7 @@ def run(args: argparse.Namespace) -> int:
     raw = read_truth(args.bag)
     truth = truth_from_bag(raw) if raw is not None else None
     cols, summary, _ = estimate(system, inputs, cfg=cfg, reference=args.reference, truth=truth, after_s=args.after)
-    with csv_path.open("w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(CSV_COLUMNS)
-        for row in zip(*(cols[c] for c in CSV_COLUMNS), strict=True):
-            w.writerow([f"{v:.9g}" for v in row])
+    write_csv(csv_path, CSV_COLUMNS, cols)
     summary["bag"] = str(args.bag)
     summary["system"] = system.name
     json_path.write_text(json.dumps(summary, indent=1, default=float) + "\n", encoding="utf-8")

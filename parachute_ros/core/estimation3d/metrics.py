@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 
 from parachute_ros.core.estimation.consistency import chi2_band
 from parachute_ros.core.estimation3d.outputs import outputs
-from parachute_ros.core.estimation3d.state import IH, IQ, IV, IW, IWUP, quat_to_grp
+from parachute_ros.core.estimation3d.state import GRP_A, GRP_F, IH, IQ, IV, IW, IWUP
 from parachute_ros.core.estimation3d.synthetic import _rot
 from parachute_ros.core.evaluation.consistency import nees
 
@@ -40,32 +40,30 @@ def truth_at(truth: dict[str, Array], t: Array) -> dict[str, Array]:
 def nees_errors(x: Array, P: Array, tr: dict[str, Array]) -> tuple[Array, Array]:
     """Errors (K, NEES_DOF) estimate - truth and their covariances (K, NEES_DOF, NEES_DOF)."""
     k = x.shape[0]
-    qt = np.column_stack([tr["q0"], tr["q1"], tr["q2"], tr["q3"]])
-    qh = x[:, IQ:IQ + 4]
+    b = np.column_stack([tr["q0"], tr["q1"], tr["q2"], tr["q3"]])
+    a = x[:, IQ:IQ + 4]
     e = np.empty((k, NEES_DOF))
     T = np.zeros((k, NEES_DOF, P.shape[1]))
-    c = _rot(qh)
-    g = np.empty(3)
-    for i in range(k):
-        a, b = qh[i], qt[i]
-        # dq = q_hat^-1 (x) q_true; the error estimate - truth is its inverse: -GRP(dq)
-        dq = np.array([a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3],
-                       a[0] * b[1] - a[1] * b[0] - a[2] * b[3] + a[3] * b[2],
-                       a[0] * b[2] + a[1] * b[3] - a[2] * b[0] - a[3] * b[1],
-                       a[0] * b[3] - a[1] * b[2] + a[2] * b[1] - a[3] * b[0]])
-        quat_to_grp(dq, g)
-        v = c[i, 2, :]  # the vertical in body axes
-        b1 = np.cross(v, [1.0, 0.0, 0.0] if abs(v[0]) < 0.9 else [0.0, 1.0, 0.0])
-        b1 /= np.linalg.norm(b1)
-        b2 = np.cross(v, b1)
-        e[i, 0], e[i, 1] = -b1 @ g, -b2 @ g
-        T[i, 0, 0:3], T[i, 1, 0:3] = b1, b2
+    # dq = q_hat^-1 (x) q_true; the error estimate - truth is its inverse: -GRP(dq) (quat_to_grp)
+    dq0 = a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1] + a[:, 2] * b[:, 2] + a[:, 3] * b[:, 3]
+    dqv = np.column_stack([a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0] - a[:, 2] * b[:, 3] + a[:, 3] * b[:, 2],
+                           a[:, 0] * b[:, 2] + a[:, 1] * b[:, 3] - a[:, 2] * b[:, 0] - a[:, 3] * b[:, 1],
+                           a[:, 0] * b[:, 3] - a[:, 1] * b[:, 2] + a[:, 2] * b[:, 1] - a[:, 3] * b[:, 0]])
+    sgn = np.where(dq0 >= 0.0, 1.0, -1.0)
+    g = ((GRP_F / (GRP_A + sgn * dq0)) * sgn)[:, None] * dqv
+    v = _rot(a)[:, 2, :]  # the vertical in body axes
+    ref = np.where((np.abs(v[:, 0]) < 0.9)[:, None], np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))
+    b1 = np.cross(v, ref)
+    b1 /= np.linalg.norm(b1, axis=1)[:, None]
+    b2 = np.cross(v, b1)
+    e[:, 0], e[:, 1] = -np.einsum("ki,ki->k", b1, g), -np.einsum("ki,ki->k", b2, g)
+    T[:, 0, 0:3], T[:, 1, 0:3] = b1, b2
     names = [(IW, "p"), (IW + 1, "q"), (IW + 2, "r"), (IV, "u_r"), (IV + 1, "v_r"), (IV + 2, "w_r"),
              (IH, "altitude"), (IWUP, "wind_up")]
     for j, (ix, name) in enumerate(names):
         e[:, 2 + j] = x[:, ix] - tr[name]
         T[:, 2 + j, ix - 1] = 1.0
-    cov = np.einsum("kij,kjl,kml->kim", T, P, T)
+    cov: Array = T @ P @ T.transpose(0, 2, 1)
     return e, cov
 
 

@@ -155,6 +155,9 @@ def run_compiled(est: Estimator3D, t_imu: Array, accel: Array, gyro: Array, acce
     out = Buffers3D(xs, ps, ok, nis_imu, nis_baro, counts)
     qd = np.ascontiguousarray(np.diag(est.cfg.process_noise(1.0)))
     f = Constants3D(est.ut, qd, float(est.cfg.accel_model_std**2), float(est.gate_imu), float(est.gate_baro))
+    # contiguous float64 arrays: one compiled signature of the loop for every caller (a strided
+    # column of a bag's table would compile another)
+    t_imu, t_baro, pressure = (np.ascontiguousarray(a, dtype=float) for a in (t_imu, t_baro, pressure))
     accel, gyro = np.ascontiguousarray(accel, dtype=float), np.ascontiguousarray(gyro, dtype=float)
     samples = Samples3D(t_imu, accel, gyro, av, gv, t_baro, pressure, bv)
     i = j = 0
