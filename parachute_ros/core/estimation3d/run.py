@@ -93,6 +93,18 @@ class Resume(NamedTuple):
 
 
 @jit
+def _finite(x: Array, P: Array) -> bool:
+    """Every element of x and P finite (without temporaries)."""
+    acc = 0.0
+    for v in x:
+        acc += v * 0.0
+    for i in range(P.shape[0]):
+        for j in range(P.shape[1]):
+            acc += P[i, j] * 0.0
+    return acc == 0.0
+
+
+@jit
 def _loop(m: FilterModel, f: Constants3D, s: Samples3D, out: Buffers3D, x: Array, P: Array,
           start: Resume) -> tuple[int, int]:
     """Samples start.i.. (IMU) and start.j.. (barometer) from the ready state (x, P) at start.t;
@@ -113,7 +125,7 @@ def _loop(m: FilterModel, f: Constants3D, s: Samples3D, out: Buffers3D, x: Array
             counts[1] += 1
             counts[3] += 0 if good else 1
             j += 1
-            if not (np.all(np.isfinite(x)) and np.all(np.isfinite(P))):
+            if not _finite(x, P):
                 return i, j
         dt = t_imu[i] - t
         if not dt > 0.0:
@@ -131,7 +143,7 @@ def _loop(m: FilterModel, f: Constants3D, s: Samples3D, out: Buffers3D, x: Array
         counts[0] += 1
         counts[2] += 0 if good else 1
         counts[4] += 0 if status == 0 else 1
-        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(P))):
+        if not _finite(x, P):
             return i + 1, j
         out.xs[i] = x
         out.ps[i] = P
@@ -147,8 +159,8 @@ def run_compiled(est: Estimator3D, t_imu: Array, accel: Array, gyro: Array, acce
         raise ValueError("run_compiled: the reference path runs through run_arrays")
     n, m = t_imu.size, t_baro.size
     av, gv, bv = (np.ascontiguousarray(_as_var(v, k)) for v, k in ((accel_var, n), (gyro_var, n), (baro_var, m)))
-    xs = np.full((n, N_X), math.nan)
-    ps = np.full((n, N_E, N_E), math.nan)
+    xs = np.empty((n, N_X))  # rows without an estimate (ok False) are dropped
+    ps = np.empty((n, N_E, N_E))
     ok = np.zeros(n, dtype=bool)
     nis_imu, nis_baro = np.full(n, math.nan), np.full(m, math.nan)
     counts = np.zeros(5, dtype=np.int64)
@@ -183,4 +195,6 @@ def run_compiled(est: Estimator3D, t_imu: Array, accel: Array, gyro: Array, acce
     c.model_failures += int(counts[4])
     nis = {"imu": np.concatenate([np.asarray(est.nis["imu"], dtype=float), nis_imu[:counts[0]]]),
            "baro": np.concatenate([np.asarray(est.nis["baro"], dtype=float), nis_baro[:counts[1]]])}
+    if ok.all():  # no copy of the (n, N_E, N_E) covariances
+        return Run3D(t_imu.copy(), xs, ps, c, nis)
     return Run3D(t_imu[ok], xs[ok], ps[ok], c, nis)
