@@ -46,6 +46,7 @@ from parachute_ros.core.estimation3d.rhs import (
     P_MAX_STEP,
     P_RK4,
     P_VARIABLE,
+    Arrays,
     climb_rate,
     fallback,
     forces,
@@ -95,8 +96,7 @@ def accelerations(m: FilterModel, x: Array, acc: Array, c: Array, ctx: Array) ->
     v' (inertial, in B), omega', alpha_t; k11, k33 at 8, 9; the gust a_w included) and its
     rotation B -> E into ``c``; ``ctx`` (N_CTX) scratch.
     Returns the kernel's status (99: non-finite accelerations)."""
-    kd = m.k.d
-    d = kd.prm
+    d = m.k.d.prm
     k11, k33 = d[K11C], d[K33C]
     if d[VARIABLE] != 0.0:  # the apparent-mass loop (without the gust) for k11, k33
         rotation(x[0:4], c)
@@ -112,7 +112,14 @@ def accelerations(m: FilterModel, x: Array, acc: Array, c: Array, ctx: Array) ->
             fallback(d[GRAV], x, c, acc)
             return status
         k11, k33 = acc[8], acc[9]
-    return forces(d, m.k.p3, kd.cn_x, kd.cn_c, kd.ct_x, kd.ct_c, kd.atm_h, kd.atm_lr, m.prm, x, k11, k33, acc, c, ctx)
+    return forces(arrays(m), x, k11, k33, acc, c, ctx)
+
+
+@jit
+def arrays(m: FilterModel) -> Arrays:
+    """The flat :class:`.rhs.Arrays` of ``m``."""
+    kd = m.k.d
+    return Arrays(kd.prm, m.k.p3, kd.cn_x, kd.cn_c, kd.ct_x, kd.ct_c, kd.atm_h, kd.atm_lr, m.prm)
 
 
 @jit
@@ -128,15 +135,14 @@ def propagate(m: FilterModel, x: Array, dt: float, work: Array, c: Array) -> int
     """Integrate the dynamic part of nominal ``x`` over ``dt`` (s) in place: classical RK4 (or
     Heun) in ceil(dt / max_step) substeps, the quaternion renormalised after each; 0 or the
     first failing status. ``work`` (N_WORK) and ``c`` (3, 3) are scratch."""
-    kd, mprm = m.k.d, m.prm
-    d = kd.prm
-    n_sub = max(1, math.ceil(dt / mprm[P_MAX_STEP] - 1e-9))
+    n_sub = max(1, math.ceil(dt / m.prm[P_MAX_STEP] - 1e-9))
     h = dt / n_sub
-    if d[VARIABLE] != 0.0:
+    if m.k.d.prm[VARIABLE] != 0.0:
         return _propagate_variable(m, x, h, n_sub, work, c)
+    a = arrays(m)
     status = OK
     for _ in range(n_sub):
-        s = substep(d, m.k.p3, kd.cn_x, kd.cn_c, kd.ct_x, kd.ct_c, kd.atm_h, kd.atm_lr, mprm, x, h, work, c)
+        s = substep(a, x, h, work, c)
         status = status if status != OK else s
     return status
 
@@ -144,9 +150,8 @@ def propagate(m: FilterModel, x: Array, dt: float, work: Array, c: Array) -> int
 @jit
 def propagate_rows(m: FilterModel, X: Array, lo: int, hi: int, dt: float, work: Array, c: Array) -> int:
     """:func:`propagate` of the rows lo..hi-1 of ``X`` (same results); the first failing status."""
-    kd, mprm = m.k.d, m.prm
-    d, p3, cn_x, cn_c, ct_x, ct_c = kd.prm, m.k.p3, kd.cn_x, kd.cn_c, kd.ct_x, kd.ct_c
-    atm_h, atm_lr = kd.atm_h, kd.atm_lr
+    a = arrays(m)
+    d, mprm = a.d, a.mprm
     n_sub = max(1, math.ceil(dt / mprm[P_MAX_STEP] - 1e-9))
     h = dt / n_sub
     status = OK
@@ -157,7 +162,7 @@ def propagate_rows(m: FilterModel, X: Array, lo: int, hi: int, dt: float, work: 
             status = status if status != OK else s
             continue
         for _ in range(n_sub):
-            s = substep(d, p3, cn_x, cn_c, ct_x, ct_c, atm_h, atm_lr, mprm, x, h, work, c)
+            s = substep(a, x, h, work, c)
             status = status if status != OK else s
     return status
 
@@ -208,9 +213,8 @@ def imu_dynamic(m: FilterModel, x: Array, z: Array, work: Array, c: Array) -> in
 @jit
 def imu_rows(m: FilterModel, X: Array, Z: Array, lo: int, hi: int, work: Array, c: Array) -> int:
     """:func:`imu_dynamic` of the rows lo..hi-1 of ``X`` into those of ``Z``; the first failing status."""
-    kd, mprm = m.k.d, m.prm
-    d, p3, cn_x, cn_c, ct_x, ct_c = kd.prm, m.k.p3, kd.cn_x, kd.cn_c, kd.ct_x, kd.ct_c
-    atm_h, atm_lr = kd.atm_h, kd.atm_lr
+    a = arrays(m)
+    d = a.d
     r_imu, r_sb = m.r_imu, m.r_sb
     acc, ctx = work[0:N_OUT3], work[N_OUT3:N_OUT3 + N_CTX]
     status = OK
@@ -218,7 +222,7 @@ def imu_rows(m: FilterModel, X: Array, Z: Array, lo: int, hi: int, work: Array, 
         if d[VARIABLE] != 0.0:
             s = accelerations(m, X[i], acc, c, ctx)
         else:
-            s = forces(d, p3, cn_x, cn_c, ct_x, ct_c, atm_h, atm_lr, mprm, X[i], d[K11C], d[K33C], acc, c, ctx)
+            s = forces(a, X[i], d[K11C], d[K33C], acc, c, ctx)
         readings(d[GRAV], r_imu, r_sb, X[i], acc, c, Z[i])
         status = status if status != OK else s
     return status

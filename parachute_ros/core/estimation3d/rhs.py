@@ -4,15 +4,14 @@ of one nominal state, on the model's arrays passed one by one.
 The equations are those of :mod:`.model` (which documents them and wraps these functions for a
 :class:`.model.FilterModel`). Reading a field of the nested FilterModel inside a compiled
 function counts references to every array of each tuple it reads through, which costs more than
-the arithmetic of one evaluation; the callers read the fields once per step and pass the leaf
-arrays: ``d`` the kernel's parameters (:data:`..kernel.VARIABLE` etc.), ``p3`` its 3-D
-parameters, ``cn_x, cn_c, ct_x, ct_c`` the force tables, ``atm_h, atm_lr`` the density table,
-``mprm`` the filter model's own parameters (``P_*`` below).
+the arithmetic of one evaluation; the callers read the fields once per block of sigma points
+into the flat :class:`Arrays`.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -37,6 +36,21 @@ from parachute_ros.core.model.kernel3d import (
 )
 
 Array = NDArray[np.float64]
+
+
+class Arrays(NamedTuple):
+    """The arrays one evaluation reads (:func:`.model.arrays` of a FilterModel)."""
+    d: Array  # the kernel's parameters (..kernel: VARIABLE, K11C, ...)
+    p3: Array  # its 3-D parameters (..kernel3d)
+    cn_x: Array  # CN breakpoints (rad) and PCHIP coefficients
+    cn_c: Array
+    ct_x: Array  # CT breakpoints and coefficients
+    ct_c: Array
+    atm_h: Array  # standard-atmosphere altitude grid (m) and log density
+    atm_lr: Array
+    mprm: Array  # the filter model's own parameters (P_* below)
+
+
 # FilterModel.prm
 P_TAU_W, P_MAX_STEP, P_RK4, P_H_MIN, P_H_MAX, P_FREEZE, P_VARIABLE, P_TAU_A = range(8)
 N_MPRM = 8
@@ -57,15 +71,15 @@ def fallback(g: float, x: Array, c: Array, acc: Array) -> None:
 
 
 @jit
-def forces(d: Array, p3: Array, cn_x: Array, cn_c: Array, ct_x: Array, ct_c: Array, atm_h: Array,
-           atm_lr: Array, mprm: Array, x: Array, k11: float, k33: float, acc: Array, c: Array, ctx: Array) -> int:
+def forces(a: Arrays, x: Array, k11: float, k33: float, acc: Array, c: Array, ctx: Array) -> int:
     """Accelerations of nominal (or dynamic-part) ``x`` with apparent-mass coefficients k11, k33
     into ``acc`` and its rotation B -> E into ``c`` (:func:`.model.accelerations`); 0 or 99
     (non-finite accelerations: free fall then)."""
+    d, mprm = a.d, a.mprm
     rotation(x, c)
     h = min(max(x[IH], mprm[P_H_MIN]), mprm[P_H_MAX])
     zc = d[ZC]
-    rho = density(atm_h, atm_lr, h - zc * c[2, 2])
+    rho = density(a.atm_h, a.atm_lr, h - zc * c[2, 2])
     ctx[C_RHO] = rho
     for i in range(3):
         for j in range(3):
@@ -78,8 +92,8 @@ def forces(d: Array, p3: Array, cn_x: Array, cn_c: Array, ct_x: Array, ct_c: Arr
     ctx[C_VA], ctx[C_VA + 1], ctx[C_VA + 2] = x[IV] + x[IW + 1] * zc, x[IV + 1] - x[IW] * zc, x[IV + 2]
     alpha = total_alpha(ctx[C_VA], ctx[C_VA + 1], ctx[C_VA + 2])
     ctx[C_ALPHA] = alpha
-    forces3(d, p3, cn_x, cn_c, ct_x, ct_c, ctx)
-    solve3(d, p3, ctx, k11, k33, acc)
+    forces3(d, a.p3, a.cn_x, a.cn_c, a.ct_x, a.ct_c, ctx)
+    solve3(d, a.p3, ctx, k11, k33, acc)
     acc[6], acc[8], acc[9] = alpha, k11, k33
     if not math.isfinite(acc[0] + acc[1] + acc[2] + acc[3] + acc[4] + acc[5]):
         fallback(d[GRAV], x, c, acc)
@@ -111,39 +125,37 @@ def kinematics(mprm: Array, x: Array, acc: Array, c: Array, dx: Array) -> None:
 
 
 @jit
-def _derivative(d: Array, p3: Array, cn_x: Array, cn_c: Array, ct_x: Array, ct_c: Array, atm_h: Array,
-                atm_lr: Array, mprm: Array, x: Array, dx: Array, acc: Array, c: Array, ctx: Array) -> int:
+def _derivative(a: Arrays, x: Array, dx: Array, acc: Array, c: Array, ctx: Array) -> int:
     """d/dt of the dynamic part with the apparent masses held (d[K11C], d[K33C])."""
-    s = forces(d, p3, cn_x, cn_c, ct_x, ct_c, atm_h, atm_lr, mprm, x, d[K11C], d[K33C], acc, c, ctx)
-    kinematics(mprm, x, acc, c, dx)
+    s = forces(a, x, a.d[K11C], a.d[K33C], acc, c, ctx)
+    kinematics(a.mprm, x, acc, c, dx)
     return s
 
 
 @jit
-def substep(d: Array, p3: Array, cn_x: Array, cn_c: Array, ct_x: Array, ct_c: Array, atm_h: Array,
-            atm_lr: Array, mprm: Array, x: Array, h: float, work: Array, c: Array) -> int:
+def substep(a: Arrays, x: Array, h: float, work: Array, c: Array) -> int:
     """One RK4 (or Heun: mprm[P_RK4] == 0) step of h (s) of the dynamic part of ``x`` in place,
     the apparent masses held, the quaternion renormalised; 0 or the first failing status."""
     n = N_DYN_X
     k1, k2, k3, k4, y = work[0:n], work[n:2 * n], work[2 * n:3 * n], work[3 * n:4 * n], work[4 * n:5 * n]
     acc, ctx = work[5 * n:5 * n + N_OUT3], work[5 * n + N_OUT3:5 * n + N_OUT3 + N_CTX]
-    status = _derivative(d, p3, cn_x, cn_c, ct_x, ct_c, atm_h, atm_lr, mprm, x, k1, acc, c, ctx)
-    if mprm[P_RK4] != 0.0:
+    status = _derivative(a, x, k1, acc, c, ctx)
+    if a.mprm[P_RK4] != 0.0:
         for i in range(n):
             y[i] = x[i] + 0.5 * h * k1[i]
-        s = _derivative(d, p3, cn_x, cn_c, ct_x, ct_c, atm_h, atm_lr, mprm, y, k2, acc, c, ctx)
+        s = _derivative(a, y, k2, acc, c, ctx)
         for i in range(n):
             y[i] = x[i] + 0.5 * h * k2[i]
-        s = max(s, _derivative(d, p3, cn_x, cn_c, ct_x, ct_c, atm_h, atm_lr, mprm, y, k3, acc, c, ctx))
+        s = max(s, _derivative(a, y, k3, acc, c, ctx))
         for i in range(n):
             y[i] = x[i] + h * k3[i]
-        s = max(s, _derivative(d, p3, cn_x, cn_c, ct_x, ct_c, atm_h, atm_lr, mprm, y, k4, acc, c, ctx))
+        s = max(s, _derivative(a, y, k4, acc, c, ctx))
         for i in range(n):
             x[i] += h * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) / 6.0
     else:
         for i in range(n):
             y[i] = x[i] + h * k1[i]
-        s = _derivative(d, p3, cn_x, cn_c, ct_x, ct_c, atm_h, atm_lr, mprm, y, k2, acc, c, ctx)
+        s = _derivative(a, y, k2, acc, c, ctx)
         for i in range(n):
             x[i] += 0.5 * h * (k1[i] + k2[i])
     renormalise(x)
