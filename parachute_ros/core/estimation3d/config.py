@@ -24,7 +24,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from parachute_ros.core.errors import ConfigError
-from parachute_ros.core.estimation3d.model import (
+from parachute_ros.core.estimation3d.model import FilterModel
+from parachute_ros.core.estimation3d.rhs import (
     N_MPRM,
     P_FREEZE,
     P_H_MAX,
@@ -35,7 +36,6 @@ from parachute_ros.core.estimation3d.model import (
     P_TAU_P,
     P_TAU_W,
     P_VARIABLE,
-    FilterModel,
 )
 from parachute_ros.core.estimation3d.state import IAW, IBA, IBG, IBP, IH, IV, IW, IWUP, N_E
 from parachute_ros.core.model import atmosphere
