@@ -2,6 +2,7 @@
 
     .venv/bin/python benchmarks/coning_table.py                 # spins 0, 90, 360 deg/s
     .venv/bin/python benchmarks/coning_table.py --spin 0 --spin 720
+    .venv/bin/python benchmarks/coning_table.py --smoke          # one preset, spin 90 (CI smoke path)
 
 For every system preset (the runs of tests/test_model3d.py: duration and initial tilt per preset,
 half of the tilt out of the plane) prints, per whirl mode, the predicted damping rate -Re(s) and
@@ -27,7 +28,10 @@ def main() -> int:
     ap.add_argument("--system", action="append", help="preset(s) (default: all)")
     ap.add_argument("--override", action="append", default=[], help="system override key=value (repeatable)")
     ap.add_argument("--duration", type=float, help="s, instead of the preset's run length")
+    ap.add_argument("--smoke", action="store_true", help="cruciform_4to1 at spin 90 deg/s only")
     args = ap.parse_args()
+    if args.smoke:
+        args.system, args.spin = ["cruciform_4to1"], [90.0]
 
     from parachute_ros.core.model.system import load_system
     from parachute_ros.core.stability.coning import simulated_coning

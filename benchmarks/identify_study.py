@@ -16,7 +16,7 @@ identified dCN/dalpha, CT0, tau) re-simulate the pitch, and their residual RMS a
 pitch is reported.
 
     PYTHONPATH=$PWD python benchmarks/identify_study.py --seeds 20 --out /tmp/study
-    PYTHONPATH=$PWD python benchmarks/identify_study.py --smoke --out /tmp/study_smoke
+    PYTHONPATH=$PWD python benchmarks/identify_study.py --smoke [--out /tmp/study_smoke]
 """
 
 from __future__ import annotations
@@ -134,7 +134,7 @@ def main(argv: list[str] | None = None) -> int:
     from tqdm import tqdm
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", required=True, help="directory of runs.jsonl and summary.md")
+    ap.add_argument("--out", help="directory of runs.jsonl and summary.md (required but with --smoke)")
     ap.add_argument("--seeds", type=int, default=20, help="seeds per case (default 20)")
     ap.add_argument("--first-seed", type=int, default=1)
     ap.add_argument("--duration", type=float, default=60.0, help="drop length, s (default 60)")
@@ -143,7 +143,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--taus", default="0,0.2,0.4", help="lags of the truth, s (default 0,0.2,0.4)")
     ap.add_argument("--smoke", action="store_true", help="one short cruciform drop, tau 0.2 s")
     args = ap.parse_args(argv)
-    out = Path(args.out)
+    if args.out is None and not args.smoke:
+        ap.error("--out is required")
+    out = Path(args.out or tempfile.mkdtemp(prefix="identify_study_smoke_"))
     out.mkdir(parents=True, exist_ok=True)
     log = out / "runs.jsonl"
     rows = [json.loads(x) for x in log.read_text().splitlines()] if log.exists() else []

@@ -1,8 +1,8 @@
 """Every benchmark script runs in its ``--smoke`` mode and prints its figures (CI guard).
 
 The scripts are discovered as ``run_all.py`` discovers them (``benchmarks/bench_*.py``), plus the
-NEES diagnosis and the identification on the real logs; a script without an entry in ``FIGURE``
-is still run and must exit with 0.
+studies and tables (``STUDIES``); a script without an entry in ``FIGURE`` is still run and must
+exit with 0.
 """
 
 from __future__ import annotations
@@ -28,9 +28,16 @@ FIGURE = {
     "bench_ukf.py": "compiled median",
     "nees_diagnosis.py": "cases >= 0.8",
     "identify_real.py": "identified phases within 5 % of the measured descent rate: 1 of 1",
+    "acceptance3d.py": "| 100 | 90 | 0 (0) |",
+    "coning_table.py": "largest error:",
+    "identify_study.py": "identify wall time per 60 s bag",
+    "real_logs.py": "| prometheus_telemetrum | main | baro_only |",
 }
+# the benchmark scripts outside the bench_* naming (studies and tables, which make bench leaves out)
+STUDIES = ["acceptance3d.py", "coning_table.py", "identify_real.py", "identify_study.py", "nees_diagnosis.py",
+           "real_logs.py"]
 ROS = {"bench_live.py", "bench_nodes_replay.py", "bench_soak.py"}
-SCRIPTS = [*sorted(p.name for p in BENCH.glob("bench_*.py")), "nees_diagnosis.py", "identify_real.py"]
+SCRIPTS = [*sorted(p.name for p in BENCH.glob("bench_*.py")), *STUDIES]
 
 
 def _run(*args: str, timeout: float) -> subprocess.CompletedProcess[str]:
@@ -41,6 +48,7 @@ def _run(*args: str, timeout: float) -> subprocess.CompletedProcess[str]:
 
 def test_every_benchmark_script_is_covered() -> None:
     assert set(FIGURE) <= set(SCRIPTS)
+    assert set(SCRIPTS) | {"run_all.py"} == {p.name for p in BENCH.glob("*.py")}  # none left out
     assert {"bench_ukf.py", "bench_estimate.py", "bench_stability.py"} <= set(SCRIPTS)
 
 
