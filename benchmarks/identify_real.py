@@ -24,14 +24,10 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+from real_logs import LOGS  # the shipped real logs and their systems (benchmarks/real_logs.py)
+
 from parachute_ros.cli.main import main
 
-BAGS = Path(__file__).resolve().parents[1] / "bags"
-LOGS = [("prometheus_telemetrum", BAGS / "prometheus_telemetrum", "prometheus"),
-        ("government_work_1_airbrakes", BAGS / "ncsu_firm" / "government_work_1_airbrakes", "firm_subscale"),
-        ("government_work_1_nosecone", BAGS / "ncsu_firm" / "government_work_1_nosecone", "firm_subscale"),
-        ("jackpot_launch_3", BAGS / "ncsu_firm" / "jackpot_launch_3", "firm_jackpot3"),
-        ("jackpot_launch_4", BAGS / "ncsu_firm" / "jackpot_launch_4", "firm_jackpot4")]
 PHASES = ("drogue", "main")
 
 
