@@ -19,7 +19,7 @@ from parachute_ros.core.estimation3d.model import (
 )
 from parachute_ros.core.estimation3d.run import run_compiled
 from parachute_ros.core.estimation3d.state import IH, IV, IW, IWUP, N_E, N_X, quat_to_grp
-from parachute_ros.core.estimation3d.synthetic import _rot, drop3d
+from parachute_ros.core.estimation3d.synthetic import DropSpec, _rot, drop3d
 from parachute_ros.core.estimation3d.ukf import sigma_states
 from parachute_ros.core.model.kernel import VARIABLE
 from parachute_ros.core.model.system import load_system
@@ -29,8 +29,8 @@ from parachute_ros.core.sensors.models import load_sensor_profile
 @pytest.fixture(scope="module")
 def posterior():  # type: ignore[no-untyped-def]
     system = load_system("default")
-    d = drop3d(system, load_sensor_profile("consumer"), rate_hz=400.0, spin_dps=360.0, coning_deg=15.0,
-               duration_s=1.0, seed=4)
+    d = drop3d(system, load_sensor_profile("consumer"), DropSpec(spin_dps=360.0, coning_deg=15.0, duration_s=1.0),
+               rate_hz=400.0, seed=4)
     est = Estimator3D(system)
     r = run_compiled(est, d.imu.stamps_s, d.imu.accel, d.imu.gyro, d.imu.accel_variance, d.imu.gyro_variance,
                      d.baro.stamps_s, d.baro.pressure_pa, d.baro.variance_pa2)

@@ -82,7 +82,11 @@ def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = No
         # built or destroyed): a stop like any other
         return 0
     finally:
-        try_shutdown()
+        try:
+            try_shutdown()
+        except Exception:  # RCLError "rcl_shutdown already called": the signal handler shut the
+            if rclpy_ok():  # context down between try_shutdown's check and its own call
+                raise
 
 
 def _run(factory: Callable[[], Node], name: str, args: list[str] | None) -> int:
