@@ -22,7 +22,6 @@ from parachute_ros.cli.common import add_system_arguments, output_path
 from parachute_ros.core.errors import ConfigError
 
 OUTPUTS = ("identified.yaml", "identification.json", "report.md")
-MODES = ("auto", "imu_baro", "baro_only", "imu_only")
 # NIS per dimension above which the model does not describe the data (a consistent fit is ~1;
 # model error inflates it a few times; the planar model on a spinning store's IMU gives 1e4-1e5)
 MISFIT_NIS = 100.0
@@ -33,7 +32,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("bags", nargs="+", metavar="BAG", help="input bag(s) of the same canopy")
     add_system_arguments(parser)
     parser.add_argument("--config", help="estimator parameters (config/estimator.yaml layout)")
-    parser.add_argument("--mode", choices=MODES, default="auto",
+    parser.add_argument("--mode", choices=("auto", "imu_baro", "baro_only", "imu_only"), default="auto",
                         help="sensors fused; auto: the config's mode where the bag has its sensors, else "
                              "the sensors present (default). baro_only fits ct0 from the descent alone "
                              "(a spinning body's IMU does not follow the pitch-plane model)")
@@ -124,12 +123,12 @@ def run(args: argparse.Namespace) -> int:
         base: Any = None
         for i, b in enumerate(args.bags):
             full = read_series(Path(b), missing="skip")
-            if base is None:
+            if i == 0:  # the first bag's sensors set the mode, its calibration the noise
                 base = _config(args.config, full, args.mode)
             full, cfg_b, system_b, flight, info = calibrated(Path(b), full, base, system, sensors=args.sensors,
                                                              no_calibrate=args.no_calibrate,
                                                              overrides=list(args.overrides))
-            if i == 0:  # the first bag's calibration sets the noise (bags of one canopy and logger)
+            if i == 0:  # bags of one canopy and logger
                 cfg, system = cfg_b, system_b
                 applied = {k: round(v, 6) for k, v in info.get("parameters", {}).items()}
                 print(f"{b}: sensors from {info['source']}: {applied or 'nothing applied'}")

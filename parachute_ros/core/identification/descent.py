@@ -27,9 +27,8 @@ from parachute_ros.core.stability.linearize import find_trim
 def descent_check(series: Sequence[SampleSeries], nominal: System, identified: System, *,
                   skip_s: float = 0.0) -> dict[str, Any] | None:
     """``{altitude_m, measured_mps, identified_mps, nominal_mps, identified_error, nominal_error,
-    trim_alpha_deg}``
-    (rates m/s down; errors relative to the measured rate), from the barometer samples of every
-    series ``skip_s`` (s) after its first sample; None without barometer samples."""
+    trim_alpha_deg}`` (rates m/s down; errors relative to the measured rate) from the barometer
+    samples of every series ``skip_s`` (s) after its first sample; None without them."""
     rates, pressures = [], []
     for s in series:
         rows = s.index[s.kind == BAROMETER]  # the series' own barometer samples (a window selects rows)
