@@ -49,9 +49,10 @@ def main_() -> int:
     cases = [(n, b, s, p) for n, b, s in LOGS for p in PHASES]
     if args.smoke:
         cases = [c for c in cases if c[0] == "jackpot_launch_3" and c[3] == "main"]
-    print("| log | phase | CT0 (1 sigma) | identified m/s | nominal m/s | measured m/s | error |")
-    print("|---|---|---|---|---|---|---|")
-    errors = []
+    print("| log | phase | CT0 (1 sigma) | identified m/s | nominal m/s | measured m/s (3 s median) | error | "
+          "mean rate m/s | error |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    errors, errors_mean = [], []
     with tempfile.TemporaryDirectory() as tmp:
         for k, (name, bag, system, phase) in enumerate(cases):
             doc = identify(bag, system, phase, Path(tmp) / str(k))
@@ -59,11 +60,14 @@ def main_() -> int:
             ct0 = f"{p['value']:.3f} +- {p['std']:.3f}" if p["identifiable"] else f"not identifiable ({p['reason']})"
             if p["identifiable"]:
                 errors.append(abs(d["identified_error"]))
+                errors_mean.append(abs(d["identified_error_mean_rate"]))
             print(f"| {name} | {phase} | {ct0} | {d['identified_mps']:.2f} | {d['nominal_mps']:.2f} | "
-                  f"{d['measured_mps']:.2f} | {100 * d['identified_error']:+.1f} % |", flush=True)
+                  f"{d['measured_mps']:.2f} | {100 * d['identified_error']:+.1f} % | {d['mean_rate_mps']:.2f} | "
+                  f"{100 * d['identified_error_mean_rate']:+.1f} % |", flush=True)
     within = sum(e <= 0.05 for e in errors)
-    print(f"identified phases within 5 % of the measured descent rate: {within} of {len(errors)} "
-          f"({len(cases) - len(errors)} not identifiable)")
+    within_mean = sum(e <= 0.05 for e in errors_mean)
+    print(f"identified phases within 5 % of the measured descent rate: {within} of {len(errors)} (3 s median), "
+          f"{within_mean} of {len(errors_mean)} (mean rate); {len(cases) - len(errors)} not identifiable")
     return 0
 
 

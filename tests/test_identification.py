@@ -164,3 +164,37 @@ def test_cli_refuses_phase_and_an_empty_window(oscillating_bag, tmp_path, capsys
             "none (no apogee, deployment or landing found") in err
     assert "--end 2.0 must be after --start 5.0" in err
     assert "no /imu/data or /baro samples in the selected window" in err
+
+
+def _baro_only_series(pressure: np.ndarray, rate_hz: float):
+    from parachute_ros.core.sensors.series import BaroColumns, ImuColumns, SampleSeries
+
+    t = np.arange(pressure.size) / rate_hz
+    imu = ImuColumns(t=np.zeros(0), accel=np.zeros((0, 3)), gyro=np.zeros((0, 3)), accel_cov=np.zeros((0, 9)),
+                     gyro_cov=np.zeros((0, 9)), orientation=np.zeros((0, 4)), orientation_cov=np.zeros((0, 9)))
+    return SampleSeries.in_stamp_order(imu, BaroColumns(t, pressure, np.zeros(pressure.size)))
+
+
+def test_block_noise_of_the_barometer_white_keeps_nominal_coloured_is_measured():
+    from parachute_ros.core.identification.likelihood import baro_block_std
+
+    rng = np.random.default_rng(7)
+    n, rate, k = 4000, 91.0, 16  # 44 s at the FIRM boards' rate, blocks of 16
+    ramp = 101325.0 - 290.0 * np.arange(n) / rate  # a 25 m/s descent: ~290 Pa/s
+    white = ramp + rng.normal(0.0, 6.0, n)
+    # white noise: kept at its nominal block std 6 / sqrt(16) (the data do not reject it)
+    assert baro_block_std(_baro_only_series(white, rate), k, 1.5) == 1.5
+    # plus a static-port error, Gauss-Markov sigma 100 Pa, tau 0.5 s: the mean of 16 samples
+    # (0.18 s) keeps most of it; measured, it matches the expectation of the process within 15 %
+    phi = math.exp(-1.0 / (rate * 0.5))
+    gm = np.zeros(n)
+    for i in range(1, n):
+        gm[i] = phi * gm[i - 1] + math.sqrt(1.0 - phi * phi) * 100.0 * rng.normal()
+    got = baro_block_std(_baro_only_series(white + gm, rate), k, 1.5)
+    # expectation: block-mean covariances C(j) of c(m) = 100^2 phi^|m| + 6^2 [m = 0];
+    # Var(y[i+2] - 2 y[i+1] + y[i]) / 6 = (6 C0 - 8 C1 + 2 C2) / 6
+    a, b = np.meshgrid(np.arange(k), np.arange(k))
+    C = [float(np.mean(1e4 * phi ** np.abs(j * k + b - a) + 36.0 * (j * k + b - a == 0))) for j in range(3)]
+    expected = math.sqrt((6 * C[0] - 8 * C[1] + 2 * C[2]) / 6.0)
+    assert got == pytest.approx(expected, rel=0.15)
+    assert got > 10.0 * 1.5  # against 1.5 Pa if the block mean divided white noise

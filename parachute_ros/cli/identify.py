@@ -151,7 +151,7 @@ def run(args: argparse.Namespace) -> int:
         segments = None
         if args.tau_per_segment:
             from parachute_ros.core.identification.segments import tau_per_segment
-            segments = tau_per_segment(series[0], system, cfg, ident, progress=progress)
+            segments = tau_per_segment(series[0], system, ident, progress=progress)
     doc = write_outputs(out, ident, margins, altitude, segments=segments, plots=not args.no_plots,
                         bags=[str(b) for b in args.bags])
     for name, p in doc["parameters"].items():
@@ -163,7 +163,8 @@ def run(args: argparse.Namespace) -> int:
     if d:
         print(f"steady descent {d['identified_mps']:.3f} m/s identified ({100 * d['identified_error']:+.1f} %), "
               f"{d['nominal_mps']:.3f} m/s nominal ({100 * d['nominal_error']:+.1f} %), "
-              f"{d['measured_mps']:.3f} m/s measured (3 s barometric derivative, median)")
+              f"{d['measured_mps']:.3f} m/s measured (3 s barometric derivative, median; "
+              f"mean rate {d['mean_rate_mps']:.3f} m/s: {100 * d['identified_error_mean_rate']:+.1f} %)")
     if doc["nis_per_dimension"] > MISFIT_NIS and doc["samples"].get("gyro"):
         print(f"warning: the innovations are {doc['nis_per_dimension']:.3g} times their expected size: the "
               "pitch-plane model does not follow this IMU data (a spinning or coning body?); the drag "

@@ -109,8 +109,10 @@ def report_markdown(doc: dict[str, Any], figs: list[str]) -> str:
     if d:
         lines += ["", "## Steady descent rate", "",
                   f"Median of the 3 s barometric-derivative descent rate over the fitted samples "
-                  f"{d['measured_mps']:.3f} m/s (mean altitude {d['altitude_m']:.0f} m); steady descent of the "
-                  f"identified system {d['identified_mps']:.3f} m/s ({100 * d['identified_error']:+.1f} %), of the "
+                  f"{d['measured_mps']:.3f} m/s, their mean rate (altitude slope) {d['mean_rate_mps']:.3f} m/s "
+                  f"(mean altitude {d['altitude_m']:.0f} m); steady descent of the identified system "
+                  f"{d['identified_mps']:.3f} m/s ({100 * d['identified_error']:+.1f} % against the median, "
+                  f"{100 * d['identified_error_mean_rate']:+.1f} % against the mean rate), of the "
                   f"nominal system {d['nominal_mps']:.3f} m/s ({100 * d['nominal_error']:+.1f} %); trim angle of "
                   f"attack {d['trim_alpha_deg']:.1f} deg."]
     seg = doc.get("tau_per_segment")

@@ -17,7 +17,14 @@ sum e^2 = 2 J, for :func:`scipy.optimize.least_squares`.
 IMU samples are averaged in blocks (``decimate``; the command's default 16: 400 Hz -> 25 Hz) and
 the barometer samples to about the same rate, with their noise covariances divided by the block
 lengths: the pitch oscillation (periods of 2 s and more) is kept, the filter runs about 9 times
-fewer steps.
+fewer steps. Dividing by the block length holds for white noise only; a static port's flow error
+is correlated over tenths of a second (port_error.py of the 3-D filter finds sigma 45-158 Pa,
+tau 0.2-0.6 s under the FIRM logs' drogues), so the mean of 16 samples keeps most of it. The
+barometer's block-mean noise is therefore the larger of the divided one and the one measured on
+the data (:func:`baro_block_std`: the Hadamard deviation at the block length, when the data reject
+white noise); without that the
+drogue of jackpot_launch_4 was fitted with 1.6 Pa against a measured 68 Pa (NIS 4.8e3 per
+innovation) and its drag area came out 7.3 % off the barometer's descent rate.
 """
 
 from __future__ import annotations
@@ -54,6 +61,31 @@ def baro_factor(series: SampleSeries, factor: int) -> int:
     return max(1, round(n_baro / n_imu)) if n_imu and factor > 1 else 1
 
 
+def baro_block_std(series: SampleSeries, k: int, white_std: float) -> float:
+    """Noise std (Pa) of the mean of ``k`` consecutive barometer samples of ``series``: the
+    measured one when the data reject white noise of ``white_std`` (Pa, the block mean's std if
+    the samples' noise were white), else ``white_std``.
+
+    Measured: the Hadamard deviation of the n block means, sqrt(mean((y[i+2] - 2 y[i+1] +
+    y[i])^2) / 6) (a linear pressure ramp, the steady descent, cancels in the second
+    difference; white noise of std s gives s / sqrt(k)). For white noise this variance estimate
+    has a relative standard error of sqrt(35 / (9 n)) (the second differences' squares and
+    their correlation at lags 1 and 2); the measured value is taken when it exceeds
+    ``white_std``^2 by more than three of those, so that a white-noise barometer keeps its
+    nominal noise (and with fewer than 10 blocks, too few to tell)."""
+    rows = series.index[series.kind == BAROMETER]
+    p = series.baro.pressure_pa[rows]
+    p = p[np.isfinite(p)]
+    n = p.size // max(k, 1)
+    if n < 10:
+        return white_std
+    y = p[:n * k].reshape(n, k).mean(axis=1)
+    d = y[2:] - 2.0 * y[1:-1] + y[:-2]
+    var = float(np.mean(d * d) / 6.0)
+    threshold = white_std ** 2 * (1.0 + 3.0 * math.sqrt(35.0 / (9.0 * (n - 2))))
+    return math.sqrt(var) if var > threshold else white_std
+
+
 def _block_mean(a: Array, rows: NDArray[np.int64], k: int) -> Array:
     n = rows.size // k * k
     return np.asarray(a[rows[:n]].reshape(n // k, k, *a.shape[1:]).mean(axis=1))
@@ -62,8 +94,9 @@ def _block_mean(a: Array, rows: NDArray[np.int64], k: int) -> Array:
 def decimate(series: SampleSeries, factor: int) -> SampleSeries:
     """IMU samples averaged over blocks of ``factor`` consecutive samples (stamp, specific force,
     rate: means; covariances / factor; orientations dropped), barometer samples over blocks of
-    :func:`baro_factor` (variances / that factor); merged in stamp order. ``factor`` 1 returns the
-    series unchanged."""
+    :func:`baro_factor` (a given variance: the larger of it / that factor and
+    :func:`baro_block_std` squared); merged in stamp order. ``factor`` 1 returns the series
+    unchanged."""
     if factor < 1:
         raise ConfigError(f"decimate: factor must be >= 1, got {factor!r}")
     if factor == 1:
@@ -82,22 +115,27 @@ def decimate(series: SampleSeries, factor: int) -> SampleSeries:
                       orientation_cov=np.concatenate([np.full((m, 1), -1.0), np.zeros((m, 8))], 1))
     brows = series.index[series.kind == BAROMETER]
     b = series.baro
-    baro = BaroColumns(_block_mean(b.t, brows, kb), _block_mean(b.pressure_pa, brows, kb),
-                       _block_mean(b.variance_pa2, brows, kb) / kb)
+    var = _block_mean(b.variance_pa2, brows, kb) / kb
+    given = var[var > 0.0]  # 0 (none given: the configured noise, identification_config) stays 0
+    if kb > 1 and given.size:
+        white = math.sqrt(float(np.median(given)))
+        var = np.where(var > 0.0, np.maximum(var, baro_block_std(series, kb, white) ** 2), var)
+    baro = BaroColumns(_block_mean(b.t, brows, kb), _block_mean(b.pressure_pa, brows, kb), var)
     return SampleSeries.in_stamp_order(cols, baro)
 
 
-def identification_config(cfg: EstimatorConfig, *, decimation: int = 1, baro: int = 1
-                          ) -> EstimatorConfig:
+def identification_config(cfg: EstimatorConfig, *, decimation: int = 1, baro: int = 1,
+                          baro_block: float = 0.0) -> EstimatorConfig:
     """``cfg`` with :data:`FILTER_SETTINGS`; default sensor noises scaled for the decimation
-    (IMU ``decimation``, barometer ``baro`` samples per step)."""
+    (IMU ``decimation``, barometer ``baro`` samples per step; the barometer's at least
+    ``baro_block``, Pa: :func:`baro_block_std`)."""
     updates = dict(FILTER_SETTINGS)
     if decimation > 1:
         s = 1.0 / math.sqrt(decimation)
         updates["accel.noise_std"] = max(cfg.accel.noise_std * s, 1e-6)
         updates["gyro.noise_std"] = max(cfg.gyro.noise_std * s, 1e-7)
     if baro > 1:
-        updates["baro.noise_std"] = max(cfg.baro.noise_std / math.sqrt(baro), 1e-3)
+        updates["baro.noise_std"] = max(cfg.baro.noise_std / math.sqrt(baro), baro_block, 1e-3)
     return cfg.with_updates(updates)
 
 

@@ -22,7 +22,13 @@ from parachute_ros.core.errors import ConfigError, SolverError
 from parachute_ros.core.estimation.config import EstimatorConfig
 from parachute_ros.core.identification.descent import descent_check
 from parachute_ros.core.identification.fit import FitResult, fit, learned_start
-from parachute_ros.core.identification.likelihood import Criterion, baro_factor, decimate, identification_config
+from parachute_ros.core.identification.likelihood import (
+    Criterion,
+    baro_block_std,
+    baro_factor,
+    decimate,
+    identification_config,
+)
 from parachute_ros.core.identification.parameters import DEFAULT_PARAMETERS, PARAMETERS, nominal_values, system_with
 from parachute_ros.core.model.system import System
 from parachute_ros.core.sensors.series import BAROMETER, IMU, SampleSeries
@@ -71,7 +77,10 @@ def identify(series: Sequence[SampleSeries], system: System, cfg: EstimatorConfi
     if progress:
         progress("start values")
     kb = baro_factor(series[0], decimation)
-    crit = Criterion(system, identification_config(cfg, decimation=decimation, baro=kb), dec, names)
+    white = identification_config(cfg, decimation=decimation, baro=kb).baro.noise_std
+    block = max(baro_block_std(s, kb, white) for s in series) if kb > 1 else 0.0
+    crit = Criterion(system, identification_config(cfg, decimation=decimation, baro=kb, baro_block=block), dec,
+                     names)
     result = fit(crit, start, progress=progress)
     values = dict(start)
     for n in names:

@@ -20,9 +20,8 @@ from numpy.typing import NDArray
 from scipy.optimize import least_squares
 from scipy.stats import chi2
 
-from parachute_ros.core.estimation.config import EstimatorConfig
 from parachute_ros.core.identification.fisher import analyze_information, information
-from parachute_ros.core.identification.likelihood import Criterion, baro_factor, decimate, identification_config
+from parachute_ros.core.identification.likelihood import Criterion, decimate
 from parachute_ros.core.model.system import System
 from parachute_ros.core.sensors.series import SampleSeries
 
@@ -47,7 +46,7 @@ def segment_bounds(t: Array, theta: Array, q: Array, *, skip_s: float, periods: 
     return out
 
 
-def tau_per_segment(series: SampleSeries, system: System, cfg: EstimatorConfig, ident: Any, *,
+def tau_per_segment(series: SampleSeries, system: System, ident: Any, *,
                     periods: int = 2, min_amplitude_deg: float = 0.3, warmup_s: float = 1.0,
                     max_segments: int = 6, progress: Callable[[str], None] | None = None
                     ) -> dict[str, Any]:
@@ -58,8 +57,7 @@ def tau_per_segment(series: SampleSeries, system: System, cfg: EstimatorConfig, 
     bounds = segment_bounds(t, cols["theta"], cols["q"], skip_s=crit0.skip_s, periods=periods,
                             min_amplitude_deg=min_amplitude_deg)[:max_segments]
     dec = decimate(series, ident.decimation)
-    fcfg = identification_config(cfg, decimation=ident.decimation,
-                                 baro=baro_factor(series, ident.decimation))
+    fcfg = crit0.cfg  # the whole fit's filter settings and noise (identification_config)
     fixed = dict(ident.values)
     rows = []
     for a, b in bounds:
