@@ -124,6 +124,12 @@
     # velocity instead of a descent, start the descent filter at the release; off without a
     # barometer (imu_only)
     still.enabled: true
+    # at the release take the per-sample noise of the fused sensors from the still stretch (its
+    # last 60 s, at least 5 s; Allan deviation, core/sensors/still_record.py) in place of
+    # accel.noise_std, gyro.noise_std, baro.noise_std, except those the user gave (a value other
+    # than the default at start, or set at runtime) and those the messages carry a covariance for;
+    # reported in health()['calibration'] and /diagnostics
+    still.calibrate: true
     # ---- gating ------------------------------------------------------------
     # reject measurements whose NIS exceeds the chi-square quantile
     gating.enabled: true

@@ -7,11 +7,14 @@ each gated by its NIS against the chi-square quantile ``gating.probability``. Af
 is symmetrised and, if its Cholesky factorisation fails, repaired by eigenvalue clipping
 (counted). A non-finite or absurd state, or a numerical failure, resets the filter (counted with
 its reason); it re-initialises from the next samples. Nothing non-finite is ever returned.
+A still store (:mod:`.still`) runs no filter; at its release the sensor noise of the still stretch
+replaces the configured one (:mod:`.still_calibration`, ``health()["calibration"]``).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Collection
 from dataclasses import replace
 from typing import Any
 
@@ -37,6 +40,7 @@ from parachute_ros.core.estimation.sensors import (
 )
 from parachute_ros.core.estimation.state import StateLayout
 from parachute_ros.core.estimation.still import hold_still
+from parachute_ros.core.estimation.still_calibration import initial_report, release_calibration
 from parachute_ros.core.intake.stamps import StampGuard
 from parachute_ros.core.model import atmosphere
 from parachute_ros.core.model.apparent_mass import CONSTANT_PRESETS, ConstantApparentMass
@@ -71,9 +75,15 @@ def filter_system(system: System, cfg: EstimatorConfig) -> System:
 
 
 class DescentEstimator:
-    def __init__(self, system: System, cfg: EstimatorConfig, *, backend: str = "compiled") -> None:
-        """``backend``: compiled (the filter) or reference (the filterpy test oracle)."""
+    def __init__(self, system: System, cfg: EstimatorConfig, *, backend: str = "compiled",
+                 user_noise: Collection[str] = ()) -> None:
+        """``backend``: compiled (the filter) or reference (the filterpy test oracle);
+        ``user_noise``: the noise parameters (``accel.noise_std``, ...) the user gave, which the
+        still stretch's calibration does not replace (:mod:`.still_calibration`)."""
         self.cfg = cfg
+        self.user_noise = frozenset(user_noise)
+        self.calibration: dict[str, Any] = initial_report(cfg)  # the still stretch's, at the release
+        self._message_cov = {"accel": False, "gyro": False, "baro": False}  # the last message gave one
         self.system = filter_system(system, cfg)
         mode = cfg.mode
         self.use_imu = mode in ("imu_baro", "imu_only")
@@ -112,7 +122,8 @@ class DescentEstimator:
         self._latest_imu: tuple[float, list[Measurement]] | None = None
         self._latest_baro: tuple[float, Measurement] | None = None
         self.spikes = SpikeDetector(threshold_pa=cfg.baro.spike_pa)  # pressure_spike refusals
-        self.still = StillMonitor(enabled=cfg.still.enabled, use_imu=self.use_imu, use_baro=self.use_baro)
+        self.still = StillMonitor(enabled=cfg.still.enabled, use_imu=self.use_imu, use_baro=self.use_baro,
+                                  calibrate=cfg.still.calibrate)
         self._distrust = ""  # sensor locked out last: not used to seed the next initialisation
         self._stamps = StampGuard()  # wild stamps refused, backwards jumps reset (intake/stamps.py)
         gating = cfg.gating.enabled
@@ -132,8 +143,12 @@ class DescentEstimator:
         except SampleRejectedError as r:
             self._reject_all("imu", ("accel", "gyro"), r.reason)
             return None
+        self._message_cov["accel"] = sample.accel_cov is not None and any(sample.accel_cov)
+        self._message_cov["gyro"] = sample.gyro_cov is not None and any(sample.gyro_cov)
         if self.still.update_imu(float(sample.t), np.asarray(sample.accel), np.asarray(sample.gyro)):
             return hold_still(self, "imu", float(sample.t), meas)
+        if self._released():
+            meas = imu_measurements(sample, self.frames, self.cfg)
         return self._process("imu", float(sample.t), meas)
 
     def process_baro(self, sample: BaroSample) -> Estimate | None:
@@ -149,8 +164,11 @@ class DescentEstimator:
         if self.spikes.check(float(sample.t), float(sample.pressure_pa)):
             self._reject_all("baro", ("baro",), "pressure_spike")
             return None
+        self._message_cov["baro"] = bool(sample.variance_pa2)
         if self.still.update_baro(float(sample.t), float(sample.pressure_pa)):
             return hold_still(self, "baro", float(sample.t), meas)
+        if self._released():
+            meas = [baro_measurement(sample, self.cfg)]
         return self._process("baro", float(sample.t), meas)
 
     def refuse_spike(self) -> None:
@@ -173,6 +191,7 @@ class DescentEstimator:
         h = self._health.as_dict(initialized=self.initialized)
         h["mode"] = "still" if self.still.still else "descent" if self.initialized else "waiting"
         h["still_entries"] = self.still.entries
+        h["calibration"] = dict(self.calibration)
         return h
 
     @property
@@ -184,6 +203,19 @@ class DescentEstimator:
         return np.array(self.backend.P, dtype=float)
 
     # ---- internals -------------------------------------------------------------------------
+    def _released(self) -> bool:
+        """After a sample that ended a still stretch: its calibration applied (module docstring);
+        whether the configuration changed."""
+        cal = self.still.released
+        if cal is None:
+            return False
+        sensors = [s for s, on in (("accel", self.use_imu), ("gyro", self.use_imu), ("baro", self.use_baro)) if on]
+        cfg, self.calibration = release_calibration(cal, self.cfg, sensors=sensors, user_noise=self.user_noise,
+                                                    message_covariance=self._message_cov)
+        changed = cfg is not self.cfg
+        self.cfg = cfg
+        return changed
+
     def _reject_all(self, kind: str, sensors: tuple[str, ...], reason: str) -> None:
         self._health.reject_sample(kind, reason)
         for s in sensors:

@@ -198,6 +198,12 @@ class Still:
         "pressure over 2 s; the criteria: core/sensors/still_monitor.py): report it as mode still "
         "with zero velocity instead of a descent, start the descent filter at the release; off "
         "without a barometer (imu_only)")
+    calibrate: bool = param(True, FLAG,
+        "at the release take the per-sample noise of the fused sensors from the still stretch "
+        "(its last 60 s, at least 5 s; Allan deviation, core/sensors/still_record.py) in place of "
+        "accel.noise_std, gyro.noise_std, baro.noise_std, except those the user gave (a value "
+        "other than the default at start, or set at runtime) and those the messages carry a "
+        "covariance for; reported in health()['calibration'] and /diagnostics")
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,9 @@ through the compiled loop :func:`.blocks.run_block` in long runs, and the estima
 is brought up to date after each run exactly as the per-sample path would have counted them;
 every other sample (before initialisation, refused, stamp trouble, failures, orientation) goes
 through ``process_imu``/``process_baro``. Both give the same numbers (tests/test_stream.py);
-with the reference backend (the test oracle) every sample takes the per-sample path.
+with the reference backend (the test oracle) every sample takes the per-sample path. When a
+sample changes the estimator's configuration (the noise calibrated at the release of a still
+store), the measurement columns of the samples after it are computed again with it.
 """
 
 from __future__ import annotations
@@ -68,7 +70,7 @@ def run_series(est: DescentEstimator, series: SampleSeries, *,
     out = _empty(k_total, n, block_indices(est.layout))
     if k_total == 0:
         return out
-    mc = measurements(series, est.frames, est.cfg)
+    mc, mc_cfg = measurements(series, est.frames, est.cfg), est.cfg
     slow = mc.slow | ((series.kind == IMU) & (not est.use_imu))
     slow |= (series.kind == BAROMETER) & (not est.use_baro)
     stamps = np.ascontiguousarray(series.t)
@@ -95,6 +97,8 @@ def run_series(est: DescentEstimator, series: SampleSeries, *,
     while i < k_total:
         if fused and est.initialized and not slow[i]:
             assert isinstance(backend, CompiledUKF)
+            if est.cfg is not mc_cfg:  # R of the samples from here on: the new noise
+                mc, mc_cfg = measurements(series, est.frames, est.cfg), est.cfg
             j = _block(est, backend, series, mc, slow, stamps, i, out, outcome)
             if j > i:
                 if progress is not None:
@@ -106,11 +110,13 @@ def run_series(est: DescentEstimator, series: SampleSeries, *,
             est.refuse_spike()
             e = None
         elif isinstance(sample, ImuSample):
-            with est.still.replaying(bool(still[i]), float(still_p[i]), est.still.bias_snapshots.get(i)):
+            with est.still.replaying(bool(still[i]), float(still_p[i]), est.still.bias_snapshots.get(i),
+                                     est.still.release_snapshots.get(i)):
                 e = est.process_imu(sample)  # the still verdicts: scanned above
         else:
             with est.spikes.suspended(), est.still.replaying(bool(still[i]), float(still_p[i]),
-                                                             est.still.bias_snapshots.get(i)):
+                                                             est.still.bias_snapshots.get(i),
+                                                             est.still.release_snapshots.get(i)):
                 e = est.process_baro(sample)
         if e is not None:
             _record(out, i, est, e)

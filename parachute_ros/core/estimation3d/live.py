@@ -14,7 +14,8 @@ what a live input needs, with the planar filter's rules and reasons (docs/estima
   estimates are those of the store at rest (``source`` ``still``: zero velocity and rates, the
   accelerometer's attitude, the altitude of the window's pressure), the samples count as
   ``still``; the first sample that breaks it starts the filter, with the still stretch's mean rate
-  as the initial gyro bias;
+  as the initial gyro bias and its sensor noise in place of the configured one
+  (:mod:`..estimation.still_calibration`, ``health()["calibration"]``);
 * IMU samples before the first pressure are ``before_init`` (the filter starts from the pressure
   altitude); a non-finite state resets (``non_finite_state``), a step that raises a numerical
   error too (``numerical_failure``);
@@ -29,6 +30,7 @@ None for a refused sample.
 from __future__ import annotations
 
 import math
+from collections.abc import Collection
 from dataclasses import dataclass
 from typing import Any
 
@@ -40,6 +42,7 @@ from parachute_ros.core.estimation.config import EstimatorConfig
 from parachute_ros.core.estimation.health import Health
 from parachute_ros.core.estimation.sensors import SampleRejectedError, baro_measurement, check_imu
 from parachute_ros.core.estimation.still import VELOCITY_STD_MPS
+from parachute_ros.core.estimation.still_calibration import initial_report, release_calibration
 from parachute_ros.core.estimation3d.config import Config3D, canopy_offset
 from parachute_ros.core.estimation3d.estimator import Estimator3D
 from parachute_ros.core.estimation3d.spatial_estimate import SpatialEstimate, spatial_estimate
@@ -72,7 +75,10 @@ class ErrorLayout:
 class LiveEstimator3D:
     """The 3-D quaternion UKF per sample; ``cfg`` gives the sample checks, sensor noise, limits."""
 
-    def __init__(self, system: System, cfg: EstimatorConfig, cfg3d: Config3D | None = None) -> None:
+    def __init__(self, system: System, cfg: EstimatorConfig, cfg3d: Config3D | None = None, *,
+                 user_noise: Collection[str] = ()) -> None:
+        """``user_noise``: the noise parameters the user gave (kept at the release of a still
+        store, :mod:`..estimation.still_calibration`)."""
         if cfg.mode != "imu_baro":
             raise ConfigError(f"mode: the 3-D filter fuses the IMU and the barometer (imu_baro), got {cfg.mode!r}")
         self.cfg = cfg
@@ -83,7 +89,11 @@ class LiveEstimator3D:
         self._health = Health(window=cfg.health.nis_window, band_probability=cfg.health.band_probability,
                               sensors=SENSORS)
         self.spikes = SpikeDetector(threshold_pa=cfg.baro.spike_pa)
-        self.still = StillMonitor(enabled=cfg.still.enabled, use_imu=True, use_baro=True)
+        self.still = StillMonitor(enabled=cfg.still.enabled, use_imu=True, use_baro=True,
+                                  calibrate=cfg.still.calibrate)
+        self.user_noise = frozenset(user_noise)
+        self.calibration: dict[str, Any] = initial_report(cfg)
+        self._message_cov = {"accel": False, "gyro": False, "baro": False}  # the last message gave one
         self._still_imu: Array | None = None  # specific force of the last still IMU sample (sensor axes, m/s^2)
         self._was_still = False
         self._stamps = StampGuard()
@@ -119,9 +129,11 @@ class LiveEstimator3D:
             self._refuse("imu", r.reason)
             return None
         t = float(sample.t)
+        self._message_cov["accel"], self._message_cov["gyro"] = c.accel_cov is not None, c.gyro_cov is not None
         if self.still.update_imu(t, c.accel, c.gyro):
             self._still_imu = c.accel
             return self._hold_still("imu", t)
+        self._released()
         if (reason := self._stamp_reason("imu", t)) is not None:
             self._refuse("imu", reason)
             return None
@@ -168,9 +180,12 @@ class LiveEstimator3D:
         if self.spikes.check(t, p):
             self._refuse("baro", "pressure_spike")
             return None
+        self._message_cov["baro"] = bool(sample.variance_pa2)
         if self.still.update_baro(t, p):
             self.filter.pressure = p
             return self._hold_still("baro", t)
+        if self._released():
+            meas = baro_measurement(sample, self.cfg)
         if (reason := self._stamp_reason("baro", t)) is not None:
             self._refuse("baro", reason)
             return None
@@ -205,9 +220,23 @@ class LiveEstimator3D:
         out["mode"] = "still" if self.still.still else "descent" if self.initialized else "waiting"
         out["still_entries"] = self.still.entries
         out["model_failures"] = self.filter.counts.model_failures
+        out["calibration"] = dict(self.calibration)
         return out
 
     # ---- internals -----------------------------------------------------------------------
+    def _released(self) -> bool:
+        """After a sample that ended a still stretch: its calibration applied; whether the
+        configuration changed."""
+        cal = self.still.released
+        if cal is None:
+            return False
+        cfg, self.calibration = release_calibration(cal, self.cfg, sensors=("accel", "gyro", "baro"),
+                                                    user_noise=self.user_noise,
+                                                    message_covariance=self._message_cov)
+        changed = cfg is not self.cfg
+        self.cfg = cfg
+        return changed
+
     def _hold_still(self, kind: str, t: float) -> SpatialEstimate | None:
         """The estimate of a still sample (module docstring); no descent filter is kept."""
         self._health.sensors[kind].record(None, accepted=False, reason="still")

@@ -124,13 +124,19 @@ DEFAULT_CRITERIA = StillCriteria()
 
 def calibrate(imu_t: Array, accel: Array, gyro: Array, baro_t: Array, pressure: Array, *,
               crit: StillCriteria = DEFAULT_CRITERIA, flat_top_samples: int = 3,
-              flat_top_tol: float = 1e-3, epoch_s: float = 0.0) -> Calibration:
+              flat_top_tol: float = 1e-3, epoch_s: float = 0.0, all_still: bool = False) -> Calibration:
     """Calibration from IMU samples (stamps s, specific force m/s^2 (N, 3) and rate rad/s
     (N, 3), sensor axes) and barometer samples (stamps s, Pa); see the module docstring.
-    ``epoch_s``: stamp of time 0 of the log's clock, for the times in the texts."""
+    ``epoch_s``: stamp of time 0 of the log's clock, for the times in the texts. ``all_still``:
+    the samples are one still segment already (those the still monitor held,
+    core/sensors/still_record.py): no segment search."""
     cal = Calibration()
     has_imu, has_baro = imu_t.size > 10, baro_t.size > 10
-    if has_imu:
+    if all_still and (has_imu or has_baro):
+        stamps = imu_t if has_imu else baro_t
+        segments = [(0, stamps.size)]
+        cal.imu_rate_hz = _rate(imu_t) if has_imu else None
+    elif has_imu:
         cal.imu_rate_hz = _rate(imu_t)
         mask = still.still_imu_mask(imu_t, accel, gyro, crit)
         if has_baro:  # and constant pressure: a steady descent has |f| = g and no rotation too

@@ -7,9 +7,10 @@ specific force within ``ACCEL_TOL_MPS2`` of g, every rate component below ``GYRO
 the pressure's least-squares trend below ``PRESSURE_RATE_PA_S``. While it holds, the estimators
 report the still state and keep no descent filter (``core/estimation/still.py``); the first sample
 that breaks it starts the descent filter, with the mean rate of the still stretch as the gyro bias
-(std sigma / sqrt(n)). Off without a barometer (``imu_only``: a steady descent looks still). Like
-the spike test it reads the raw streams only: the offline run (:meth:`StillMonitor.scan`) and the
-live node take the same decisions.
+(std sigma / sqrt(n)) and, with ``calibrate``, the sensor noise of the stretch's samples
+(:mod:`.still_record`: :attr:`StillMonitor.released` on that sample). Off without a barometer
+(``imu_only``: a steady descent looks still). Like the spike test it reads the raw streams only:
+the offline run (:meth:`StillMonitor.scan`) and the live node take the same decisions.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from parachute_ros.core.sensors.still import G0, StillCriteria
+from parachute_ros.core.sensors.still_record import StillCalibration, StillRecord, calibrate_still
 
 Array = NDArray[np.float64]
 
@@ -38,10 +40,18 @@ PRESSURE_RATE_PA_S = _CRITERIA.pressure_rate_pa_s  # |least-squares pressure tre
 
 
 class StillMonitor:
-    def __init__(self, *, enabled: bool, use_imu: bool, use_baro: bool) -> None:
-        """``enabled``: ``still.enabled``; ``use_imu``, ``use_baro``: the streams the filter fuses."""
+    def __init__(self, *, enabled: bool, use_imu: bool, use_baro: bool, calibrate: bool = False) -> None:
+        """``enabled``: ``still.enabled``; ``use_imu``, ``use_baro``: the streams the filter fuses;
+        ``calibrate``: ``still.calibrate`` (keep the still samples, calibrate at the release)."""
         self.enabled = enabled and use_baro
         self.use_imu = use_imu
+        self.use_baro = use_baro
+        self.calibrate = calibrate
+        self.record = StillRecord()  # the still samples of the current stretch (with calibrate)
+        #: the calibration of the stretch that the last sample ended (None on every other sample)
+        self.released: StillCalibration | None = None
+        self.release_snapshots: dict[int, StillCalibration] = {}  # scan: sample -> released
+        self._replay_release: StillCalibration | None = None
         self._imu: deque[tuple[float, bool]] = deque()  # (stamp, sample looks still)
         self._imu_bad = 0
         self._baro: deque[tuple[float, float]] = deque()  # (stamp - origin, pressure)
@@ -73,14 +83,21 @@ class StillMonitor:
 
     def _verdict(self, t: float) -> bool:
         still = self._imu_ok(t) and self._baro_ok(t)
-        self.entries += still and not self.still
+        if still and not self.still:
+            self.entries += 1
+            self.record.clear()
+        elif self.still and not still:
+            self.released = (calibrate_still(self.record, use_imu=self.use_imu, use_baro=self.use_baro)
+                             if self.calibrate else StillCalibration(False, "still.calibrate is false",
+                                                                     self.record.seconds()))
         self.still = still
         return still
 
     def update_imu(self, t: float, accel: Array, gyro: Array) -> bool:
         """Verdict after an IMU sample (stamp s, specific force m/s^2 and rate rad/s, sensor axes)."""
+        self.released = None
         if self._replay is not None:
-            self.still = self._replay
+            self.still, self.released = self._replay, self._replay_release
             return self.still
         if not self.enabled:
             return False
@@ -94,6 +111,8 @@ class StillMonitor:
             if not was:  # a new still stretch: its own gyro bias
                 self._gsum, self._gsq, self._gn = np.zeros(3), np.zeros(3), 0
             g = np.asarray(gyro, dtype=float)
+            if self.calibrate:
+                self.record.add_imu(t, np.asarray(accel, dtype=float), g)
             self._gsum += g
             self._gsq += g * g
             self._gn += 1
@@ -112,8 +131,9 @@ class StillMonitor:
 
     def update_baro(self, t: float, p: float) -> bool:
         """Verdict after a barometer sample (stamp s, pressure Pa)."""
+        self.released = None
         if self._replay is not None:
-            self.still = self._replay
+            self.still, self.released = self._replay, self._replay_release
             return self.still
         if not self.enabled:
             return False
@@ -123,7 +143,10 @@ class StillMonitor:
         self._flat = None
         while self._baro and (t - self._origin) - self._baro[0][0] > WINDOW_S:
             self._baro.popleft()
-        return self._verdict(t)
+        still = self._verdict(t)
+        if still and self.calibrate:
+            self.record.add_baro(t, p)
+        return still
 
     def pressure(self) -> float:
         """Mean pressure of the window, Pa (the one of the replayed sample while replaying)."""
@@ -134,14 +157,18 @@ class StillMonitor:
     def scan(self, kinds: NDArray[np.int64], t: Array, imu_a: Array, imu_g: Array, p: Array,
              use: NDArray[np.bool_]) -> tuple[NDArray[np.bool_], Array]:
         """Verdicts and window pressures (Pa) of the samples in order (kind 0 IMU with rows of
-        imu_a, imu_g; 1 barometer with p); samples with ``use`` False are not seen."""
+        imu_a, imu_g; 1 barometer with p); samples with ``use`` False are not seen. The gyro bias
+        and the release calibration each sample saw: :attr:`bias_snapshots`,
+        :attr:`release_snapshots`."""
         out, pressure = np.zeros(t.size, dtype=bool), np.full(t.size, math.nan)
-        self.bias_snapshots = {}
+        self.bias_snapshots, self.release_snapshots = {}, {}
         if not self.enabled:
             return out, pressure
         for k in np.flatnonzero(use):
             out[k] = (self.update_imu(float(t[k]), imu_a[k], imu_g[k]) if kinds[k] == 0
                       else self.update_baro(float(t[k]), float(p[k])))
+            if self.released is not None:
+                self.release_snapshots[int(k)] = self.released
             if out[k]:
                 pressure[k] = self.pressure()
             elif self._gn:
@@ -151,12 +178,13 @@ class StillMonitor:
         return out, pressure
 
     @contextlib.contextmanager
-    def replaying(self, verdict: bool, pressure: float,
-                  bias: tuple[Array, float] | None = None) -> Iterator[None]:
-        """The verdict (window pressure, gyro bias) :meth:`scan` gave a sample, without updating
-        the windows again."""
+    def replaying(self, verdict: bool, pressure: float, bias: tuple[Array, float] | None = None,
+                  release: StillCalibration | None = None) -> Iterator[None]:
+        """The verdict (window pressure, gyro bias, release calibration) :meth:`scan` gave a
+        sample, without updating the windows again."""
         self._replay, self._replay_p, self._replay_bias = verdict, pressure, bias
+        self._replay_release = release
         try:
             yield
         finally:
-            self._replay = None
+            self._replay, self._replay_release = None, None
