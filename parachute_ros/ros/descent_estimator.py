@@ -12,6 +12,9 @@ filter time: the stamp of the sample that set the filter time). Odometry with ev
 at most ``node.output_rate_hz``); ``estimate`` (DescentEstimate) and ``/tf`` at most
 ``node.estimate_rate_hz``, markers at most ``node.marker_rate_hz`` (:mod:`.estimator_outputs`).
 Nothing escapes a callback: a failure is logged, counted by reason and shown in ``/diagnostics``.
+At the release of a still store the filter takes the sensor noise of the still stretch
+(``still.calibrate``, core/estimation/still_calibration.py) except the noise parameters the user
+gave (:func:`user_noise`); the outcome is logged and shown under ``calibration.*``.
 Topics, services and parameters: msg_docs/topics.md.
 """
 
@@ -44,6 +47,7 @@ from parachute_ros.core.intake.batching import InputBatcher
 from parachute_ros.core.intake.ordering import StampMerger
 from parachute_ros.core.model.system import load_system
 from parachute_ros.core.sensors.samples import ImuSample
+from parachute_ros.core.sensors.still_record import NOISE_KEYS
 from parachute_ros.ros import conversions as cv
 from parachute_ros.ros.diagnostics import DiagnosticsPublisher, Status, TopicMonitor
 from parachute_ros.ros.estimator_outputs import EstimateOutputs
@@ -69,11 +73,21 @@ READY_QOS = latched()  # ~/ready: a late subscriber gets the current value
 FLUSH_PERIOD_S = 0.02  # wall s between releases of samples a silent input was holding
 
 
+def user_noise(given: Mapping[str, Any]) -> set[str]:
+    """The noise parameters the user gave at start: a value other than the default (the shipped
+    config/estimator.yaml holds the defaults, so passing it gives none); the still stretch's
+    calibration does not replace them."""
+    defaults = {s.name: s.default for s in ALL_SPECS}
+    return {k for k in NOISE_KEYS.values() if k in given and given[k] != defaults[k]}
+
+
 class DescentEstimatorNode(ParameterNode):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("descent_estimator", **kwargs)
         values = declare(self, ALL_SPECS)
         self.p = Values(values)
+        self.user_noise = user_noise(self.given_parameters)  # grows with runtime changes (_apply)
+        self._calibration_seen: Any = None  # the estimator's calibration report last logged
         try:
             self.system = load_system(values.text("system"), overrides=values.strings("system_overrides"))
             self.cfg = EstimatorConfig.defaults().with_updates(
@@ -147,8 +161,8 @@ class DescentEstimatorNode(ParameterNode):
     def _new_estimator(self) -> DescentEstimator | LiveEstimator3D:
         """The filter of ``node.model`` (ConfigError: a configuration it cannot run)."""
         if self.p.text("node.model") == "spatial":
-            return LiveEstimator3D(self.system, self.cfg)
-        return DescentEstimator(self.system, self.cfg)
+            return LiveEstimator3D(self.system, self.cfg, user_noise=self.user_noise)
+        return DescentEstimator(self.system, self.cfg, user_noise=self.user_noise)
 
     @property
     def expected(self) -> dict[str, bool]:
@@ -340,10 +354,24 @@ class DescentEstimatorNode(ParameterNode):
                     self._filter_stamp = stamp
                 if est is not None:
                     self._publish(est, stamp, recv)
+                if est_.calibration is not self._calibration_seen:
+                    self._log_calibration(est_.calibration)
             except Exception as err:
                 self._count(stream, f"exception_{type(err).__name__}")
                 log(self).error(f"processing a {stream} sample failed: "
                                         f"{type(err).__name__}: {err}", throttle_duration_sec=5.0)
+
+    def _log_calibration(self, report: dict[str, Any]) -> None:
+        """One log line per calibration outcome (the first report, waiting or off, is not logged)."""
+        first = self._calibration_seen is None
+        self._calibration_seen = report
+        if first and report.get("status") in ("waiting", "off"):
+            return
+        text = f"still-stretch calibration {report.get('status')}: {report.get('text')}"
+        if report.get("status") == "not_applied":
+            log(self).warning(text)
+        else:
+            log(self).info(text)
 
     def _publish(self, est: Any, stamp: Any, recv: float) -> None:
         if not cv.estimate_is_finite(est):
@@ -412,6 +440,7 @@ class DescentEstimatorNode(ParameterNode):
     def _apply(self, changes: Mapping[str, Value]) -> None:
         self.p.update(changes)
         core = {k: v for k, v in changes.items() if k in CORE_NAMES}
+        self.user_noise |= set(NOISE_KEYS.values()) & set(core)  # set at runtime: the user's
         if core:
             self.totals.retire(self.estimator.health())
             self.cfg = self.cfg.with_updates(core)

@@ -11,6 +11,11 @@ Filter status (``"descent_estimator: Filter diagnostic updater"``) levels:
   sensor's samples rejected during the last period;
 * OK otherwise, with the current altitude, descent rate and pitch in the message.
 
+The still stretch's sensor calibration (``calibration.status``: waiting, off, applied, kept,
+not_applied; ``calibration.text`` says what or why; ``calibration.still_s``; the values
+``calibration.applied.*``, ``calibration.found.*`` and ``calibration.kept.*`` with the reason) is
+reported as values, at OK.
+
 Every count is cumulative since the node started (including filters replaced by a parameter
 change): samples, accepted and rejected measurements by sensor and reason, samples refused by
 the node before the filter (``node_rejected.*``), resets by reason, covariance repairs.
@@ -172,6 +177,7 @@ def filter_status(snap: FilterSnapshot, prev: dict[str, Any] | None) -> tuple[St
         for key in ("nis_count", "nis_mean", "nis_in_band_fraction"):
             if s.get(key) is not None:
                 st.add(f"{sensor}.{key}", s[key])
+    _calibration(h.get("calibration"), st)
     st.add("resets", h["resets"])
     for reason, n in sorted(h["reset_reasons"].items()):
         st.add(f"reset_reasons.{reason}", n)
@@ -204,6 +210,20 @@ def filter_status(snap: FilterSnapshot, prev: dict[str, Any] | None) -> tuple[St
     intake_report(snap.intake, st)  # loss, overload, frames, silent inputs (guards.py)
     _judge(snap, st, prev, last_reset)
     return st, last_reset
+
+
+def _calibration(report: dict[str, Any] | None, st: Status) -> None:
+    """The still stretch's calibration (core/estimation/still_calibration.py): status, text,
+    seconds, the values applied and found, the ones kept and why."""
+    if not report:
+        return
+    for key in ("status", "text", "still_s"):
+        if key in report:
+            st.add(f"calibration.{key}", report[key])
+    for group in ("applied", "found", "kept"):
+        for name, value in sorted(report.get(group, {}).items()):
+            if not isinstance(value, float) or math.isfinite(value):
+                st.add(f"calibration.{group}.{name}", value)
 
 
 def _judge(snap: FilterSnapshot, st: Status, prev: dict[str, Any] | None,
