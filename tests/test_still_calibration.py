@@ -196,3 +196,47 @@ def test_the_spatial_filter_takes_the_still_stretch_noise_too() -> None:
     assert cal["status"] == "applied" and est.health()["resets"] == 0
     for key, value in truth.items():
         assert abs(float(est.cfg[key]) / value - 1.0) < 0.2, key
+
+
+# ---- the node, in this process ---------------------------------------------------------------
+def test_user_noise_is_a_value_other_than_the_default() -> None:
+    from parachute_ros.ros.descent_estimator import user_noise
+
+    given = {"gyro.noise_std": 0.003, "accel.noise_std": 0.1, "baro.noise_std": 3, "mode": "imu_baro"}
+    assert user_noise(given) == {"accel.noise_std"}  # config/estimator.yaml's defaults are not the user's
+
+
+def test_the_node_reports_the_calibration_and_keeps_a_noise_parameter_given(capfd: pytest.CaptureFixture[str]
+                                                                            ) -> None:
+    import rclpy
+    from nodes_harness import use_test_domain
+    from rclpy.parameter import Parameter
+    from reliability_harness import baro_msg, imu_msg
+
+    from parachute_ros.ros.descent_estimator import DescentEstimatorNode
+
+    _, samples, truth, _ = _stream(10.0, duration_s=1.0)
+    use_test_domain()
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, args=[])
+    node = DescentEstimatorNode(context=ctx, parameter_overrides=[Parameter("gyro.noise_std", value=0.02)])
+    try:
+        before = dict(node._filter_status().values)
+        assert before["calibration.status"] == "waiting"
+        for s in samples:
+            node._on_message(*(("imu", imu_msg(s)) if isinstance(s, ImuSample) else ("baro", baro_msg(s))), {})
+            node._flush()
+        node._process(node.merger.drain())
+        values = dict(node._filter_status().values)
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+    assert values["state"] == "descent" and values["calibration.status"] == "applied"
+    assert 7.5 < float(values["calibration.still_s"]) < 10.0
+    for key in ("accel.noise_std", "baro.noise_std"):
+        assert abs(float(values[f"calibration.applied.{key}"]) / truth[key] - 1.0) < 0.2, key
+    assert values["calibration.kept.gyro.noise_std"] == "given by the user"
+    assert "calibration.applied.gyro.noise_std" not in values
+    assert node.estimator.cfg.gyro.noise_std == 0.02
+    err = capfd.readouterr().err
+    assert "still-stretch calibration applied: noise from" in err and "gyro.noise_std kept: given by the user" in err
