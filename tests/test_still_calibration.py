@@ -83,7 +83,8 @@ def _run(est: Any, samples: tuple[Sample, ...]) -> Run:
         e = est.process_imu(s) if isinstance(s, ImuSample) else est.process_baro(s)
         if e is None:
             continue
-        if e.source == "init" and est.health()["still_entries"] == 1 and out.after is None:
+        if (e.source == "init" and est.health()["still_entries"] == 1 and out.after is None
+                and "gyro_bias" in est.layout.names):
             i = est.layout.index("gyro_bias")
             out.after = (float(est.x[i]), math.sqrt(float(est.P[i, i])))
         if e.t > 0.5:
@@ -155,6 +156,36 @@ def test_a_short_still_stretch_keeps_the_configured_noise_and_says_why() -> None
     # 4 s less the monitor's 2 s window, and the 0.2 s the drop takes to break the still criteria
     assert cal["calibration"]["text"] == "still stretch 2.2 s < 5 s: the configured noise is kept"
     assert est.cfg == CFG
+
+
+def test_barometer_only_calibrates_the_barometer_and_imu_only_has_no_still_state() -> None:
+    system, samples, truth, _ = _stream(10.0, duration_s=1.0)
+    est = DescentEstimator(system, CFG.with_updates({"mode": "baro_only"}))
+    _run(est, samples)
+    cal = est.health()["calibration"]
+    assert cal["status"] == "applied" and set(cal["applied"]) == {"baro.noise_std"}
+    assert abs(est.cfg.baro.noise_std / truth["baro.noise_std"] - 1.0) < 0.2
+    assert est.cfg.accel.noise_std == CFG.accel.noise_std
+    imu_only = DescentEstimator(system, CFG.with_updates({"mode": "imu_only"})).health()["calibration"]
+    assert imu_only == {"status": "off", "text": "no still state (still.enabled false, or no barometer: imu_only)"}
+
+
+def test_a_gently_swaying_store_gives_the_noise_of_its_sensors() -> None:
+    """A 0.5 Hz sway of 0.03 rad/s (inside the still criteria): the Allan deviation at 1-4
+    samples does not see it."""
+    rec = StillRecord()
+    rng = np.random.default_rng(2)
+    for k in range(1000):
+        t = 0.01 * k
+        sway = 0.03 * math.sin(math.pi * t)
+        f = 9.80665 * np.array([math.sin(0.1 * math.cos(math.pi * t)), 0.0, 1.0])
+        rec.add_imu(t, f + rng.normal(0.0, 0.05, 3), np.array([0.0, sway, 0.0]) + rng.normal(0.0, 0.003, 3))
+        if k % 2 == 0:
+            rec.add_baro(t, 89874.0 + 0.5 * math.sin(math.pi * t) + rng.normal(0.0, 3.0))
+    cal = calibrate_still(rec, use_imu=True, use_baro=True)
+    assert cal.ok
+    for key, value in (("accel.noise_std", 0.05), ("gyro.noise_std", 0.003), ("baro.noise_std", 3.0)):
+        assert abs(cal.values[key] / value - 1.0) < 0.2, key
 
 
 def test_bad_still_samples_and_user_values_leave_the_configured_noise() -> None:

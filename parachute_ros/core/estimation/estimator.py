@@ -82,7 +82,6 @@ class DescentEstimator:
         still stretch's calibration does not replace (:mod:`.still_calibration`)."""
         self.cfg = cfg
         self.user_noise = frozenset(user_noise)
-        self.calibration: dict[str, Any] = initial_report(cfg)  # the still stretch's, at the release
         self._message_cov = {"accel": False, "gyro": False, "baro": False}  # the last message gave one
         self.system = filter_system(system, cfg)
         mode = cfg.mode
@@ -124,6 +123,7 @@ class DescentEstimator:
         self.spikes = SpikeDetector(threshold_pa=cfg.baro.spike_pa)  # pressure_spike refusals
         self.still = StillMonitor(enabled=cfg.still.enabled, use_imu=self.use_imu, use_baro=self.use_baro,
                                   calibrate=cfg.still.calibrate)
+        self.calibration: dict[str, Any] = initial_report(cfg, still_state=self.still.enabled)  # at the release
         self._distrust = ""  # sensor locked out last: not used to seed the next initialisation
         self._stamps = StampGuard()  # wild stamps refused, backwards jumps reset (intake/stamps.py)
         gating = cfg.gating.enabled

@@ -29,10 +29,12 @@ from parachute_ros.core.sensors.still_record import NOISE_KEYS, StillCalibration
 # health()["calibration"] before any release
 WAITING = {"status": "waiting", "text": "no still stretch ended yet"}
 OFF = {"status": "off", "text": "still.calibrate is false"}
+NO_STILL = {"status": "off", "text": "no still state (still.enabled false, or no barometer: imu_only)"}
 
 
-def initial_report(cfg: EstimatorConfig) -> dict[str, Any]:
-    return dict(WAITING if cfg.still.calibrate and cfg.still.enabled else OFF)
+def initial_report(cfg: EstimatorConfig, *, still_state: bool) -> dict[str, Any]:
+    """The report before any release; ``still_state``: the still monitor runs."""
+    return dict(OFF if not cfg.still.calibrate else WAITING if still_state else NO_STILL)
 
 
 def release_calibration(cal: StillCalibration, cfg: EstimatorConfig, *, sensors: Collection[str],

@@ -91,8 +91,8 @@ class LiveEstimator3D:
         self.spikes = SpikeDetector(threshold_pa=cfg.baro.spike_pa)
         self.still = StillMonitor(enabled=cfg.still.enabled, use_imu=True, use_baro=True,
                                   calibrate=cfg.still.calibrate)
+        self.calibration: dict[str, Any] = initial_report(cfg, still_state=self.still.enabled)  # at the release
         self.user_noise = frozenset(user_noise)
-        self.calibration: dict[str, Any] = initial_report(cfg)
         self._message_cov = {"accel": False, "gyro": False, "baro": False}  # the last message gave one
         self._still_imu: Array | None = None  # specific force of the last still IMU sample (sensor axes, m/s^2)
         self._was_still = False
