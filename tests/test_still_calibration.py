@@ -118,6 +118,9 @@ def test_the_release_takes_the_noise_and_the_gyro_bias_of_the_still_stretch(rele
     assert after is not None
     bias, std = after
     assert abs(bias - bias_truth) < 2.0 * std and std < 5e-4  # initial.gyro_bias_std: 0.01 rad/s
+    assert cal["gyro_bias_rps"] == pytest.approx(bias, abs=1e-12)  # the filter's, reported
+    assert cal["gyro_bias_std_rps"] == pytest.approx(std, rel=0.01)
+    assert "rad/s (std 0.00031) from the still stretch's mean rate" in cal["text"]
 
 
 def test_the_calibrated_filter_is_consistent_where_the_configured_one_is_not(released: Run) -> None:
@@ -154,7 +157,7 @@ def test_a_short_still_stretch_keeps_the_configured_noise_and_says_why() -> None
     assert cal["still_entries"] == 1
     assert cal["calibration"]["status"] == "not_applied"
     # 4 s less the monitor's 2 s window, and the 0.2 s the drop takes to break the still criteria
-    assert cal["calibration"]["text"] == "still stretch 2.2 s < 5 s: the configured noise is kept"
+    assert cal["calibration"]["text"].startswith("still stretch 2.2 s < 5 s: the configured noise is kept; gyro bias")
     assert est.cfg == CFG
 
 
@@ -227,6 +230,7 @@ def test_the_spatial_filter_takes_the_still_stretch_noise_too() -> None:
     assert cal["status"] == "applied" and est.health()["resets"] == 0
     for key, value in truth.items():
         assert abs(float(est.cfg[key]) / value - 1.0) < 0.2, key
+    np.testing.assert_allclose(cal["gyro_bias_rps"], BIAS_RPS, atol=3.0 * cal["gyro_bias_std_rps"])
 
 
 # ---- the node, in this process ---------------------------------------------------------------
@@ -246,7 +250,7 @@ def test_the_node_reports_the_calibration_and_keeps_a_noise_parameter_given(capf
 
     from parachute_ros.ros.descent_estimator import DescentEstimatorNode
 
-    _, samples, truth, _ = _stream(10.0, duration_s=1.0)
+    _, samples, truth, bias_truth = _stream(10.0, duration_s=1.0)
     use_test_domain()
     ctx = rclpy.Context()
     rclpy.init(context=ctx, args=[])
@@ -267,6 +271,7 @@ def test_the_node_reports_the_calibration_and_keeps_a_noise_parameter_given(capf
     for key in ("accel.noise_std", "baro.noise_std"):
         assert abs(float(values[f"calibration.applied.{key}"]) / truth[key] - 1.0) < 0.2, key
     assert values["calibration.kept.gyro.noise_std"] == "given by the user"
+    assert abs(float(values["calibration.gyro_bias_rps"]) - bias_truth) < 1e-3
     assert "calibration.applied.gyro.noise_std" not in values
     assert node.estimator.cfg.gyro.noise_std == 0.02
     err = capfd.readouterr().err

@@ -214,10 +214,10 @@ def filter_status(snap: FilterSnapshot, prev: dict[str, Any] | None) -> tuple[St
 
 def _calibration(report: dict[str, Any] | None, st: Status) -> None:
     """The still stretch's calibration (core/estimation/still_calibration.py): status, text,
-    seconds, the values applied and found, the ones kept and why."""
+    seconds, the gyro bias, the values applied and found, the ones kept and why."""
     if not report:
         return
-    for key in ("status", "text", "still_s"):
+    for key in ("status", "text", "still_s", "gyro_bias_rps", "gyro_bias_std_rps"):
         if key in report:
             st.add(f"calibration.{key}", report[key])
     for group in ("applied", "found", "kept"):

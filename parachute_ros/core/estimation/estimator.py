@@ -210,8 +210,10 @@ class DescentEstimator:
         if cal is None:
             return False
         sensors = [s for s, on in (("accel", self.use_imu), ("gyro", self.use_imu), ("baro", self.use_baro)) if on]
+        bias = self.still.gyro_bias() if self.layout.has("gyro_bias") else None  # as _try_initialize takes it
+        pitch = None if bias is None else (float((self.frames.r_sb.T @ bias[0])[1]), bias[1])
         cfg, self.calibration = release_calibration(cal, self.cfg, sensors=sensors, user_noise=self.user_noise,
-                                                    message_covariance=self._message_cov)
+                                                    message_covariance=self._message_cov, gyro_bias=pitch)
         changed = cfg is not self.cfg
         self.cfg = cfg
         return changed

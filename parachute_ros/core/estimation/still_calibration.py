@@ -11,14 +11,16 @@ filter's configuration, sensor by sensor, unless the user gave the value:
 * the sensor's messages carry their own covariance (the last sample before the release did):
   the filter uses it, not the parameter, so the calibrated value would not be used.
 
-The gyro bias of the stretch is taken in any case (its mean rate, :mod:`.sensors.still_monitor`).
+The gyro bias of the stretch is taken in any case (its mean rate,
+:mod:`parachute_ros.core.sensors.still_monitor`; the filter's initial gyro bias).
 :func:`release_calibration` returns the configuration to use from then on and the report
 (``health()["calibration"]``): the status, the values applied and kept with the reason, the
-seconds of still samples, or why nothing was applied. Every number in it is finite.
+seconds of still samples, the gyro bias, or why nothing was applied. Every number in it is finite.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Collection, Mapping
 from typing import Any
 
@@ -38,11 +40,26 @@ def initial_report(cfg: EstimatorConfig, *, still_state: bool) -> dict[str, Any]
 
 
 def release_calibration(cal: StillCalibration, cfg: EstimatorConfig, *, sensors: Collection[str],
-                        user_noise: Collection[str], message_covariance: Mapping[str, bool]
+                        user_noise: Collection[str], message_covariance: Mapping[str, bool],
+                        gyro_bias: tuple[float | list[float], float] | None = None
                         ) -> tuple[EstimatorConfig, dict[str, Any]]:
     """(configuration from the release on, report) for the still stretch's calibration ``cal``;
     ``sensors``: the fused ones (accel, gyro, baro); ``message_covariance``: by sensor, whether its
-    last message gave a covariance (module docstring)."""
+    last message gave a covariance (module docstring); ``gyro_bias``: the bias the filter takes
+    (rad/s: the pitch axis's, or the three sensor axes') and its std, for the report."""
+    new, report = _noise(cal, cfg, sensors=sensors, user_noise=user_noise, message_covariance=message_covariance)
+    if gyro_bias is not None:
+        value, std = gyro_bias
+        values = [value] if isinstance(value, float) else list(value)
+        if all(math.isfinite(v) for v in values) and math.isfinite(std):
+            report["gyro_bias_rps"], report["gyro_bias_std_rps"] = value, std
+            report["text"] += (f"; gyro bias {', '.join(f'{v:.4g}' for v in values)} rad/s (std {std:.2g}) "
+                               "from the still stretch's mean rate")
+    return new, report
+
+
+def _noise(cal: StillCalibration, cfg: EstimatorConfig, *, sensors: Collection[str], user_noise: Collection[str],
+           message_covariance: Mapping[str, bool]) -> tuple[EstimatorConfig, dict[str, Any]]:
     report: dict[str, Any] = {"still_s": round(cal.seconds, 3)}
     if not cfg.still.calibrate:
         return cfg, {**OFF, **report}

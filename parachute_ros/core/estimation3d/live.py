@@ -230,9 +230,11 @@ class LiveEstimator3D:
         cal = self.still.released
         if cal is None:
             return False
-        cfg, self.calibration = release_calibration(cal, self.cfg, sensors=("accel", "gyro", "baro"),
-                                                    user_noise=self.user_noise,
-                                                    message_covariance=self._message_cov)
+        bias = self.still.gyro_bias()  # as _bias_from_still takes it
+        cfg, self.calibration = release_calibration(
+            cal, self.cfg, sensors=("accel", "gyro", "baro"), user_noise=self.user_noise,
+            message_covariance=self._message_cov,
+            gyro_bias=None if bias is None else ([float(v) for v in bias[0]], bias[1]))
         changed = cfg is not self.cfg
         self.cfg = cfg
         return changed
