@@ -125,11 +125,14 @@
     # barometer (imu_only)
     still.enabled: true
     # at the release take the per-sample noise of the fused sensors from the still stretch (its
-    # last 60 s, at least 5 s; Allan deviation, core/sensors/still_record.py) in place of
-    # accel.noise_std, gyro.noise_std, baro.noise_std, except those the user gave (a value other
-    # than the default at start, or set at runtime) and those the messages carry a covariance for;
-    # reported in health()['calibration'] and /diagnostics
-    still.calibrate: true
+    # last 60 s, at least 5 s; Allan deviation, core/sensors/still_record.py) for accel.noise_std,
+    # gyro.noise_std, baro.noise_std: raise (only where it is larger than the configured value,
+    # which stays the floor: in flight, flow and vibration add to the sensor's own noise; on two
+    # real subscale flights the pad's 0.85-1.1 Pa in place of 3 Pa cut the barometer's NIS in band
+    # 0.34-0.55 to 0.13-0.19 under the main), replace, or off; never those the user gave (a value
+    # other than the default at start, or set at runtime) nor those the messages carry a
+    # covariance for; reported in health()['calibration'] and /diagnostics [raise, replace, off]
+    still.calibrate: raise
     # ---- gating ------------------------------------------------------------
     # reject measurements whose NIS exceeds the chi-square quantile
     gating.enabled: true

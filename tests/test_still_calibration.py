@@ -128,7 +128,7 @@ def test_the_calibrated_filter_is_consistent_where_the_configured_one_is_not(rel
     mean NIS is about 3^2 times its dimension and 30-60 % of the values lie in the 95 % band;
     with the still stretch's noise the mean NIS is its dimension and 95 % lie in the band."""
     system, samples, _, _ = _stream(10.0)
-    fixed = _run(DescentEstimator(system, CFG.with_updates({"still.calibrate": False})), samples)
+    fixed = _run(DescentEstimator(system, CFG.with_updates({"still.calibrate": "off"})), samples)
     assert fixed.est.health()["calibration"]["status"] == "off"
     assert fixed.est.cfg.gyro.noise_std == CFG.gyro.noise_std
     for sensor, dof in (("accel", 2), ("gyro", 1), ("baro", 1)):
@@ -194,17 +194,26 @@ def test_a_gently_swaying_store_gives_the_noise_of_its_sensors() -> None:
 def test_bad_still_samples_and_user_values_leave_the_configured_noise() -> None:
     rec = StillRecord()
     rng = np.random.default_rng(1)
-    for k in range(800):
-        rec.add_imu(0.01 * k, np.array([0.0, 0.0, 9.80665]) + rng.normal(0.0, 0.05, 3), rng.normal(0.0, 0.003, 3))
+    for k in range(800):  # a quieter IMU and barometer than configured
+        rec.add_imu(0.01 * k, np.array([0.0, 0.0, 9.80665]) + rng.normal(0.0, 0.03, 3), rng.normal(0.0, 0.002, 3))
         if k % 2 == 0:
-            rec.add_baro(0.01 * k, 89874.0 + rng.normal(0.0, 3.0))
+            rec.add_baro(0.01 * k, 89874.0 + rng.normal(0.0, 2.0))
     good = calibrate_still(rec, use_imu=True, use_baro=True)
     assert good.ok and good.seconds == pytest.approx(7.99)
-    assert good.values["gyro.noise_std"] == pytest.approx(0.003, rel=0.2)
+    assert good.values["gyro.noise_std"] == pytest.approx(0.002, rel=0.2)
     rec.add_imu(8.0, np.array([math.nan, 0.0, 9.8]), np.zeros(3))
     assert calibrate_still(rec, use_imu=True, use_baro=True).text == "non-finite samples in the still stretch"
+    # the default (raise): the configured noise is the floor; replace: the still stretch's
+    cfg, report = release_calibration(good, CFG, sensors=("accel", "gyro", "baro"), user_noise=(),
+                                      message_covariance={})
+    assert cfg is CFG and report["status"] == "kept" and report["applied"] == {}
+    assert report["kept"]["accel.noise_std"].endswith("is not above it (still.calibrate raise)")
+    replace = CFG.with_updates({"still.calibrate": "replace"})
+    cfg, report = release_calibration(good, replace, sensors=("accel", "gyro", "baro"), user_noise=(),
+                                      message_covariance={})
+    assert report["status"] == "applied" and cfg.gyro.noise_std == good.values["gyro.noise_std"]
     # a parameter the user gave and a sensor whose messages carry a covariance keep their values
-    cfg, report = release_calibration(good, CFG, sensors=("accel", "gyro", "baro"), user_noise={"gyro.noise_std"},
+    cfg, report = release_calibration(good, replace, sensors=("accel", "gyro", "baro"), user_noise={"gyro.noise_std"},
                                       message_covariance={"baro": True})
     assert report["status"] == "applied" and set(report["applied"]) == {"accel.noise_std"}
     assert report["kept"] == {"gyro.noise_std": "given by the user",

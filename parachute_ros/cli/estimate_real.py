@@ -8,9 +8,9 @@ phases, and the per-phase figures.
   per-sample noise used is the larger of the sensor's own (still segment) and the residual
   noise in the steady descent phases (second differences): in flight the readings also carry
   flow and vibration the model does not represent. A ``--param`` given on the command line wins.
-  The filters do not calibrate again at the release of a still store (``still.calibrate`` false,
+  The filters do not calibrate again at the release of a still store (``still.calibrate`` off,
   core/estimation/still_calibration.py: the log's calibration covers its still segment already;
-  ``--no-calibrate``: none at all) unless ``--param still.calibrate=true`` is given.
+  ``--no-calibrate``: none at all) unless ``--param still.calibrate=raise`` (or ``replace``) is given.
 * phases (:mod:`parachute_ros.core.evaluation.phases`): apogee, main deployment and landing from the
   barometer, the IMU and the logger's state; each steady phase is estimated by a fresh filter
   with the system of its phase (:mod:`parachute_ros.core.model.system_phases`).
@@ -58,7 +58,7 @@ def apply_sensors(args: Any, series: SampleSeries, cfg: EstimatorConfig, systems
     what was applied (for summary.json)."""
     given = {item.split("=", 1)[0].strip() for item in args.param}
     if "still.calibrate" not in given:  # the log's calibration (or none): not again at a release
-        cfg = cfg.with_updates({"still.calibrate": False})
+        cfg = cfg.with_updates({"still.calibrate": "off"})
     user_mounting = any(o.split("=", 1)[0].strip().startswith("imu.mounting_rpy_deg") for o in args.overrides)
     info: dict[str, Any] = {}
     rate = (1.0 / float(np.median(np.diff(series.imu.t)))) if series.imu.t.size > 1 else None

@@ -122,7 +122,7 @@ class DescentEstimator:
         self._latest_baro: tuple[float, Measurement] | None = None
         self.spikes = SpikeDetector(threshold_pa=cfg.baro.spike_pa)  # pressure_spike refusals
         self.still = StillMonitor(enabled=cfg.still.enabled, use_imu=self.use_imu, use_baro=self.use_baro,
-                                  calibrate=cfg.still.calibrate)
+                                  calibrate=cfg.still.calibrate != "off")
         self.calibration: dict[str, Any] = initial_report(cfg, still_state=self.still.enabled)  # at the release
         self._distrust = ""  # sensor locked out last: not used to seed the next initialisation
         self._stamps = StampGuard()  # wild stamps refused, backwards jumps reset (intake/stamps.py)

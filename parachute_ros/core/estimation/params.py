@@ -33,6 +33,7 @@ APPARENT_MASS = ("paper", "potential_flow", "constant", "system")
 TIME_LAG = ("ignore", "pade")
 INTEGRATORS = ("rk4", "heun")
 BUDGETS = ("motion", "fixed")
+CALIBRATE = ("raise", "replace", "off")
 FLAG = (0.0, 1.0)  # booleans carry a dummy numeric range
 
 
@@ -198,12 +199,16 @@ class Still:
         "pressure over 2 s; the criteria: core/sensors/still_monitor.py): report it as mode still "
         "with zero velocity instead of a descent, start the descent filter at the release; off "
         "without a barometer (imu_only)")
-    calibrate: bool = param(True, FLAG,
+    calibrate: str = param("raise", CALIBRATE,
         "at the release take the per-sample noise of the fused sensors from the still stretch "
-        "(its last 60 s, at least 5 s; Allan deviation, core/sensors/still_record.py) in place of "
-        "accel.noise_std, gyro.noise_std, baro.noise_std, except those the user gave (a value "
-        "other than the default at start, or set at runtime) and those the messages carry a "
-        "covariance for; reported in health()['calibration'] and /diagnostics")
+        "(its last 60 s, at least 5 s; Allan deviation, core/sensors/still_record.py) for "
+        "accel.noise_std, gyro.noise_std, baro.noise_std: raise (only where it is larger than "
+        "the configured value, which stays the floor: in flight, flow and vibration add to the "
+        "sensor's own noise; on two real subscale flights the pad's 0.85-1.1 Pa in place of 3 Pa "
+        "cut the barometer's NIS in band 0.34-0.55 to 0.13-0.19 under the main), replace, or "
+        "off; never those the user gave (a value other than the default at start, or set at "
+        "runtime) nor those the messages carry a covariance for; reported in "
+        "health()['calibration'] and /diagnostics")
 
 
 @dataclass(frozen=True)

@@ -2,10 +2,12 @@
 (:mod:`parachute_ros.core.sensors.still_record`; behaviour and figures: docs/real_logs.md).
 
 At the release (the first sample that breaks the still state) the per-sample noise found over
-the still samples replaces ``accel.noise_std``, ``gyro.noise_std`` and ``baro.noise_std`` of the
-filter's configuration, sensor by sensor, unless the user gave the value:
+the still samples becomes ``accel.noise_std``, ``gyro.noise_std`` and ``baro.noise_std`` of the
+filter's configuration, sensor by sensor, as ``still.calibrate`` says: ``raise`` (the default)
+where it is larger than the configured value only (that value stays the floor: in flight, flow
+and vibration add to the sensor's own noise; measured in docs/real_logs.md), ``replace``, or
+``off``; and never where the user gave the value:
 
-* ``still.calibrate`` false: nothing is replaced;
 * a noise parameter the user set (the estimator's ``user_noise``: the node's parameters given at
   start with a value other than the default, or changed at runtime; ``estimate --param``);
 * the sensor's messages carry their own covariance (the last sample before the release did):
@@ -30,13 +32,13 @@ from parachute_ros.core.sensors.still_record import NOISE_KEYS, StillCalibration
 
 # health()["calibration"] before any release
 WAITING = {"status": "waiting", "text": "no still stretch ended yet"}
-OFF = {"status": "off", "text": "still.calibrate is false"}
+OFF = {"status": "off", "text": "still.calibrate is off"}
 NO_STILL = {"status": "off", "text": "no still state (still.enabled false, or no barometer: imu_only)"}
 
 
 def initial_report(cfg: EstimatorConfig, *, still_state: bool) -> dict[str, Any]:
     """The report before any release; ``still_state``: the still monitor runs."""
-    return dict(OFF if not cfg.still.calibrate else WAITING if still_state else NO_STILL)
+    return dict(OFF if cfg.still.calibrate == "off" else WAITING if still_state else NO_STILL)
 
 
 def release_calibration(cal: StillCalibration, cfg: EstimatorConfig, *, sensors: Collection[str],
@@ -61,7 +63,7 @@ def release_calibration(cal: StillCalibration, cfg: EstimatorConfig, *, sensors:
 def _noise(cal: StillCalibration, cfg: EstimatorConfig, *, sensors: Collection[str], user_noise: Collection[str],
            message_covariance: Mapping[str, bool]) -> tuple[EstimatorConfig, dict[str, Any]]:
     report: dict[str, Any] = {"still_s": round(cal.seconds, 3)}
-    if not cfg.still.calibrate:
+    if cfg.still.calibrate == "off":
         return cfg, {**OFF, **report}
     if not cal.ok:
         return cfg, {"status": "not_applied", "text": cal.text + ": the configured noise is kept", **report}
@@ -75,13 +77,15 @@ def _noise(cal: StillCalibration, cfg: EstimatorConfig, *, sensors: Collection[s
             kept[key] = "given by the user"
         elif message_covariance.get(sensor, False):
             kept[key] = "the messages give their own covariance"
+        elif cfg.still.calibrate == "raise" and cal.values[key] <= float(cfg[key]):
+            kept[key] = f"the still stretch's {cal.values[key]:.4g} is not above it (still.calibrate raise)"
         else:
             updates[key] = cal.values[key]
     report["segment_s"] = round(cal.segment_s, 3)
     report["found"] = {k: float(v) for k, v in cal.values.items()}
     report["kept"] = kept
     try:
-        new = cfg.with_updates(updates)
+        new = cfg.with_updates(updates) if updates else cfg
     except ConfigError as err:  # a value outside the parameter's range
         return cfg, {"status": "not_applied", "text": f"{err}: the configured noise is kept", **report}
     report["applied"] = {k: float(v) for k, v in updates.items()}

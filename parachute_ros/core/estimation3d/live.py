@@ -90,7 +90,7 @@ class LiveEstimator3D:
                               sensors=SENSORS)
         self.spikes = SpikeDetector(threshold_pa=cfg.baro.spike_pa)
         self.still = StillMonitor(enabled=cfg.still.enabled, use_imu=True, use_baro=True,
-                                  calibrate=cfg.still.calibrate)
+                                  calibrate=cfg.still.calibrate != "off")
         self.calibration: dict[str, Any] = initial_report(cfg, still_state=self.still.enabled)  # at the release
         self.user_noise = frozenset(user_noise)
         self._message_cov = {"accel": False, "gyro": False, "baro": False}  # the last message gave one

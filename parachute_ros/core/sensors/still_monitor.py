@@ -88,7 +88,7 @@ class StillMonitor:
             self.record.clear()
         elif self.still and not still:
             self.released = (calibrate_still(self.record, use_imu=self.use_imu, use_baro=self.use_baro)
-                             if self.calibrate else StillCalibration(False, "still.calibrate is false",
+                             if self.calibrate else StillCalibration(False, "still.calibrate is off",
                                                                      self.record.seconds()))
         self.still = still
         return still
