@@ -32,6 +32,7 @@ from parachute_ros.core.model.kinematics import (
 )
 from parachute_ros.core.model.system import System, load_system
 from parachute_ros.core.sensors.samples import BaroSample, ImuSample
+from parachute_ros.core.sensors.series import SampleSeries
 from parachute_ros.core.sensors.still_record import StillCalibration, StillRecord, calibrate_still
 from parachute_ros.core.simulation.simulate import SimulationOptions, simulate
 
@@ -240,6 +241,19 @@ def test_the_spatial_filter_takes_the_still_stretch_noise_too() -> None:
     for key, value in truth.items():
         assert abs(float(est.cfg[key]) / value - 1.0) < 0.2, key
     np.testing.assert_allclose(cal["gyro_bias_rps"], BIAS_RPS, atol=3.0 * cal["gyro_bias_std_rps"])
+
+
+def test_estimate_does_not_calibrate_again_at_a_release_unless_asked() -> None:
+    from types import SimpleNamespace
+
+    from parachute_ros.cli.estimate_real import apply_sensors
+
+    system, samples, _, _ = _stream(4.0, duration_s=1.0)
+    series = SampleSeries.from_samples(list(samples))
+    for param, want in (([], "off"), (["still.calibrate=replace"], "raise")):
+        args = SimpleNamespace(param=param, overrides=[], sensors=None, no_calibrate=True)
+        _, cfg, _, info = apply_sensors(args, series, CFG, [system], None, 0.0)
+        assert cfg.still.calibrate == want and info == {"source": "none (--no-calibrate)"}
 
 
 # ---- the node, in this process ---------------------------------------------------------------
