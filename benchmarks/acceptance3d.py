@@ -4,7 +4,8 @@ Cases: consumer IMU at 100 and 400 Hz; spin 0, 90, 360 deg/s; initial coning 15 
 5 m/s with 1 m/s turbulence. Per case over ``--seeds`` seeds: the mean of the per-run RMS after
 ``--after`` s (tilt, alpha_t, descent rate, horizontal air speed), the AHRS baseline's tilt and
 descent rate (Fusion AHRS + barometric filter), and the Monte Carlo average NEES (10 dof) with its
-95 % band. Prints a markdown table; ``--json`` writes the figures.
+95 % band. Prints a markdown table; ``--json`` writes the figures (with the per-component NEES,
+mean(e_i^2 / sigma_i^2) over the samples and the seeds: 1 each for a consistent filter).
 
     PYTHONPATH=$PWD python benchmarks/acceptance3d.py --seeds 12 --duration 15 --json out.json
     PYTHONPATH=$PWD python benchmarks/acceptance3d.py --smoke   # one short case, one seed
@@ -24,11 +25,12 @@ from parachute_ros.core.estimation3d.baseline import ahrs_tilt, baro_rate
 from parachute_ros.core.estimation3d.config import Config3D, canopy_offset
 from parachute_ros.core.estimation3d.estimator import Estimator3D
 from parachute_ros.core.estimation3d.metrics import evaluate, monte_carlo_nees, truth_at
-from parachute_ros.core.estimation3d.run import run_arrays
+from parachute_ros.core.estimation3d.run import run_compiled
 from parachute_ros.core.estimation3d.synthetic import DropSpec, drop3d
 from parachute_ros.core.model.system import load_system
 from parachute_ros.core.sensors.models import load_sensor_profile
 
+NEES_COMPONENTS = ("tilt_1", "tilt_2", "p", "q", "r", "u_r", "v_r", "w_r", "altitude", "wind_up")
 LIMITS = {"tilt_deg": 1.5, "total_alpha_deg": 3.0, "descent_rate_mps": 0.3, "horizontal_air_speed_mps": 0.5}
 
 
@@ -40,7 +42,7 @@ def one_run(system_name: str, rate: float, spin: float, wind: float, turb: float
                                    duration_s=duration), rate_hz=rate, seed=seed)
     est = Estimator3D(system, Config3D(**cfg))
     t0 = time.perf_counter()
-    r = run_arrays(est, d.imu.stamps_s, d.imu.accel, d.imu.gyro, d.imu.accel_variance, d.imu.gyro_variance,
+    r = run_compiled(est, d.imu.stamps_s, d.imu.accel, d.imu.gyro, d.imu.accel_variance, d.imu.gyro_variance,
                    d.baro.stamps_s, d.baro.pressure_pa, d.baro.variance_pa2)
     wall = time.perf_counter() - t0
     ev = evaluate(r.t, r.x, r.P, d.truth, canopy_offset(est.model), after_s=after)
@@ -56,6 +58,7 @@ def one_run(system_name: str, rate: float, spin: float, wind: float, turb: float
             "descent_rate_mps": float(np.sqrt(np.nanmean((rate_b[selb] - trb["descent_rate"]) ** 2)))}
     nis = {k: float(np.nanmean(v)) for k, v in r.nis.items()}
     return {"rms": ev["rms"], "baseline": base, "nees": ev["nees"], "nees_mean": ev["nees_mean"],
+            "nees_components": ev["nees_components"],
             "nees_in_band_fraction": ev["nees_in_band_fraction"], "nis_mean": nis,
             "resets": r.counts.resets, "us_per_imu_sample": 1e6 * wall / max(r.counts.imu, 1)}
 
@@ -103,6 +106,8 @@ def main() -> None:
         out.append({"rate_hz": rate, "spin_dps": spin, "wind_mps": wind, "turbulence_mps": turb, "seeds": seeds,
                     "rms_mean": mean, "rms_max": {k: float(np.max([r["rms"][k] for r in runs])) for k in mean},
                     "baseline_mean": base, "monte_carlo_nees": mc, "per_run_nees_in_band": frac,
+                    "nees_components_mean": dict(zip(NEES_COMPONENTS, np.mean([r["nees_components"] for r in runs],
+                                                                            axis=0).tolist(), strict=True)),
                     "nis_mean": {k: float(np.mean([r["nis_mean"][k] for r in runs])) for k in ("imu", "baro")},
                     "resets": resets, "us_per_imu_sample_median": us, "pass": ok})
     if a.json:

@@ -58,8 +58,8 @@ class Config3D:
     freeze_apparent_mass: bool = True  # k11, k33 held over an IMU interval (model.py)
     # process noise densities
     attitude_psd: float = 1e-4  # rad/sqrt(s)
-    rate_psd: float = 0.1  # rad/s^2/sqrt(Hz), model error of the angular acceleration
-    velocity_psd: float = 0.1  # m/s^2/sqrt(Hz), model error + turbulence acceleration
+    rate_psd: float = 0.015  # rad/s^2/sqrt(Hz), model error of the angular acceleration
+    velocity_psd: float = 0.02  # m/s^2/sqrt(Hz), model error + turbulence acceleration
     altitude_psd: float = 0.02  # m/sqrt(s)
     wind_up_std: float = 0.7  # m/s, stationary std of the vertical wind
     wind_tau_s: float = 10.0  # s, its correlation time
