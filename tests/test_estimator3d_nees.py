@@ -45,8 +45,8 @@ def runs() -> list[tuple[Drop3D, Estimator3D, Run3D]]:
 
 def test_monte_carlo_nees_of_the_defaults_is_inside_its_band(runs) -> None:  # type: ignore[no-untyped-def]
     """The time mean of the average NEES over the seeds inside the 95 % band of chi2(10 M) / M
-    (M = 4: 6.1-14.8). The defaults of before (model error sized for real descents: rate_psd 0.1,
-    velocity_psd 0.1, gust 2.5 m/s^2) gave 3.3 here: a filter that far from its band fails."""
+    (M = 4: 6.1-14.8; the defaults give 9.3). With the model error sized for real descents
+    (rate_psd 0.1, velocity_psd 0.1) it is 2.2: a filter that conservative fails."""
     ev = [evaluate(r.t, r.x, r.P, d.truth, canopy_offset(est.model), after_s=AFTER_S) for d, est, r in runs]
     assert all(r.counts.resets == 0 for _, _, r in runs)
     mc = monte_carlo_nees([e["nees"] for e in ev])

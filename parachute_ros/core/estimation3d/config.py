@@ -5,6 +5,12 @@ Noise densities are continuous-time (per sqrt(s)); Q over an interval dt is dens
 model-error term ``accel_model_std`` (m/s^2, per axis) is added to the sensor variance: the
 model predicts the specific force, so its error enters the innovation directly.
 
+The model-error defaults (``rate_psd``, ``velocity_psd``, ``accel_model_std``) are those of a
+descent the canopy-store model describes (a synthetic drop: its Monte Carlo NEES is near its
+band, docs/estimator3d.md "Figures"). A real section on a shock cord has far more model error:
+the phase-by-phase path (:mod:`.phased`) takes ``rate_psd`` and ``accel_model_std`` from the
+phase's own data (never below these) and scales all three by innovation matching.
+
 The barometer offset ``b_p`` is a random walk (``baro_bias_rw``) about a constant sensor offset
 (initial std ``baro_bias_std``) by default. With ``baro_bias_tau_s > 0`` it is the static port's
 flow error instead: first-order Gauss-Markov, b_p' = -b_p / tau + noise, stationary std
