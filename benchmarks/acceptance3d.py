@@ -4,8 +4,10 @@ Cases: consumer IMU at 100 and 400 Hz; spin 0, 90, 360 deg/s; initial coning 15 
 5 m/s with 1 m/s turbulence. Per case over ``--seeds`` seeds: the mean of the per-run RMS after
 ``--after`` s (tilt, alpha_t, descent rate, horizontal air speed), the AHRS baseline's tilt and
 descent rate (Fusion AHRS + barometric filter), and the Monte Carlo average NEES (10 dof) with its
-95 % band. Prints a markdown table; ``--json`` writes the figures (with the per-component NEES,
-mean(e_i^2 / sigma_i^2) over the samples and the seeds: 1 each for a consistent filter).
+95 % band, with the model error of a synthetic drop (``--model-error synthetic``, the default
+here: config.SYNTHETIC_MODEL_ERROR) or Config3D's defaults, sized for real descents. Prints a
+markdown table; ``--json`` writes the figures (with the per-component NEES, mean(e_i^2 / sigma_i^2)
+over the samples and the seeds: 1 each for a consistent filter).
 
     PYTHONPATH=$PWD python benchmarks/acceptance3d.py --seeds 12 --duration 15 --json out.json
     PYTHONPATH=$PWD python benchmarks/acceptance3d.py --smoke   # one short case, one seed
@@ -22,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from parachute_ros.core.estimation3d.baseline import ahrs_tilt, baro_rate
-from parachute_ros.core.estimation3d.config import Config3D, canopy_offset
+from parachute_ros.core.estimation3d.config import SYNTHETIC_MODEL_ERROR, Config3D, canopy_offset
 from parachute_ros.core.estimation3d.estimator import Estimator3D
 from parachute_ros.core.estimation3d.metrics import evaluate, monte_carlo_nees, truth_at
 from parachute_ros.core.estimation3d.run import run_compiled
@@ -73,11 +75,15 @@ def main() -> None:
     ap.add_argument("--rates", default="100,400")
     ap.add_argument("--spins", default="0,90,360")
     ap.add_argument("--winds", default="0,5")
-    ap.add_argument("--config", default="{}", help="JSON overrides of Config3D")
+    ap.add_argument("--model-error", choices=("synthetic", "defaults"), default="synthetic",
+                    help="synthetic: config.SYNTHETIC_MODEL_ERROR (the drops' truth is the filter's model); "
+                         "defaults: Config3D's, sized for real descents")
+    ap.add_argument("--config", default="{}", help="JSON overrides of Config3D (after --model-error)")
     ap.add_argument("--json", default="")
     ap.add_argument("--smoke", action="store_true", help="one 6 s case at 100 Hz, spin 90, one seed")
     a = ap.parse_args()
-    cfg = json.loads(a.config)
+    cfg = {**(SYNTHETIC_MODEL_ERROR if a.model_error == "synthetic" else {}), **json.loads(a.config)}
+    print(f"model error: {a.model_error}, Config3D overrides {cfg}")
     cases = [(float(r), float(s), float(w), 1.0 if float(w) > 0 else 0.0) for r in a.rates.split(",")
              for s in a.spins.split(",") for w in a.winds.split(",")]
     seeds = list(range(a.first_seed, a.first_seed + a.seeds))

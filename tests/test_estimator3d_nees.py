@@ -1,6 +1,7 @@
-"""Consistency of the 3-D filter with its defaults on synthetic spinning, coning drops: the Monte
-Carlo average NEES of a few seeds inside its 95 % band, and the altitude error as the drawn
-barometer offset (the one NEES component that is a per-run draw)."""
+"""Consistency of the 3-D filter on synthetic spinning, coning drops with the model error of a
+synthetic drop (config.SYNTHETIC_MODEL_ERROR): the Monte Carlo average NEES of a few seeds inside
+its 95 % band; with the defaults, sized for real descents, below it; and the altitude error as the
+drawn barometer offset (the one NEES component that is a per-run draw)."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ import numpy as np
 import pytest
 
 from parachute_ros.core.estimation.consistency import chi2_band
-from parachute_ros.core.estimation3d.config import Config3D, canopy_offset
+from parachute_ros.core.estimation3d.config import SYNTHETIC_MODEL_ERROR, Config3D, canopy_offset
 from parachute_ros.core.estimation3d.estimator import Estimator3D
 from parachute_ros.core.estimation3d.metrics import NEES_DOF, evaluate, monte_carlo_nees, truth_at
 from parachute_ros.core.estimation3d.run import Run3D, run_compiled
@@ -39,20 +40,24 @@ def runs() -> list[tuple[Drop3D, Estimator3D, Run3D]]:
     for seed in SEEDS:
         d = drop3d(system, prof, DropSpec(spin_dps=90.0, coning_deg=15.0, wind_mps=5.0, turbulence_mps=1.0,
                                           duration_s=9.0), rate_hz=100.0, seed=seed)
-        out.append((d, *_run(system, d, Config3D())))
+        out.append((d, *_run(system, d, Config3D(**SYNTHETIC_MODEL_ERROR)),
+                    _run(system, d, Config3D())[1]))
     return out
 
 
-def test_monte_carlo_nees_of_the_defaults_is_inside_its_band(runs) -> None:  # type: ignore[no-untyped-def]
+def test_monte_carlo_nees_with_the_synthetic_model_error_is_inside_its_band(runs) -> None:  # type: ignore[no-untyped-def]
     """The time mean of the average NEES over the seeds inside the 95 % band of chi2(10 M) / M
-    (M = 4: 6.1-14.8; the defaults give 9.3). With the model error sized for real descents
-    (rate_psd 0.1, velocity_psd 0.1) it is 2.2: a filter that conservative fails."""
-    ev = [evaluate(r.t, r.x, r.P, d.truth, canopy_offset(est.model), after_s=AFTER_S) for d, est, r in runs]
-    assert all(r.counts.resets == 0 for _, _, r in runs)
+    (M = 4: 6.1-14.8; measured 9.3). With the defaults, sized for real descents (rate_psd 0.1,
+    velocity_psd 0.1), it is 2.2: conservative, below the band."""
+    ev = [evaluate(r.t, r.x, r.P, d.truth, canopy_offset(est.model), after_s=AFTER_S) for d, est, r, _ in runs]
+    assert all(r.counts.resets == 0 for _, _, r, _ in runs)
     mc = monte_carlo_nees([e["nees"] for e in ev])
     lo, hi = chi2_band(NEES_DOF * len(SEEDS))
     assert mc["band_lo"] == pytest.approx(lo / len(SEEDS)) and mc["band_hi"] == pytest.approx(hi / len(SEEDS))
     assert mc["band_lo"] <= mc["mean"] <= mc["band_hi"], mc
+    ev_d = [evaluate(r.t, r.x, r.P, d.truth, canopy_offset(est.model), after_s=AFTER_S) for d, est, _, r in runs]
+    mc_d = monte_carlo_nees([e["nees"] for e in ev_d])
+    assert mc_d["mean"] < mc["band_lo"], mc_d  # the real-descent defaults: conservative here
     for e in ev:  # the accuracy limits of issue 17 still hold on every seed
         assert e["rms"]["tilt_deg"] <= 1.5 and e["rms"]["total_alpha_deg"] <= 3.0
         assert e["rms"]["descent_rate_mps"] <= 0.3 and e["rms"]["horizontal_air_speed_mps"] <= 0.5

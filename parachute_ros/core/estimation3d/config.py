@@ -5,11 +5,12 @@ Noise densities are continuous-time (per sqrt(s)); Q over an interval dt is dens
 model-error term ``accel_model_std`` (m/s^2, per axis) is added to the sensor variance: the
 model predicts the specific force, so its error enters the innovation directly.
 
-The model-error defaults (``rate_psd``, ``velocity_psd``, ``accel_model_std``) are those of a
-descent the canopy-store model describes (a synthetic drop: its Monte Carlo NEES is near its
-band, docs/estimator3d.md "Figures"). A real section on a shock cord has far more model error:
-the phase-by-phase path (:mod:`.phased`) takes ``rate_psd`` and ``accel_model_std`` from the
-phase's own data (never below these) and scales all three by innovation matching.
+The model-error defaults (``rate_psd``, ``velocity_psd``, ``accel_model_std``) are sized for real
+descents (a section on a shock cord: the live node and a whole-bag run take them as they are; the
+phase-by-phase path, :mod:`.phased`, starts from them or the phase's own data, whichever is
+larger, and scales them by innovation matching). A synthetic drop, whose truth is the filter's
+own model, has far less: :data:`SYNTHETIC_MODEL_ERROR` (its Monte Carlo NEES, docs/estimator3d.md
+"Figures"; the defaults are conservative there, NEES 2.4-5.3 against a band of 7.6-12.7).
 
 The barometer offset ``b_p`` is a random walk (``baro_bias_rw``) about a constant sensor offset
 (initial std ``baro_bias_std``) by default. With ``baro_bias_tau_s > 0`` it is the static port's
@@ -54,6 +55,13 @@ from parachute_ros.core.simulation.simulate3d import kernel3d_data
 Array = NDArray[np.float64]
 
 
+#: Model error of a synthetic drop (the truth is the filter's model; the remaining error is the
+#: turbulence, the IMU's scale factors and the apparent mass held over an IMU interval): the
+#: values of the Monte Carlo NEES study of docs/estimator3d.md "Figures" (rad/s^2/sqrt(Hz),
+#: m/s^2/sqrt(Hz)); ``estimate3d --config '{"rate_psd": 0.015, "velocity_psd": 0.02}'``.
+SYNTHETIC_MODEL_ERROR: dict[str, float] = {"rate_psd": 0.015, "velocity_psd": 0.02}
+
+
 @dataclass(frozen=True, kw_only=True)
 class Config3D:
     alpha: float = 1.0  # sigma-point spread (lambda = alpha^2 (n + kappa) - n)
@@ -64,8 +72,8 @@ class Config3D:
     freeze_apparent_mass: bool = True  # k11, k33 held over an IMU interval (model.py)
     # process noise densities
     attitude_psd: float = 1e-4  # rad/sqrt(s)
-    rate_psd: float = 0.015  # rad/s^2/sqrt(Hz), model error of the angular acceleration
-    velocity_psd: float = 0.02  # m/s^2/sqrt(Hz), model error + turbulence acceleration
+    rate_psd: float = 0.1  # rad/s^2/sqrt(Hz), model error of the angular acceleration
+    velocity_psd: float = 0.1  # m/s^2/sqrt(Hz), model error + turbulence acceleration
     altitude_psd: float = 0.02  # m/sqrt(s)
     wind_up_std: float = 0.7  # m/s, stationary std of the vertical wind
     wind_tau_s: float = 10.0  # s, its correlation time

@@ -15,9 +15,7 @@ Per phase, two facts of the data set the filter's model error and the mounting's
   the spin axis; the phase's own angular-acceleration steps (gyro differences, their sensor
   noise removed) and the accelerometer's deviation from its 2 s running median (its noise
   removed) are the largest model error a model that predicts nothing of them would make, and
-  the starting ``rate_psd`` and ``accel_model_std``, never below the options' nor, for
-  ``rate_psd`` and ``velocity_psd``, below :data:`REAL_DESCENT_MODEL_ERROR` (the options'
-  defaults are a model-true descent's, far below a section's on a shock cord);
+  the starting ``rate_psd`` and ``accel_model_std`` (never below the defaults);
 * **the hanging direction** (:func:`hanging_system`): in a steady descent the mean specific
   force points along the line, towards the canopy. The pad's specific force (the calibration's
   mounting) is the airframe axis only up to the launch rail's tilt (the FIRM mains hang 2-8 deg
@@ -72,10 +70,6 @@ from parachute_ros.core.sensors.spikes import SPIKE_MAX_S, SPIKE_WINDOW_S, Spike
 
 Array = NDArray[np.float64]
 MODEL_ERROR_FIELDS = ("rate_psd", "velocity_psd", "accel_model_std")
-# The least model error a phase of a real descent starts from (rad/s^2/sqrt(Hz), m/s^2/sqrt(Hz)):
-# what the FIRM logs' phases were tuned from (docs/estimator3d.md, real logs); Config3D's
-# defaults are 7 and 5 times smaller, those of a drop the model describes.
-REAL_DESCENT_MODEL_ERROR = {"rate_psd": 0.1, "velocity_psd": 0.1}
 ALIGN_MIN_G = 0.9  # |mean specific force| / g from which a phase shows the axis it hangs along
 HANG_MIN_G = 0.5  # ... below which it does not show which way up it hangs
 
@@ -220,9 +214,7 @@ def run_phases(inputs: Inputs3D, flight: Flight, default: System, systems: Mappi
         if lever_arm and lever is not None:
             system = with_lever_arm(system, lever.r_sensor_m)
         d_rate, d_accel = model_error_from_data(part)
-        floor = REAL_DESCENT_MODEL_ERROR
-        cfg_p = dataclasses.replace(cfg, rate_psd=max(cfg.rate_psd, floor["rate_psd"], d_rate),
-                                    velocity_psd=max(cfg.velocity_psd, floor["velocity_psd"]),
+        cfg_p = dataclasses.replace(cfg, rate_psd=max(cfg.rate_psd, d_rate),
                                     accel_model_std=max(cfg.accel_model_std, d_accel))
         port = port_error_from_data(part.t_baro, part.pressure)  # reported either way
         if port_error and port is not None:

@@ -109,12 +109,19 @@ def cholesky_lower(a: Array, out: Array) -> bool:
 
 @jit
 def condition(P: Array, floor: float) -> bool:
-    """Symmetrise P in place; clip its eigenvalues if it is not positive definite (True then)."""
+    """Symmetrise P in place; clip its eigenvalues if it is not positive definite (True then).
+    A non-finite P is left as it is (True): no eigen-decomposition exists (LAPACK's would fail
+    and raise inside the compiled loop); the caller's finiteness check re-initialises the filter."""
     n = P.shape[0]
+    acc = 0.0
     for i in range(n):
+        acc += P[i, i] * 0.0
         for j in range(i + 1, n):
             v = 0.5 * (P[i, j] + P[j, i])
             P[i, j], P[j, i] = v, v
+            acc += v * 0.0
+    if acc != 0.0:  # NaN or inf somewhere
+        return True
     L = np.empty((n, n))
     if cholesky_lower(P, L):
         return False
