@@ -21,23 +21,16 @@ import argparse
 import csv
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from parachute_ros.bag.reader import log_epoch_s, read_series
-from parachute_ros.campaign.bag_estimate import estimator_config
-from parachute_ros.cli.estimate import flight_summary
-from parachute_ros.cli.estimate_real import apply_sensors
-from parachute_ros.cli.flight import detect_flight, in_flight_noise
 from parachute_ros.core.errors import ConfigError
-from parachute_ros.core.estimation3d.config import Config3D
 from parachute_ros.core.estimation3d.offline import CSV_COLUMNS, Inputs3D, variance_from_cov
-from parachute_ros.core.estimation3d.phase_metrics import phase_figures
-from parachute_ros.core.estimation3d.phased import Noise3D, run_phases
-from parachute_ros.core.evaluation.phased import descent_reference
-from parachute_ros.core.model.system import System
-from parachute_ros.core.simulation.io import strict_dumps
+
+if TYPE_CHECKING:
+    from parachute_ros.core.estimation3d.config import Config3D
+    from parachute_ros.core.model.system import System
 
 PHASED_COLUMNS = (*CSV_COLUMNS, "descent_rate_std_mps")
 
@@ -67,6 +60,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run_phased(args: argparse.Namespace, system: System, phase_systems: dict[str, System], cfg: Config3D,
                csv_path: Path, json_path: Path) -> int:
+    # here, not at the top: a whole-bag ``estimate3d`` never loads the planar filter, the campaign
+    # tools, filterpy and SciPy's statistics that the phases and the log calibration need
+    from parachute_ros.bag.reader import log_epoch_s, read_series
+    from parachute_ros.campaign.bag_estimate import estimator_config
+    from parachute_ros.cli.estimate import flight_summary
+    from parachute_ros.cli.estimate_real import apply_sensors
+    from parachute_ros.cli.flight import detect_flight, in_flight_noise
+    from parachute_ros.core.estimation3d.phase_metrics import phase_figures
+    from parachute_ros.core.estimation3d.phased import Noise3D, run_phases
+    from parachute_ros.core.evaluation.phased import descent_reference
+    from parachute_ros.core.simulation.io import strict_dumps
+
     bag = Path(args.bag)
     series = read_series(bag, imu_topic=args.imu_topic, baro_topic=args.baro_topic)
     t0 = log_epoch_s(bag)

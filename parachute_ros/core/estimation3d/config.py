@@ -30,8 +30,8 @@ from parachute_ros.core.estimation3d.rhs import (
     P_FREEZE,
     P_H_MAX,
     P_H_MIN,
+    P_HEUN_MAX_H,
     P_MAX_STEP,
-    P_RK4,
     P_TAU_A,
     P_TAU_P,
     P_TAU_W,
@@ -46,6 +46,14 @@ from parachute_ros.core.model.wind import WindOptions, wind_series
 from parachute_ros.core.simulation.simulate3d import kernel3d_data
 
 Array = NDArray[np.float64]
+INTEGRATORS = ("auto", "rk4", "heun")
+#: s, the longest substep ``integrator: auto`` integrates with Heun (2 model evaluations) instead of
+#: RK4 (4): at 5 ms Heun's local error is below 40 % of the process noise's standard deviation over
+#: the substep in every block and the estimates of a 60 s 200 Hz drop move by 2 % of their sigma;
+#: at 10 ms it is twice that noise (docs/estimator3d.md, "Integrator"). 5.5 ms is half the default
+#: max_step_s: a 200 Hz IMU (5 ms, clock rounding ~1e-7 s) stays on Heun, an interval split in two
+#: substeps (> 5.5 ms each) on RK4.
+HEUN_MAX_STEP_S = 0.0055
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -53,7 +61,7 @@ class Config3D:
     alpha: float = 1.0  # sigma-point spread (lambda = alpha^2 (n + kappa) - n)
     beta: float = 2.0
     kappa: float = 0.0
-    integrator: str = "rk4"  # rk4 | heun
+    integrator: str = "auto"  # auto (Heun for substeps <= HEUN_MAX_STEP_S, else RK4) | rk4 | heun
     max_step_s: float = 0.011  # s, largest substep
     freeze_apparent_mass: bool = True  # k11, k33 held over an IMU interval (model.py)
     # process noise densities
@@ -82,8 +90,9 @@ class Config3D:
     floor: float = 1e-12  # eigenvalue clipping floor (relative)
 
     def validate(self) -> None:
-        if self.integrator not in ("rk4", "heun"):
-            raise ConfigError(f"estimator3d.integrator: expected 'rk4' or 'heun', got {self.integrator!r}")
+        if self.integrator not in INTEGRATORS:
+            raise ConfigError(f"estimator3d.integrator: expected one of {', '.join(INTEGRATORS)}, "
+                              f"got {self.integrator!r}")
         for name in ("alpha", "max_step_s", "wind_tau_s", "gust_accel_std", "gust_tau_s", "tilt_std", "yaw_std",
                      "rate_std",
                      "velocity_std", "gyro_bias_std", "accel_bias_std", "baro_bias_std"):
@@ -122,7 +131,7 @@ def filter_model(system: System, cfg: Config3D) -> FilterModel:
     prm[P_TAU_A] = cfg.gust_tau_s
     prm[P_TAU_P] = cfg.baro_bias_tau_s
     prm[P_MAX_STEP] = cfg.max_step_s
-    prm[P_RK4] = 1.0 if cfg.integrator == "rk4" else 0.0
+    prm[P_HEUN_MAX_H] = {"auto": HEUN_MAX_STEP_S, "rk4": 0.0, "heun": math.inf}[cfg.integrator]
     prm[P_H_MIN], prm[P_H_MAX] = float(h[0]) + 1.0, float(h[-1]) - 1.0
     prm[P_FREEZE] = 1.0 if cfg.freeze_apparent_mass else 0.0
     prm[P_VARIABLE] = k.d.prm[VARIABLE]

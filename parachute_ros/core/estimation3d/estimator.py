@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -20,10 +21,12 @@ from numpy.typing import NDArray
 from parachute_ros.core.estimation.consistency import chi2_gate
 from parachute_ros.core.estimation3d import ukf
 from parachute_ros.core.estimation3d.config import Config3D, filter_model
-from parachute_ros.core.estimation3d.reference import ReferenceUKF
 from parachute_ros.core.estimation3d.state import IAW, IBA, IBG, IBP, IH, IQ, IV, IW, IWUP, N_E, N_X, rotation
 from parachute_ros.core.model import atmosphere
 from parachute_ros.core.model.system import System
+
+if TYPE_CHECKING:
+    from parachute_ros.core.estimation3d.reference import ReferenceUKF
 
 Array = NDArray[np.float64]
 
@@ -59,7 +62,9 @@ class Estimator3D:
         self.last_nis = {"imu": math.nan, "baro": math.nan}
         self._keep_nis = keep_nis
         self._ref: ReferenceUKF | None = None
-        if reference:
+        if reference:  # filterpy (and SciPy's statistics) only for the reference path
+            from parachute_ros.core.estimation3d.reference import ReferenceUKF
+
             self._ref = ReferenceUKF(self.model, alpha=self.cfg.alpha, beta=self.cfg.beta, kappa=self.cfg.kappa,
                                      floor=self.cfg.floor)
 

@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 from parachute_ros.core.estimation.consistency import chi2_band
 from parachute_ros.core.estimation3d.outputs import outputs
 from parachute_ros.core.estimation3d.state import GRP_A, GRP_F, IH, IQ, IV, IW, IWUP
-from parachute_ros.core.estimation3d.synthetic import _rot
+from parachute_ros.core.estimation3d.state import rotations as _rot
 from parachute_ros.core.evaluation.consistency import nees
 
 Array = NDArray[np.float64]

@@ -9,7 +9,8 @@ the air-relative one is v_r' = v' - C^T a_w. A steady wind leaves the equations 
 are Galilean invariant; it only moves the frame); a gust acts on the apparent mass (the
 kernel's A_T c' term), which the accelerometer sees. Kinematics: q' = q (x) (0, omega) / 2,
 h' = -(C v_r)_z + w_up, w_up' = -a_w,z(up) - w_up / tau_w, a_w' = -a_w / tau_a. Integration:
-classical RK4 (or Heun) with ceil(dt / max_step) substeps. The sensor biases are constant over
+ceil(dt / max_step) substeps, each classical RK4, or Heun when it is at most the model's
+``P_HEUN_MAX_H`` (``integrator`` of :class:`.config.Config3D`). The sensor biases are constant over
 an interval, except a Gauss-Markov barometer offset (``baro_bias_tau_s`` of
 :class:`.config.Config3D`): b_p' = -b_p / tau, exactly b_p exp(-dt / tau)
 (:func:`decay_baro_offset`, applied to every sigma point after the dynamic part).
@@ -46,8 +47,8 @@ from parachute_ros.core.estimation3d.rhs import (
     P_FREEZE,
     P_H_MAX,
     P_H_MIN,
+    P_HEUN_MAX_H,
     P_MAX_STEP,
-    P_RK4,
     P_TAU_P,
     P_VARIABLE,
     Arrays,
@@ -74,7 +75,7 @@ class FilterModel(NamedTuple):
     r_sb: Array  # (3, 3) sensor-from-body rotation
     atm_h: Array  # standard-atmosphere altitude grid, m
     atm_lp: Array  # log pressure on that grid, ln(Pa)
-    prm: Array  # (N_MPRM,) tau_w (s), max substep (s), 1 = RK4 / 0 = Heun, altitude clamp (m),
+    prm: Array  # (N_MPRM,) tau_w (s), max substep (s), longest Heun substep (s; longer ones RK4), altitude clamp,
     # 1 = freeze the apparent mass over an interval, the model's own VARIABLE flag, tau_a (s),
     # tau of the barometer offset (s; 0: a random walk, no decay)
 
@@ -137,8 +138,8 @@ def derivative(m: FilterModel, x: Array, dx: Array, acc: Array, c: Array, ctx: A
 
 @jit
 def propagate(m: FilterModel, x: Array, dt: float, work: Array, c: Array) -> int:
-    """Integrate the dynamic part of nominal ``x`` over ``dt`` (s) in place: classical RK4 (or
-    Heun) in ceil(dt / max_step) substeps, the quaternion renormalised after each; 0 or the
+    """Integrate the dynamic part of nominal ``x`` over ``dt`` (s) in place: ceil(dt / max_step)
+    substeps of RK4 or Heun (:func:`.rhs.substep`), the quaternion renormalised after each; 0 or the
     first failing status. ``work`` (N_WORK) and ``c`` (3, 3) are scratch."""
     n_sub = max(1, math.ceil(dt / m.prm[P_MAX_STEP] - 1e-9))
     h = dt / n_sub
@@ -179,7 +180,7 @@ def _propagate_variable(m: FilterModel, x: Array, h: float, n_sub: int, work: Ar
     k1, k2, k3, k4, y = work[0:n], work[n:2 * n], work[2 * n:3 * n], work[3 * n:4 * n], work[4 * n:5 * n]
     acc, ctx = work[5 * n:5 * n + N_OUT3], work[5 * n + N_OUT3:5 * n + N_OUT3 + N_CTX]
     status = OK
-    rk4 = m.prm[P_RK4] != 0.0
+    rk4 = h > m.prm[P_HEUN_MAX_H]
     for _ in range(n_sub):
         s = derivative(m, x, k1, acc, c, ctx)
         status = status if status != OK else s

@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from parachute_ros.core.estimation3d.state import IH, IQ, IV, IW, IWUP, quat_model_to_enu
-from parachute_ros.core.estimation3d.synthetic import _rot
+from parachute_ros.core.estimation3d.state import rotations as _rot
 from parachute_ros.core.jit import jit
 
 Array = NDArray[np.float64]

@@ -52,7 +52,7 @@ class Arrays(NamedTuple):
 
 
 # FilterModel.prm
-P_TAU_W, P_MAX_STEP, P_RK4, P_H_MIN, P_H_MAX, P_FREEZE, P_VARIABLE, P_TAU_A, P_TAU_P = range(9)
+P_TAU_W, P_MAX_STEP, P_HEUN_MAX_H, P_H_MIN, P_H_MAX, P_FREEZE, P_VARIABLE, P_TAU_A, P_TAU_P = range(9)
 N_MPRM = 9
 N_CTX = N_WK  # the kernel's scratch
 N_WORK = 5 * N_DYN_X + N_OUT3 + N_CTX  # scratch of a substep (model.propagate) / the IMU readings
@@ -134,13 +134,14 @@ def _derivative(a: Arrays, x: Array, dx: Array, acc: Array, c: Array, ctx: Array
 
 @jit
 def substep(a: Arrays, x: Array, h: float, work: Array, c: Array) -> int:
-    """One RK4 (or Heun: mprm[P_RK4] == 0) step of h (s) of the dynamic part of ``x`` in place,
-    the apparent masses held, the quaternion renormalised; 0 or the first failing status."""
+    """One step of h (s) of the dynamic part of ``x`` in place: classical RK4, or Heun when h is at
+    most mprm[P_HEUN_MAX_H] (s); the apparent masses held, the quaternion renormalised; 0 or the
+    first failing status."""
     n = N_DYN_X
     k1, k2, k3, k4, y = work[0:n], work[n:2 * n], work[2 * n:3 * n], work[3 * n:4 * n], work[4 * n:5 * n]
     acc, ctx = work[5 * n:5 * n + N_OUT3], work[5 * n + N_OUT3:5 * n + N_OUT3 + N_CTX]
     status = _derivative(a, x, k1, acc, c, ctx)
-    if a.mprm[P_RK4] != 0.0:
+    if h > a.mprm[P_HEUN_MAX_H]:
         for i in range(n):
             y[i] = x[i] + 0.5 * h * k1[i]
         s = _derivative(a, y, k2, acc, c, ctx)

@@ -1,7 +1,10 @@
 """The 3-D filter over arrays of samples: states and covariances at every IMU sample.
 
 :func:`run_arrays` feeds :class:`.estimator.Estimator3D` sample by sample (either path);
-:func:`run_compiled` runs the same steps in one compiled loop (the offline default).
+:func:`run_compiled` runs the same steps in one compiled loop (the offline default). Both keep
+the leading ``cov_block`` x ``cov_block`` block of each sample's error covariance (default all
+N_E; :data:`.state.N_OUT_E` is what the outputs and the NEES read: 121 of the 441 numbers, a
+300 s 400 Hz run's covariances in 116 MB instead of 423 MB).
 """
 
 from __future__ import annotations
@@ -26,7 +29,7 @@ Array = NDArray[np.float64]
 class Run3D:
     t: Array  # (K,) s, IMU stamps with an estimate
     x: Array  # (K, N_X) nominal states
-    P: Array  # (K, N_E, N_E) error covariances
+    P: Array  # (K, b, b) leading block of the error covariances (b = cov_block, N_E by default)
     counts: Counts
     nis: dict[str, Array]
 
@@ -35,13 +38,20 @@ def _as_var(v: float | Array, n: int) -> Array:
     return np.broadcast_to(np.asarray(v, dtype=float), (n,))
 
 
+def _block(cov_block: int) -> int:
+    if not 0 < cov_block <= N_E:
+        raise ValueError(f"cov_block: expected 1..{N_E}, got {cov_block!r}")
+    return int(cov_block)
+
+
 def run_arrays(est: Estimator3D, t_imu: Array, accel: Array, gyro: Array, accel_var: float | Array,
-               gyro_var: float | Array, t_baro: Array, pressure: Array, baro_var: float | Array) -> Run3D:
+               gyro_var: float | Array, t_baro: Array, pressure: Array, baro_var: float | Array, *,
+               cov_block: int = N_E) -> Run3D:
     """Feed the samples in stamp order (pressure first on equal stamps); IMU axes as sensed."""
-    n, m = t_imu.size, t_baro.size
+    n, m, b = t_imu.size, t_baro.size, _block(cov_block)
     av, gv, bv = _as_var(accel_var, n), _as_var(gyro_var, n), _as_var(baro_var, m)
     xs = np.full((n, N_X), math.nan)
-    ps = np.full((n, N_E, N_E), math.nan)
+    ps = np.full((n, b, b), math.nan)
     ok = np.zeros(n, dtype=bool)
     j = 0
     for i in range(n):
@@ -49,7 +59,7 @@ def run_arrays(est: Estimator3D, t_imu: Array, accel: Array, gyro: Array, accel_
             est.baro(float(t_baro[j]), float(pressure[j]), float(bv[j]))
             j += 1
         if est.imu(float(t_imu[i]), accel[i], gyro[i], float(av[i]), float(gv[i])) and est.ready:
-            xs[i], ps[i], ok[i] = est.x, est.P, True
+            xs[i], ps[i], ok[i] = est.x, est.P[:b, :b], True
     return Run3D(t_imu[ok], xs[ok], ps[ok], est.counts,
                  {k: np.asarray(v, dtype=float) for k, v in est.nis.items()})
 
@@ -78,7 +88,7 @@ class Constants3D(NamedTuple):
 class Buffers3D(NamedTuple):
     """The outputs of a run, filled in place."""
     xs: Array  # (n, N_X) nominal state after each IMU sample (NaN: none)
-    ps: Array  # (n, N_E, N_E) its error covariance
+    ps: Array  # (n, b, b) the leading block of its error covariance
     ok: NDArray[np.bool_]  # (n,) an estimate after that IMU sample
     nis_imu: Array  # (n,) NIS of each fused IMU sample, in order
     nis_baro: Array  # (m,) NIS of each fused pressure, in order
@@ -146,21 +156,25 @@ def _loop(m: FilterModel, f: Constants3D, s: Samples3D, out: Buffers3D, x: Array
         if not _finite(x, P):
             return i + 1, j
         out.xs[i] = x
-        out.ps[i] = P
+        ps = out.ps[i]
+        for a in range(ps.shape[0]):
+            for b in range(ps.shape[1]):
+                ps[a, b] = P[a, b]
         out.ok[i] = True
     return n, j
 
 
 def run_compiled(est: Estimator3D, t_imu: Array, accel: Array, gyro: Array, accel_var: float | Array,
-                 gyro_var: float | Array, t_baro: Array, pressure: Array, baro_var: float | Array) -> Run3D:
+                 gyro_var: float | Array, t_baro: Array, pressure: Array, baro_var: float | Array, *,
+                 cov_block: int = N_E) -> Run3D:
     """As :func:`run_arrays` (same estimates), the sample loop compiled; initialisations (and
     resets) in Python."""
     if est.reference:
         raise ValueError("run_compiled: the reference path runs through run_arrays")
-    n, m = t_imu.size, t_baro.size
+    n, m, b = t_imu.size, t_baro.size, _block(cov_block)
     av, gv, bv = (np.ascontiguousarray(_as_var(v, k)) for v, k in ((accel_var, n), (gyro_var, n), (baro_var, m)))
     xs = np.empty((n, N_X))  # rows without an estimate (ok False) are dropped
-    ps = np.empty((n, N_E, N_E))
+    ps = np.empty((n, b, b))
     ok = np.zeros(n, dtype=bool)
     nis_imu, nis_baro = np.full(n, math.nan), np.full(m, math.nan)
     counts = np.zeros(5, dtype=np.int64)
@@ -179,7 +193,7 @@ def run_compiled(est: Estimator3D, t_imu: Array, accel: Array, gyro: Array, acce
                 est.baro(float(t_baro[j]), float(pressure[j]), float(bv[j]))
                 j += 1
             if est.imu(float(t_imu[i]), accel[i], gyro[i], float(av[i]), float(gv[i])) and est.ready:
-                xs[i], ps[i], ok[i] = est.x, est.P, True
+                xs[i], ps[i], ok[i] = est.x, est.P[:b, :b], True
             i += 1
         if i >= n:
             break
@@ -195,6 +209,6 @@ def run_compiled(est: Estimator3D, t_imu: Array, accel: Array, gyro: Array, acce
     c.model_failures += int(counts[4])
     nis = {"imu": np.concatenate([np.asarray(est.nis["imu"], dtype=float), nis_imu[:counts[0]]]),
            "baro": np.concatenate([np.asarray(est.nis["baro"], dtype=float), nis_baro[:counts[1]]])}
-    if ok.all():  # no copy of the (n, N_E, N_E) covariances
+    if ok.all():  # no copy of the (n, b, b) covariances
         return Run3D(t_imu.copy(), xs, ps, c, nis)
     return Run3D(t_imu[ok], xs[ok], ps[ok], c, nis)

@@ -24,12 +24,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from parachute_ros.core.estimation3d.outputs import I_AZIMUTH, N_ROW, ROW_NAMES, output_rows
-from parachute_ros.core.estimation3d.state import IH, IQ, IV, IW, N_X, from_error, rotation, to_error
+from parachute_ros.core.estimation3d.state import IH, IQ, IV, IW, N_OUT_E, N_X, from_error, rotation, to_error
 from parachute_ros.core.estimation3d.ukf import cholesky_lower
 from parachute_ros.core.jit import jit
 
 Array = NDArray[np.float64]
-N_OUT_E = 11  # error components the outputs depend on: attitude 3, rates 3, air velocity 3, h, w_up
 UNOBSERVED_VARIANCE = 1.0e6  # m^2, horizontal position (not estimated)
 S_FLU = np.diag([1.0, -1.0, -1.0])  # store frame S from body B (and back)
 _E_TO_ENU = np.diag([1.0, -1.0, -1.0])  # ENU from the model earth frame E (east, south, down)

@@ -34,6 +34,7 @@ Array = NDArray[np.float64]
 N_X, N_E = 22, 21
 IQ, IW, IV, IH, IWUP, IAW, IBG, IBA, IBP = 0, 4, 7, 10, 11, 12, 15, 18, 21  # nominal indices
 N_DYN_X, N_DYN_E = 15, 14  # dynamic part: x[0:15], e[0:14]
+N_OUT_E = 11  # error components the outputs and the NEES depend on: attitude 3, rates 3, air velocity 3, h, w_up
 GRP_A, GRP_F = 1.0, 4.0
 ERROR_NAMES = ("att_x", "att_y", "att_z", "p", "q", "r", "u_r", "v_r", "w_r", "altitude", "wind_up",
                "air_accel_x", "air_accel_y", "air_accel_z",
@@ -125,6 +126,22 @@ def rotation(q: Array, c: Array) -> None:
     c[2, 0] = 2.0 * (q1 * q3 - q0 * q2)
     c[2, 1] = 2.0 * (q2 * q3 + q0 * q1)
     c[2, 2] = 1.0 - 2.0 * (q1 * q1 + q2 * q2)
+
+
+def rotations(q: Array) -> Array:
+    """(N, 3, 3) rotation matrices B -> E of (N, 4) unit scalar-first quaternions (vectorised :func:`rotation`)."""
+    q0, q1, q2, q3 = q.T
+    c = np.empty((q.shape[0], 3, 3))
+    c[:, 0, 0] = 1 - 2 * (q2 * q2 + q3 * q3)
+    c[:, 0, 1] = 2 * (q1 * q2 - q0 * q3)
+    c[:, 0, 2] = 2 * (q1 * q3 + q0 * q2)
+    c[:, 1, 0] = 2 * (q1 * q2 + q0 * q3)
+    c[:, 1, 1] = 1 - 2 * (q1 * q1 + q3 * q3)
+    c[:, 1, 2] = 2 * (q2 * q3 - q0 * q1)
+    c[:, 2, 0] = 2 * (q1 * q3 - q0 * q2)
+    c[:, 2, 1] = 2 * (q2 * q3 + q0 * q1)
+    c[:, 2, 2] = 1 - 2 * (q1 * q1 + q2 * q2)
+    return c
 
 
 def quat_enu_to_model(q_xyzw: Array) -> Array:

@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from parachute_ros.core.estimation3d.state import quat_enu_to_model
+from parachute_ros.core.estimation3d.state import rotations as _rot
 from parachute_ros.core.model import atmosphere
 from parachute_ros.core.model.kinematics import imu_point_body, sensor_from_body
 from parachute_ros.core.model.system import System
@@ -41,21 +42,6 @@ class Drop3D:
     imu: ImuMeasurements
     baro: BaroMeasurements
     truth: dict[str, Array]
-
-
-def _rot(q: Array) -> Array:
-    q0, q1, q2, q3 = q.T
-    c = np.empty((q.shape[0], 3, 3))
-    c[:, 0, 0] = 1 - 2 * (q2 * q2 + q3 * q3)
-    c[:, 0, 1] = 2 * (q1 * q2 - q0 * q3)
-    c[:, 0, 2] = 2 * (q1 * q3 + q0 * q2)
-    c[:, 1, 0] = 2 * (q1 * q2 + q0 * q3)
-    c[:, 1, 1] = 1 - 2 * (q1 * q1 + q3 * q3)
-    c[:, 1, 2] = 2 * (q2 * q3 - q0 * q1)
-    c[:, 2, 0] = 2 * (q1 * q3 - q0 * q2)
-    c[:, 2, 1] = 2 * (q2 * q3 + q0 * q1)
-    c[:, 2, 2] = 1 - 2 * (q1 * q1 + q2 * q2)
-    return c
 
 
 @dataclass(frozen=True)

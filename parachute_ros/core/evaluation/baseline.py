@@ -18,15 +18,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
-from parachute_ros.core.estimation.config import EstimatorConfig
 from parachute_ros.core.model import atmosphere
 from parachute_ros.core.model.kinematics import sensor_from_body
 from parachute_ros.core.model.system import System
 from parachute_ros.core.sensors.samples import BaroSample, ImuSample
+
+if TYPE_CHECKING:
+    from parachute_ros.core.estimation.config import EstimatorConfig
 
 Array = NDArray[np.float64]
 

@@ -9,17 +9,20 @@ those of the per-sample baseline's estimates (tests/test_stream.py compares them
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
-from parachute_ros.core.estimation.config import EstimatorConfig
 from parachute_ros.core.evaluation.baseline import GYRO_BIAS_RW, TILT_STD_DEG, VERTICAL_ACCEL_STD
 from parachute_ros.core.jit import jit
 from parachute_ros.core.model import atmosphere
 from parachute_ros.core.model.kinematics import sensor_from_body
 from parachute_ros.core.model.system import System
 from parachute_ros.core.sensors.series import BAROMETER, IMU, SampleSeries
+
+if TYPE_CHECKING:
+    from parachute_ros.core.estimation.config import EstimatorConfig
 
 Array = NDArray[np.float64]
 IntArray = NDArray[np.int64]
