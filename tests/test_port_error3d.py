@@ -20,7 +20,7 @@ from parachute_ros.core.estimation3d.metrics import evaluate
 from parachute_ros.core.estimation3d.offline import Inputs3D, estimate
 from parachute_ros.core.estimation3d.port_error import port_error_from_data
 from parachute_ros.core.estimation3d.run import run_compiled
-from parachute_ros.core.estimation3d.state import IBP
+from parachute_ros.core.estimation3d.state import IBP, N_E
 from parachute_ros.core.estimation3d.synthetic import DropSpec, drop3d
 from parachute_ros.core.evaluation.consistency import fraction_in_band
 from parachute_ros.core.model.system import load_system
@@ -111,8 +111,8 @@ def test_the_reference_path_matches_with_a_gauss_markov_offset(tmp_path: Path) -
     inputs = Inputs3D(imu.t, imu.accel, imu.gyro, imu.accel_cov[:, 0], imu.gyro_cov[:, 0], baro.t,
                       baro.pressure_pa + 30.0, baro.variance_pa2)
     cfg = Config3D(baro_bias_tau_s=0.3, baro_bias_std=30.0)
-    _, _, fast = estimate(system, inputs, cfg=cfg)
-    _, _, ref = estimate(system, inputs, cfg=cfg, reference=True)
+    _, _, fast = estimate(system, inputs, cfg=cfg, cov_block=N_E)
+    _, _, ref = estimate(system, inputs, cfg=cfg, reference=True, cov_block=N_E)
     _, _, walk = estimate(system, inputs)
     assert fast.t.size == ref.t.size > 100
     np.testing.assert_allclose(ref.x, fast.x, rtol=0.0, atol=1e-6)

@@ -25,7 +25,7 @@ from parachute_ros.core.estimation3d.estimator import Estimator3D
 from parachute_ros.core.estimation3d.metrics import evaluate, truth_at
 from parachute_ros.core.estimation3d.outputs import outputs
 from parachute_ros.core.estimation3d.run import Run3D, run_arrays, run_compiled
-from parachute_ros.core.estimation3d.state import IQ, N_OUT_E, quat_model_to_enu
+from parachute_ros.core.estimation3d.state import IQ, N_E, N_OUT_E, quat_model_to_enu
 from parachute_ros.core.estimation3d.state import rotations as _rot
 from parachute_ros.core.evaluation.consistency import fraction_in_band
 from parachute_ros.core.model.system import System
@@ -77,15 +77,18 @@ def truth_from_bag(tr: dict[str, Array]) -> dict[str, Array] | None:
 
 
 def estimate(system: System, inputs: Inputs3D, *, cfg: Config3D | None = None, reference: bool = False,
-             truth: dict[str, Array] | None = None,
-             after_s: float = 5.0) -> tuple[dict[str, Array], dict[str, Any], Run3D]:
-    """Run the filter (and the baseline); (CSV columns, summary, run). The run keeps the
-    covariance block of the outputs (``run.P``: (K, N_OUT_E, N_OUT_E), :mod:`.run`)."""
+             truth: dict[str, Array] | None = None, after_s: float = 5.0,
+             cov_block: int = N_OUT_E) -> tuple[dict[str, Array], dict[str, Any], Run3D]:
+    """Run the filter (and the baseline); (CSV columns, summary, run). The run keeps the leading
+    ``cov_block`` block of each covariance (``run.P``, :mod:`.run`; N_OUT_E: what the outputs and
+    the NEES read, N_E: all)."""
+    if not N_OUT_E <= cov_block <= N_E:
+        raise ValueError(f"estimate3d: cov_block must be in {N_OUT_E}..{N_E} (the outputs' block), got {cov_block!r}")
     est = Estimator3D(system, cfg or Config3D(), reference=reference)
     t0 = time.perf_counter()
     runner = run_arrays if reference else run_compiled
     run = runner(est, inputs.t_imu, inputs.accel, inputs.gyro, inputs.accel_var, inputs.gyro_var,
-                 inputs.t_baro, inputs.pressure, inputs.baro_var, cov_block=N_OUT_E)
+                 inputs.t_baro, inputs.pressure, inputs.baro_var, cov_block=cov_block)
     wall = time.perf_counter() - t0
     if run.t.size == 0:
         raise ValueError("estimate3d: no estimate (the bag needs IMU samples after a pressure sample)")
