@@ -10,7 +10,9 @@ API (all functions take the bag directory, or its ``.mcap`` / ``.db3`` file):
     (or ``baro_topic=None``) to skip a sensor; ``missing="skip"`` skips absent topics instead of
     raising (at least one of them must exist).
 ``read_imu_arrays(path, topic)`` / ``read_baro_arrays(path, topic)``
-    the same data as numpy arrays (:class:`ImuArrays`, :class:`BaroArrays`), for vectorised use.
+    the same data as numpy arrays (:class:`ImuArrays`, :class:`BaroArrays`), for vectorised use;
+    ``read_imu_baro_truth(path, imu_topic, baro_topic)`` both and ``read_truth``'s in one pass
+    over the bag (each of the others reads every chunk of it).
 ``read_truth(path) -> dict[str, ndarray] | None``
     ground truth of synthetic bags: ``t`` (s, header stamps), ``t_sim`` (s from the simulation
     start), ``x_e``, ``altitude`` (m, model origin O), ``u``, ``w`` (m/s, body axes), ``theta``,
@@ -220,7 +222,10 @@ class BaroArrays:
 
 
 def read_imu_arrays(path: str | Path, topic: str = topics.IMU_TOPIC) -> ImuArrays:
-    raw = read_raw(path, {topic: IMU})
+    return _imu_arrays(path, read_raw(path, {topic: IMU}), topic)
+
+
+def _imu_arrays(path: str | Path, raw: dict[str, tuple[NDArray[np.int64], list[bytes]]], topic: str) -> ImuArrays:
     if topic not in raw:
         raise _missing(path, topic)
     stamps, tail, frames = _decode(raw[topic][1], IMU)
@@ -230,7 +235,10 @@ def read_imu_arrays(path: str | Path, topic: str = topics.IMU_TOPIC) -> ImuArray
 
 
 def read_baro_arrays(path: str | Path, topic: str = topics.BARO_TOPIC) -> BaroArrays:
-    raw = read_raw(path, {topic: FLUID_PRESSURE})
+    return _baro_arrays(path, read_raw(path, {topic: FLUID_PRESSURE}), topic)
+
+
+def _baro_arrays(path: str | Path, raw: dict[str, tuple[NDArray[np.int64], list[bytes]]], topic: str) -> BaroArrays:
     if topic not in raw:
         raise _missing(path, topic)
     stamps, tail, frames = _decode(raw[topic][1], FLUID_PRESSURE)
@@ -338,12 +346,31 @@ def read_vectors(path: str | Path, topic: str) -> tuple[NDArray[np.int64], Array
     return ns, tail
 
 
-def read_truth(path: str | Path) -> dict[str, Array] | None:
-    """Ground truth of a synthetic bag (see the module docstring), or None if it has none."""
+def read_imu_baro_truth(path: str | Path, imu_topic: str = topics.IMU_TOPIC, baro_topic: str = topics.BARO_TOPIC
+                        ) -> tuple[ImuArrays, BaroArrays, dict[str, Array] | None]:
+    """:func:`read_imu_arrays`, :func:`read_baro_arrays` and :func:`read_truth` in one pass over the bag."""
+    wanted = _truth_topics()
+    for topic, msgtype in ((imu_topic, IMU), (baro_topic, FLUID_PRESSURE)):
+        if wanted.get(topic, msgtype) != msgtype:
+            raise BagError(f"bag {str(path)!r}: topic {topic!r} is a truth topic ({wanted[topic]}), not {msgtype}")
+        wanted[topic] = msgtype
+    raw = read_raw(path, wanted)
+    return _imu_arrays(path, raw, imu_topic), _baro_arrays(path, raw, baro_topic), _truth(path, raw)
+
+
+def _truth_topics() -> dict[str, str | None]:
     wanted: dict[str, str | None] = {topics.TRUTH_ODOMETRY: ODOMETRY}
     wanted.update({topic: VECTOR3_STAMPED for topic in (*topics.TRUTH_VECTORS, *topics.TRUTH_SENSOR_VECTORS,
                                                         *topics.TRUTH_VECTORS_3D, *topics.TRUTH_ACCEL_VECTORS_3D)})
-    raw = read_raw(path, wanted)
+    return wanted
+
+
+def read_truth(path: str | Path) -> dict[str, Array] | None:
+    """Ground truth of a synthetic bag (see the module docstring), or None if it has none."""
+    return _truth(path, read_raw(path, _truth_topics()))
+
+
+def _truth(path: str | Path, raw: dict[str, tuple[NDArray[np.int64], list[bytes]]]) -> dict[str, Array] | None:
     if topics.TRUTH_ODOMETRY not in raw:
         return None
     ns, odo, _ = _decode(raw[topics.TRUTH_ODOMETRY][1], ODOMETRY)

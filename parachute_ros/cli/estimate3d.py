@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from parachute_ros.bag import topics
-from parachute_ros.bag.reader import read_baro_arrays, read_imu_arrays, read_truth
+from parachute_ros.bag.reader import read_imu_baro_truth
 from parachute_ros.cli import estimate3d_real
 from parachute_ros.cli.common import add_system_arguments, output_path, system_from_args
 from parachute_ros.core.errors import ConfigError
@@ -90,8 +90,7 @@ def run(args: argparse.Namespace) -> int:
         if args.reference:
             raise ConfigError("estimate3d: --reference runs the whole bag (give --phases off)")
         return estimate3d_real.run_phased(args, system, phase_systems, cfg, csv_path, json_path)
-    imu = read_imu_arrays(args.bag, args.imu_topic)
-    baro = read_baro_arrays(args.bag, args.baro_topic)
+    imu, baro, raw = read_imu_baro_truth(args.bag, args.imu_topic, args.baro_topic)
     inputs = Inputs3D(
         t_imu=imu.t, accel=np.ascontiguousarray(imu.accel), gyro=np.ascontiguousarray(imu.gyro),
         accel_var=variance_from_cov(imu.accel_cov, FALLBACK_STD["accel"]),
@@ -99,7 +98,6 @@ def run(args: argparse.Namespace) -> int:
         t_baro=baro.t, pressure=baro.pressure_pa,
         baro_var=np.where(np.isfinite(baro.variance_pa2) & (baro.variance_pa2 > 0.0), baro.variance_pa2,
                           FALLBACK_STD["baro"] ** 2))
-    raw = read_truth(args.bag)
     truth = truth_from_bag(raw) if raw is not None else None
     cols, summary, _ = estimate(system, inputs, cfg=cfg, reference=args.reference, truth=truth, after_s=args.after)
     write_csv(csv_path, CSV_COLUMNS, cols)

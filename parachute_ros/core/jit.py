@@ -70,6 +70,14 @@ def jit(func: F) -> F:
     return cast(F, _numba.njit(cache=True)(func))
 
 
+def jit_nogil(func: F) -> F:
+    """As :func:`jit`, the compiled function releasing the GIL while it runs (``nogil=True``): for
+    a long loop over arrays that another thread may overlap (it must touch no Python object)."""
+    if not AVAILABLE:
+        return func
+    return cast(F, _numba.njit(cache=True, nogil=True)(func))
+
+
 def compile_stats(func: object) -> tuple[int, int]:
     """(cache hits, cache misses) of a jitted function; (0, 0) without numba."""
     stats = getattr(func, "stats", None)

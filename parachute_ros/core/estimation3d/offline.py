@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
@@ -85,16 +86,18 @@ def estimate(system: System, inputs: Inputs3D, *, cfg: Config3D | None = None, r
     if not N_OUT_E <= cov_block <= N_E:
         raise ValueError(f"estimate3d: cov_block must be in {N_OUT_E}..{N_E} (the outputs' block), got {cov_block!r}")
     est = Estimator3D(system, cfg or Config3D(), reference=reference)
-    t0 = time.perf_counter()
     runner = run_arrays if reference else run_compiled
-    run = runner(est, inputs.t_imu, inputs.accel, inputs.gyro, inputs.accel_var, inputs.gyro_var,
-                 inputs.t_baro, inputs.pressure, inputs.baro_var, cov_block=cov_block)
-    wall = time.perf_counter() - t0
+    # the baseline in a second thread while the filter runs (its compiled loop releases the GIL)
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        base = pool.submit(_baseline, system, inputs)
+        t0 = time.perf_counter()
+        run = runner(est, inputs.t_imu, inputs.accel, inputs.gyro, inputs.accel_var, inputs.gyro_var,
+                     inputs.t_baro, inputs.pressure, inputs.baro_var, cov_block=cov_block)
+        wall = time.perf_counter() - t0
+        tilt_b, rate_b = base.result()
     if run.t.size == 0:
         raise ValueError("estimate3d: no estimate (the bag needs IMU samples after a pressure sample)")
     o = outputs(run.x, canopy_offset(est.model))
-    tilt_b = ahrs_tilt(system, inputs.t_imu, inputs.accel, inputs.gyro)
-    _, rate_b = baro_rate(system, inputs.t_baro, inputs.pressure, inputs.baro_var)
     tilt_b_at = np.interp(run.t, inputs.t_imu, tilt_b)
     att = run.P[:, 0:3, 0:3]
     tilt_std = _tilt_std(run.x, att)
@@ -140,6 +143,14 @@ def estimate(system: System, inputs: Inputs3D, *, cfg: Config3D | None = None, r
         err_b = rate_b_at[sel] - tr["descent_rate"]
         summary["baseline"]["rms_descent_rate_mps"] = float(np.sqrt(np.nanmean(err_b**2)))
     return cols, summary, run
+
+
+def _baseline(system: System, inputs: Inputs3D) -> tuple[Array, Array]:
+    """The AHRS baseline's tilt (rad) at every IMU sample and the barometric descent rate (m/s)
+    at every pressure."""
+    tilt = ahrs_tilt(system, inputs.t_imu, inputs.accel, inputs.gyro)
+    _, rate = baro_rate(system, inputs.t_baro, inputs.pressure, inputs.baro_var)
+    return tilt, rate
 
 
 def _tilt_std(x: Array, att: Array) -> Array:

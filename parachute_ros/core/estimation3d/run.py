@@ -20,7 +20,7 @@ from parachute_ros.core.estimation3d import ukf
 from parachute_ros.core.estimation3d.estimator import Counts, Estimator3D
 from parachute_ros.core.estimation3d.model import FilterModel
 from parachute_ros.core.estimation3d.state import N_E, N_X
-from parachute_ros.core.jit import jit
+from parachute_ros.core.jit import jit, jit_nogil
 
 Array = NDArray[np.float64]
 
@@ -114,7 +114,7 @@ def _finite(x: Array, P: Array) -> bool:
     return acc == 0.0
 
 
-@jit
+@jit_nogil  # the offline run computes its baseline in another thread meanwhile (offline.py)
 def _loop(m: FilterModel, f: Constants3D, s: Samples3D, out: Buffers3D, x: Array, P: Array,
           start: Resume) -> tuple[int, int]:
     """Samples start.i.. (IMU) and start.j.. (barometer) from the ready state (x, P) at start.t;
