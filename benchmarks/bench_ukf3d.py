@@ -12,16 +12,19 @@ End to end (target >= 30x real time, issue 17): ``parachute-ros estimate3d`` in 
 on a make-bag spinning, coning drop (360 deg/s, 15 deg, consumer IMU), default 300 s at 400 Hz:
 the command's wall time (imports, numba cache loading, bag reading, filter, AHRS baseline,
 metrics against the truth, CSV and summary), its real-time factor, and the filter's own wall
-time from ``summary.json``. A short bag is estimated first (it loads or compiles the kernels).
+time from ``summary.json``, with the default options (``integrator: auto``: Heun at 400 Hz). A
+short bag is estimated first (it loads or compiles the kernels).
 
-    PYTHONPATH=$PWD python benchmarks/bench_ukf3d.py            # 400 Hz, 10 s drop, RK4 and Heun; 300 s bag
-    PYTHONPATH=$PWD python benchmarks/bench_ukf3d.py --smoke    # 100 Hz, 2 s, RK4 only; 8 s bag
+    PYTHONPATH=$PWD python benchmarks/bench_ukf3d.py            # 400, 100 Hz, 10 s drop, auto/RK4/Heun; 300 s bag
+    PYTHONPATH=$PWD python benchmarks/bench_ukf3d.py --smoke    # 100 Hz, 2 s, auto only; 8 s bag
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -93,7 +96,8 @@ def bench(rate: float, duration: float, integrator: str) -> None:
           f"p90 {np.percentile(us, 90):.1f}, CPU time median {np.median(cpu_us):.1f} us, "
           f"p99 {np.percentile(us, 99):.1f} us ({us.size} samples); in a compiled loop (no Python call) "
           f"mean CPU time {loop_us:.1f} us; whole run {duration / wall:.1f}x real time "
-          f"({1e6 * wall / r.t.size:.1f} us per IMU sample incl. barometer, compiled loop)", flush=True)
+          f"({1e6 * wall / r.t.size:.1f} us per IMU sample incl. barometer, compiled loop); "
+          f"load {os.getloadavg()[0]:.2f}", flush=True)
 
 
 def end_to_end(duration: float, rate: float) -> None:
@@ -121,7 +125,9 @@ def end_to_end(duration: float, rate: float) -> None:
         print(f"estimate3d end to end, {duration:g} s {rate:g} Hz bag ({samples['imu']} IMU, {samples['baro']} "
               f"pressures; made in {made:.0f} s): {wall:.1f} s wall, {duration / wall:.1f}x real time; "
               f"filter {summary['wall_s']:.1f} s ({summary['real_time_factor']:.1f}x real time, "
-              f"{1e6 * float(summary['wall_s']) / samples['imu']:.1f} us per IMU sample)", flush=True)
+              f"{1e6 * float(summary['wall_s']) / samples['imu']:.1f} us per IMU sample); peak RSS "
+              f"{resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024:.0f} MiB; load "
+              f"{os.getloadavg()[0]:.2f}", flush=True)
 
 
 def main() -> None:
@@ -129,12 +135,12 @@ def main() -> None:
     ap.add_argument("--smoke", action="store_true")
     ap.add_argument("--duration", type=float, default=10.0, help="s of simulated drop (default 10)")
     ap.add_argument("--rates", default="400,100", help="IMU rates, Hz")
-    ap.add_argument("--integrators", default="rk4,heun")
+    ap.add_argument("--integrators", default="auto,rk4,heun", help="auto: Heun at 400 Hz, RK4 at 100 Hz")
     ap.add_argument("--bag-duration", type=float, default=300.0, help="s of the end-to-end bag (default 300; 0: skip)")
     ap.add_argument("--bag-rate", type=float, default=400.0, help="IMU rate of the end-to-end bag, Hz (default 400)")
     a = ap.parse_args()
     if a.smoke:
-        bench(100.0, 2.0, "rk4")
+        bench(100.0, 2.0, "auto")
         end_to_end(8.0, 100.0)
         return
     for integrator in a.integrators.split(","):

@@ -48,11 +48,11 @@ from parachute_ros.core.simulation.simulate3d import kernel3d_data
 Array = NDArray[np.float64]
 INTEGRATORS = ("auto", "rk4", "heun")
 #: s, the longest substep ``integrator: auto`` integrates with Heun (2 model evaluations) instead of
-#: RK4 (4): at 5 ms Heun's local error is below 40 % of the process noise's standard deviation over
-#: the substep in every block and the estimates of a 60 s 200 Hz drop move by 2 % of their sigma;
-#: at 10 ms it is twice that noise (docs/estimator3d.md, "Integrator"). 5.5 ms is half the default
-#: max_step_s: a 200 Hz IMU (5 ms, clock rounding ~1e-7 s) stays on Heun, an interval split in two
-#: substeps (> 5.5 ms each) on RK4.
+#: RK4 (4): up to it Heun's largest local error (spinning at 360 deg/s) stays below a third of the
+#: process noise's standard deviation over the substep in every block (24 % at 5 ms, 37 % at 6 ms,
+#: 135 % at 10 ms) and moves the estimates of a 60 s 200 Hz drop by 2 % of their sigma
+#: (docs/estimator3d.md, "Integrator"). 5.5 ms is half the default max_step_s: a 200 Hz IMU (5 ms,
+#: stamps rounded to ~1e-7 s) stays on Heun, an interval split in two substeps (> 5.5 ms each) on RK4.
 HEUN_MAX_STEP_S = 0.0055
 
 

@@ -22,6 +22,7 @@ from parachute_ros.core.evaluation.consistency import nees
 
 Array = NDArray[np.float64]
 NEES_DOF = 10
+NEES_BLOCK = 8192  # samples per block of the NEES evaluation
 RMS_KEYS = {"tilt_deg": ("tilt", True), "total_alpha_deg": ("alpha_t", True),
             "descent_rate_mps": ("descent_rate", False), "horizontal_air_speed_mps": ("horizontal_air_speed", False),
             "spin_rate_dps": ("spin_rate", True)}
@@ -77,12 +78,19 @@ def evaluate(t: Array, x: Array, P: Array, truth: dict[str, Array], z_c: float, 
     for key, (name, deg) in RMS_KEYS.items():
         err = o[name] - tr[name]
         rms[key] = float(np.sqrt(np.mean(err**2)) * (180.0 / math.pi if deg else 1.0))
-    e, c = nees_errors(x[sel], P[sel], tr)
-    ns = nees(e, c)
+    # in blocks of samples: the (K, NEES_DOF, N) temporaries of a 300 s 400 Hz run would take
+    # half a gigabyte at once; every sample's figures are its own, so the values are the same
+    idx = np.flatnonzero(sel)
+    ns, ratio = np.empty(idx.size), np.empty((idx.size, NEES_DOF))
+    for a in range(0, idx.size, NEES_BLOCK):
+        b = min(a + NEES_BLOCK, idx.size)
+        e, c = nees_errors(x[idx[a:b]], P[idx[a:b]], {k: v[a:b] for k, v in tr.items()})
+        ns[a:b] = nees(e, c)
+        ratio[a:b] = e**2 / np.diagonal(c, axis1=1, axis2=2)
     lo, hi = chi2_band(NEES_DOF)
     return {"rms": rms, "nees_mean": float(np.mean(ns)),
             "nees_in_band_fraction": float(np.mean((ns >= lo) & (ns <= hi))), "nees_dof": NEES_DOF, "nees": ns,
-            "nees_components": np.mean(e**2 / np.diagonal(c, axis1=1, axis2=2), axis=0)}
+            "nees_components": np.mean(ratio, axis=0)}
 
 
 def monte_carlo_nees(series: list[Array]) -> dict[str, float]:
