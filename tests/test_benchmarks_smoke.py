@@ -32,10 +32,11 @@ FIGURE = {
     "coning_table.py": "largest error:",
     "identify_study.py": "identify wall time per 60 s bag",
     "real_logs.py": "| prometheus_telemetrum | main | baro_only |",
+    "integrator3d.py": "| 360 | 2.5 | tilt_rad |",
 }
 # the benchmark scripts outside the bench_* naming (studies and tables, which make bench leaves out)
-STUDIES = ["acceptance3d.py", "coning_table.py", "identify_real.py", "identify_study.py", "nees_diagnosis.py",
-           "real_logs.py"]
+STUDIES = ["acceptance3d.py", "coning_table.py", "identify_real.py", "identify_study.py", "integrator3d.py",
+           "nees_diagnosis.py", "real_logs.py"]
 ROS = {"bench_live.py", "bench_nodes_replay.py", "bench_soak.py"}
 SCRIPTS = [*sorted(p.name for p in BENCH.glob("bench_*.py")), *STUDIES]
 
