@@ -194,3 +194,32 @@ def test_a_sensors_file_gives_the_mounting_and_the_noise(tmp_path: Path,
         assert p["resets"] == 0
         assert p["descent_rate_median_mps"] == pytest.approx(
             nosecone[0]["phases"][name]["descent_rate_median_mps"], abs=0.3)
+
+
+def test_a_whole_flight_through_one_filter_resets_where_the_step_raises_and_goes_on(tmp_path: Path) -> None:
+    """The airbrakes board's whole log (pad, boost, coast, drogue, main) through one 3-D filter
+    with the main's system: the descent model diverges under the boost until a compiled step
+    raises (numba's division by zero on the overflowed state; it aborted the run before). The
+    compiled run and the Python-per-sample run reset at the same sample and go on, and
+    `estimate3d --phases off` writes finite estimates for the rest of the log."""
+    from parachute_ros.bag.reader import read_imu_baro_truth
+    from parachute_ros.core.estimation3d.config import Config3D
+    from parachute_ros.core.estimation3d.estimator import Estimator3D
+    from parachute_ros.core.estimation3d.run import run_arrays, run_compiled
+
+    bag = BAGS / "government_work_1_airbrakes"
+    imu, baro, _ = read_imu_baro_truth(bag, "/imu/data", "/baro")
+    system = load_system("firm_subscale_main")
+    args = (imu.t, np.ascontiguousarray(imu.accel), np.ascontiguousarray(imu.gyro), 0.05**2, 0.005**2,
+            baro.t, baro.pressure_pa, 9.0)
+    runs = [run(Estimator3D(system, Config3D()), *args) for run in (run_compiled, run_arrays)]
+    assert runs[0].counts.resets == runs[1].counts.resets >= 1
+    assert runs[0].t.size == runs[1].t.size > 0.9 * imu.t.size
+    assert np.allclose(runs[0].x, runs[1].x, rtol=1e-6, atol=1e-6)
+    out = tmp_path / "whole"
+    assert main(["estimate3d", str(bag), "--system", "firm_subscale_main", "--phases", "off", "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["resets"] >= 1
+    with (out / "estimates.csv").open() as fh:
+        rows = [r for r in csv.reader(line for line in fh if not line.startswith("#"))]
+    assert all(math.isfinite(float(v)) for r in rows[1:] for v in r if v != "")

@@ -31,6 +31,11 @@ if TYPE_CHECKING:
 Array = NDArray[np.float64]
 
 
+# what a compiled step raises on a state it cannot propagate (numba's division by zero once a
+# diverged state has overflowed, the eigen-decomposition of a non-finite covariance): the runs
+# (:mod:`.run`) and the live filter (:mod:`.live`, ``numerical_failure``) reset on it
+NUMERICAL_FAILURES = (np.linalg.LinAlgError, ZeroDivisionError, FloatingPointError, ValueError)
+
 @dataclass
 class Counts:
     imu: int = 0

@@ -44,7 +44,7 @@ from parachute_ros.core.estimation.sensors import SampleRejectedError, baro_meas
 from parachute_ros.core.estimation.still import VELOCITY_STD_MPS
 from parachute_ros.core.estimation.still_calibration import initial_report, release_calibration
 from parachute_ros.core.estimation3d.config import Config3D, canopy_offset
-from parachute_ros.core.estimation3d.estimator import Estimator3D
+from parachute_ros.core.estimation3d.estimator import NUMERICAL_FAILURES, Estimator3D
 from parachute_ros.core.estimation3d.spatial_estimate import SpatialEstimate, spatial_estimate
 from parachute_ros.core.estimation3d.state import ERROR_NAMES, IBG, IQ, IV, IW, N_E
 from parachute_ros.core.intake.stamps import StampGuard
@@ -56,9 +56,6 @@ from parachute_ros.core.sensors.still_monitor import StillMonitor
 Array = NDArray[np.float64]
 SENSORS = ("imu", "baro")
 STILL_RATE_STD_RPS = 0.01  # std of the zero rates reported while still, rad/s (below the still tolerance)
-# what the compiled step raises on a state it cannot propagate (the Cholesky factor of a
-# non-finite covariance, a division by zero): the filter resets (``numerical_failure``)
-NUMERICAL_FAILURES = (np.linalg.LinAlgError, ZeroDivisionError, FloatingPointError, ValueError)
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from parachute_ros.core.estimation3d import ukf
-from parachute_ros.core.estimation3d.estimator import Counts, Estimator3D
+from parachute_ros.core.estimation3d.estimator import NUMERICAL_FAILURES, Counts, Estimator3D
 from parachute_ros.core.estimation3d.model import FilterModel
 from parachute_ros.core.estimation3d.state import N_E, N_X
 from parachute_ros.core.jit import jit, jit_nogil
@@ -56,12 +56,27 @@ def run_arrays(est: Estimator3D, t_imu: Array, accel: Array, gyro: Array, accel_
     j = 0
     for i in range(n):
         while j < m and t_baro[j] <= t_imu[i]:
-            est.baro(float(t_baro[j]), float(pressure[j]), float(bv[j]))
+            try:
+                est.baro(float(t_baro[j]), float(pressure[j]), float(bv[j]))
+            except NUMERICAL_FAILURES:
+                _failed(est)
             j += 1
-        if est.imu(float(t_imu[i]), accel[i], gyro[i], float(av[i]), float(gv[i])) and est.ready:
+        try:
+            stepped = est.imu(float(t_imu[i]), accel[i], gyro[i], float(av[i]), float(gv[i]))
+        except NUMERICAL_FAILURES:
+            _failed(est)
+            continue
+        if stepped and est.ready:
             xs[i], ps[i], ok[i] = est.x, est.P[:b, :b], True
     return Run3D(t_imu[ok], xs[ok], ps[ok], est.counts,
                  {k: np.asarray(v, dtype=float) for k, v in est.nis.items()})
+
+
+def _failed(est: Estimator3D) -> None:
+    """A step raised (:data:`NUMERICAL_FAILURES`): the sample is lost, the filter resets (counted)
+    and the next IMU sample initialises it again, as after a non-finite state."""
+    est.counts.resets += 1
+    est.t = math.nan
 
 
 class Samples3D(NamedTuple):
@@ -92,7 +107,8 @@ class Buffers3D(NamedTuple):
     ok: NDArray[np.bool_]  # (n,) an estimate after that IMU sample
     nis_imu: Array  # (n,) NIS of each fused IMU sample, in order
     nis_baro: Array  # (m,) NIS of each fused pressure, in order
-    counts: NDArray[np.int64]  # (5,) IMU samples, pressures, gated IMU, gated pressures, model failures
+    counts: NDArray[np.int64]  # (7,) IMU samples, pressures, gated IMU, gated pressures, model
+    # failures; where to resume (IMU, pressure index) if the step running now raises
 
 
 class Resume(NamedTuple):
@@ -129,6 +145,7 @@ def _loop(m: FilterModel, f: Constants3D, s: Samples3D, out: Buffers3D, x: Array
     j = start.j
     for i in range(start.i, n):
         while j < nb and t_baro[j] <= t_imu[i]:
+            counts[5], counts[6] = i, j + 1
             baro = ukf.Measurement(np.array([s.pressure[j]]), np.array([[s.baro_var[j]]]), f.gate_baro)
             nis, good = ukf.baro_step(m, f.ut, x, P, t_baro[j] - t, baro)
             out.nis_baro[counts[1]] = nis
@@ -147,6 +164,7 @@ def _loop(m: FilterModel, f: Constants3D, s: Samples3D, out: Buffers3D, x: Array
             R[3 + k, 3 + k] = s.gyro_var[i]
             z[k] = s.accel[i, k]
             z[3 + k] = s.gyro[i, k]
+        counts[5], counts[6] = i + 1, j
         status, nis, good = ukf.imu_step(m, f.ut, x, P, Q, dt, imu)
         t = t_imu[i]
         out.nis_imu[counts[0]] = nis
@@ -177,7 +195,7 @@ def run_compiled(est: Estimator3D, t_imu: Array, accel: Array, gyro: Array, acce
     ps = np.empty((n, b, b))
     ok = np.zeros(n, dtype=bool)
     nis_imu, nis_baro = np.full(n, math.nan), np.full(m, math.nan)
-    counts = np.zeros(5, dtype=np.int64)
+    counts = np.zeros(7, dtype=np.int64)
     out = Buffers3D(xs, ps, ok, nis_imu, nis_baro, counts)
     qd = np.ascontiguousarray(np.diag(est.cfg.process_noise(1.0)))
     f = Constants3D(est.ut, qd, float(est.cfg.accel_model_std**2), float(est.gate_imu), float(est.gate_baro))
@@ -197,7 +215,12 @@ def run_compiled(est: Estimator3D, t_imu: Array, accel: Array, gyro: Array, acce
             i += 1
         if i >= n:
             break
-        i, j = _loop(est.model, f, samples, out, est.x, est.P, Resume(i, j, float(est.t)))
+        try:
+            i, j = _loop(est.model, f, samples, out, est.x, est.P, Resume(i, j, float(est.t)))
+        except NUMERICAL_FAILURES:  # the step at counts[5:7] raised: as run_arrays, reset after it
+            i, j = int(counts[5]), int(counts[6])
+            _failed(est)
+            continue
         if i < n or not (np.all(np.isfinite(est.x)) and np.all(np.isfinite(est.P))):
             est.counts.resets += 1
             est.t = math.nan
