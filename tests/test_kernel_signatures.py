@@ -13,7 +13,7 @@ LIMIT = 10
 def _compiled(node: ast.FunctionDef) -> bool:
     names = {d.id if isinstance(d, ast.Name) else getattr(d, "attr", "") for d in
              (dec.func if isinstance(dec, ast.Call) else dec for dec in node.decorator_list)}
-    return bool(names & {"jit", "njit", "inline"})
+    return bool(names & {"jit", "jit_nogil", "njit", "inline"})
 
 
 def _counts() -> dict[str, dict[str, int]]:
