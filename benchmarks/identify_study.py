@@ -22,12 +22,14 @@ pitch is reported.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import shutil
 import sys
 import tempfile
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -43,8 +45,35 @@ def truth_values(nominal: dict[str, float], tau: float) -> dict[str, float]:
             "k33": 2.3, "tau": tau}
 
 
+def _replaced(obj: Any, path: Sequence[str], value: float, item: str) -> Any:
+    if not dataclasses.is_dataclass(obj) or not hasattr(obj, path[0]):
+        raise SystemExit(f"--sensor-set {item!r}: {type(obj).__name__} has no field {path[0]!r}")
+    sub = value if len(path) == 1 else _replaced(getattr(obj, path[0]), path[1:], value, item)
+    return dataclasses.replace(obj, **{path[0]: sub})  # type: ignore[type-var]
+
+
+def sensor_profile(name: str, settings: Sequence[str] = ()) -> Any:
+    """The sensor profile ``name`` with ``settings`` (``imu.accel.bias_sigma=0``, dotted field
+    paths of :class:`~parachute_ros.core.sensors.models.SensorProfile`, numbers) applied: a
+    per-run draw switched off to see whether it is what the reported sigmas miss."""
+    from parachute_ros.core.sensors.models import load_sensor_profile
+
+    prof = load_sensor_profile(name)
+    for item in settings:
+        key, sep, text = item.partition("=")
+        path = key.split(".")
+        try:
+            value = float(text)
+        except ValueError as err:
+            raise SystemExit(f"--sensor-set {item!r}: expected FIELD.PATH=NUMBER") from err
+        if not sep or len(path) < 2:
+            raise SystemExit(f"--sensor-set {item!r}: expected FIELD.PATH=NUMBER, e.g. imu.accel.bias_sigma=0")
+        prof = _replaced(prof, path, value, item)
+    return prof
+
+
 def one_run(preset: str, tau: float, seed: int, *, duration: float, variable: bool,
-            workdir: Path) -> dict[str, Any]:
+            workdir: Path, sensors: Any = None) -> dict[str, Any]:
     from parachute_ros.bag.reader import read_series, read_truth
     from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
     from parachute_ros.core.estimation import load_estimator_config
@@ -63,8 +92,9 @@ def one_run(preset: str, tau: float, seed: int, *, duration: float, variable: bo
             "apparent_mass": {"model": "table", "table": "illustrative_hemispherical"}})
     bag = workdir / f"{preset}_{tau:g}_{seed}{'_var' if variable else ''}.mcap"
     t0 = time.perf_counter()
-    bag = make_drop_bag(true_system, load_sensor_profile("consumer"), bag,
-                        DropBagOptions(duration_s=duration, seed=seed, force=True)).path
+    drop = make_drop_bag(true_system, sensors or load_sensor_profile("consumer"), bag,
+                         DropBagOptions(duration_s=duration, seed=seed, force=True))
+    bag = drop.path
     t_bag = time.perf_counter() - t0
     series = read_series(bag, missing="skip")
     tr = read_truth(bag)
@@ -79,9 +109,14 @@ def one_run(preset: str, tau: float, seed: int, *, duration: float, variable: bo
         "make_bag_set": [f"{k}={json.dumps(v)}" for k, v in ov.items()],
         "estimate": ident.fit.values, "std": fi.std, "identifiable": fi.identifiable,
         "nis_per_dimension": ident.fit.nis_sum / ident.fit.dimensions,
-        "evaluations": ident.fit.evaluations, "seconds_identify": t_id, "seconds_bag": t_bag,
+        "evaluations": ident.fit.evaluations, "optimizer": ident.fit.optimizer, "start": ident.fit.start,
+        "seconds_identify": t_id, "seconds_bag": t_bag,
         "pitch_rms_identified": pitch_rms(ident.pitch, "identified"),
         "pitch_rms_nominal": pitch_rms(ident.pitch, "nominal"),
+        # the per-run sensor draws (sensor frame; bias at the first sample)
+        "draws": {"accel_bias": drop.imu.accel_bias[0].tolist(), "gyro_bias": drop.imu.gyro_bias[0].tolist(),
+                  "accel_scale": drop.imu.accel_scale.tolist(), "gyro_scale": drop.imu.gyro_scale.tolist(),
+                  "baro_offset_pa": drop.baro.offset_pa},
     }
     if variable:
         paper = system_with(ident.system, {"k11": 1.3, "k33": 2.0})
@@ -130,6 +165,44 @@ def summarize(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+DRAWS = (("accel_bias", 0), ("accel_bias", 2), ("gyro_bias", 1), ("accel_scale", 0), ("accel_scale", 2),
+         ("gyro_scale", 1), ("baro_offset_pa", None))
+
+
+def z_table(rows: list[dict[str, Any]]) -> str:
+    """Per case: mean and sd of z = (estimate - truth) / sigma per parameter, the correlation
+    over the runs of the relative errors of dCN/dalpha, k33 and k11, and the correlation of the
+    dCN/dalpha error with each per-run sensor draw (pitch-plane axes x, z of the accelerometer,
+    y of the gyro)."""
+    names = ("cn_alpha", "ct0", "k33", "k11", "tau")
+    head = ["| preset | tau s | runs |", *(f" z {n} mean/sd |" for n in names),
+            " corr(cn_alpha,k33) | corr(cn_alpha,k11) |",
+            *(f" r {d}{'' if i is None else 'xyz'[i]} |" for d, i in DRAWS)]
+    lines = ["".join(head), "|---" * (3 + len(names) + 2 + len(DRAWS)) + "|"]
+    for preset in PRESETS:
+        for tau in sorted({r["tau"] for r in rows}):
+            sel = [r for r in rows if r["preset"] == preset and r["tau"] == tau and not r["variable"]
+                   and all(r["identifiable"][n] for n in names if n in r["identifiable"])]
+            if len(sel) < 3:
+                continue
+            cells = [preset, f"{tau:g}", str(len(sel))]
+            for n in names:
+                z = np.array([(r["estimate"][n] - r["truth"][n]) / r["std"][n] for r in sel])
+                cells.append(f"{np.mean(z):+.2f} / {np.std(z, ddof=1):.2f}")
+            rel = {n: np.array([r["estimate"][n] / r["truth"][n] - 1.0 for r in sel])
+                   for n in ("cn_alpha", "k33", "k11")}
+            cells += [f"{np.corrcoef(rel['cn_alpha'], rel[n])[0, 1]:+.2f}" for n in ("k33", "k11")]
+            for d, i in DRAWS:
+                if not all("draws" in r for r in sel):
+                    cells.append("-")
+                    continue
+                x = np.array([r["draws"][d] if i is None else r["draws"][d][i] for r in sel])
+                ok = np.std(x) > 0
+                cells.append(f"{np.corrcoef(rel['cn_alpha'], x)[0, 1]:+.2f}" if ok else "off")
+            lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     from tqdm import tqdm
 
@@ -141,6 +214,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--variable", type=int, default=1,
                     help="seeds of the variable-apparent-mass comparison per preset (default 1)")
     ap.add_argument("--taus", default="0,0.2,0.4", help="lags of the truth, s (default 0,0.2,0.4)")
+    ap.add_argument("--presets", default=",".join(PRESETS), help="canopy presets (default: both)")
+    ap.add_argument("--sensors", default="consumer", help="sensor profile of the drops (default consumer)")
+    ap.add_argument("--sensor-set", action="append", default=[], metavar="FIELD.PATH=NUMBER",
+                    help="override a field of the sensor profile, e.g. imu.accel.bias_sigma=0 "
+                         "(repeatable): a per-run draw switched off")
     ap.add_argument("--smoke", action="store_true", help="one short cruciform drop, tau 0.2 s")
     args = ap.parse_args(argv)
     if args.out is None and not args.smoke:
@@ -154,26 +232,29 @@ def main(argv: list[str] | None = None) -> int:
         jobs = [("cruciform_4to1", 0.2, 1, False)]
         args.duration = 20.0
     else:
+        presets = [p for p in args.presets.split(",") if p]
         jobs = [(p, 0.2, s, True) for s in range(args.first_seed, args.first_seed + args.variable)
-                for p in PRESETS]
+                for p in presets]
         jobs += [(p, tau, s, False) for s in range(args.first_seed, args.first_seed + args.seeds)
-                 for p in PRESETS for tau in (float(x) for x in args.taus.split(","))]
+                 for p in presets for tau in (float(x) for x in args.taus.split(","))]
+    sensors = sensor_profile(args.sensors, args.sensor_set)
     jobs = [j for j in jobs if j not in done]
     with tempfile.TemporaryDirectory() as tmp, tqdm(total=len(jobs), desc="study", unit="drop") as bar:
         for preset, tau, seed, variable in jobs:
             try:
                 row = one_run(preset, tau, seed, duration=args.duration, variable=variable,
-                              workdir=Path(tmp))
+                              workdir=Path(tmp), sensors=sensors)
             except Exception as err:  # a failed drop is recorded, the study goes on
                 print(f"{preset} tau {tau} seed {seed}: {type(err).__name__}: {err}", file=sys.stderr)
                 bar.update(1)
                 continue
+            row["sensors"] = [args.sensors, *args.sensor_set]
             rows.append(row)
             with log.open("a") as fh:
                 fh.write(json.dumps(row) + "\n")
             bar.update(1)
             bar.set_postfix_str(f"{preset} tau {tau:g} seed {seed}: {row['seconds_identify']:.0f} s")
-    text = summarize(rows) if rows else "no runs"
+    text = summarize(rows) + "\n\n" + z_table(rows) if rows else "no runs"
     (out / "summary.md").write_text(text + "\n")
     print(text)
     return 0
