@@ -8,8 +8,14 @@
    best point starts the fit.
 3. :func:`scipy.optimize.least_squares` (trust-region reflective, bounds of
    :data:`.parameters.PARAMETERS`, at most ``max_iterations`` criterion evaluations besides
-   those of the forward-difference Jacobians) on the pseudo-residuals; its Jacobian at the solution gives
-   the Fisher information (:mod:`.fisher`).
+   those of the Jacobians) on the pseudo-residuals; its Jacobian at the solution gives the
+   Fisher information (:mod:`.fisher`). The Jacobians are central differences
+   (:data:`JACOBIAN`): J is far from quadratic on the scale of the step (measured, cruciform
+   4:1, 40 s: J(+0.1 %) - J(-0.1 %) in ln k33 is 0.6 where the curvature alone gives 0), so a
+   forward difference carries an error of half the step times the curvature, about 2000 against
+   a true gradient of 300 in ln k33; the fit then stops where the forward-difference gradient
+   vanishes, displaced along the weakly determined direction (a common scale of dCN/dalpha, k11
+   and k33) by 3-6 of its sigmas, and the reported sigmas cover 0-40 % of the runs.
 """
 
 from __future__ import annotations
@@ -21,7 +27,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import least_squares
 
 from parachute_ros.core.estimation.config import EstimatorConfig
 from parachute_ros.core.evaluation.offline import run_offline
@@ -33,6 +38,7 @@ from parachute_ros.core.identification.parameters import (
     nominal_values,
     to_coordinates,
 )
+from parachute_ros.core.identification.scoring import minimize
 from parachute_ros.core.model.system import System
 from parachute_ros.core.sensors.series import SampleSeries
 
@@ -94,7 +100,7 @@ def learned_start(system: System, cfg: EstimatorConfig, series: Sequence[SampleS
 
 
 def fit(crit: Criterion, start: Mapping[str, float], *, tau_grid: Sequence[float] = TAU_GRID,
-        max_iterations: int = 15, block_s: float = BLOCK_S,
+        max_iterations: int = 20, block_s: float = BLOCK_S,
         consider: Mapping[str, float] | None = None,
         progress: Callable[[str], None] | None = None) -> FitResult:
     names = crit.names
@@ -116,21 +122,18 @@ def fit(crit: Criterion, start: Mapping[str, float], *, tau_grid: Sequence[float
     theta0 = to_coordinates(names, values0)
     lo, hi = coordinate_bounds(names)
     theta0 = np.clip(theta0, lo + 1e-9, hi - 1e-9)
-    weights: list[Array] = []
 
-    def fun(theta: Array) -> Array:
+    def fun(theta: Array) -> tuple[Array, Array]:
         e, w, _ = crit.residuals(full(theta))
-        weights[:] = [w]
         if progress:
             progress("fit")
-        return e
+        return e, w
 
-    sol = least_squares(fun, theta0, bounds=(lo, hi), method="trf", diff_step=DIFF_STEP,
-                        x_scale="jac", max_nfev=max_iterations, xtol=1e-3, ftol=1e-4)
+    sol = minimize(fun, theta0, lo, hi, step=DIFF_STEP, max_iterations=max_iterations)
     values = full(sol.x)
     e = np.asarray(sol.fun)
     nis_sum = float(e @ e)
-    w = weights[0]
+    w = sol.weights
     dims = int(np.sum(w))  # 2 per accelerometer pair, 1 otherwise
     F = information(np.asarray(sol.jac), w)
     scale = max(1.0, nis_sum / dims)
@@ -141,8 +144,9 @@ def fit(crit: Criterion, start: Mapping[str, float], *, tau_grid: Sequence[float
     return FitResult(names=names, start=dict(start), values={n: values[n] for n in names},
                      cost=0.5 * nis_sum, nis_sum=nis_sum, dimensions=dims, fisher=fisher,
                      tau_profile=profile, evaluations=crit.evaluations, counts=crit.counts(),
-                     optimizer={"status": int(sol.status), "message": str(sol.message),
-                                "nfev": int(sol.nfev), "njev": int(sol.njev or 0)},
+                     optimizer={"status": sol.status, "iterations": sol.iterations,
+                                "evaluations": sol.evaluations,
+                                "history": [list(h) for h in sol.history]},
                      consider={k: {"std": sd, "shift": dict(zip(names, (d / sd).tolist(), strict=True))}
                                for k, (d, sd) in shifts.items()})
 

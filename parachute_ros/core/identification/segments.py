@@ -17,12 +17,13 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import least_squares
 from scipy.stats import chi2
 
 from parachute_ros.core.estimation.config import EstimatorConfig
 from parachute_ros.core.identification.fisher import analyze_information, information
+from parachute_ros.core.identification.fit import DIFF_STEP
 from parachute_ros.core.identification.likelihood import Criterion, baro_factor, decimate, identification_config
+from parachute_ros.core.identification.scoring import minimize
 from parachute_ros.core.model.system import System
 from parachute_ros.core.sensors.series import SampleSeries
 
@@ -67,17 +68,16 @@ def tau_per_segment(series: SampleSeries, system: System, cfg: EstimatorConfig, 
         part = dec.select((st >= a - warmup_s) & (st <= b))
         crit = Criterion(system, fcfg, [part], ("tau",), skip_s=warmup_s)
 
-        def fun(x: Array, crit: Criterion = crit) -> Array:
-            e, _, _ = crit.residuals({**fixed, "tau": float(x[0])})
+        def fun(x: Array, crit: Criterion = crit) -> tuple[Array, Array]:
+            e, w, _ = crit.residuals({**fixed, "tau": float(x[0])})
             if progress:
                 progress("tau per segment")
-            return e
+            return e, w
 
-        sol = least_squares(fun, [max(fixed["tau"], 0.02)], bounds=([0.0], [1.5]), method="trf",
-                            diff_step=1e-3, xtol=1e-3, ftol=1e-4, max_nfev=20)
-        e = np.asarray(sol.fun)
-        _, w, _ = crit.residuals({**fixed, "tau": float(sol.x[0])})
-        F = information(np.asarray(sol.jac), w)
+        sol = minimize(fun, np.array([max(fixed["tau"], 0.02)]), np.array([0.0]), np.array([1.5]),
+                       step=DIFF_STEP, max_iterations=10)
+        e, w = sol.fun, sol.weights
+        F = information(sol.jac, w)
         fi = analyze_information(("tau",), F, {"tau": float(sol.x[0])},
                                  scale=max(1.0, float(e @ e) / float(np.sum(w))))
         m = (t >= a) & (t <= b)
