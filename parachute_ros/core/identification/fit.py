@@ -6,16 +6,13 @@
    them (:func:`learned_start`).
 2. tau: the criterion on a coarse grid (:data:`TAU_GRID`, other parameters at the start); the
    best point starts the fit.
-3. :func:`scipy.optimize.least_squares` (trust-region reflective, bounds of
-   :data:`.parameters.PARAMETERS`, at most ``max_iterations`` criterion evaluations besides
-   those of the Jacobians) on the pseudo-residuals; its Jacobian at the solution gives the
-   Fisher information (:mod:`.fisher`). The Jacobians are central differences
-   (:data:`JACOBIAN`): J is far from quadratic on the scale of the step (measured, cruciform
-   4:1, 40 s: J(+0.1 %) - J(-0.1 %) in ln k33 is 0.6 where the curvature alone gives 0), so a
-   forward difference carries an error of half the step times the curvature, about 2000 against
-   a true gradient of 300 in ln k33; the fit then stops where the forward-difference gradient
-   vanishes, displaced along the weakly determined direction (a common scale of dCN/dalpha, k11
-   and k33) by 3-6 of its sigmas, and the reported sigmas cover 0-40 % of the runs.
+3. Bounded Fisher scoring (:func:`.scoring.minimize`: central-difference Jacobians, steps on
+   the Fisher information J' W J, at most ``max_iterations`` Jacobians) on the pseudo-residuals;
+   its Jacobian at the solution gives the Fisher information (:mod:`.fisher`). (Measured on a
+   40 s cruciform 4:1 drop: J is far from quadratic on the scale of the difference step, and
+   :func:`scipy.optimize.least_squares` with forward differences stopped where the
+   forward-difference gradient vanishes, displaced along the weakly determined direction, a
+   common scale of dCN/dalpha, k11 and k33, by several of its sigmas; see :mod:`.scoring`.)
 """
 
 from __future__ import annotations

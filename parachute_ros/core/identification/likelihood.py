@@ -12,7 +12,7 @@ J = sum NIS / 2, the innovations' Gaussian negative log-likelihood without the l
 the compiled filter step reports the NIS but not S, and with the noise held fixed S is set by
 the sensor noise (log det S varies little with the parameters; see the report of issue 19).
 The pseudo-residuals e = sqrt(NIS) (|whitened innovation|, its norm for the accelerometer) have
-sum e^2 = 2 J, for :func:`scipy.optimize.least_squares`.
+sum e^2 = 2 J, for the minimiser (:mod:`.scoring`).
 
 IMU samples are averaged in blocks (``decimate``; the command's default 16: 400 Hz -> 25 Hz) and
 the barometer samples to about the same rate, with their noise covariances divided by the block
