@@ -6,13 +6,16 @@
    them (:func:`learned_start`).
 2. tau: the criterion on a coarse grid (:data:`TAU_GRID`, other parameters at the start); the
    best point starts the fit.
-3. Bounded Fisher scoring (:func:`.scoring.minimize`: central-difference Jacobians, steps on
-   the Fisher information J' W J, at most ``max_iterations`` Jacobians) on the pseudo-residuals;
-   its Jacobian at the solution gives the Fisher information (:mod:`.fisher`). (Measured on a
-   40 s cruciform 4:1 drop: J is far from quadratic on the scale of the difference step, and
-   :func:`scipy.optimize.least_squares` with forward differences stopped where the
+3. :func:`scipy.optimize.least_squares` (trust-region reflective, forward differences, at
+   most ``max_iterations`` criterion evaluations besides the Jacobians') from the start, then
+   bounded Fisher scoring (:func:`.scoring.minimize`: central-difference Jacobians, steps on
+   the Fisher information J' W J, at most ``polish_iterations`` Jacobians) from its result, on
+   the pseudo-residuals; the scoring's Jacobian at the solution gives the Fisher information
+   (:mod:`.fisher`). (Measured on a 40 s cruciform 4:1 drop: J is far from quadratic on the
+   scale of the difference step, and the trust region alone stopped where the
    forward-difference gradient vanishes, displaced along the weakly determined direction, a
-   common scale of dCN/dalpha, k11 and k33, by several of its sigmas; see :mod:`.scoring`.)
+   common scale of dCN/dalpha, k11 and k33, by several of its sigmas; scoring alone, from a
+   start far off, stalled where the filter resets or tau crosses MIN_TAU_S; see :mod:`.scoring`.)
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.optimize import least_squares
 
 from parachute_ros.core.estimation.config import EstimatorConfig
 from parachute_ros.core.evaluation.offline import run_offline
@@ -97,7 +101,7 @@ def learned_start(system: System, cfg: EstimatorConfig, series: Sequence[SampleS
 
 
 def fit(crit: Criterion, start: Mapping[str, float], *, tau_grid: Sequence[float] = TAU_GRID,
-        max_iterations: int = 20, block_s: float = BLOCK_S,
+        max_iterations: int = 15, polish_iterations: int = 10, block_s: float = BLOCK_S,
         consider: Mapping[str, float] | None = None,
         progress: Callable[[str], None] | None = None) -> FitResult:
     names = crit.names
@@ -126,7 +130,12 @@ def fit(crit: Criterion, start: Mapping[str, float], *, tau_grid: Sequence[float
             progress("fit")
         return e, w
 
-    sol = minimize(fun, theta0, lo, hi, step=DIFF_STEP, max_iterations=max_iterations)
+    # a trust region with forward differences brings the fit near the minimum from a start far
+    # off (robust where the filter resets or tau crosses MIN_TAU_S); Fisher scoring with central
+    # differences then reaches the minimum along the weakly determined direction (module doc, 3.)
+    near = least_squares(lambda th: fun(th)[0], theta0, bounds=(lo, hi), method="trf",
+                         diff_step=DIFF_STEP, x_scale="jac", max_nfev=max_iterations, xtol=1e-3, ftol=1e-4)
+    sol = minimize(fun, np.asarray(near.x), lo, hi, step=DIFF_STEP, max_iterations=polish_iterations)
     values = full(sol.x)
     e = np.asarray(sol.fun)
     nis_sum = float(e @ e)
@@ -141,7 +150,9 @@ def fit(crit: Criterion, start: Mapping[str, float], *, tau_grid: Sequence[float
     return FitResult(names=names, start=dict(start), values={n: values[n] for n in names},
                      cost=0.5 * nis_sum, nis_sum=nis_sum, dimensions=dims, fisher=fisher,
                      tau_profile=profile, evaluations=crit.evaluations, counts=crit.counts(),
-                     optimizer={"status": sol.status, "iterations": sol.iterations,
+                     optimizer={"trust_region": {"status": int(near.status), "nfev": int(near.nfev),
+                                                 "cost": float(near.cost)},
+                                "status": sol.status, "iterations": sol.iterations,
                                 "evaluations": sol.evaluations,
                                 "history": [list(h) for h in sol.history]},
                      consider={k: {"std": sd, "shift": dict(zip(names, (d / sd).tolist(), strict=True))}
