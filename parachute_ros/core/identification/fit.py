@@ -6,16 +6,16 @@
    them (:func:`learned_start`).
 2. tau: the criterion on a coarse grid (:data:`TAU_GRID`, other parameters at the start); the
    best point starts the fit.
-3. :func:`scipy.optimize.least_squares` (trust-region reflective, forward differences, at
-   most ``max_iterations`` criterion evaluations besides the Jacobians') from the start, then
-   bounded Fisher scoring (:func:`.scoring.minimize`: central-difference Jacobians, steps on
-   the Fisher information J' W J, at most ``polish_iterations`` Jacobians) from its result, on
-   the pseudo-residuals; the scoring's Jacobian at the solution gives the Fisher information
-   (:mod:`.fisher`). (Measured on a 40 s cruciform 4:1 drop: J is far from quadratic on the
+3. Bounded Fisher scoring (:func:`.scoring.minimize`: central-difference Jacobians, steps on
+   the Fisher information J' W J, at most ``max_iterations`` Jacobians) on the pseudo-residuals;
+   its Jacobian at the solution gives the Fisher information (:mod:`.fisher`). Where it stalls
+   far from a minimum (no step decreases J while the predicted decrease exceeds
+   :data:`STALL_DECREASE`: the filter resets, or tau crosses MIN_TAU_S, where the criterion has
+   a kink), :func:`scipy.optimize.least_squares` (trust region, forward differences) from there
+   and scoring again. (Measured on a 40 s cruciform 4:1 drop: J is far from quadratic on the
    scale of the difference step, and the trust region alone stopped where the
    forward-difference gradient vanishes, displaced along the weakly determined direction, a
-   common scale of dCN/dalpha, k11 and k33, by several of its sigmas; scoring alone, from a
-   start far off, stalled where the filter resets or tau crosses MIN_TAU_S; see :mod:`.scoring`.)
+   common scale of dCN/dalpha, k11 and k33, by several of its sigmas; see :mod:`.scoring`.)
 """
 
 from __future__ import annotations
@@ -51,6 +51,8 @@ START_RANGE = (0.7, 1.4)  # learned factors used as start values
 #: data-sheet tolerance of +-0.5 % for both (config/sensors/icm42688p.yaml; the filter's
 #: gyro.scale_error_std is the same value)
 CONSIDER = {"gyro": 0.005, "accel": 0.005}
+#: predicted decrease of J above which a scoring that found no decreasing step has stalled
+STALL_DECREASE = 1.0
 BLOCK_S = 4.0  # s, blocks of the score sums of the sandwich covariance (fisher.block_scores)
 
 
@@ -101,7 +103,7 @@ def learned_start(system: System, cfg: EstimatorConfig, series: Sequence[SampleS
 
 
 def fit(crit: Criterion, start: Mapping[str, float], *, tau_grid: Sequence[float] = TAU_GRID,
-        max_iterations: int = 15, polish_iterations: int = 10, block_s: float = BLOCK_S,
+        max_iterations: int = 20, block_s: float = BLOCK_S,
         consider: Mapping[str, float] | None = None,
         progress: Callable[[str], None] | None = None) -> FitResult:
     names = crit.names
@@ -130,12 +132,19 @@ def fit(crit: Criterion, start: Mapping[str, float], *, tau_grid: Sequence[float
             progress("fit")
         return e, w
 
-    # a trust region with forward differences brings the fit near the minimum from a start far
-    # off (robust where the filter resets or tau crosses MIN_TAU_S); Fisher scoring with central
-    # differences then reaches the minimum along the weakly determined direction (module doc, 3.)
-    near = least_squares(lambda th: fun(th)[0], theta0, bounds=(lo, hi), method="trf",
-                         diff_step=DIFF_STEP, x_scale="jac", max_nfev=max_iterations, xtol=1e-3, ftol=1e-4)
-    sol = minimize(fun, np.asarray(near.x), lo, hi, step=DIFF_STEP, max_iterations=polish_iterations)
+    sol = minimize(fun, theta0, lo, hi, step=DIFF_STEP, max_iterations=max_iterations)
+    trust: dict[str, Any] = {}
+    if sol.status == "no decrease" and sol.history and sol.history[-1][1] > STALL_DECREASE:
+        # stalled far from a minimum (where the filter resets or tau crosses MIN_TAU_S the
+        # gradient misleads): a trust region with forward differences, then scoring again
+        near = least_squares(lambda th: fun(th)[0], sol.x, bounds=(lo, hi), method="trf",
+                             diff_step=DIFF_STEP, x_scale="jac", max_nfev=15, xtol=1e-3, ftol=1e-4)
+        again = minimize(fun, np.asarray(near.x), lo, hi, step=DIFF_STEP, max_iterations=max_iterations // 2)
+        trust = {"status": int(near.status), "nfev": int(near.nfev), "cost": float(near.cost),
+                 "cost_before": 0.5 * float(sol.fun @ sol.fun)}
+        if again.fun @ again.fun < sol.fun @ sol.fun:
+            again.evaluations += sol.evaluations + int(near.nfev)
+            sol = again
     values = full(sol.x)
     e = np.asarray(sol.fun)
     nis_sum = float(e @ e)
@@ -150,9 +159,7 @@ def fit(crit: Criterion, start: Mapping[str, float], *, tau_grid: Sequence[float
     return FitResult(names=names, start=dict(start), values={n: values[n] for n in names},
                      cost=0.5 * nis_sum, nis_sum=nis_sum, dimensions=dims, fisher=fisher,
                      tau_profile=profile, evaluations=crit.evaluations, counts=crit.counts(),
-                     optimizer={"trust_region": {"status": int(near.status), "nfev": int(near.nfev),
-                                                 "cost": float(near.cost)},
-                                "status": sol.status, "iterations": sol.iterations,
+                     optimizer={"trust_region": trust, "status": sol.status, "iterations": sol.iterations,
                                 "evaluations": sol.evaluations,
                                 "history": [list(h) for h in sol.history]},
                      consider={k: {"std": sd, "shift": dict(zip(names, (d / sd).tolist(), strict=True))}
