@@ -11,8 +11,8 @@
    its Jacobian at the solution gives the Fisher information (:mod:`.fisher`). Where it stalls
    far from a minimum (no step decreases J while the predicted decrease exceeds
    :data:`STALL_DECREASE`: the filter resets, or tau crosses MIN_TAU_S, where the criterion has
-   a kink), :func:`scipy.optimize.least_squares` (trust region, forward differences) from there
-   and scoring again. (Measured on a 40 s cruciform 4:1 drop: J is far from quadratic on the
+   a kink), :func:`scipy.optimize.least_squares` (trust region, forward differences) from the
+   start and scoring from its result; the better of the two. (Measured on a 40 s cruciform 4:1 drop: J is far from quadratic on the
    scale of the difference step, and the trust region alone stopped where the
    forward-difference gradient vanishes, displaced along the weakly determined direction, a
    common scale of dCN/dalpha, k11 and k33, by several of its sigmas; see :mod:`.scoring`.)
@@ -136,8 +136,9 @@ def fit(crit: Criterion, start: Mapping[str, float], *, tau_grid: Sequence[float
     trust: dict[str, Any] = {}
     if sol.status == "no decrease" and sol.history and sol.history[-1][1] > STALL_DECREASE:
         # stalled far from a minimum (where the filter resets or tau crosses MIN_TAU_S the
-        # gradient misleads): a trust region with forward differences, then scoring again
-        near = least_squares(lambda th: fun(th)[0], sol.x, bounds=(lo, hi), method="trf",
+        # gradient misleads): a trust region with forward differences from the start, then
+        # scoring from its result; the better of the two
+        near = least_squares(lambda th: fun(th)[0], theta0, bounds=(lo, hi), method="trf",
                              diff_step=DIFF_STEP, x_scale="jac", max_nfev=15, xtol=1e-3, ftol=1e-4)
         again = minimize(fun, np.asarray(near.x), lo, hi, step=DIFF_STEP, max_iterations=max_iterations // 2)
         trust = {"status": int(near.status), "nfev": int(near.nfev), "cost": float(near.cost),
