@@ -12,8 +12,8 @@
    far from a minimum (no step decreases J while the predicted decrease exceeds
    :data:`STALL_DECREASE`: the filter resets, or tau crosses MIN_TAU_S, where the criterion has
    a kink), :func:`scipy.optimize.least_squares` (trust region, forward differences) from the
-   start and scoring from its result; the better of the two. (Measured on a 40 s cruciform 4:1 drop: J is far from quadratic on the
-   scale of the difference step, and the trust region alone stopped where the
+   start and scoring from its result; the better of the two. (Measured on a 40 s cruciform 4:1
+   drop: J is far from quadratic on the scale of the difference step, and the trust region alone stopped where the
    forward-difference gradient vanishes, displaced along the weakly determined direction, a
    common scale of dCN/dalpha, k11 and k33, by several of its sigmas; see :mod:`.scoring`.)
 """
@@ -39,7 +39,7 @@ from parachute_ros.core.identification.parameters import (
     nominal_values,
     to_coordinates,
 )
-from parachute_ros.core.identification.scoring import minimize
+from parachute_ros.core.identification.scoring import jacobian, minimize
 from parachute_ros.core.model.system import System
 from parachute_ros.core.sensors.series import SampleSeries
 
@@ -154,7 +154,7 @@ def fit(crit: Criterion, start: Mapping[str, float], *, tau_grid: Sequence[float
     F = information(np.asarray(sol.jac), w)
     scale = max(1.0, nis_sum / dims)
     B = block_scores(np.asarray(sol.jac), e, crit.times, block_s)
-    shifts = consider_shifts(crit, values, np.asarray(sol.jac), e, consider)
+    shifts = consider_shifts(crit, values, np.asarray(sol.jac), e, consider, weights=w, bounds=(lo, hi))
     fisher = analyze_information(names, F, values, scale=scale, scores=B,
                                  consider=[d for d, _ in shifts.values()])
     return FitResult(names=names, start=dict(start), values={n: values[n] for n in names},
@@ -175,23 +175,42 @@ def scaled_series(series: SampleSeries, sensor: str, factor: float) -> SampleSer
 
 
 def consider_shifts(crit: Criterion, values: Mapping[str, float], jac: Array, e: Array,
-                    consider: Mapping[str, float]) -> dict[str, tuple[Array, float]]:
+                    consider: Mapping[str, float], *, weights: Array | None = None,
+                    bounds: tuple[Array, Array] | None = None) -> dict[str, tuple[Array, float]]:
     """Per unmodelled sensor error (``consider``: {"gyro" | "accel": std of the scale-factor
     error, a fraction}) the shift of the estimate (optimiser coordinates) that one std of it
-    causes, linearised: d theta = -(J'J)^-1 J' de/ds sd, with de/ds from one evaluation on the
-    scaled data. The scale factors are one draw per drop that no innovation reveals; their
+    causes: d theta = -F^-1 (g(sd) - g(0)), g = J' e the gradient of J at the estimate on the
+    data scaled by 1 + sd (its Jacobian by central differences) and on the data as they are, F =
+    J' W J; coordinates on a bound (``bounds``) stay. The change of the Jacobian with the scale
+    is part of it: without it (d theta = -(J'J)^-1 J' de, the change of the residuals only) the
+    shifts came out 2.2-2.6 times smaller than those of a re-fit on the scaled data (cruciform
+    4:1, 60 s, tau 0, seed 2: gyro -0.87 against -1.92 in ln dCN/dalpha; with the Jacobian's
+    change -1.64). The scale factors are one draw per drop that no innovation reveals; their
     shifts enter the covariance as consider terms (:func:`.fisher.analyze_information`)."""
     out: dict[str, tuple[Array, float]] = {}
-    jtj = jac.T @ jac
-    if not consider or np.linalg.matrix_rank(jtj) < jtj.shape[0]:
+    w = np.ones(e.size) if weights is None else weights
+    F = jac.T @ (jac * w[:, None])
+    names = crit.names
+    theta = to_coordinates(names, values)
+    lo, hi = bounds if bounds is not None else coordinate_bounds(names)
+    free = np.flatnonzero((theta > lo) & (theta < hi))
+    if not consider or free.size == 0 or np.linalg.matrix_rank(F[np.ix_(free, free)]) < free.size:
         return out
-    h = 1e-3
+    fixed = {k: v for k, v in values.items() if k not in names}
+    g0 = jac.T @ e
     for sensor, sd in consider.items():
         if sd <= 0.0:
             continue
-        c = crit.with_series([scaled_series(s, sensor, 1.0 + h) for s in crit.series])
-        es, _, _ = c.residuals(values)
+        c = crit.with_series([scaled_series(s, sensor, 1.0 + sd) for s in crit.series])
+
+        def fun(th: Array, c: Criterion = c) -> tuple[Array, Array]:
+            r, wr, _ = c.residuals({**fixed, **from_coordinates(names, th)})
+            return r, wr
+
+        es, _ = fun(theta)
+        js, _ = jacobian(fun, theta, es, lo, hi, DIFF_STEP)
         crit.evaluations += c.evaluations
-        d = -np.linalg.solve(jtj, jac.T @ ((es - e) / h)) * sd
-        out[sensor] = (np.asarray(d), float(sd))
+        d = np.zeros(theta.size)
+        d[free] = -np.linalg.solve(F[np.ix_(free, free)], (js.T @ es - g0)[free])
+        out[sensor] = (d, float(sd))
     return out
