@@ -186,14 +186,27 @@ class Listener:
                       f"publishers on {topics}")
         time.sleep(0.5)  # let the reader side of the DDS match settle too
 
-    def call(self, srv_type: Any, name: str, request: Any, timeout: float = 10.0) -> Any:
+    def call(self, srv_type: Any, name: str, request: Any, timeout: float = 10.0, *, attempt_s: float = 2.5) -> Any:
+        """The service's response; the request is sent again every ``attempt_s`` until ``timeout``:
+        a request sent as soon as wait_for_service returns can be lost while the server's response
+        writer has not yet matched the client's reader (DDS discovery is per endpoint; seen once
+        in a full run: get_parameters unanswered for 10 s). The services called here (get,
+        describe, set parameters with the same values) are idempotent."""
         client = self.node.create_client(srv_type, name)
         try:
             if not client.wait_for_service(timeout_sec=timeout):
                 raise TimeoutError(f"service {name} not available")
-            future = client.call_async(request)
-            self.wait_for(future.done, timeout, f"the response of {name}")
-            return future.result()
+            deadline = time.monotonic() + timeout
+            while True:
+                future = client.call_async(request)
+                try:
+                    self.wait_for(future.done, min(attempt_s, max(deadline - time.monotonic(), 0.05)),
+                                  f"the response of {name}")
+                    return future.result()
+                except TimeoutError:
+                    client.remove_pending_request(future)
+                    if time.monotonic() >= deadline:
+                        raise TimeoutError(f"timed out after {timeout} s waiting for the response of {name}") from None
         finally:
             self.node.destroy_client(client)
 
