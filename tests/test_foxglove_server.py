@@ -102,7 +102,8 @@ def test_a_foxglove_client_receives_the_estimates_the_node_published(tmp_path: P
         client = FoxgloveClient(f"ws://127.0.0.1:{port}", WATCHED)
         feeder.wait_for_node()
         feeder.wait_for(lambda: feeder.node.count_subscribers("/estimate") >= 2, 20, "the dashboard")
-        time.sleep(1.0)
+        time.sleep(3.0)  # the graph lists the server's subscription before the node's publisher has
+        # matched it (1.0 s was short once: 14 estimates went out before the match)
         feeder.replay(d.samples, rate=1.0, clock=False)
         feeder.settle()
         time.sleep(1.0)

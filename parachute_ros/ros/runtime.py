@@ -71,16 +71,20 @@ def destroy(node: Node) -> None:
 
 def run_node(factory: Callable[[], Node], name: str, args: list[str] | None = None) -> int:
     try:
-        return _run(factory, name, args)
-    except (KeyboardInterrupt, ExternalShutdownException):  # Ctrl-C at any moment: a clean exit
-        return 0
-    except Exception:
-        if rclpy_ok():
-            raise
-        # the signal handler shut the context down while rclpy was busy (in a callback's take:
-        # "RuntimeError: Unable to convert call argument '0' ..."; while the node was being
-        # built or destroyed): a stop like any other
-        return 0
+        try:
+            return _run(factory, name, args)
+        except (KeyboardInterrupt, ExternalShutdownException):  # Ctrl-C at any moment: a clean exit
+            return 0
+        except Exception:
+            if rclpy_ok():
+                raise
+            # the signal handler shut the context down while rclpy was busy (in a callback's take:
+            # "RuntimeError: Unable to convert call argument '0' ..."; while the node was being
+            # built or destroyed: "RCLError: failed to create service: rcl node's context is
+            # invalid"): a stop like any other
+            return 0
+    except KeyboardInterrupt:  # the same SIGINT's KeyboardInterrupt, raised by the handler chain
+        return 0  # at the next bytecode, landed inside the handler above (1 in 100 stop cycles)
     finally:
         try:
             try_shutdown()
