@@ -33,7 +33,7 @@ typecheck: $(STAMP)
 test: $(STAMP)
 	$(BIN)/ruff check parachute_ros tests benchmarks tools
 	$(BIN)/mypy parachute_ros
-	$(BIN)/python -m pytest -q -p no:cacheprovider tests
+	$(BIN)/python -m pytest -q -p no:cacheprovider --durations=30 tests
 
 demo: $(STAMP)
 	$(BIN)/parachute-ros demo --out demo_out --force

@@ -63,3 +63,24 @@ def test_calibration_finds_the_airframe_axis_on_the_pad() -> None:
     assert math.degrees(math.acos(float(z @ np.array([-1.0, 1.0, 0.0]) / math.sqrt(2.0)))) < 3.0
     assert cal.gyro_bias_rps is not None and max(abs(v) for v in cal.gyro_bias_rps) < 0.01
     assert 0.3 < float(cal.baro_noise_pa) < 2.0  # BMP581 at rest; in flight it is about 10x that
+
+
+def test_the_planar_estimate_of_a_spinning_log_says_so_and_its_tilt_stays_an_angle(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Jackpot 4 rolls about its axis at a median ~390 deg/s under the drogue and ~190 deg/s under
+    the main (SOURCE.md: 300-600 and 100-400 deg/s): each phase reports that spin and warns that
+    the pitch-plane model does not hold there; the summary's tilt is 0..180 deg even where the
+    planar filter's pitch went round (it printed an RMS of 287 deg before it was wrapped)."""
+    import json
+
+    out = tmp_path / "est"
+    assert main(["estimate", str(FIRM / "jackpot_launch_4"), "--system", "firm_jackpot4", "--out", str(out),
+                 "--no-mcap", "--no-plots"]) == 0
+    text = capsys.readouterr().out
+    s = json.loads((out / "summary.json").read_text())
+    spin = {k: p["spin_rate_median_dps"] for k, p in s["phases"].items()}
+    assert 300.0 < spin["drogue"] < 500.0 and 100.0 < spin["main"] < 300.0
+    assert all(p["rate_median_dps"] >= p["spin_rate_median_dps"] for p in s["phases"].values())
+    assert text.count("pitch-plane model holds below 30 deg/s") == 2
+    assert 0.0 <= s["descent"]["tilt_deg"]["rms"] <= 180.0
+    assert s["descent"]["tilt_deg"]["max_abs"] <= 180.0

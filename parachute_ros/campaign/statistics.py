@@ -74,6 +74,9 @@ def descent_statistics(res: OfflineResult, *, convergence_time_s: float = 5.0,
         "descent_rate_mps": _moments(c["descent_rate"]),
         "sea_level_descent_rate_mps": _moments(sea_level_rate(c["descent_rate"], c["altitude"])),
         "altitude_mean_m": float(np.mean(alt)) if alt.size else math.nan,
-        "tilt_deg": _abs_stats(c["theta"] * deg, signed=False),
+        # the tilt of the axis from the downward vertical, 0..180 deg: theta wrapped (a filter whose
+        # pitch went round, e.g. on a tumbling section, carries theta beyond +-pi)
+        "tilt_deg": _abs_stats(np.abs(np.remainder(c["theta"] + math.pi, 2.0 * math.pi) - math.pi) * deg,
+                               signed=False),
         "alpha_deg": _abs_stats(c["alpha"] * deg, signed=True),
     }

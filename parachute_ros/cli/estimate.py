@@ -27,7 +27,7 @@ from parachute_ros.core.errors import ConfigError
 from parachute_ros.core.estimation.config import EstimatorConfig
 from parachute_ros.core.estimation.consistency import chi2_band
 from parachute_ros.core.evaluation.offline import nees_series
-from parachute_ros.core.evaluation.phased import descent_reference, phase_metrics
+from parachute_ros.core.evaluation.phased import PLANAR_SPIN_LIMIT_DPS, descent_reference, imu_rates, phase_metrics
 from parachute_ros.core.evaluation.phases import Flight
 from parachute_ros.core.model.system import System, load_system
 from parachute_ros.core.model.system_phases import load_phase_systems
@@ -191,9 +191,13 @@ def phases_summary(series: SampleSeries, parts: list[Any], cfg: Any, reference: 
     b = series.baro
     ref_v = descent_reference(b.t, b.pressure_pa)
     sensors = FUSED[cfg.mode][:3]
-    return {phase.name: phase_metrics(phase, system, res, b.t, ref_v, sensors=sensors, epoch_s=t0,
-                                      band_probability=cfg.health.band_probability, logger=reference)
-            for phase, system, res in parts}
+    out = {}
+    for phase, system, res in parts:
+        out[phase.name] = phase_metrics(phase, system, res, b.t, ref_v, sensors=sensors, epoch_s=t0,
+                                        band_probability=cfg.health.band_probability, logger=reference)
+        if series.imu.t.size and phase.steady is not None:
+            out[phase.name].update(imu_rates(series, system, *phase.steady))
+    return out
 
 
 FUSED = {"imu_baro": ("accel", "gyro", "baro", "orientation"), "baro_only": ("baro",),
@@ -209,6 +213,11 @@ def only_fused(summary: dict[str, Any], mode: str) -> dict[str, Any]:
         if key in out:
             out[key] = {k: v for k, v in out[key].items() if k in keep}
     return out
+
+
+def _fraction(v: float | None) -> str:
+    """A fraction as printed: two decimals, "-" when there is none (no 10 s block)."""
+    return "-" if v is None or not math.isfinite(v) else f"{v:.2f}"
 
 
 def summary_table(summary: dict[str, Any]) -> str:
@@ -241,8 +250,15 @@ def summary_table(summary: dict[str, Any]) -> str:
         lines.append(f"phase {name} ({p['steady_s'][0]:.1f}..{p['steady_s'][1]:.1f} s, {p['system']}): descent "
                      f"rate median {p['descent_rate_median_mps']:.2f} m/s, vs 3 s baro derivative median "
                      f"error {p['median_error_mps']:+.2f} (|.| {p['median_abs_error_mps']:.2f}), 10 s means "
-                     f"within 2 sigma {p['ten_s_means_within_2sigma_fraction']}, resets {p['resets']}, "
-                     f"NIS in band {nis}")
+                     f"within 2 sigma {_fraction(p['ten_s_means_within_2sigma_fraction'])}, resets "
+                     f"{p['resets']}, NIS in band {nis}")
+        spin = p.get("spin_rate_median_dps")
+        if "accel" in p["nis_in_band_fraction"] and spin is not None and spin > PLANAR_SPIN_LIMIT_DPS:
+            lines.append(f"  warning: in phase {name} the store spins at a median {spin:.0f} deg/s about its "
+                         f"axis (|omega| {p['rate_median_dps']:.0f} deg/s); the pitch-plane model holds below "
+                         f"{PLANAR_SPIN_LIMIT_DPS:.0f} deg/s: its IMU innovations and resets there are the "
+                         "model's, not the sensors'; `parachute-ros estimate3d` runs the 3-D filter for a "
+                         "spinning store")
     for name, w in summary.get("reference", {}).get("windows", {}).items():
         if w.get("estimates"):
             lines.append(f"{name}: descent rate median {w['median_estimate_mps']:.3f} m/s vs "

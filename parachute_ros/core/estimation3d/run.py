@@ -100,6 +100,12 @@ class Constants3D(NamedTuple):
     gate_baro: float  # NIS gate of a pressure (1 dof); 0: none
 
 
+#: slots of :attr:`Buffers3D.counts`: IMU samples fused, pressures fused, IMU samples gated,
+#: pressures gated, model failures; then where to resume (IMU index, pressure index) if the
+#: step running now raises
+N_IMU, N_BARO, GATED_IMU, GATED_BARO, MODEL_FAILURES, RESUME_IMU, RESUME_BARO = range(7)
+
+
 class Buffers3D(NamedTuple):
     """The outputs of a run, filled in place."""
     xs: Array  # (n, N_X) nominal state after each IMU sample (NaN: none)
@@ -107,8 +113,7 @@ class Buffers3D(NamedTuple):
     ok: NDArray[np.bool_]  # (n,) an estimate after that IMU sample
     nis_imu: Array  # (n,) NIS of each fused IMU sample, in order
     nis_baro: Array  # (m,) NIS of each fused pressure, in order
-    counts: NDArray[np.int64]  # (7,) IMU samples, pressures, gated IMU, gated pressures, model
-    # failures; where to resume (IMU, pressure index) if the step running now raises
+    counts: NDArray[np.int64]  # (7,) the slots N_IMU .. RESUME_BARO above
 
 
 class Resume(NamedTuple):
@@ -145,12 +150,12 @@ def _loop(m: FilterModel, f: Constants3D, s: Samples3D, out: Buffers3D, x: Array
     j = start.j
     for i in range(start.i, n):
         while j < nb and t_baro[j] <= t_imu[i]:
-            counts[5], counts[6] = i, j + 1
+            counts[RESUME_IMU], counts[RESUME_BARO] = i, j + 1
             baro = ukf.Measurement(np.array([s.pressure[j]]), np.array([[s.baro_var[j]]]), f.gate_baro)
             nis, good = ukf.baro_step(m, f.ut, x, P, t_baro[j] - t, baro)
-            out.nis_baro[counts[1]] = nis
-            counts[1] += 1
-            counts[3] += 0 if good else 1
+            out.nis_baro[counts[N_BARO]] = nis
+            counts[N_BARO] += 1
+            counts[GATED_BARO] += 0 if good else 1
             j += 1
             if not _finite(x, P):
                 return i, j
@@ -164,13 +169,13 @@ def _loop(m: FilterModel, f: Constants3D, s: Samples3D, out: Buffers3D, x: Array
             R[3 + k, 3 + k] = s.gyro_var[i]
             z[k] = s.accel[i, k]
             z[3 + k] = s.gyro[i, k]
-        counts[5], counts[6] = i + 1, j
+        counts[RESUME_IMU], counts[RESUME_BARO] = i + 1, j
         status, nis, good = ukf.imu_step(m, f.ut, x, P, Q, dt, imu)
         t = t_imu[i]
-        out.nis_imu[counts[0]] = nis
-        counts[0] += 1
-        counts[2] += 0 if good else 1
-        counts[4] += 0 if status == 0 else 1
+        out.nis_imu[counts[N_IMU]] = nis
+        counts[N_IMU] += 1
+        counts[GATED_IMU] += 0 if good else 1
+        counts[MODEL_FAILURES] += 0 if status == 0 else 1
         if not _finite(x, P):
             return i + 1, j
         out.xs[i] = x
@@ -195,7 +200,7 @@ def run_compiled(est: Estimator3D, t_imu: Array, accel: Array, gyro: Array, acce
     ps = np.empty((n, b, b))
     ok = np.zeros(n, dtype=bool)
     nis_imu, nis_baro = np.full(n, math.nan), np.full(m, math.nan)
-    counts = np.zeros(7, dtype=np.int64)
+    counts = np.zeros(RESUME_BARO + 1, dtype=np.int64)
     out = Buffers3D(xs, ps, ok, nis_imu, nis_baro, counts)
     qd = np.ascontiguousarray(np.diag(est.cfg.process_noise(1.0)))
     f = Constants3D(est.ut, qd, float(est.cfg.accel_model_std**2), float(est.gate_imu), float(est.gate_baro))
@@ -217,21 +222,21 @@ def run_compiled(est: Estimator3D, t_imu: Array, accel: Array, gyro: Array, acce
             break
         try:
             i, j = _loop(est.model, f, samples, out, est.x, est.P, Resume(i, j, float(est.t)))
-        except NUMERICAL_FAILURES:  # the step at counts[5:7] raised: as run_arrays, reset after it
-            i, j = int(counts[5]), int(counts[6])
+        except NUMERICAL_FAILURES:  # the step at the resume slots raised: as run_arrays, reset after it
+            i, j = int(counts[RESUME_IMU]), int(counts[RESUME_BARO])
             _failed(est)
             continue
         if i < n or not (np.all(np.isfinite(est.x)) and np.all(np.isfinite(est.P))):
             est.counts.resets += 1
             est.t = math.nan
     c = est.counts
-    c.imu += int(counts[0])
-    c.baro += int(counts[1])
-    c.gated["imu"] += int(counts[2])
-    c.gated["baro"] += int(counts[3])
-    c.model_failures += int(counts[4])
-    nis = {"imu": np.concatenate([np.asarray(est.nis["imu"], dtype=float), nis_imu[:counts[0]]]),
-           "baro": np.concatenate([np.asarray(est.nis["baro"], dtype=float), nis_baro[:counts[1]]])}
+    c.imu += int(counts[N_IMU])
+    c.baro += int(counts[N_BARO])
+    c.gated["imu"] += int(counts[GATED_IMU])
+    c.gated["baro"] += int(counts[GATED_BARO])
+    c.model_failures += int(counts[MODEL_FAILURES])
+    nis = {"imu": np.concatenate([np.asarray(est.nis["imu"], dtype=float), nis_imu[:counts[N_IMU]]]),
+           "baro": np.concatenate([np.asarray(est.nis["baro"], dtype=float), nis_baro[:counts[N_BARO]]])}
     if ok.all():  # no copy of the (n, b, b) covariances
         return Run3D(t_imu.copy(), xs, ps, c, nis)
     return Run3D(t_imu[ok], xs[ok], ps[ok], c, nis)

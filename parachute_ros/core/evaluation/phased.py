@@ -26,6 +26,7 @@ from parachute_ros.core.evaluation.consistency import fraction_in_band
 from parachute_ros.core.evaluation.offline import OfflineResult, merge_health, run_offline
 from parachute_ros.core.evaluation.phases import Flight, Phase, reference_descent_rate, running_median
 from parachute_ros.core.model import atmosphere
+from parachute_ros.core.model.kinematics import sensor_from_body
 from parachute_ros.core.model.system import System
 from parachute_ros.core.sensors.series import SampleSeries
 
@@ -97,6 +98,28 @@ def descent_reference(t: Array, pressure: Array) -> Array:
         return np.zeros(0)
     h = atmosphere.altitude_from_pressure(np.clip(pressure, 1000.0, 113000.0))
     return reference_descent_rate(t, running_median(t, h, 0.5))
+
+
+#: spin about the symmetry axis (deg/s, median over a steady phase) above which the pitch-plane
+#: filter's IMU model does not hold: the planar model's body axes do not roll, so a store that
+#: rolls 90 deg within 3 s (about one pitch period of the presets, 2-3 s) moves its pitch plane
+#: out of the gyro's y axis within an oscillation (the real FIRM sections roll 100-600 deg/s,
+#: issue 17); the 3-D filter (``estimate3d``) models the spin
+PLANAR_SPIN_LIMIT_DPS = 30.0
+
+
+def imu_rates(series: SampleSeries, system: System, t0: float, t1: float) -> dict[str, float]:
+    """Median rate magnitude |omega| and median |spin| (the rate about the store's symmetry axis,
+    body z of ``system``'s IMU mounting), deg/s, of the gyro samples stamped in [t0, t1] s; NaN
+    without samples."""
+    imu = series.imu
+    sel = (imu.t >= t0) & (imu.t <= t1)
+    if not np.any(sel):
+        return {"rate_median_dps": math.nan, "spin_rate_median_dps": math.nan}
+    g = np.asarray(imu.gyro, dtype=float)[sel]
+    axis = sensor_from_body(system)[:, 2]  # body z in sensor axes (v_sensor = R v_B)
+    return {"rate_median_dps": float(np.degrees(np.median(np.linalg.norm(g, axis=1)))),
+            "spin_rate_median_dps": float(np.degrees(np.median(np.abs(g @ axis))))}
 
 
 def phase_metrics(phase: Phase, system: System, res: OfflineResult, ref_t: Array, ref_v: Array, *,
