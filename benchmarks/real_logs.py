@@ -4,6 +4,7 @@
     .venv/bin/python benchmarks/real_logs.py --mode baro_only     # barometer only
     .venv/bin/python benchmarks/real_logs.py --adaptive-noise off
     .venv/bin/python benchmarks/real_logs.py --smoke              # one log (CI smoke path)
+    .venv/bin/python benchmarks/real_logs.py --param model.vertical_wind=false   # any estimator parameter
     .venv/bin/python benchmarks/real_logs.py --filter spatial     # the 3-D filter on the FIRM logs
     .venv/bin/python benchmarks/real_logs.py --filter spatial --smoke   # one FIRM log
     .venv/bin/python benchmarks/real_logs.py --filter spatial --port-error phase   # Gauss-Markov port error
@@ -66,7 +67,7 @@ def run(extra: list[str], logs: list[tuple[str, Path, str]], *, spatial: bool = 
 def table(summaries: dict[str, dict[str, Any]]) -> str:
     lines = ["| log | phase | mode | steady window s | resets | NIS in band | descent rate median m/s | "
              "median error vs 3 s baro derivative m/s (median abs) | 10 s means within 2σ (blocks) | "
-             "median σ m/s | vs logger m/s |", "|" + "---|" * 11]
+             "median σ m/s | vs logger m/s | wind_up median (σ) m/s |", "|" + "---|" * 12]
     for name, s in summaries.items():
         for ph, p in s.get("phases", {}).items():
             nis = ", ".join(f"{k} {_fmt(v, '.2f')}" for k, v in p["nis_in_band_fraction"].items())
@@ -75,7 +76,8 @@ def table(summaries: dict[str, dict[str, Any]]) -> str:
                 f"{nis} | {p['descent_rate_median_mps']:.2f} | {p['median_error_mps']:+.2f} "
                 f"({p['median_abs_error_mps']:.2f}) | {_fmt(p['ten_s_means_within_2sigma_fraction'], '.2f')} "
                 f"({p['ten_s_blocks']}) | {p['descent_rate_std_median_mps']:.2f} | "
-                f"{_fmt(p.get('logger_median_diff_mps'), '+.2f')} |")
+                f"{_fmt(p.get('logger_median_diff_mps'), '+.2f')} | {_fmt(p.get('wind_up_median_mps'), '+.2f')} "
+                f"({_fmt(p.get('wind_up_std_median_mps'), '.2f')}) |")
     lines += ["\n" + line for line in _boards(summaries)]
     return "\n".join(lines)
 
@@ -126,6 +128,8 @@ def main_() -> None:
                         help="spatial: the barometer's Gauss-Markov port error per phase, or off (default)")
     parser.add_argument("--filter", choices=("planar", "spatial"), default="planar",
                         help="planar: parachute-ros estimate (default); spatial: estimate3d on the FIRM logs")
+    parser.add_argument("--param", action="append", default=[], metavar="name=value",
+                        help="planar: an estimator parameter for every log (repeatable), e.g. model.vertical_wind=false")
     parser.add_argument("--smoke", action="store_true",
                         help="one log: Prometheus (planar), the subscale airbrakes board (spatial)")
     args = parser.parse_args()
@@ -134,7 +138,8 @@ def main_() -> None:
                  "--lever-arm", args.lever_arm]
         print(spatial_table(run(extra, SPATIAL_LOGS[:1] if args.smoke else SPATIAL_LOGS, spatial=True)))
         return
-    extra = ["--mode", args.mode, "--adaptive-noise", args.adaptive_noise]
+    extra = ["--mode", args.mode, "--adaptive-noise", args.adaptive_noise,
+             *(a for p in args.param for a in ("--param", p))]
     print(table(run(extra, LOGS[:1] if args.smoke else LOGS)))
 
 

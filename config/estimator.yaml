@@ -43,6 +43,11 @@
     # gyro.scale_error_std, never updated, so its correlation over time enters the covariance
     # without the state soaking up model error; replaces the per-sample scale-error variance
     model.consider_gyro_scale: true
+    # estimate the vertical wind wind_up (m/s, up) as a first-order Gauss-Markov state
+    # (wind.up_std, wind.tau_s): the air's vertical motion moves the store's inertial descent rate
+    # (what the barometer sees) on 10 s scales while drag holds its speed relative to the air at
+    # the model's trim
+    model.vertical_wind: false
     # ---- initial -----------------------------------------------------------
     # altitude used in imu_only mode, m MSL [-1000 .. 32000]
     initial.altitude_m: 1000.0
@@ -95,6 +100,12 @@
     # own q' error 0.0004: below 0.002 an imu_only filter's descent rate is overconfident, its speed
     # being seen through the model's swing only), rad/s^2 [0 .. 100]
     disturbance.q_std: 0.002
+    # ---- wind --------------------------------------------------------------
+    # stationary std of wind_up, also its initial std at every (re)initialisation, m/s (the 3-D
+    # filter's wind_up_std) [0 .. 20]
+    wind.up_std: 0.7
+    # correlation time of wind_up, s (the 3-D filter's wind_tau_s) [0.1 .. 10000]
+    wind.tau_s: 10.0
     # ---- accel -------------------------------------------------------------
     # accelerometer noise per sample when the message gives no covariance, m/s^2 [1e-06 .. 100]
     accel.noise_std: 0.05

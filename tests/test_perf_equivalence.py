@@ -104,6 +104,7 @@ class NumpyModel:
         self.point = est.imu_point
         self.tau = system.time_lag_s if est.cfg.model.time_lag == "pade" else 0.0
         self.tau_d, self.heun, self.max_step = 0.05, est.cfg.model.integrator == "heun", est.cfg.model.max_step_s
+        self.tau_wind = est.cfg.wind.tau_s
 
     def _opt(self, name: str) -> int | None:
         return self.lo.optional(name)
@@ -142,6 +143,9 @@ class NumpyModel:
             k = 2.0 / self.tau
             d[..., i_lag] = k * (x[..., 2] + x[..., 4] * self.p.z_c - x[..., i_lag])
             d[..., i_lag + 1] = k * (x[..., 3] - x[..., i_lag + 1])
+        if (i_w := self._opt("wind_up")) is not None:  # u, w relative to the air; wind_up up
+            d[..., 0] += x[..., i_w]
+            d[..., i_w] = -x[..., i_w] / self.tau_wind
         return d
 
     def propagate(self, x: np.ndarray, dt: float) -> np.ndarray:
@@ -176,6 +180,7 @@ class NumpyModel:
 
 @pytest.mark.parametrize("options", [
     {}, {"model.apparent_mass": "system"}, {"model.time_lag": "pade"}, {"model.integrator": "heun"},
+    {"model.vertical_wind": True, "model.time_lag": "pade", "wind.tau_s": 3.0},
     {"model.disturbance_states": False, "model.estimate_apparent_mass": False,
      "model.estimate_drag_scale": False}])
 def test_compiled_process_and_measurement_models_equal_the_numpy_ones(options: dict[str, Any]
@@ -196,6 +201,8 @@ def test_compiled_process_and_measurement_models_equal_the_numpy_ones(options: d
     if lo.has("lag_uc"):
         xs[:, lo.index("lag_uc")] = xs[:, lo.u] + 0.3
         xs[:, lo.index("lag_w")] = xs[:, lo.w] - 0.5
+    if lo.has("wind_up"):
+        xs[:, lo.index("wind_up")] = rng.normal(0.0, 1.0, 40)
     oracle = NumpyModel(est, system)
     for dt in (0.0025, 0.013):
         np.testing.assert_allclose(est.model.propagate(xs, dt), oracle.propagate(xs, dt),

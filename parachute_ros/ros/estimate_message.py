@@ -5,7 +5,10 @@ The planar (pitch-plane) filter fills the fields of the 3-D model (msg_docs/topi
 * ``tilt`` = abs(pitch), ``tilt_sigma`` = ``pitch_sigma``; ``tilt_azimuth`` = 0 for pitch >= 0
   (body z leans towards ENU +x), pi otherwise, with ``SIGMA_NOT_ESTIMATED`` (the plane is fixed);
 * ``total_angle_of_attack`` = abs(angle_of_attack), same sigma;
-* ``v`` = 0, ``spin_rate`` = 0, ``wind`` = (0, 0, 0): not estimated (``SIGMA_NOT_ESTIMATED``);
+* ``v`` = 0, ``spin_rate`` = 0: not estimated (``SIGMA_NOT_ESTIMATED``); ``wind`` = (0, 0, wind_up)
+  with the vertical wind state (``model.vertical_wind``; horizontal sigma ``SIGMA_NOT_ESTIMATED``),
+  else (0, 0, 0), every sigma ``SIGMA_NOT_ESTIMATED``; ``descent_rate`` stays -d(altitude)/dt
+  (the inertial rate: the air-relative sink minus wind_up);
 * ``horizontal_air_speed`` = abs(lateral_velocity) (still air), same sigma.
 
 The 3-D filter's estimate: :func:`spatial_descent_estimate`.
@@ -63,8 +66,10 @@ def descent_estimate(e: Estimate, stamp: Time, *, world_frame: str, child_frame:
     m.lateral_velocity, m.lateral_velocity_sigma = float(e.lateral_velocity), float(e.lateral_velocity_std)
     m.horizontal_air_speed = abs(float(e.lateral_velocity))
     m.horizontal_air_speed_sigma = float(e.lateral_velocity_std)
-    m.wind.x = m.wind.y = m.wind.z = 0.0
-    m.wind_sigma.x = m.wind_sigma.y = m.wind_sigma.z = NOT_ESTIMATED
+    m.wind.x = m.wind.y = 0.0
+    m.wind_sigma.x = m.wind_sigma.y = NOT_ESTIMATED
+    m.wind.z = float(e.parameters.get("wind_up", 0.0))
+    m.wind_sigma.z = float(e.parameters.get("wind_up_std", NOT_ESTIMATED))
     m.pitch_rate, m.pitch_rate_sigma = float(e.q), float(e.q_std)
     m.spin_rate, m.spin_rate_sigma = 0.0, NOT_ESTIMATED
     m.angle_of_attack, m.angle_of_attack_sigma = float(e.alpha), float(e.alpha_std)

@@ -3,7 +3,8 @@ of the model-error states dist_u, dist_w, dist_q from the system's own motion (t
 
 Q per second, diagonal, does not depend on the state. The dist states are first-order
 Gauss-Markov processes with correlation time :data:`DISTURBANCE_TAU_S` and stationary std sigma,
-so their white driving density is sigma sqrt(2 / tau_d). The kinematic states (altitude aside)
+so their white driving density is sigma sqrt(2 / tau_d); so is the vertical wind ``wind_up``'s
+(``wind.up_std``, ``wind.tau_s``). The kinematic states (altitude aside)
 get no noise of their own: theta' = q is exact in the pitch-plane model and the model error of
 u', w', q' is carried by the dist states.
 
@@ -187,6 +188,8 @@ class ProcessNoise:
             root = math.sqrt(2.0 / DISTURBANCE_TAU_S)  # Gauss-Markov driving density
             for axis, std in zip(("u", "w", "q"), self.disturbance_std, strict=True):
                 self.densities[f"dist_{axis}"] = std * root
+        if layout.has("wind_up"):  # Gauss-Markov: stationary std wind.up_std, time constant wind.tau_s
+            self.densities["wind_up"] = cfg.wind.up_std * math.sqrt(2.0 / cfg.wind.tau_s)
         #: diagonal of Q per second of prediction
         self.qdiag: Array = np.array([self.densities.get(name, 0.0) ** 2 for name in layout.names])
 

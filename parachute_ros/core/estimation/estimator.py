@@ -94,7 +94,8 @@ class DescentEstimator:
                                         disturbance=cfg.model.disturbance_states,
                                         apparent_mass=cfg.model.estimate_apparent_mass
                                         and cfg.model.apparent_mass != "system",
-                                        gyro_scale=cfg.model.consider_gyro_scale)
+                                        gyro_scale=cfg.model.consider_gyro_scale,
+                                        wind_up=cfg.model.vertical_wind)
         params = ModelParams.from_system(self.system)
         self.z_c = params.z_c  # m, canopy reference point on the body z axis
         self.imu_point = imu_point_body(system)
@@ -104,7 +105,7 @@ class DescentEstimator:
         #: stationary std of (dist_u m/s^2, dist_w m/s^2, dist_q rad/s^2), see :mod:`.budget`
         self.disturbance_std = noise.disturbance_std
         data = kernel.pack_filter(params, self.layout, self.imu_point, tau_s=tau,
-                                  integrator=cfg.model.integrator)
+                                  integrator=cfg.model.integrator, wind_tau_s=cfg.wind.tau_s)
         #: the compiled filter; its model (propagate, measure) also serves the initialisation
         self.model = CompiledUKF(data, qdiag=noise.qdiag, max_step_s=cfg.model.max_step_s)
         self.backend: Backend = self.model

@@ -10,7 +10,7 @@ pendulum acceleration at the store makes it wrong by tens of degrees.
 
 The covariance is J D J^T over independent error sources (tilt, velocity direction, speed, drag
 scale, barometer bias and noise, gyro bias and noise, accelerometer biases, disturbances,
-apparent masses), so the correlations (u with theta, w with the drag scale, altitude with the
+apparent masses, vertical wind), so the correlations (u with theta, w with the drag scale, altitude with the
 baro bias, q with the gyro bias) are in P0 from the start.
 """
 
@@ -98,7 +98,7 @@ def initial_state(system: System, layout: StateLayout, cfg: EstimatorConfig, dat
     # independent error sources (columns of J) with their standard deviations
     sources = ["theta", "flight_path", "speed", "drag", "baro_bias", "baro_noise", "altitude",
                "gyro_bias", "gyro_scale", "gyro_noise", "q", "accel_bias_x", "accel_bias_z",
-               "dist_u", "dist_w", "dist_q", "log_k11", "log_k33"]
+               "dist_u", "dist_w", "dist_q", "log_k11", "log_k33", "wind_up"]
     col = {name: k for k, name in enumerate(sources)}
     sd = np.zeros(len(sources))
     sd[col["theta"]] = math.radians(cfg.initial.theta_std_deg)
@@ -122,6 +122,8 @@ def initial_state(system: System, layout: StateLayout, cfg: EstimatorConfig, dat
             sd[col[f"dist_{axis}"]] = std
     if layout.has("log_k11"):
         sd[col["log_k11"]] = sd[col["log_k33"]] = APPARENT_MASS_STD
+    if layout.has("wind_up"):  # its stationary std: the air's motion is unknown at every start
+        sd[col["wind_up"]] = cfg.wind.up_std
     if data.gyro_body is not None:
         sd[col["gyro_noise"]] = math.sqrt(data.gyro_var)
     else:
@@ -153,7 +155,8 @@ def initial_state(system: System, layout: StateLayout, cfg: EstimatorConfig, dat
                       ("accel_bias_x", "accel_bias_x"),
                       ("accel_bias_z", "accel_bias_z"), ("baro_bias", "baro_bias"),
                       ("log_drag_scale", "drag"), ("dist_u", "dist_u"), ("dist_w", "dist_w"),
-                      ("dist_q", "dist_q"), ("log_k11", "log_k11"), ("log_k33", "log_k33")):
+                      ("dist_q", "dist_q"), ("log_k11", "log_k11"), ("log_k33", "log_k33"),
+                      ("wind_up", "wind_up")):
         i = layout.optional(name)
         if i is not None:
             J[i, col[src]] = 1.0

@@ -94,9 +94,9 @@ density = _inline_core(core_kernel.density)
 _forces = _inline_core(core_kernel.forces_of)
 
 # indices into FilterData.idx (-1: state absent)
-I_N, I_DIST, I_LOGK, I_GYRO, I_ACCEL, I_BARO, I_DRAG, I_LAG, I_DYN, I_GSCALE = range(10)
+I_N, I_DIST, I_LOGK, I_GYRO, I_ACCEL, I_BARO, I_DRAG, I_LAG, I_DYN, I_GSCALE, I_WIND = range(11)
 # indices into FilterData.cst
-C_TAU_LAG, C_TAU_D, C_XP, C_ZP, C_HMIN, C_HMAX, C_HEUN = range(7)
+C_TAU_LAG, C_TAU_D, C_XP, C_ZP, C_HMIN, C_HMAX, C_HEUN, C_TAU_WIND = range(8)
 ACCEL, GYRO, BARO, ORIENTATION = range(4)  # sensor codes of innovate()
 SENSOR_CODES = {"accel": ACCEL, "gyro": GYRO, "baro": BARO, "orientation": ORIENTATION}
 
@@ -116,9 +116,10 @@ class FilterData(NamedTuple):
 
 
 def pack_filter(params: ModelParams, layout: StateLayout, imu_point: Array, *, tau_s: float,
-                integrator: str) -> FilterData:
+                integrator: str, wind_tau_s: float = 10.0) -> FilterData:
     """Flatten the filter's model for the compiled kernel: ``imu_point`` (x_P, y_P, z_P) in body
-    axes from O, m; ``tau_s`` the Pade lag, s (0: none); ``integrator`` rk4 or heun."""
+    axes from O, m; ``tau_s`` the Pade lag, s (0: none); ``integrator`` rk4 or heun;
+    ``wind_tau_s`` the correlation time of the vertical wind state ``wind_up``, s."""
     lo = layout
     if not (params.am.variable or isinstance(params.am, ConstantApparentMass)):
         raise TypeError(f"compiled UKF: unsupported apparent-mass model {params.am!r}")
@@ -129,10 +130,11 @@ def pack_filter(params: ModelParams, layout: StateLayout, imu_point: Array, *, t
 
     idx = np.array([lo.n, opt("dist_u"), opt("log_k11"), opt("gyro_bias"), opt("accel_bias_x"),
                     opt("baro_bias"), opt("log_drag_scale"), opt("lag_uc"), lo.dynamic,
-                    opt("gyro_scale")],
+                    opt("gyro_scale"), opt("wind_up")],
                    dtype=np.int64)
     cst = np.array([tau_s, DISTURBANCE_TAU_S, float(imu_point[0]), float(imu_point[2]),
-                    atmosphere.H_MIN_M, atmosphere.H_MAX_M, 1.0 if integrator == "heun" else 0.0])
+                    atmosphere.H_MIN_M, atmosphere.H_MAX_M, 1.0 if integrator == "heun" else 0.0,
+                    float(wind_tau_s)])
     _, _, atm_lp = atmosphere._grid()
     return FilterData(pack(params), idx, cst, np.ascontiguousarray(atm_lp))
 
@@ -199,7 +201,14 @@ def body_accelerations(t: Tables, idx: IntArray, cst: Array, x: Array, sn: float
 @inline
 def derivative(t: Tables, idx: IntArray, cst: Array, x: Array, k11: float, k33: float,
                root: float, out: Array, scratch: Array | None) -> int:
-    """Time derivative of one state into ``out``."""
+    """Time derivative of one state into ``out``.
+
+    With the vertical wind ``wind_up`` (ENU up, first-order Gauss-Markov, correlation time
+    cst[C_TAU_WIND]) u and w are the velocity relative to the air: altitude' = the climb rate
+    relative to the air + wind_up. The accelerometer sees the inertial acceleration, which
+    differs from the air-relative u', w' by the wind's own derivative (rotated into body axes);
+    the model leaves it out: it is the Gauss-Markov state's white driving noise, treated as
+    process noise."""
     prm = t[0]
     sn, cs = math.sin(x[1]), math.cos(x[1])
     ud, wd, qd, status = body_accelerations(t, idx, cst, x, sn, cs, k11, k33, root, scratch)
@@ -218,6 +227,10 @@ def derivative(t: Tables, idx: IntArray, cst: Array, x: Array, k11: float, k33: 
         i, k2 = idx[I_LAG], 2.0 / cst[C_TAU_LAG]
         out[i] = k2 * (u + q * prm[ZC] - x[i])
         out[i + 1] = k2 * (w - x[i + 1])
+    if idx[I_WIND] >= 0:  # u, w relative to the air: the altitude also moves with the air
+        i = idx[I_WIND]
+        out[0] += x[i]
+        out[i] = -x[i] / cst[C_TAU_WIND]
     return OK
 
 

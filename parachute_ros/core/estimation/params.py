@@ -80,6 +80,11 @@ class Model:
         "gyro.scale_error_std, never updated, so its correlation over time enters the "
         "covariance without the state soaking up model error; replaces the per-sample "
         "scale-error variance")
+    vertical_wind: bool = param(False, FLAG,
+        "estimate the vertical wind wind_up (m/s, up) as a first-order Gauss-Markov state "
+        "(wind.up_std, wind.tau_s): the air's vertical motion moves the store's inertial descent "
+        "rate (what the barometer sees) on 10 s scales while drag holds its speed relative to "
+        "the air at the model's trim")
 
 
 @dataclass(frozen=True)
@@ -149,6 +154,17 @@ class Disturbance:
         "stationary std of dist_q (the floor with disturbance.budget motion; above the "
         "cruciform 4:1's own q' error 0.0004: below 0.002 an imu_only filter's descent rate "
         "is overconfident, its speed being seen through the model's swing only), rad/s^2")
+
+
+@dataclass(frozen=True)
+class Wind:
+    """The vertical wind wind_up (model.vertical_wind): first-order Gauss-Markov."""
+
+    up_std: float = param(0.7, (0.0, 20.0),
+        "stationary std of wind_up, also its initial std at every (re)initialisation, m/s "
+        "(the 3-D filter's wind_up_std)")
+    tau_s: float = param(10.0, (0.1, 10000.0),
+        "correlation time of wind_up, s (the 3-D filter's wind_tau_s)")
 
 
 @dataclass(frozen=True)
@@ -256,6 +272,7 @@ class Parameters:
     initial: Initial = field(default_factory=Initial)
     process_noise: ProcessNoise = field(default_factory=ProcessNoise)
     disturbance: Disturbance = field(default_factory=Disturbance)
+    wind: Wind = field(default_factory=Wind)
     accel: Accel = field(default_factory=Accel)
     gyro: Gyro = field(default_factory=Gyro)
     baro: Baro = field(default_factory=Baro)

@@ -6,7 +6,8 @@ Always present, the pitch-plane model of docs/model.md §2 at the origin O of th
 vertical), ``u``, ``w`` (m/s, velocity of O along body x and z), ``q`` (rad/s, about body y).
 Then, by mode and options, the model-error accelerations ``dist_u``, ``dist_w`` (m/s^2),
 ``dist_q`` (rad/s^2), the log parameters ``log_k11``, ``log_k33``, ``log_drag_scale`` (a log
-keeps every sigma point physical), the Pade states ``lag_uc``, ``lag_w`` (m/s), and the sensor
+keeps every sigma point physical), the Pade states ``lag_uc``, ``lag_w`` (m/s), the vertical
+wind ``wind_up`` (m/s, ENU up: u and w are then the velocity of O relative to the air), and the sensor
 biases last: ``gyro_bias`` (rad/s), ``accel_bias_x``, ``accel_bias_z`` (m/s^2), the consider
 state ``gyro_scale`` (never updated: its std stays ``gyro.scale_error_std``), ``baro_bias`` (Pa).
 """
@@ -26,7 +27,7 @@ class StateLayout:
     @classmethod
     def build(cls, *, imu: bool, baro: bool, drag_scale: bool, lag: bool,
               disturbance: bool = False, apparent_mass: bool = False,
-              gyro_scale: bool = False) -> StateLayout:
+              gyro_scale: bool = False, wind_up: bool = False) -> StateLayout:
         names = list(KINEMATIC)
         if disturbance:
             names += ["dist_u", "dist_w", "dist_q"]
@@ -36,6 +37,8 @@ class StateLayout:
             names.append("log_drag_scale")
         if lag:
             names += ["lag_uc", "lag_w"]
+        if wind_up:
+            names.append("wind_up")
         # sensor biases last: see ``dynamic``
         if imu:
             names += ["gyro_bias", "accel_bias_x", "accel_bias_z"]

@@ -31,7 +31,7 @@ def hold_still(est: DescentEstimator, kind: str, t: float, meas: list[Measuremen
         if m.sensor == "accel":
             mon.tilt = math.atan2(float(m.z[0]), -float(m.z[1]))
     # zero velocity and rate, the altitude of the window's pressure, the accelerometer's tilt;
-    # every other state at 0 with a unit variance
+    # every other state at 0 with a unit variance (wind_up: 0, exactly)
     lo = est.layout
     x, P = np.zeros(lo.n), np.eye(lo.n)
     h = float(atmosphere.altitude_from_pressure(np.clip(mon.pressure(), 1000.0, 113000.0)))
@@ -41,6 +41,8 @@ def hold_still(est: DescentEstimator, kind: str, t: float, meas: list[Measuremen
     P[lo.theta, lo.theta] = math.radians(2.0) ** 2
     for i in (lo.u, lo.w, lo.q):
         P[i, i] = VELOCITY_STD_MPS**2
+    if (iw := lo.optional("wind_up")) is not None:  # zero descent rate: u, w carry the zero velocity
+        P[iw, iw] = 0.0
     est.backend.x, est.backend.P = x, P
     est.t = t
     est._health.last_stamp = t

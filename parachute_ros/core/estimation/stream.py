@@ -52,8 +52,9 @@ BLOCK_DRAWS = ("gyro_scale", "baro_bias", "accel_bias_x")
 
 
 def block_indices(layout: StateLayout) -> NDArray[np.int64]:
-    """Indices of the kept covariance block: the five kinematic states, then BLOCK_DRAWS present."""
-    extra = [i for i in (layout.optional(n) for n in BLOCK_DRAWS) if i is not None]
+    """Indices of the kept covariance block: the five kinematic states, then BLOCK_DRAWS present,
+    then wind_up if present (the descent rate's sigma needs its covariance with them)."""
+    extra = [i for i in (layout.optional(n) for n in (*BLOCK_DRAWS, "wind_up")) if i is not None]
     return np.array([0, 1, 2, 3, 4, *extra], dtype=np.int64)
 
 

@@ -77,7 +77,10 @@ def _collect(parts: list[tuple[SampleSeries, SeriesOutput]], layout: StateLayout
     size = parts[0][1].sub.size
     block = pk.reshape(-1, size, size)
     cols = {"t": np.concatenate([t for t, _, _ in sel])}
-    cols.update(state_columns(x, block[:, :5, :5], pd, layout, z_c))
+    sub = parts[0][1].sub.tolist()
+    i_wind = layout.optional("wind_up")
+    cols.update(state_columns(x, block, pd, layout, z_c,
+                              wind_column=None if i_wind is None else sub.index(i_wind)))
     for s in SENSORS:
         cols[f"nis_{s}"] = nis[:, SENSOR_CODES[s]]
     cols["accepted"] = np.concatenate([o.accepted[m] for _, o, m in sel]).astype(float)

@@ -124,6 +124,9 @@ def phase_metrics(phase: Phase, system: System, res: OfflineResult, ref_t: Array
         "median_abs_error_mps": float(np.median(np.abs(diff[ok]))) if np.any(ok) else math.nan,
         "ten_s_blocks": blocks, "ten_s_means_within_2sigma_fraction": inside,
     }
+    if "wind_up" in res.columns and t.size:  # the vertical wind state (model.vertical_wind)
+        out["wind_up_median_mps"] = float(np.median(res.columns["wind_up"]))
+        out["wind_up_std_median_mps"] = float(np.median(res.columns["wind_up_std"]))
     if logger is not None and t.size:
         lv = np.interp(t, logger["t"], logger["descent_rate"], left=np.nan, right=np.nan)
         d = v - lv
