@@ -129,7 +129,7 @@ def main_() -> None:
     parser.add_argument("--filter", choices=("planar", "spatial"), default="planar",
                         help="planar: parachute-ros estimate (default); spatial: estimate3d on the FIRM logs")
     parser.add_argument("--param", action="append", default=[], metavar="name=value",
-                        help="planar: an estimator parameter for every log (repeatable), e.g. model.vertical_wind=false")
+                        help="planar: an estimator parameter for every log (repeatable): model.vertical_wind=false")
     parser.add_argument("--smoke", action="store_true",
                         help="one log: Prometheus (planar), the subscale airbrakes board (spatial)")
     args = parser.parse_args()
