@@ -48,6 +48,7 @@ from estimator_data import Drop, full_states, make_drop
 
 from parachute_ros.campaign.ensemble import ensemble_nees
 from parachute_ros.core.estimation import EstimatorConfig
+from parachute_ros.core.estimation.config import CALM_AIR
 from parachute_ros.core.estimation.consistency import chi2_band
 from parachute_ros.core.evaluation.consistency import conditional_on_draws, fraction_in_band, nees
 from parachute_ros.core.evaluation.offline import run_offline, summarize
@@ -206,7 +207,7 @@ def main() -> int:
     for item in args.set:
         k, v = item.split("=", 1)
         updates[k] = yaml.safe_load(v)
-    cfg = EstimatorConfig.defaults().with_updates(updates)
+    cfg = EstimatorConfig.defaults().with_updates({**CALM_AIR, **updates})  # calm-air drops
     print("settings:", updates or "defaults")
     print("| case | pitch ° (base) | α ° | descent m/s (base) | lateral m/s | NEES in band | "
           "baro NIS | accel NIS |")

@@ -47,7 +47,7 @@
     # (wind.up_std, wind.tau_s): the air's vertical motion moves the store's inertial descent rate
     # (what the barometer sees) on 10 s scales while drag holds its speed relative to the air at
     # the model's trim
-    model.vertical_wind: false
+    model.vertical_wind: true
     # ---- initial -----------------------------------------------------------
     # altitude used in imu_only mode, m MSL [-1000 .. 32000]
     initial.altitude_m: 1000.0

@@ -20,6 +20,7 @@ import pytest
 from estimator_data import Drop, full_states, make_drop
 
 from parachute_ros.core.estimation import DescentEstimator, EstimatorConfig
+from parachute_ros.core.estimation.config import CALM_AIR
 from parachute_ros.core.estimation.consistency import chi2_band
 from parachute_ros.core.evaluation.consistency import conditional_on_draws, fraction_in_band, nees
 from parachute_ros.core.evaluation.offline import OfflineResult, run_offline, summarize
@@ -27,7 +28,7 @@ from parachute_ros.core.model.system import load_system
 from parachute_ros.core.sensors.samples import ImuSample
 
 PROMETHEUS = Path(__file__).resolve().parents[1] / "bags" / "prometheus_telemetrum"
-CFG = EstimatorConfig.defaults()
+CFG = EstimatorConfig.defaults().with_updates(CALM_AIR)  # calm-air drops (the Prometheus log: defaults)
 
 
 # seeds 1 and 2 are the acceptance seeds; 3-5 keep the known shortfalls visible

@@ -13,6 +13,7 @@ import pytest
 from parachute_ros.campaign.ensemble import ensemble_nees, spread
 from parachute_ros.campaign.montecarlo import SeedTask, run_seed, truth_system
 from parachute_ros.core.estimation import EstimatorConfig
+from parachute_ros.core.estimation.config import CALM_AIR
 from parachute_ros.core.estimation.consistency import chi2_band
 from parachute_ros.core.evaluation.consistency import nees
 from parachute_ros.core.model.system import load_system
@@ -59,7 +60,7 @@ def test_a_seed_gives_the_nees_of_the_by_hand_diagnosis() -> None:
     r = run_seed(task)
     assert r["error"] == ""
     drop = make_drop("hemispherical", duration_s=25.0, seed=1, imu_rate_hz=100.0)
-    t, x, P, names = states(drop, EstimatorConfig.defaults())
+    t, x, P, names = states(drop, EstimatorConfig.defaults().with_updates(CALM_AIR))
     plain = nees(*kin_errors(t, x, P, names, drop))
     given = nees(*kin_errors(t, x, P, names, drop, DRAWS))
     assert abs(r["nees"].size - plain.size) <= 1

@@ -13,6 +13,8 @@ the RMS errors with their spread over the seeds.
 The defaults (:class:`DropSettings`) are the settings of the estimator documentation's Monte Carlo
 figures (``benchmarks/nees_diagnosis.py --ensemble``): consumer sensors, 100 Hz IMU, 50 Hz
 barometer, 25 s from 1000 m released at 10 deg, statistics from 5 s after the first estimate.
+The drops are calm air: the filter runs with ``CALM_AIR`` (no vertical-wind state,
+core/estimation/config.py) unless the task's ``params`` set ``model.vertical_wind``.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from parachute_ros.campaign.bag_estimate import EstimateOptions, estimate_bag
 from parachute_ros.campaign.ensemble import ensemble_nees, spread
 from parachute_ros.campaign.manifest import parse_assignments
 from parachute_ros.campaign.rows import error_text
+from parachute_ros.core.estimation.config import CALM_AIR
 from parachute_ros.core.evaluation.offline import nees_series
 from parachute_ros.core.model.system import System, load_system
 from parachute_ros.core.sensors.models import SensorProfile
@@ -78,7 +81,8 @@ def _estimate_seed(task: SeedTask, bag: Path) -> dict[str, Any]:
                              imu_rate_hz=s.imu_rate_hz, baro_rate_hz=s.baro_rate_hz,
                              truth_rate_hz=min(100.0, s.imu_rate_hz), seed=task.seed, force=True)
     make_drop_bag(task.truth, task.profile, bag, options)
-    run = estimate_bag(bag, task.system, EstimateOptions(config=task.config, params=task.params,
+    params = {**CALM_AIR, **task.params}  # the drops are calm air (core/estimation/config.py CALM_AIR)
+    run = estimate_bag(bag, task.system, EstimateOptions(config=task.config, params=params,
                                                          convergence_time_s=s.convergence_time_s))
     assert run.truth is not None  # a synthetic bag has truth
     series = nees_series(run.result, run.truth, convergence_time_s=s.convergence_time_s, draws=run.draws)

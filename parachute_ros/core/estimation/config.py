@@ -24,6 +24,14 @@ from parachute_ros.core.estimation.params import SECTIONS, SPEC_BY_NAME, SPECS, 
 
 NODE_NAME = "descent_estimator"
 
+#: The settings of a synthetic calm-air drop (make-bag drops, the acceptance drops, ``montecarlo``:
+#: their truth has no wind). The defaults are for real descents, where the air's vertical motion
+#: moves the descent rate on 10 s scales (``model.vertical_wind``, docs/real_logs.md); in calm air
+#: the wind state only opens a direction (the sink relative to the air against wind_up) that the
+#: filter's model error leaks into, and the NEES over (theta, u, w, q) leaves its band
+#: (msg_docs/estimator.md, Consistency). Tests and studies of calm-air drops pass these explicitly.
+CALM_AIR: dict[str, ParamValue] = {"model.vertical_wind": False}
+
 
 def _check(spec: ParameterSpec, value: Any) -> ParamValue:
     """Validated, canonically typed value of one parameter."""

@@ -80,7 +80,7 @@ class Model:
         "gyro.scale_error_std, never updated, so its correlation over time enters the "
         "covariance without the state soaking up model error; replaces the per-sample "
         "scale-error variance")
-    vertical_wind: bool = param(False, FLAG,
+    vertical_wind: bool = param(True, FLAG,
         "estimate the vertical wind wind_up (m/s, up) as a first-order Gauss-Markov state "
         "(wind.up_std, wind.tau_s): the air's vertical motion moves the store's inertial descent "
         "rate (what the barometer sees) on 10 s scales while drag holds its speed relative to "
