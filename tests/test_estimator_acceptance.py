@@ -28,7 +28,7 @@ from parachute_ros.core.model.system import load_system
 from parachute_ros.core.sensors.samples import ImuSample
 
 PROMETHEUS = Path(__file__).resolve().parents[1] / "bags" / "prometheus_telemetrum"
-CFG = EstimatorConfig.defaults().with_updates(CALM_AIR)  # calm-air drops (the Prometheus log: defaults)
+CFG = EstimatorConfig.defaults().with_updates(CALM_AIR)  # the drops are calm air; the Prometheus log: defaults
 
 
 # seeds 1 and 2 are the acceptance seeds; 3-5 keep the known shortfalls visible
@@ -180,8 +180,9 @@ def test_reference_filterpy_path_gives_the_same_estimates() -> None:
 
 def _prometheus(samples: list[Any], reference: dict[str, np.ndarray], name: str, a: float,
                 b: float, w0: float, w1: float, t0: float) -> dict[str, float]:
-    cfg = CFG.with_updates({"mode": "baro_only", "baro.noise_std": 30.0, "model.max_step_s": 0.05,
-                            "initial.drag_scale_std": 0.3, "process_noise.drag_scale": 0.01})
+    cfg = EstimatorConfig.defaults().with_updates({  # a real descent: the defaults (vertical wind on)
+        "mode": "baro_only", "baro.noise_std": 30.0, "model.max_step_s": 0.05,
+        "initial.drag_scale_std": 0.3, "process_noise.drag_scale": 0.01})
     est = DescentEstimator(load_system(name), cfg)
     out = [est.process_baro(s) for s in samples if a <= s.t - t0 <= b]
     est_list = [e for e in out if e is not None]

@@ -117,3 +117,30 @@ def test_compiled_equals_the_filterpy_reference_with_the_wind_state(drop: Any) -
     assert worst < 1e-6
     assert max(abs(x.parameters["wind_up"] - y.parameters["wind_up"]) for x, y in pairs) < 1e-6
     np.testing.assert_allclose(ea.P, eb.P, rtol=1e-6, atol=1e-9)
+
+
+def test_the_descent_rate_is_the_sink_minus_the_wind_with_their_correlation() -> None:
+    from parachute_ros.core.estimation.outputs import make_estimate
+    from parachute_ros.core.estimation.state import StateLayout
+
+    layout = StateLayout.build(imu=False, baro=True, drag_scale=False, lag=False, wind_up=True)
+    assert layout.names == ("altitude", "theta", "u", "w", "q", "wind_up", "baro_bias")
+    x = np.array([900.0, 0.1, 0.5, 7.0, 0.0, -0.8, 12.0])
+    P = np.diag([4.0, 0.0025, 0.04, 0.09, 1e-4, 0.25, 9.0])
+    P[3, 5] = P[5, 3] = 0.12  # w and wind_up move together: the barometer sees their difference
+    e = make_estimate(1.0, x, P, layout, 0.3, nis={}, accepted=True, source="baro")
+    s, c = np.sin(0.1), np.cos(0.1)
+    assert e.descent_rate == pytest.approx(-0.5 * s + 7.0 * c + 0.8, abs=1e-12)
+    jac = np.array([0.0, -0.5 * c - 7.0 * s, -s, c, 0.0, -1.0, 0.0])
+    assert e.descent_rate_std == pytest.approx(float(np.sqrt(jac @ P @ jac)), rel=1e-12)
+    assert e.descent_rate_std < np.sqrt(c * c * 0.09 + 0.25)  # the correlation narrows it
+    assert (e.parameters["wind_up"], e.parameters["wind_up_std"]) == (-0.8, 0.5)
+    msgs = pytest.importorskip("parachute_ros.ros.estimate_message")
+    from parachute_ros.ros.conversions import time_msg
+
+    m = msgs.descent_estimate(e, time_msg(1_000_000_000), world_frame="odom", child_frame="base_link",
+                              system_name="default", mode="baro_only",
+                              state=msgs.FilterState(layout.names, x, P), resets=0)
+    assert (m.wind.x, m.wind.y, m.wind.z, m.wind_sigma.z) == (0.0, 0.0, -0.8, 0.5)
+    assert m.wind_sigma.x == m.wind_sigma.y == msgs.NOT_ESTIMATED
+    assert m.descent_rate == e.descent_rate  # -d(altitude)/dt, the inertial rate
