@@ -50,10 +50,12 @@ SMOKE = {"on": False}  # --smoke: a few repetitions of the slow backends
 LAYOUTS = [  # (label, estimator options); each adds states to the previous one
     ("kinematic + IMU/baro biases", {"model.disturbance_states": False,
                                      "model.estimate_apparent_mass": False,
-                                     "model.estimate_drag_scale": False}),
-    ("+ drag scale", {"model.disturbance_states": False, "model.estimate_apparent_mass": False}),
-    ("+ disturbance accelerations", {"model.estimate_apparent_mass": False}),
-    ("+ apparent-mass parameters (default)", {}),
+                                     "model.estimate_drag_scale": False, "model.vertical_wind": False}),
+    ("+ drag scale", {"model.disturbance_states": False, "model.estimate_apparent_mass": False,
+                      "model.vertical_wind": False}),
+    ("+ disturbance accelerations", {"model.estimate_apparent_mass": False, "model.vertical_wind": False}),
+    ("+ apparent-mass parameters", {"model.vertical_wind": False}),
+    ("+ vertical wind (default)", {}),
     ("+ Pade lag states", {"model.time_lag": "pade"}),
 ]
 

@@ -14,6 +14,7 @@ from parachute_ros.bag.reader import log_epoch_s, read_samples, read_series, rea
 from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
 from parachute_ros.cli.main import main
 from parachute_ros.core.estimation import DescentEstimator, EstimatorConfig
+from parachute_ros.core.estimation.config import CALM_AIR
 from parachute_ros.core.evaluation.offline import run_offline
 from parachute_ros.core.evaluation.phases import detect_phases
 from parachute_ros.core.model import atmosphere
@@ -53,7 +54,9 @@ def test_a_still_store_is_reported_still_then_released(still_bag: Path) -> None:
     assert tr is not None
     err = res.columns["descent_rate"][late] - np.interp(res.t[late], tr["t"], tr["descent_rate"])
     assert float(np.sqrt(np.mean(err**2))) < 0.3
-    off = run_offline(series, system, CFG.with_updates({"still.enabled": False}))
+    # the defect as the issue measured it, without the vertical-wind state (CALM_AIR); with it the
+    # filter takes the still store for one in rising air (1 reset, a 0.26 m/s median descent)
+    off = run_offline(series, system, CFG.with_updates({**CALM_AIR, "still.enabled": False}))
     t_off = off.t - log_epoch_s(still_bag)
     assert off.health["resets"] >= 3  # the defect: a descent filter on a still store
     assert np.median(off.columns["descent_rate"][(t_off > -27.0) & (t_off < -1.0)]) > 3.0
