@@ -85,7 +85,8 @@ def learned_start(system: System, cfg: EstimatorConfig, series: Sequence[SampleS
     nom = nominal_values(system)
     k11, k33, _ = system.apparent_mass.reference_coefficients()
     learn = cfg.with_updates({"model.apparent_mass": "constant", "model.k11": k11, "model.k33": k33,
-                              "model.estimate_drag_scale": True, "model.estimate_apparent_mass": True})
+                              "model.estimate_drag_scale": True, "model.estimate_apparent_mass": True,
+                              "model.vertical_wind": False})  # a wind state would share the drag
     logs: dict[str, list[float]] = {"log_drag_scale": [], "log_k11": [], "log_k33": []}
     for s in series:
         res = run_offline(s, system, learn)

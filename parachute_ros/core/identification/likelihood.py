@@ -3,7 +3,8 @@
 The filter (:class:`~parachute_ros.core.estimation.DescentEstimator` through
 :func:`~parachute_ros.core.evaluation.offline.run_offline`) runs with the identification
 settings of :data:`FILTER_SETTINGS`: the system's own apparent mass and time lag (Pade states),
-no learned drag or apparent-mass random walks (they would absorb the parameters), a fixed
+no learned drag or apparent-mass random walks and no vertical wind (they would absorb the
+parameters: a steady wind moves the descent rate as CT0 does), a fixed
 model-error budget (so that the noise does not depend on the parameters), no consider gyro
 scale and no gating (a wrong start model must not have its data gated away or the filter reset).
 
@@ -51,6 +52,7 @@ FILTER_SETTINGS: dict[str, Any] = {
     "model.apparent_mass": "system", "model.time_lag": "pade",
     "model.estimate_drag_scale": False, "model.estimate_apparent_mass": False,
     "model.consider_gyro_scale": False, "disturbance.budget": "fixed", "gating.enabled": False,
+    "model.vertical_wind": False,
 }
 
 
