@@ -2,14 +2,16 @@
 
 Writes into ``--out DIR``: ``estimates.csv`` (t, then value and ``_std`` of altitude, theta,
 alpha, u, w, q, speed, descent_rate, lateral_velocity, SI units and rad, the bias / parameter
-states, the NIS per sensor), ``baseline.csv`` (the model-free baseline), ``summary.json`` (RMS
-against truth after the convergence time when the bag has ``/truth/*``, NEES and NIS band
-fractions, rejected-sample and sample counts, the baseline's RMS, the comparison with a
-logger's own speed estimate when the bag has ``/reference/speed``), PNG plots ``plots/*.png``
-and ``estimates/`` (an MCAP bag with the input topics and the estimate topics). Times given on
-the command line (``--start``, ``--end``, ``--switch-system``, ``--window``) are seconds after
-the log's own clock: the bag's stamps minus its ``parachute_ros.epoch_ns`` (the time column of
-an imported CSV, AltOS time, the simulation time of a make-bag bag), the ``t`` of the CSVs too.
+states, with the vertical-wind state ``wind_up`` also ``air_descent_rate`` (the sink relative to
+the air; ``descent_rate`` is the inertial one), the NIS per sensor), ``baseline.csv`` (the
+model-free baseline), ``summary.json`` (RMS against truth after the convergence time when the
+bag has ``/truth/*``, NEES and NIS band fractions, rejected-sample and sample counts, the
+baseline's RMS, the comparison with a logger's own speed estimate when the bag has
+``/reference/speed``), PNG plots ``plots/*.png`` and ``estimates/`` (an MCAP bag with the input
+topics and the estimate topics). Times given on the command line (``--start``, ``--end``,
+``--switch-system``, ``--window``) are seconds after the log's own clock: the bag's stamps minus
+its ``parachute_ros.epoch_ns`` (the time column of an imported CSV, AltOS time, the simulation
+time of a make-bag bag), the ``t`` of the CSVs too.
 """
 
 from __future__ import annotations
