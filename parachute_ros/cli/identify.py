@@ -52,6 +52,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--decimate", type=int, default=16,
                         help="IMU samples averaged per filter step (default 16: 400 Hz -> 25 Hz; "
                              "the barometer is averaged to about the same rate)")
+    parser.add_argument("--workers", type=int,
+                        help="threads running the independent filter runs of the fit at once (default: "
+                             "the cores available, at most 4; 1: serial; the result is the same)")
     parser.add_argument("--tau-per-segment", action="store_true",
                         help="also identify tau per segment of different oscillation amplitude")
     parser.add_argument("--margin-samples", type=int, default=100,
@@ -104,6 +107,8 @@ def run(args: argparse.Namespace) -> int:
                           "combined with --start/--end")
     if args.decimate < 1:
         raise ConfigError(f"--decimate: must be >= 1, got {args.decimate!r}")
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError(f"--workers: must be >= 1, got {args.workers!r}")
     names = parse_parameters(args.params)
     out = Path(args.out)
     for n in OUTPUTS:
@@ -142,7 +147,7 @@ def run(args: argparse.Namespace) -> int:
             bar.set_postfix_str(what)
             bar.update(1)
         ident = identify(series, system, cfg, names=names, decimation=args.decimate,
-                         progress=progress, truth_pitch=truth_pitch)
+                         progress=progress, truth_pitch=truth_pitch, workers=args.workers)
         altitude = ident.extra["mean_altitude_m"] if args.altitude is None else args.altitude
         from parachute_ros.core.identification.margins import margins_with_uncertainty
         margins = margins_with_uncertainty(system, ident.values, ident.fit.fisher.covariance, names,
@@ -151,7 +156,7 @@ def run(args: argparse.Namespace) -> int:
         segments = None
         if args.tau_per_segment:
             from parachute_ros.core.identification.segments import tau_per_segment
-            segments = tau_per_segment(series[0], system, ident, progress=progress)
+            segments = tau_per_segment(series[0], system, ident, progress=progress, workers=args.workers)
     doc = write_outputs(out, ident, margins, altitude, segments=segments, plots=not args.no_plots,
                         bags=[str(b) for b in args.bags])
     for name, p in doc["parameters"].items():

@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 
 from parachute_ros.core.estimation.kernel import Array, IntArray
 from parachute_ros.core.estimation.steps import ACCEPTED, GATED, L_MAXGAP, Filter, Gate, Measurements, one_sample
-from parachute_ros.core.jit import jit
+from parachute_ros.core.jit import jit_nogil
 from parachute_ros.core.model.kernel import OK
 
 BoolArray = NDArray[np.bool_]
@@ -53,7 +53,7 @@ class Rows(NamedTuple):
     outcome: IntArray
 
 
-@jit
+@jit_nogil  # identification runs filters in threads (identification/pool.py)
 def run_block(f: Filter, gate: Gate, x: Array, P: Array, run: Run, start: int, stop: int,
               state: Array, rows: Rows, scratch: Array | None) -> tuple[Array, Array, int]:
     """Samples start.. of ``run`` until ``stop`` or the first one that is not ordinary:

@@ -39,7 +39,8 @@ from parachute_ros.core.identification.parameters import (
     nominal_values,
     to_coordinates,
 )
-from parachute_ros.core.identification.scoring import jacobian, minimize
+from parachute_ros.core.identification.pool import SERIAL, Workers
+from parachute_ros.core.identification.scoring import difference_jacobian, difference_points, minimize
 from parachute_ros.core.model.system import System
 from parachute_ros.core.sensors.series import SampleSeries
 
@@ -105,7 +106,9 @@ def learned_start(system: System, cfg: EstimatorConfig, series: Sequence[SampleS
 def fit(crit: Criterion, start: Mapping[str, float], *, tau_grid: Sequence[float] = TAU_GRID,
         max_iterations: int = 20, block_s: float = BLOCK_S,
         consider: Mapping[str, float] | None = None,
-        progress: Callable[[str], None] | None = None) -> FitResult:
+        progress: Callable[[str], None] | None = None, workers: Workers = SERIAL) -> FitResult:
+    """The fit of the module docstring; the independent filter runs (tau profile, Jacobians,
+    consider Jacobians) on ``workers`` (:mod:`.pool`: the result does not depend on them)."""
     names = crit.names
     consider = CONSIDER if consider is None else consider
     fixed = {k: v for k, v in start.items() if k not in names}
@@ -114,13 +117,15 @@ def fit(crit: Criterion, start: Mapping[str, float], *, tau_grid: Sequence[float
     def full(theta: Array) -> dict[str, float]:
         return {**fixed, **from_coordinates(names, theta)}
 
+    def profile_point(tau: float) -> tuple[float, float]:
+        e, _, _ = crit.residuals({**values0, "tau": tau})
+        if progress:
+            progress(f"tau profile {tau:.2f} s")
+        return float(tau), 0.5 * float(e @ e)
+
     profile: list[tuple[float, float]] = []
-    if "tau" in names and tau_grid:
-        for tau in tau_grid:
-            e, _, _ = crit.residuals({**values0, "tau": tau})
-            profile.append((float(tau), 0.5 * float(e @ e)))
-            if progress:
-                progress(f"tau profile {tau:.2f} s")
+    if "tau" in names and tau_grid:  # the first point alone: it fixes the criterion's measurements
+        profile = [profile_point(tau_grid[0]), *workers.map(profile_point, list(tau_grid[1:]))]
         values0["tau"] = min(profile, key=lambda p: p[1])[0]
     theta0 = to_coordinates(names, values0)
     lo, hi = coordinate_bounds(names)
@@ -132,7 +137,7 @@ def fit(crit: Criterion, start: Mapping[str, float], *, tau_grid: Sequence[float
             progress("fit")
         return e, w
 
-    sol = minimize(fun, theta0, lo, hi, step=DIFF_STEP, max_iterations=max_iterations)
+    sol = minimize(fun, theta0, lo, hi, step=DIFF_STEP, max_iterations=max_iterations, workers=workers)
     trust: dict[str, Any] = {}
     if sol.status == "no decrease" and sol.history and sol.history[-1][1] > STALL_DECREASE:
         # stalled far from a minimum (where the filter resets or tau crosses MIN_TAU_S the
@@ -140,7 +145,8 @@ def fit(crit: Criterion, start: Mapping[str, float], *, tau_grid: Sequence[float
         # scoring from its result; the better of the two
         near = least_squares(lambda th: fun(th)[0], theta0, bounds=(lo, hi), method="trf",
                              diff_step=DIFF_STEP, x_scale="jac", max_nfev=15, xtol=1e-3, ftol=1e-4)
-        again = minimize(fun, np.asarray(near.x), lo, hi, step=DIFF_STEP, max_iterations=max_iterations // 2)
+        again = minimize(fun, np.asarray(near.x), lo, hi, step=DIFF_STEP, max_iterations=max_iterations // 2,
+                         workers=workers)
         trust = {"status": int(near.status), "nfev": int(near.nfev), "cost": float(near.cost),
                  "cost_before": 0.5 * float(sol.fun @ sol.fun)}
         if again.fun @ again.fun < sol.fun @ sol.fun:
@@ -154,7 +160,8 @@ def fit(crit: Criterion, start: Mapping[str, float], *, tau_grid: Sequence[float
     F = information(np.asarray(sol.jac), w)
     scale = max(1.0, nis_sum / dims)
     B = block_scores(np.asarray(sol.jac), e, crit.times, block_s)
-    shifts = consider_shifts(crit, values, np.asarray(sol.jac), e, consider, weights=w, bounds=(lo, hi))
+    shifts = consider_shifts(crit, values, np.asarray(sol.jac), e, consider, weights=w, bounds=(lo, hi),
+                             workers=workers)
     fisher = analyze_information(names, F, values, scale=scale, scores=B,
                                  consider=[d for d, _ in shifts.values()])
     return FitResult(names=names, start=dict(start), values={n: values[n] for n in names},
@@ -176,7 +183,8 @@ def scaled_series(series: SampleSeries, sensor: str, factor: float) -> SampleSer
 
 def consider_shifts(crit: Criterion, values: Mapping[str, float], jac: Array, e: Array,
                     consider: Mapping[str, float], *, weights: Array | None = None,
-                    bounds: tuple[Array, Array] | None = None) -> dict[str, tuple[Array, float]]:
+                    bounds: tuple[Array, Array] | None = None,
+                    workers: Workers = SERIAL) -> dict[str, tuple[Array, float]]:
     """Per unmodelled sensor error (``consider``: {"gyro" | "accel": std of the scale-factor
     error, a fraction}) the shift of the estimate (optimiser coordinates) that one std of it
     causes: d theta = -F^-1 (g(sd) - g(0)), g = J' e the gradient of J at the estimate on the
@@ -186,7 +194,8 @@ def consider_shifts(crit: Criterion, values: Mapping[str, float], jac: Array, e:
     shifts came out 2.2-2.6 times smaller than those of a re-fit on the scaled data (cruciform
     4:1, 60 s, tau 0, seed 2: gyro -0.87 against -1.92 in ln dCN/dalpha; with the Jacobian's
     change -1.64). The scale factors are one draw per drop that no innovation reveals; their
-    shifts enter the covariance as consider terms (:func:`.fisher.analyze_information`)."""
+    shifts enter the covariance as consider terms (:func:`.fisher.analyze_information`). The
+    filter runs of all sensors go to ``workers`` at once."""
     out: dict[str, tuple[Array, float]] = {}
     w = np.ones(e.size) if weights is None else weights
     F = jac.T @ (jac * w[:, None])
@@ -198,19 +207,21 @@ def consider_shifts(crit: Criterion, values: Mapping[str, float], jac: Array, e:
         return out
     fixed = {k: v for k, v in values.items() if k not in names}
     g0 = jac.T @ e
-    for sensor, sd in consider.items():
-        if sd <= 0.0:
-            continue
-        c = crit.with_series([scaled_series(s, sensor, 1.0 + sd) for s in crit.series])
+    points, signs = difference_points(theta, lo, hi, DIFF_STEP)
+    crits = {sensor: crit.with_series([scaled_series(s, sensor, 1.0 + sd) for s in crit.series])
+             for sensor, sd in consider.items() if sd > 0.0}
+    tasks = [(c, th) for c in crits.values() for th in (theta, *points)]
 
-        def fun(th: Array, c: Criterion = c) -> tuple[Array, Array]:
-            r, wr, _ = c.residuals({**fixed, **from_coordinates(names, th)})
-            return r, wr
+    def run(task: tuple[Criterion, Array]) -> Array:
+        c, th = task
+        return c.residuals({**fixed, **from_coordinates(names, th)})[0]
 
-        es, _ = fun(theta)
-        js, _ = jacobian(fun, theta, es, lo, hi, DIFF_STEP)
+    done = workers.map(run, tasks)
+    for k, (sensor, c) in enumerate(crits.items()):
+        r = done[k * (1 + len(points)):(k + 1) * (1 + len(points))]
+        es, js = r[0], difference_jacobian(r[1:], r[0], signs, DIFF_STEP)
         crit.evaluations += c.evaluations
         d = np.zeros(theta.size)
         d[free] = -np.linalg.solve(F[np.ix_(free, free)], (js.T @ es - g0)[free])
-        out[sensor] = (d, float(sd))
+        out[sensor] = (d, float(consider[sensor]))
     return out

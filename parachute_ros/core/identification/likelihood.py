@@ -30,6 +30,7 @@ innovation) and its drag area came out 7.3 % off the barometer's descent rate.
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -139,6 +140,21 @@ def identification_config(cfg: EstimatorConfig, *, decimation: int = 1, baro: in
     return cfg.with_updates(updates)
 
 
+def quiet_config(cfg: EstimatorConfig, health: Mapping[str, Any]) -> EstimatorConfig:
+    """``cfg`` without the pressure-spike test and the still monitor when a run with ``cfg``
+    (its ``health``) found no spike and no still sample in its series: both scan the raw samples
+    in per-sample Python (:func:`parachute_ros.core.estimation.stream.run_series`; 40 % of a
+    filter run over a 60 s drop decimated 16-fold), and a scan that refuses nothing and finds
+    no still sample leaves every estimate and innovation of the run as it is without it (only
+    ``health()['calibration']`` differs, which the criterion does not read). The scans read
+    the samples and the configuration only, not the model: on the same series they decide
+    the same for any parameters."""
+    spikes = int(health["sensors"]["baro"]["rejected"].get("pressure_spike", 0))
+    if spikes or int(health["still_entries"]) or not (cfg.still.enabled or cfg.baro.spike_pa > 0.0):
+        return cfg
+    return cfg.with_updates({"still.enabled": False, "baro.spike_pa": 0.0})
+
+
 # NIS counted for a measurement of the first evaluation that another one does not innovate (the
 # filter reset and was re-initialising there): a large, finite penalty
 MISSING_NIS = 100.0
@@ -174,6 +190,10 @@ class Criterion:
     times: Array = field(default_factory=lambda: np.zeros(0))
     _masks: list[dict[str, NDArray[np.bool_]]] | None = field(default=None, repr=False)
     _stamps: list[Array] = field(default_factory=list, repr=False)
+    #: per series the configuration the filter runs with after the first evaluation (quiet_config)
+    _run_cfgs: list[EstimatorConfig] | None = field(default=None, init=False, repr=False)
+    #: evaluations may run in threads (pool.py): the counter and the first call's set-up
+    _lock: threading.Lock = field(default_factory=threading.Lock, init=False, repr=False)
 
     def __post_init__(self) -> None:
         for n in self.names:
@@ -182,18 +202,22 @@ class Criterion:
 
     def evaluate(self, values: Mapping[str, float]) -> list[Evaluation]:
         system = self.builder(self.system, values)
+        cfgs = self._run_cfgs
         out = []
-        for s in self.series:
-            res = run_offline(s, system, self.cfg)
+        for i, s in enumerate(self.series):
+            res = run_offline(s, system, self.cfg if cfgs is None else cfgs[i])
             nis = {k: np.asarray(res.columns[f"nis_{k}"], dtype=float) for k in SENSORS}
             out.append(Evaluation(dict(values), res, nis))
-        self.evaluations += 1
+        with self._lock:
+            self.evaluations += 1
+            if self._run_cfgs is None:
+                self._run_cfgs = [quiet_config(self.cfg, ev.result.health) for ev in out]
         return out
 
     def with_series(self, series: Sequence[SampleSeries]) -> Criterion:
         """The same criterion (same measurement set) over other series of the same samples."""
         c = replace(self, series=list(series), evaluations=0)
-        c._masks, c._stamps = self._masks, self._stamps
+        c._masks, c._stamps = self._masks, self._stamps  # the run configurations: of its own data
         return c
 
     def residuals(self, values: Mapping[str, float]) -> tuple[Array, Array, list[Evaluation]]:
@@ -214,18 +238,15 @@ class Criterion:
         the Gauss-Newton information of the norm of a 2-D whitened innovation is half of it in
         expectation)."""
         evs = self.evaluate(values)
-        if self._masks is None:  # every measurement of the series from skip_s after the first
-            self._masks, self._stamps = [], []  # estimate on, whatever this evaluation did
-            for ev, series in zip(evs, self.series, strict=True):
-                t = series.t
-                t0 = ev.result.t[0] if ev.result.t.size else (t[0] if t.size else 0.0)
-                keep = t >= t0 + self.skip_s
-                imu = (series.kind == IMU) & (self.cfg.mode != "baro_only")  # only what the filter fuses
-                baro = (series.kind == BAROMETER) & (self.cfg.mode != "imu_only")
-                self._masks.append({"accel": keep & imu, "gyro": keep & imu, "baro": keep & baro})
-                self._stamps.append(t)
+        masks = self._masks
+        if masks is None:
+            with self._lock:
+                if self._masks is None:
+                    self._set_masks(evs)
+                masks = self._masks
+        assert masks is not None
         parts, weights, times = [], [], []
-        for b, (ev, mask, ref) in enumerate(zip(evs, self._masks, self._stamps, strict=True)):
+        for b, (ev, mask, ref) in enumerate(zip(evs, masks, self._stamps, strict=True)):
             for k in SENSORS:
                 # the sensor's samples matched by stamp to the estimate rows that innovated it (an
                 # IMU and a barometer sample may share a stamp: loggers that read both at once)
@@ -240,6 +261,21 @@ class Criterion:
                 times.append(ref[mask[k]] - ref[0] + 1e6 * b)
         self.times = np.concatenate(times)
         return np.concatenate(parts), np.concatenate(weights), evs
+
+    def _set_masks(self, evs: list[Evaluation]) -> None:
+        """Every measurement of the series from skip_s after the first estimate on, whatever the
+        evaluation ``evs`` did (the first one: a caller that evaluates points concurrently
+        evaluates one alone first, so that the set does not depend on the order of the threads)."""
+        masks, stamps = [], []
+        for ev, series in zip(evs, self.series, strict=True):
+            t = series.t
+            t0 = ev.result.t[0] if ev.result.t.size else (t[0] if t.size else 0.0)
+            keep = t >= t0 + self.skip_s
+            imu = (series.kind == IMU) & (self.cfg.mode != "baro_only")  # only what the filter fuses
+            baro = (series.kind == BAROMETER) & (self.cfg.mode != "imu_only")
+            masks.append({"accel": keep & imu, "gyro": keep & imu, "baro": keep & baro})
+            stamps.append(t)
+        self._stamps, self._masks = stamps, masks
 
     def counts(self) -> dict[str, int]:
         """Measurements per sensor in the criterion (after the first evaluation)."""

@@ -24,12 +24,14 @@ from parachute_ros.core.identification.descent import descent_check
 from parachute_ros.core.identification.fit import FitResult, fit, learned_start
 from parachute_ros.core.identification.likelihood import (
     Criterion,
+    Evaluation,
     baro_block_std,
     baro_factor,
     decimate,
     identification_config,
 )
 from parachute_ros.core.identification.parameters import DEFAULT_PARAMETERS, PARAMETERS, nominal_values, system_with
+from parachute_ros.core.identification.pool import Workers, locked
 from parachute_ros.core.model.system import System
 from parachute_ros.core.sensors.series import BAROMETER, IMU, SampleSeries
 from parachute_ros.core.simulation.simulate import SimulationOptions, simulate
@@ -69,9 +71,20 @@ def check_series(series: Sequence[SampleSeries], names: Sequence[str]) -> None:
 def identify(series: Sequence[SampleSeries], system: System, cfg: EstimatorConfig, *,
              names: Sequence[str] = DEFAULT_PARAMETERS, decimation: int = 16,
              slice_points: int = 5, progress: Progress | None = None,
-             truth_pitch: tuple[Array, Array] | None = None) -> Identification:
+             truth_pitch: tuple[Array, Array] | None = None, workers: int | None = None) -> Identification:
+    """The identification of the module docstring. ``workers``: threads that run the
+    independent filter runs (Jacobian columns, profile and slice points) concurrently (None:
+    :func:`.pool.default_workers`; 1: serial); the result does not depend on it."""
     names = tuple(names)
     check_series(series, names)
+    with Workers(workers) as pool:
+        return _identify(series, system, cfg, names=names, decimation=decimation, slice_points=slice_points,
+                         progress=locked(progress), truth_pitch=truth_pitch, pool=pool)
+
+
+def _identify(series: Sequence[SampleSeries], system: System, cfg: EstimatorConfig, *,
+              names: tuple[str, ...], decimation: int, slice_points: int, progress: Progress | None,
+              truth_pitch: tuple[Array, Array] | None, pool: Workers) -> Identification:
     dec = [decimate(s, decimation) for s in series]
     start = learned_start(system, cfg, dec)
     if progress:
@@ -81,13 +94,13 @@ def identify(series: Sequence[SampleSeries], system: System, cfg: EstimatorConfi
     block = max(baro_block_std(s, kb, white) for s in series) if kb > 1 else 0.0
     crit = Criterion(system, identification_config(cfg, decimation=decimation, baro=kb, baro_block=block), dec,
                      names)
-    result = fit(crit, start, progress=progress)
+    result = fit(crit, start, progress=progress, workers=pool)
     values = dict(start)
     for n in names:
         if result.fisher.identifiable[n]:
             values[n] = result.values[n]
     identified = system_with(system, values)
-    slices: dict[str, list[tuple[float, float]]] = {}
+    points: list[tuple[str, float]] = []  # (parameter, value) of the slices
     for n in ("tau", "k33"):
         if n not in names or slice_points < 2:
             continue
@@ -95,16 +108,24 @@ def identify(series: Sequence[SampleSeries], system: System, cfg: EstimatorConfi
         sd = result.fisher.std[n]
         half = 3.0 * sd if math.isfinite(sd) and sd > 0 else 0.2 * max(abs(v), 0.1)
         half = max(half, 0.02 if n == "tau" else 0.01 * v)
-        pts = []
         for x in np.linspace(v - half, v + half, slice_points):
             lo = PARAMETERS[n].lower
-            x = max(float(x), lo if not PARAMETERS[n].log else lo * 1.001)
-            e, _, _ = crit.residuals({**start, **result.values, n: x})
-            pts.append((x, 0.5 * float(e @ e)))
-            if progress:
-                progress(f"slice {n}")
-        slices[n] = pts
-    _, _, evs = crit.residuals(values)
+            points.append((n, max(float(x), lo if not PARAMETERS[n].log else lo * 1.001)))
+
+    def point(job: tuple[str, float] | None) -> tuple[float, list[Evaluation]]:
+        if job is None:  # the identified system
+            _, _, evs = crit.residuals(values)
+            return math.nan, evs
+        e, _, _ = crit.residuals({**start, **result.values, job[0]: job[1]})
+        if progress:
+            progress(f"slice {job[0]}")
+        return 0.5 * float(e @ e), []
+
+    done = pool.map(point, [*points, None])
+    slices: dict[str, list[tuple[float, float]]] = {}
+    for (n, x), (cost, _) in zip(points, done, strict=False):
+        slices.setdefault(n, []).append((x, cost))
+    evs = done[-1][1]
     pitch: dict[str, Array] = {}  # no pitch is measured without the IMU
     if crit.counts().get("gyro", 0):
         pitch = resimulate(evs[0].result.columns, system, identified, skip_s=crit.skip_s, truth=truth_pitch)

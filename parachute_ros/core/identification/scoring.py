@@ -31,6 +31,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from parachute_ros.core.identification.pool import SERIAL, Workers
+
 Array = NDArray[np.float64]
 #: residual function: coordinates -> (pseudo-residuals, Fisher weight of each)
 Residuals = Callable[[Array], tuple[Array, Array]]
@@ -51,32 +53,61 @@ class ScoringResult:
     history: list[tuple[float, float, float]] = field(default_factory=list)
 
 
-def jacobian(fun: Residuals, x: Array, e: Array, lo: Array, hi: Array, step: float) -> tuple[Array, int]:
-    """Central differences of ``fun`` at ``x`` (residuals ``e`` there; the one-sided
-    three-point formula within ``step`` of a bound); returns (Jacobian, evaluations)."""
-    cols, n = [], 0
+def difference_points(x: Array, lo: Array, hi: Array, step: float) -> tuple[list[Array], list[float]]:
+    """The 2 points per coordinate of :func:`jacobian` at ``x`` and per coordinate the side of
+    the one-sided formula (+1, -1; 0: central)."""
+    points, signs = [], []
     for i in range(x.size):
         d = np.zeros(x.size)
         d[i] = step
         if x[i] - step >= lo[i] and x[i] + step <= hi[i]:
-            cols.append((fun(x + d)[0] - fun(x - d)[0]) / (2.0 * step))
+            points += [x + d, x - d]
+            signs.append(0.0)
         else:
             s = 1.0 if x[i] + 2.0 * step <= hi[i] else -1.0  # away from the bound it sits at
-            cols.append(s * (-3.0 * e + 4.0 * fun(x + s * d)[0] - fun(x + 2.0 * s * d)[0]) / (2.0 * step))
-        n += 2
-    return np.column_stack(cols), n
+            points += [x + s * d, x + 2.0 * s * d]
+            signs.append(s)
+    return points, signs
+
+
+def difference_jacobian(r: list[Array], e: Array, signs: list[float], step: float) -> Array:
+    """The Jacobian from the residuals ``r`` at :func:`difference_points` (``e``: at x)."""
+    cols = []
+    for i, s in enumerate(signs):
+        a, b = r[2 * i], r[2 * i + 1]
+        if s == 0.0:
+            cols.append((a - b) / (2.0 * step))
+        else:
+            cols.append(s * (-3.0 * e + 4.0 * a - b) / (2.0 * step))
+    return np.column_stack(cols)
+
+
+def jacobian(fun: Residuals, x: Array, e: Array, lo: Array, hi: Array, step: float, *,
+             workers: Workers = SERIAL) -> tuple[Array, int]:
+    """Central differences of ``fun`` at ``x`` (residuals ``e`` there; the one-sided
+    three-point formula within ``step`` of a bound); returns (Jacobian, evaluations). The
+    2 evaluations per coordinate run on ``workers``."""
+    points, signs = difference_points(x, lo, hi, step)
+    r = [er for er, _ in workers.map(fun, points)]
+    return difference_jacobian(r, e, signs, step), len(points)
 
 
 def minimize(fun: Residuals, x0: Array, lo: Array, hi: Array, *, step: float = 1e-3,
-             max_iterations: int = 20, tolerance: float = 0.005) -> ScoringResult:
+             max_iterations: int = 20, tolerance: float = 0.005,
+             workers: Workers = SERIAL) -> ScoringResult:
+    """Bounded Fisher scoring from ``x0`` (module docstring). With more than one of ``workers``
+    the Jacobian's evaluations run concurrently, and each trial step is evaluated together
+    with the first extrapolations after it (the same points the serial search would try,
+    some of them in vain): the decisions, hence the result, are those of the serial run."""
     x = np.clip(np.asarray(x0, dtype=float), lo, hi)
     e, w = fun(x)
     cost = 0.5 * float(e @ e)
     evaluations, iterations, mu, status = 1, 0, 1e-3, "iterations"
     history: list[tuple[float, float, float]] = []
     jac = np.zeros((e.size, x.size))
+    ahead = workers.workers - 1  # extrapolations evaluated along with a trial step
     while iterations < max_iterations:
-        jac, n = jacobian(fun, x, e, lo, hi, step)
+        jac, n = jacobian(fun, x, e, lo, hi, step, workers=workers)
         evaluations += n
         iterations += 1
         g = jac.T @ e
@@ -95,17 +126,23 @@ def minimize(fun: Residuals, x0: Array, lo: Array, hi: Array, *, step: float = 1
         for _ in range(12):
             d = np.zeros(x.size)
             d[free] = -np.linalg.solve(Ff + mu * np.diag(np.diag(Ff)), gf)
-            xn = np.clip(x + d, lo, hi)
-            en, wn = fun(xn)
-            evaluations += 1
+            xb = x
+            trials = [np.clip(xb + d, lo, hi)] + [np.clip(xb + t * d, lo, hi) for t in EXTRAPOLATION[:ahead]]
+            done = workers.map(fun, trials)
+            evaluations += len(trials)
+            en, wn = done[0]
             cn = 0.5 * float(en @ en)
             if cn < cost:
-                xb, x, e, w, cost = x, xn, en, wn, cn
+                x, e, w, cost = trials[0], en, wn, cn
                 mu = max(mu / 3.0, 1e-7)
-                for t in EXTRAPOLATION:  # F overstates the curvature along the valley: go on
-                    xt = np.clip(xb + t * d, lo, hi)
-                    et, wt = fun(xt)
-                    evaluations += 1
+                # F overstates the curvature along the valley: go on while J decreases
+                extra = list(zip(trials[1:], done[1:], strict=True))
+                for k in range(len(EXTRAPOLATION)):
+                    if not extra:
+                        more = [np.clip(xb + t * d, lo, hi) for t in EXTRAPOLATION[k:k + workers.workers]]
+                        extra = list(zip(more, workers.map(fun, more), strict=True))
+                        evaluations += len(more)
+                    xt, (et, wt) = extra.pop(0)
                     ct = 0.5 * float(et @ et)
                     if ct >= cost:
                         break
@@ -116,7 +153,7 @@ def minimize(fun: Residuals, x0: Array, lo: Array, hi: Array, *, step: float = 1
             status = "no decrease"
             break
     if status == "iterations":  # the last step moved the point: the Jacobian at the returned point
-        jac, n = jacobian(fun, x, e, lo, hi, step)
+        jac, n = jacobian(fun, x, e, lo, hi, step, workers=workers)
         evaluations += n
     return ScoringResult(x=x, fun=e, jac=jac, weights=w, status=status, iterations=iterations,
                          evaluations=evaluations, history=history)

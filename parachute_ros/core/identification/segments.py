@@ -22,6 +22,7 @@ from scipy.stats import chi2
 from parachute_ros.core.identification.fisher import analyze_information, information
 from parachute_ros.core.identification.fit import DIFF_STEP
 from parachute_ros.core.identification.likelihood import Criterion, decimate
+from parachute_ros.core.identification.pool import Workers, locked
 from parachute_ros.core.identification.scoring import minimize
 from parachute_ros.core.model.system import System
 from parachute_ros.core.sensors.series import SampleSeries
@@ -49,8 +50,19 @@ def segment_bounds(t: Array, theta: Array, q: Array, *, skip_s: float, periods: 
 
 def tau_per_segment(series: SampleSeries, system: System, ident: Any, *,
                     periods: int = 2, min_amplitude_deg: float = 0.3, warmup_s: float = 1.0,
-                    max_segments: int = 6, progress: Callable[[str], None] | None = None
-                    ) -> dict[str, Any]:
+                    max_segments: int = 6, progress: Callable[[str], None] | None = None,
+                    workers: int | None = None) -> dict[str, Any]:
+    """tau per segment (module docstring); ``workers``: threads of each segment's fit
+    (:mod:`.pool`; the result does not depend on them)."""
+    with Workers(workers) as pool:
+        return _tau_per_segment(series, system, ident, periods=periods, min_amplitude_deg=min_amplitude_deg,
+                                warmup_s=warmup_s, max_segments=max_segments, progress=locked(progress),
+                                pool=pool)
+
+
+def _tau_per_segment(series: SampleSeries, system: System, ident: Any, *, periods: int,
+                     min_amplitude_deg: float, warmup_s: float, max_segments: int,
+                     progress: Callable[[str], None] | None, pool: Workers) -> dict[str, Any]:
     crit0 = ident.extra["criterion"]
     _, _, evs = crit0.residuals(ident.values)
     cols = evs[0].result.columns
@@ -73,7 +85,7 @@ def tau_per_segment(series: SampleSeries, system: System, ident: Any, *,
             return e, w
 
         sol = minimize(fun, np.array([max(fixed["tau"], 0.02)]), np.array([0.0]), np.array([1.5]),
-                       step=DIFF_STEP, max_iterations=10)
+                       step=DIFF_STEP, max_iterations=10, workers=pool)
         e, w = sol.fun, sol.weights
         F = information(sol.jac, w)
         fi = analyze_information(("tau",), F, {"tau": float(sol.x[0])},
