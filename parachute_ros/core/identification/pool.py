@@ -5,7 +5,8 @@ is a filter run (:meth:`.likelihood.Criterion.residuals`) that depends on its pa
 only. :class:`Workers` maps a function over such points in threads: the filter's compiled loop
 (:func:`parachute_ros.core.estimation.blocks.run_block`) releases the GIL while it runs, so the
 runs overlap; the Python around it (the estimator's set-up, the residual bookkeeping, about a
-tenth of a run) does not. Each run computes exactly what it computes alone, in the same order,
+tenth of a run) does not. Without numba (``PARACHUTE_ROS_NUMBA=0``) the loop is Python and the
+default is one worker. Each run computes exactly what it computes alone, in the same order,
 so the results do not depend on the number of workers; they come back in the order of the
 points. One worker (or a single point) evaluates in the calling thread.
 """
@@ -19,18 +20,22 @@ from concurrent.futures import ThreadPoolExecutor, wait
 from types import TracebackType
 from typing import TypeVar
 
+from parachute_ros.core import jit
 from parachute_ros.core.errors import ConfigError
 
 T = TypeVar("T")
 R = TypeVar("R")
-#: default upper bound of the workers: the points of one batch (a 5-parameter Jacobian: 10 runs)
-#: keep more than that few cores busy only in part
+#: default upper bound of the workers: most batches are small (a trial step of the line search
+#: with its extrapolations: up to 4 runs; a 5-parameter Jacobian: 10), more cores would mostly wait
 MAX_DEFAULT_WORKERS = 4
 
 
 def default_workers() -> int:
     """The cores this process may run on (``sched_getaffinity``, else ``os.cpu_count()``),
-    at most :data:`MAX_DEFAULT_WORKERS`."""
+    at most :data:`MAX_DEFAULT_WORKERS`; 1 without numba (the filter loop is Python then and
+    holds the GIL: threads would only take turns)."""
+    if not jit.AVAILABLE:
+        return 1
     try:
         n = len(os.sched_getaffinity(0))
     except (AttributeError, OSError):  # not on Linux
