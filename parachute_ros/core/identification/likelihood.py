@@ -217,7 +217,7 @@ class Criterion:
     def with_series(self, series: Sequence[SampleSeries]) -> Criterion:
         """The same criterion (same measurement set) over other series of the same samples."""
         c = replace(self, series=list(series), evaluations=0)
-        c._masks, c._stamps = self._masks, self._stamps  # the run configurations: of its own data
+        c._masks, c._stamps = self._masks, self._stamps  # its run configurations: from its own data
         return c
 
     def residuals(self, values: Mapping[str, float]) -> tuple[Array, Array, list[Evaluation]]:

@@ -123,7 +123,7 @@ def _identify(series: Sequence[SampleSeries], system: System, cfg: EstimatorConf
 
     done = pool.map(point, [*points, None])
     slices: dict[str, list[tuple[float, float]]] = {}
-    for (n, x), (cost, _) in zip(points, done, strict=False):
+    for (n, x), (cost, _) in zip(points, done[:-1], strict=True):
         slices.setdefault(n, []).append((x, cost))
     evs = done[-1][1]
     pitch: dict[str, Array] = {}  # no pitch is measured without the IMU
