@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import threading
 from pathlib import Path
 
@@ -50,6 +51,16 @@ def test_scoring_on_two_workers_is_the_serial_scoring_bit_for_bit() -> None:
     # the same points, and the extrapolations tried along with each step besides
     assert set(seen["serial"]) <= set(seen["two"])
     assert b.evaluations == len(seen["two"]) > a.evaluations == len(seen["serial"])
+
+
+def test_system_with_leaves_the_given_system_as_it_is() -> None:
+    """Runs in threads build their systems from one nominal system at once: the overrides of one
+    must not land in the sections the nominal shares with the others (load_system's copy)."""
+    nominal = load_system("cruciform_4to1")
+    before = copy.deepcopy(nominal.raw)
+    changed = system_with(nominal, {"tau": 0.3, "z_c": 0.1, "k33": 2.5, "cn_alpha": 1.1, "ct0": 0.6})
+    assert nominal.raw == before and nominal.raw["time_lag"] == {"tau_s": 0.0}
+    assert changed.raw["time_lag"] == {"tau_s": 0.3} and changed.raw["canopy"]["cp_offset_m"] == 0.1
 
 
 def test_identify_on_two_workers_gives_the_serial_estimates_bit_for_bit(smoke_bag: Path) -> None:

@@ -245,9 +245,11 @@ def _parse_override(text: str) -> tuple[str, Any]:
 
 
 def _merge(base: dict[str, Any], top: dict[str, Any]) -> dict[str, Any]:
+    """``top`` over ``base``, section by section; every section of the result is a new mapping
+    (overrides set into it leave ``base`` and ``top`` as they are: a System's ``raw`` is shared)."""
     out = dict(base)
     for k, v in top.items():
-        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+        out[k] = _merge(out[k] if isinstance(out.get(k), dict) else {}, v) if isinstance(v, dict) else v
     return out
 
 
