@@ -61,7 +61,7 @@ def main() -> int:
     print(f"identify: {t_id:.1f} s wall ({c_id:.1f} s CPU of this process's threads: the machine is shared), "
           f"{ident.fit.evaluations} filter runs "
           f"({t_id / ident.fit.evaluations:.2f} s each), decimation {args.decimate}, "
-          f"{check_workers(args.workers)} workers")
+          f"workers {check_workers(args.workers)}")
     print(f"margins with {samples} draws: {t_m:.1f} s")
     print(f"total identify + margins: {t_id + t_m:.1f} s (target <= 60 s for 60 s)")
     print("load average (1, 5, 15 min) before identify: " + ", ".join(f"{x:.2f}" for x in load0)
