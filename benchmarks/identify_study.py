@@ -10,6 +10,9 @@ back and identified with the nominal preset as ``--system``. Per run one JSON li
 error (relative for dCN/dalpha, CT0, k33; s for tau) and the fraction of runs whose 1-sigma
 interval covers the truth, per case and parameter.
 
+``--filter-set model.pade_order=2`` (repeatable): an estimator parameter of the filter that
+``identify`` runs (on top of its identification settings).
+
 ``--variable``: the same presets with the variable apparent-mass table in truth (make-bag's
 default); the identified constants and the paper's constants (k11 = 1.3, k33 = 2.0, with the
 identified dCN/dalpha, CT0, tau) re-simulate the pitch, and their residual RMS against the true
@@ -72,8 +75,29 @@ def sensor_profile(name: str, settings: Sequence[str] = ()) -> Any:
     return prof
 
 
+def filter_updates(settings: Sequence[str]) -> dict[str, Any]:
+    """``--filter-set`` items NAME=VALUE (VALUE read as YAML: 2, true, pade) as estimator
+    parameter updates, checked against the parameter table."""
+    import yaml
+
+    from parachute_ros.core.errors import ConfigError
+    from parachute_ros.core.estimation import load_estimator_config
+
+    out: dict[str, Any] = {}
+    for item in settings:
+        key, sep, text = item.partition("=")
+        if not sep or not key:
+            raise SystemExit(f"--filter-set {item!r}: expected NAME=VALUE, e.g. model.pade_order=2")
+        out[key] = yaml.safe_load(text)
+    try:
+        load_estimator_config(None).with_updates(out)
+    except ConfigError as err:
+        raise SystemExit(f"--filter-set: {err}") from err
+    return out
+
+
 def one_run(preset: str, tau: float, seed: int, *, duration: float, variable: bool,
-            workdir: Path, sensors: Any = None) -> dict[str, Any]:
+            workdir: Path, sensors: Any = None, filter_set: dict[str, Any] | None = None) -> dict[str, Any]:
     from parachute_ros.bag.reader import read_series, read_truth
     from parachute_ros.bag.synthetic import DropBagOptions, make_drop_bag
     from parachute_ros.core.estimation import load_estimator_config
@@ -100,7 +124,7 @@ def one_run(preset: str, tau: float, seed: int, *, duration: float, variable: bo
     tr = read_truth(bag)
     assert tr is not None
     t0 = time.perf_counter()
-    ident = identify([series], nominal, load_estimator_config(None), slice_points=0,
+    ident = identify([series], nominal, load_estimator_config(None).with_updates(filter_set or {}), slice_points=0,
                      truth_pitch=(tr["t"], tr["theta"]))
     t_id = time.perf_counter() - t0
     fi = ident.fit.fisher
@@ -219,8 +243,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sensor-set", action="append", default=[], metavar="FIELD.PATH=NUMBER",
                     help="override a field of the sensor profile, e.g. imu.accel.bias_sigma=0 "
                          "(repeatable): a per-run draw switched off")
+    ap.add_argument("--filter-set", action="append", default=[], metavar="NAME=VALUE",
+                    help="estimator parameter of the identifying filter, e.g. model.pade_order=2 "
+                         "(repeatable)")
     ap.add_argument("--smoke", action="store_true", help="one short cruciform drop, tau 0.2 s")
     args = ap.parse_args(argv)
+    fset = filter_updates(args.filter_set)
     if args.out is None and not args.smoke:
         ap.error("--out is required")
     out = Path(args.out or tempfile.mkdtemp(prefix="identify_study_smoke_"))
@@ -243,12 +271,13 @@ def main(argv: list[str] | None = None) -> int:
         for preset, tau, seed, variable in jobs:
             try:
                 row = one_run(preset, tau, seed, duration=args.duration, variable=variable,
-                              workdir=Path(tmp), sensors=sensors)
+                              workdir=Path(tmp), sensors=sensors, filter_set=fset)
             except Exception as err:  # a failed drop is recorded, the study goes on
                 print(f"{preset} tau {tau} seed {seed}: {type(err).__name__}: {err}", file=sys.stderr)
                 bar.update(1)
                 continue
             row["sensors"] = [args.sensors, *args.sensor_set]
+            row["filter_set"] = fset
             rows.append(row)
             with log.open("a") as fh:
                 fh.write(json.dumps(row) + "\n")

@@ -21,9 +21,14 @@
     model.k11: 1.3
     # k33 with model.apparent_mass = constant [0 .. 20]
     model.k33: 2.0
-    # Polpitye time lag of the system file: ignore (filter uses tau = 0) or pade (first-order Pade
-    # states for the lagged canopy velocity; only when the system has tau > 0) [ignore | pade]
+    # Polpitye time lag of the system file: ignore (filter uses tau = 0) or pade (Pade states for
+    # the lagged canopy velocity, of order model.pade_order; only when the system has tau > 0)
+    # [ignore | pade]
     model.time_lag: ignore
+    # order of the Pade approximation of the lag with model.time_lag = pade: 1 (states lag_uc,
+    # lag_w; phase -2 atan(w tau / 2), 2.8 % short of the delay's -w tau at w tau = 0.6) or 2 (also
+    # lag_uc_rate, lag_w_rate; 0.03 % short at w tau = 0.6) [1 .. 2]
+    model.pade_order: 1
     # largest substep of the prediction, s [0.0001 .. 0.2]
     model.max_step_s: 0.01
     # integrator of the prediction: rk4 (classical, 4 model evaluations per substep) or heun (2nd

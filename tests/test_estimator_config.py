@@ -81,7 +81,7 @@ def test_with_updates_returns_a_new_config_and_keeps_the_old() -> None:
 
 def test_parameter_specs_have_ros_declarable_shape() -> None:
     specs = EstimatorConfig.parameter_specs()
-    assert len(specs) == len(SPECS) == 44  # msg_docs/estimator_parameters.md; the fixed values are constants
+    assert len(specs) == len(SPECS) == 45  # msg_docs/estimator_parameters.md; the fixed values are constants
     for name, default, description, constraint in specs:
         assert re.fullmatch(r"[a-z_]+(\.[a-z_0-9]+)*", name)
         assert isinstance(default, bool | int | float | str) and description

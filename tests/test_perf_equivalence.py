@@ -119,7 +119,9 @@ class NumpyModel:
         i_lag, i_s = self._opt("lag_uc"), self._opt("log_drag_scale")
         if i_lag is not None or i_s is not None:
             uc, wc = u + q * self.p.z_c, w
-            if i_lag is not None:
+            if (i_r := self._opt("lag_uc_rate")) is not None:  # second-order Pade: v - tau rate
+                uc, wc = uc - self.tau * x[..., i_r], wc - self.tau * x[..., i_r + 1]
+            elif i_lag is not None:
                 uc, wc = 2.0 * x[..., i_lag] - uc, 2.0 * x[..., i_lag + 1] - wc
             if i_s is not None:
                 root = np.exp(0.5 * np.clip(x[..., i_s], -10.0, 10.0))
@@ -138,7 +140,12 @@ class NumpyModel:
         d[..., 2], d[..., 3], d[..., 4] = self.body_accelerations(x)
         if (i_d := self._opt("dist_u")) is not None:
             d[..., i_d:i_d + 3] = -x[..., i_d:i_d + 3] / self.tau_d
-        if (i_lag := self._opt("lag_uc")) is not None and self.tau > 0.0:
+        if (i_r := self._opt("lag_uc_rate")) is not None and self.tau > 0.0:
+            i_lag, k, v = self.lo.index("lag_uc"), 12.0 / self.tau**2, (x[..., 2] + x[..., 4] * self.p.z_c, x[..., 3])
+            for a in (0, 1):  # lag' = rate, rate' = (12 / tau^2) (v - lag - (tau / 2) rate)
+                d[..., i_lag + a] = x[..., i_r + a]
+                d[..., i_r + a] = k * (v[a] - x[..., i_lag + a] - 0.5 * self.tau * x[..., i_r + a])
+        elif (i_lag := self._opt("lag_uc")) is not None and self.tau > 0.0:
             k = 2.0 / self.tau
             d[..., i_lag] = k * (x[..., 2] + x[..., 4] * self.p.z_c - x[..., i_lag])
             d[..., i_lag + 1] = k * (x[..., 3] - x[..., i_lag + 1])
@@ -175,7 +182,8 @@ class NumpyModel:
 
 
 @pytest.mark.parametrize("options", [
-    {}, {"model.apparent_mass": "system"}, {"model.time_lag": "pade"}, {"model.integrator": "heun"},
+    {}, {"model.apparent_mass": "system"}, {"model.time_lag": "pade"},
+    {"model.time_lag": "pade", "model.pade_order": 2}, {"model.integrator": "heun"},
     {"model.disturbance_states": False, "model.estimate_apparent_mass": False,
      "model.estimate_drag_scale": False}])
 def test_compiled_process_and_measurement_models_equal_the_numpy_ones(options: dict[str, Any]
@@ -196,6 +204,9 @@ def test_compiled_process_and_measurement_models_equal_the_numpy_ones(options: d
     if lo.has("lag_uc"):
         xs[:, lo.index("lag_uc")] = xs[:, lo.u] + 0.3
         xs[:, lo.index("lag_w")] = xs[:, lo.w] - 0.5
+    if lo.has("lag_uc_rate"):
+        xs[:, lo.index("lag_uc_rate")] = rng.normal(0.0, 2.0, 40)
+        xs[:, lo.index("lag_w_rate")] = rng.normal(0.0, 2.0, 40)
     oracle = NumpyModel(est, system)
     for dt in (0.0025, 0.013):
         np.testing.assert_allclose(est.model.propagate(xs, dt), oracle.propagate(xs, dt),

@@ -63,14 +63,14 @@ _CACHE: dict[str, tuple[float, float, float]] = {}
 
 
 def reference_sensitivity(params: ModelParams, *, tau_s: float, variation: float,
-                          pitch_deg: float, altitude_m: float, speed_mps: float
-                          ) -> tuple[float, float, float]:
+                          pitch_deg: float, altitude_m: float, speed_mps: float,
+                          pade_order: int = 1) -> tuple[float, float, float]:
     """S = (S_u m/s^2, S_w m/s^2, S_q rad/s^2): rms sensitivity of the model's accelerations to
     a change of k11 / k33 by the fraction ``variation`` along its own descent (module doc).
 
     ``pitch_deg``: axis tilt from the vertical at release, deg; ``altitude_m``: release altitude
     of O, m MSL; ``speed_mps``: vertical descent speed at release, m/s (the system's V0 there);
-    ``tau_s``: Pade time lag of the filter's model, s (0: none).
+    ``tau_s``: Pade time lag of the filter's model, s (0: none), of order ``pade_order`` (1, 2).
     """
     for name, value, lo, hi in (("disturbance.motion_variation", variation, 0.0, 5.0),
                                 ("disturbance.reference_pitch_deg", pitch_deg, -89.0, 89.0),
@@ -80,7 +80,7 @@ def reference_sensitivity(params: ModelParams, *, tau_s: float, variation: float
             raise ValueError(f"{name}: must be within [{lo:g}, {hi:g}], got {value!r}")
     if variation == 0.0 or not isinstance(params.am, ConstantApparentMass):
         return (0.0, 0.0, 0.0)
-    args = (params, tau_s, variation, pitch_deg, altitude_m, speed_mps)
+    args = (params, tau_s, variation, pitch_deg, altitude_m, speed_mps, pade_order)
     key = hashlib.sha1(pickle.dumps(args)).hexdigest()
     if key not in _CACHE:
         _CACHE[key] = _compute(*args)
@@ -88,10 +88,13 @@ def reference_sensitivity(params: ModelParams, *, tau_s: float, variation: float
 
 
 def _accelerations(params: ModelParams, tau_s: float, x: Array) -> Accelerations:
-    """The model's (u', w', q') at state(s) x = (altitude, theta, u, w, q[, lag_uc, lag_w]) (..., n):
-    density at the canopy point, the lagged canopy velocity 2 lag - v of the Pade states."""
+    """The model's (u', w', q') at state(s) x = (altitude, theta, u, w, q[, lag_uc, lag_w[,
+    lag_uc_rate, lag_w_rate]]) (..., n): density at the canopy point, the lagged canopy velocity
+    of the Pade states (2 lag - v; second order, n = 9: v - tau rate; as the filter's kernel)."""
     th, u, w, q = x[..., 1], x[..., 2], x[..., 3], x[..., 4]
-    aero = None if tau_s <= 0.0 else (2.0 * x[..., 5] - (u + q * params.z_c), 2.0 * x[..., 6] - w)
+    uc = u + q * params.z_c
+    aero = (None if tau_s <= 0.0 else (uc - tau_s * x[..., 7], w - tau_s * x[..., 8])
+            if x.shape[-1] == 9 else (2.0 * x[..., 5] - uc, 2.0 * x[..., 6] - w))
     rho = atmosphere.density_clamped(x[..., 0] - params.z_c * np.cos(th))
     return accelerations(params, th, u, w, q, x[..., 0], rho=rho, aero_velocity=aero)
 
@@ -103,7 +106,12 @@ def _derivative(params: ModelParams, tau_s: float, x: Array) -> Array:
     d[..., 0] = kinematics(x[..., 1], u, w)[1]
     d[..., 1] = q
     d[..., 2], d[..., 3], d[..., 4] = acc.u_dot, acc.w_dot, acc.q_dot
-    if tau_s > 0.0:  # Pade lag states: lag' = (2 / tau) (v - lag) for v in (u_c, w)
+    if tau_s > 0.0 and x.shape[-1] == 9:  # second order: lag' = rate,
+        k = 12.0 / tau_s**2  # rate' = (12 / tau^2) (v - lag - (tau / 2) rate) for v in (u_c, w)
+        d[..., 5], d[..., 6] = x[..., 7], x[..., 8]
+        d[..., 7] = k * (u + q * params.z_c - x[..., 5] - 0.5 * tau_s * x[..., 7])
+        d[..., 8] = k * (w - x[..., 6] - 0.5 * tau_s * x[..., 8])
+    elif tau_s > 0.0:  # first order: lag' = (2 / tau) (v - lag) for v in (u_c, w)
         k = 2.0 / tau_s
         d[..., 5] = k * (u + q * params.z_c - x[..., 5])
         d[..., 6] = k * (w - x[..., 6])
@@ -138,14 +146,15 @@ def _sensitivity(params: ModelParams, tau_s: float, states: Array, variation: fl
 
 
 def _compute(params: ModelParams, tau_s: float, variation: float, pitch_deg: float,
-             altitude_m: float, speed_mps: float) -> tuple[float, float, float]:
-    x = np.zeros(7 if tau_s > 0.0 else 5)  # altitude, theta, u, w, q[, lag_uc, lag_w]
+             altitude_m: float, speed_mps: float, pade_order: int) -> tuple[float, float, float]:
+    # altitude, theta, u, w, q[, lag_uc, lag_w[, lag_uc_rate, lag_w_rate]]
+    x = np.zeros(5 if tau_s <= 0.0 else 7 if pade_order == 1 else 9)
     th = math.radians(pitch_deg)  # release as core.simulation.simulate: vertical descent, axis tilted
     x[0], x[1] = altitude_m, th
     x[2], x[3] = -speed_mps * math.sin(th), speed_mps * math.cos(th)
     t0, t1 = REFERENCE_WINDOW_S
     n_skip, n_end = round(t0 / REFERENCE_STEP_S), round(t1 / REFERENCE_STEP_S)
-    if tau_s > 0.0:  # lag states start at the current velocity (steady)
+    if tau_s > 0.0:  # lag states start at the current velocity (steady), rates at 0
         x[5], x[6] = x[2] + x[4] * params.z_c, x[3]
     path = [x]
     for _ in range(n_end):
@@ -202,7 +211,8 @@ def _budget(cfg: EstimatorConfig, layout: StateLayout, system: System,
         sens = reference_sensitivity(
             ModelParams.from_system(system), tau_s=tau_s, variation=d.motion_variation,
             pitch_deg=d.reference_pitch_deg, altitude_m=h,
-            speed_mps=system.derived(altitude_m=h).V0)
+            speed_mps=system.derived(altitude_m=h).V0,
+            pade_order=2 if layout.has("lag_uc_rate") else 1)
     except ValueError as err:
         raise ConfigError(f"disturbance.budget: motion: {err}") from err
     return disturbance_std(floors, sens)

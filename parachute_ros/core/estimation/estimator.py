@@ -94,7 +94,8 @@ class DescentEstimator:
                                         disturbance=cfg.model.disturbance_states,
                                         apparent_mass=cfg.model.estimate_apparent_mass
                                         and cfg.model.apparent_mass != "system",
-                                        gyro_scale=cfg.model.consider_gyro_scale)
+                                        gyro_scale=cfg.model.consider_gyro_scale,
+                                        lag_order=cfg.model.pade_order)
         params = ModelParams.from_system(self.system)
         self.z_c = params.z_c  # m, canopy reference point on the body z axis
         self.imu_point = imu_point_body(system)

@@ -52,20 +52,27 @@ AccelModel = Callable[[Array], Array]  # states (N, n) -> predicted (f_x, f_z) (
 TILT_GRID = np.radians(np.arange(-60.0, 60.0 + 1e-9, 0.25))
 
 
-def _steady(layout: StateLayout, h: float, v0: float, q0: float, theta: Array) -> Array:
+def _steady(layout: StateLayout, h: float, v0: float, q0: float, theta: Array, z_c: float) -> Array:
+    """Steady vertical descents at V0 = ``v0`` (m/s), one per tilt of ``theta`` (rad); the Pade
+    lag states at the canopy velocity they lag (u + q z_c, w; ``z_c`` m), their rates 0."""
     x = np.zeros((theta.size, layout.n))
     x[:, layout.altitude] = h
     x[:, layout.theta] = theta
     x[:, layout.u] = -v0 * np.sin(theta)
     x[:, layout.w] = v0 * np.cos(theta)
     x[:, layout.q] = q0
+    i_lag = layout.optional("lag_uc")
+    if i_lag is not None:
+        x[:, i_lag] = x[:, layout.u] + q0 * z_c
+        x[:, i_lag + 1] = x[:, layout.w]
     return x
 
 
 def initial_tilt(layout: StateLayout, h: float, v0: float, q0: float, f_body: Array,
-                 accel_model: AccelModel) -> float:
-    """Tilt (rad) whose model specific force in steady vertical descent best matches f_body."""
-    f = accel_model(_steady(layout, h, v0, q0, TILT_GRID))
+                 accel_model: AccelModel, *, z_c: float = 0.0) -> float:
+    """Tilt (rad) whose model specific force in steady vertical descent best matches f_body
+    (``z_c``: canopy reference point on the body z axis, m, for the lag states)."""
+    f = accel_model(_steady(layout, h, v0, q0, TILT_GRID, z_c))
     cost = np.sum((f - f_body[None, :]) ** 2, axis=1)
     cost = np.where(np.isfinite(cost), cost, np.inf)
     return float(TILT_GRID[int(np.argmin(cost))])
@@ -91,9 +98,10 @@ def initial_state(system: System, layout: StateLayout, cfg: EstimatorConfig, dat
         h_eval = float(np.clip(h, atmosphere.H_MIN_M, atmosphere.H_MAX_M))
         v0 = system.derived(altitude_m=h_eval).V0
         if data.accel_body is not None and accel_model is not None:
-            theta = initial_tilt(layout, h, v0, q0, np.asarray(data.accel_body), accel_model)
+            theta = initial_tilt(layout, h, v0, q0, np.asarray(data.accel_body), accel_model,
+                                 z_c=z_c)
     rho_g = float(atmosphere.density_clamped(h_eval)) * g
-    x = _steady(layout, h, v0, q0, np.array([theta]))[0]
+    x = _steady(layout, h, v0, q0, np.array([theta]), z_c)[0]
 
     # independent error sources (columns of J) with their standard deviations
     sources = ["theta", "flight_path", "speed", "drag", "baro_bias", "baro_noise", "altitude",
@@ -160,11 +168,11 @@ def initial_state(system: System, layout: StateLayout, cfg: EstimatorConfig, dat
             if name == "log_drag_scale":
                 x[i] = 0.0
     i_lag = layout.optional("lag_uc")
-    if i_lag is not None:
-        x[i_lag] = x[layout.u] + x[layout.q] * z_c
-        x[i_lag + 1] = x[layout.w]
+    if i_lag is not None:  # steady (_steady): fully correlated with the velocity they lag
         J[i_lag] = J[layout.u] + z_c * J[layout.q]
         J[i_lag + 1] = J[layout.w]
+    # the rates of a second-order lag (lag_uc_rate, lag_w_rate) start at 0 (_steady), with only
+    # the floor below as their variance: the steady descent assumed here has none
     P = (J * sd**2) @ J.T
     # a tiny floor keeps P positive definite where sources are exactly shared
     P += np.eye(layout.n) * 1e-10

@@ -93,8 +93,8 @@ solve_linear = _inline_core(core_kernel.solve_linear)
 density = _inline_core(core_kernel.density)
 _forces = _inline_core(core_kernel.forces_of)
 
-# indices into FilterData.idx (-1: state absent)
-I_N, I_DIST, I_LOGK, I_GYRO, I_ACCEL, I_BARO, I_DRAG, I_LAG, I_DYN, I_GSCALE = range(10)
+# indices into FilterData.idx (-1: state absent); I_LAGR: the rates of a second-order Pade lag
+I_N, I_DIST, I_LOGK, I_GYRO, I_ACCEL, I_BARO, I_DRAG, I_LAG, I_DYN, I_GSCALE, I_LAGR = range(11)
 # indices into FilterData.cst
 C_TAU_LAG, C_TAU_D, C_XP, C_ZP, C_HMIN, C_HMAX, C_HEUN = range(7)
 ACCEL, GYRO, BARO, ORIENTATION = range(4)  # sensor codes of innovate()
@@ -129,7 +129,7 @@ def pack_filter(params: ModelParams, layout: StateLayout, imu_point: Array, *, t
 
     idx = np.array([lo.n, opt("dist_u"), opt("log_k11"), opt("gyro_bias"), opt("accel_bias_x"),
                     opt("baro_bias"), opt("log_drag_scale"), opt("lag_uc"), lo.dynamic,
-                    opt("gyro_scale")],
+                    opt("gyro_scale"), opt("lag_uc_rate")],
                    dtype=np.int64)
     cst = np.array([tau_s, DISTURBANCE_TAU_S, float(imu_point[0]), float(imu_point[2]),
                     atmosphere.H_MIN_M, atmosphere.H_MAX_M, 1.0 if integrator == "heun" else 0.0])
@@ -175,7 +175,10 @@ def body_accelerations(t: Tables, idx: IntArray, cst: Array, x: Array, sn: float
     rho = density(atm_h, atm_lr, _clamped_altitude(cst, x[0] - prm[ZC] * cs))
     lag = idx[I_LAG] >= 0 or idx[I_DRAG] >= 0
     uc, wc = u + q * prm[ZC], w
-    if idx[I_LAG] >= 0:
+    if idx[I_LAGR] >= 0:  # second-order Pade: v - tau x2 (:func:`derivative`)
+        uc = uc - cst[C_TAU_LAG] * x[idx[I_LAGR]]
+        wc = wc - cst[C_TAU_LAG] * x[idx[I_LAGR] + 1]
+    elif idx[I_LAG] >= 0:  # first-order Pade: 2 x - v
         uc = 2.0 * x[idx[I_LAG]] - uc
         wc = 2.0 * x[idx[I_LAG] + 1] - wc
     if idx[I_DRAG] >= 0:
@@ -199,7 +202,13 @@ def body_accelerations(t: Tables, idx: IntArray, cst: Array, x: Array, sn: float
 @inline
 def derivative(t: Tables, idx: IntArray, cst: Array, x: Array, k11: float, k33: float,
                root: float, out: Array, scratch: Array | None) -> int:
-    """Time derivative of one state into ``out``."""
+    """Time derivative of one state into ``out``.
+
+    The Pade lag of the canopy velocity v (u_c and w), e^(-s tau) of order 1,
+    (1 - s tau/2) / (1 + s tau/2): x' = (2 / tau) (v - x), lagged v = 2 x - v; of order 2,
+    (1 - s tau/2 + s^2 tau^2/12) / (1 + s tau/2 + s^2 tau^2/12): x1' = x2,
+    x2' = (12 / tau^2) (v - x1 - (tau/2) x2), lagged v = v - tau x2 (x1 = lag_uc, lag_w;
+    x2 = their rates). Both are steady at x = x1 = v, x2 = 0."""
     prm = t[0]
     sn, cs = math.sin(x[1]), math.cos(x[1])
     ud, wd, qd, status = body_accelerations(t, idx, cst, x, sn, cs, k11, k33, root, scratch)
@@ -215,9 +224,16 @@ def derivative(t: Tables, idx: IntArray, cst: Array, x: Array, k11: float, k33: 
         for k in range(3):
             out[i + k] = -x[i + k] / cst[C_TAU_D]
     if idx[I_LAG] >= 0 and cst[C_TAU_LAG] > 0.0:
-        i, k2 = idx[I_LAG], 2.0 / cst[C_TAU_LAG]
-        out[i] = k2 * (u + q * prm[ZC] - x[i])
-        out[i + 1] = k2 * (w - x[i + 1])
+        i, j, tau = idx[I_LAG], idx[I_LAGR], cst[C_TAU_LAG]
+        if j >= 0:
+            k12, half = 12.0 / (tau * tau), 0.5 * tau
+            out[i], out[i + 1] = x[j], x[j + 1]
+            out[j] = k12 * (u + q * prm[ZC] - x[i] - half * x[j])
+            out[j + 1] = k12 * (w - x[i + 1] - half * x[j + 1])
+        else:
+            k2 = 2.0 / tau
+            out[i] = k2 * (u + q * prm[ZC] - x[i])
+            out[i + 1] = k2 * (w - x[i + 1])
     return OK
 
 

@@ -58,8 +58,12 @@ class Model:
         "k33 with model.apparent_mass = constant")
     time_lag: str = param('ignore', TIME_LAG,
         "Polpitye time lag of the system file: ignore (filter uses tau = 0) or pade "
-        "(first-order Pade states for the lagged canopy velocity; only when the system has "
-        "tau > 0)")
+        "(Pade states for the lagged canopy velocity, of order model.pade_order; only when the "
+        "system has tau > 0)")
+    pade_order: int = param(1, (1.0, 2.0),
+        "order of the Pade approximation of the lag with model.time_lag = pade: 1 (states lag_uc, "
+        "lag_w; phase -2 atan(w tau / 2), 2.8 % short of the delay's -w tau at w tau = 0.6) or 2 "
+        "(also lag_uc_rate, lag_w_rate; 0.03 % short at w tau = 0.6)")
     max_step_s: float = param(0.01, (0.0001, 0.2),
         "largest substep of the prediction, s")
     integrator: str = param('rk4', INTEGRATORS,

@@ -6,7 +6,8 @@ Always present, the pitch-plane model of docs/model.md §2 at the origin O of th
 vertical), ``u``, ``w`` (m/s, velocity of O along body x and z), ``q`` (rad/s, about body y).
 Then, by mode and options, the model-error accelerations ``dist_u``, ``dist_w`` (m/s^2),
 ``dist_q`` (rad/s^2), the log parameters ``log_k11``, ``log_k33``, ``log_drag_scale`` (a log
-keeps every sigma point physical), the Pade states ``lag_uc``, ``lag_w`` (m/s), and the sensor
+keeps every sigma point physical), the Pade states ``lag_uc``, ``lag_w`` (m/s; with a
+second-order Pade lag also their rates ``lag_uc_rate``, ``lag_w_rate``, m/s^2), and the sensor
 biases last: ``gyro_bias`` (rad/s), ``accel_bias_x``, ``accel_bias_z`` (m/s^2), the consider
 state ``gyro_scale`` (never updated: its std stays ``gyro.scale_error_std``), ``baro_bias`` (Pa).
 """
@@ -26,7 +27,10 @@ class StateLayout:
     @classmethod
     def build(cls, *, imu: bool, baro: bool, drag_scale: bool, lag: bool,
               disturbance: bool = False, apparent_mass: bool = False,
-              gyro_scale: bool = False) -> StateLayout:
+              gyro_scale: bool = False, lag_order: int = 1) -> StateLayout:
+        """``lag_order``: order of the Pade lag (1 or 2; with ``lag``)."""
+        if lag_order not in (1, 2):
+            raise ValueError(f"lag_order: got {lag_order!r}; allowed: 1 or 2")
         names = list(KINEMATIC)
         if disturbance:
             names += ["dist_u", "dist_w", "dist_q"]
@@ -36,6 +40,8 @@ class StateLayout:
             names.append("log_drag_scale")
         if lag:
             names += ["lag_uc", "lag_w"]
+            if lag_order == 2:
+                names += ["lag_uc_rate", "lag_w_rate"]
         # sensor biases last: see ``dynamic``
         if imu:
             names += ["gyro_bias", "accel_bias_x", "accel_bias_z"]
