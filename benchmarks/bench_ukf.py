@@ -55,6 +55,7 @@ LAYOUTS = [  # (label, estimator options); each adds states to the previous one
     ("+ disturbance accelerations", {"model.estimate_apparent_mass": False}),
     ("+ apparent-mass parameters (default)", {}),
     ("+ Pade lag states", {"model.time_lag": "pade"}),
+    ("+ second-order Pade lag rates", {"model.time_lag": "pade", "model.pade_order": 2}),
 ]
 
 
