@@ -5,12 +5,14 @@ second-order lag equals the filterpy reference, and the initial tilt sees the ca
 from __future__ import annotations
 
 import math
+import re
 from typing import Any
 
 import numpy as np
 import pytest
 from estimator_data import make_drop
 
+from parachute_ros.core.errors import ConfigError
 from parachute_ros.core.estimation import DescentEstimator, EstimatorConfig
 from parachute_ros.core.jit import AVAILABLE
 from parachute_ros.core.model import atmosphere
@@ -145,3 +147,18 @@ def test_second_order_lag_compiled_equals_the_filterpy_reference_on_a_seeded_dro
     np.testing.assert_allclose(ca.backend.x, rb.backend.x, rtol=1e-9, atol=1e-6)
     np.testing.assert_allclose(ca.backend.P, rb.backend.P, rtol=1e-6, atol=1e-9)
     assert abs(ca.backend.x[ca.layout.index("lag_w_rate")]) > 1e-4  # the rate states move
+
+
+@pytest.mark.parametrize(("order", "integrator", "tau", "limit"), [
+    (2, "rk4", 0.012, "0.009838"), (1, "heun", 0.009, "0.009"), (2, "heun", 0.015, "0.009397")])
+def test_a_substep_the_lag_states_are_unstable_at_is_refused(order: int, integrator: str, tau: float,
+                                                           limit: str) -> None:
+    """RK4 / Heun amplify the lag's modes when h |s| leaves their stability region (order 2's
+    poles are 1.7 times order 1's): the estimator refuses such a model.max_step_s by name."""
+    system = load_system("cruciform_4to1", overrides={"time_lag": {"tau_s": tau}})
+    cfg = CFG.with_updates({"model.pade_order": order, "model.integrator": integrator})
+    with pytest.raises(ConfigError, match=re.escape(
+            f"model.max_step_s: 0.01 s is above the largest stable substep {limit} s of the "
+            f"order-{order} Pade lag with tau = {tau:g} s under {integrator}")):
+        DescentEstimator(system, cfg)
+    DescentEstimator(system, cfg.with_updates({"model.max_step_s": float(limit) * 0.99}))

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from parachute_ros.core.errors import ParachuteError
+from parachute_ros.core.errors import ConfigError, ParachuteError
 from parachute_ros.core.estimation import kernel, steps
 from parachute_ros.core.estimation.budget import ProcessNoise
 from parachute_ros.core.estimation.compiled import Backend, CompiledUKF
@@ -74,6 +74,20 @@ def filter_system(system: System, cfg: EstimatorConfig) -> System:
                                                               label=choice))
 
 
+def _check_lag_step(cfg: EstimatorConfig, tau_s: float) -> None:
+    """Refuse a substep for which the Pade lag states of time lag ``tau_s`` (s) are unstable
+    under the integrator (:data:`.kernel.LAG_STEP_LIMIT`): the filter would diverge."""
+    m = cfg.model
+    if tau_s <= 0.0:
+        return
+    h_max = kernel.LAG_STEP_LIMIT[(m.pade_order, m.integrator)] * tau_s
+    if m.max_step_s > h_max:
+        raise ConfigError(
+            f"model.max_step_s: {m.max_step_s:g} s is above the largest stable substep "
+            f"{h_max:.4g} s of the order-{m.pade_order} Pade lag with tau = {tau_s:g} s under "
+            f"{m.integrator}; lower it (or model.pade_order, or use rk4)")
+
+
 class DescentEstimator:
     def __init__(self, system: System, cfg: EstimatorConfig, *, backend: str = "compiled",
                  user_noise: Collection[str] = ()) -> None:
@@ -88,6 +102,7 @@ class DescentEstimator:
         self.use_imu = mode in ("imu_baro", "imu_only")
         self.use_baro = mode in ("imu_baro", "baro_only")
         tau = system.time_lag_s if cfg.model.time_lag == "pade" else 0.0
+        _check_lag_step(cfg, tau)
         self.layout = StateLayout.build(imu=self.use_imu, baro=self.use_baro,
                                         drag_scale=cfg.model.estimate_drag_scale,
                                         lag=tau > 0.0,

@@ -97,6 +97,9 @@ _forces = _inline_core(core_kernel.forces_of)
 I_N, I_DIST, I_LOGK, I_GYRO, I_ACCEL, I_BARO, I_DRAG, I_LAG, I_DYN, I_GSCALE, I_LAGR = range(11)
 # indices into FilterData.cst
 C_TAU_LAG, C_TAU_D, C_XP, C_ZP, C_HMIN, C_HMAX, C_HEUN = range(7)
+#: largest stable substep / tau of the Pade lag states by (order, integrator): |R(h s)| <= 1 for
+#: the integrator's amplification R at their poles s tau = -2 (order 1), -3 +- i sqrt(3) (order 2)
+LAG_STEP_LIMIT = {(1, "rk4"): 1.3926, (2, "rk4"): 0.8198, (1, "heun"): 1.0, (2, "heun"): 0.6265}
 ACCEL, GYRO, BARO, ORIENTATION = range(4)  # sensor codes of innovate()
 SENSOR_CODES = {"accel": ACCEL, "gyro": GYRO, "baro": BARO, "orientation": ORIENTATION}
 

@@ -52,8 +52,9 @@ PARAMETERS: dict[str, ParameterSpec] = {p.name: p for p in (
     ParameterSpec("z_c", "m", False, -5.0, 5.0, True, "centre of pressure below the mouth plane"),
 )}
 DEFAULT_PARAMETERS = ("cn_alpha", "ct0", "k11", "k33", "tau")
-# a lag below this is modelled as none: the filter's first-order Pade states of time constant
-# tau/2 are stiff for its 0.01 s Runge-Kutta substeps below about 0.015 s
+# a lag below this is modelled as none: the filter's Pade states (poles of modulus 2/tau, second
+# order 3.46/tau) are stiff for its 0.01 s Runge-Kutta substeps (stable down to 0.0072 s with
+# the first order, 0.0122 s with the second; kernel.LAG_STEP_LIMIT), inaccurate before that
 MIN_TAU_S = 0.02
 
 SystemBuilder = Callable[[System, Mapping[str, float]], System]
