@@ -57,6 +57,7 @@ LAYOUTS = [  # (label, estimator options); each adds states to the previous one
     ("+ apparent-mass parameters", {"model.vertical_wind": False}),
     ("+ vertical wind (default)", {}),
     ("+ Pade lag states", {"model.time_lag": "pade"}),
+    ("+ second-order Pade lag rates", {"model.time_lag": "pade", "model.pade_order": 2}),
 ]
 
 

@@ -6,7 +6,8 @@ Always present, the pitch-plane model of docs/model.md §2 at the origin O of th
 vertical), ``u``, ``w`` (m/s, velocity of O along body x and z), ``q`` (rad/s, about body y).
 Then, by mode and options, the model-error accelerations ``dist_u``, ``dist_w`` (m/s^2),
 ``dist_q`` (rad/s^2), the log parameters ``log_k11``, ``log_k33``, ``log_drag_scale`` (a log
-keeps every sigma point physical), the Pade states ``lag_uc``, ``lag_w`` (m/s), the vertical
+keeps every sigma point physical), the Pade states ``lag_uc``, ``lag_w`` (m/s; with a
+second-order Pade lag also their rates ``lag_uc_rate``, ``lag_w_rate``, m/s^2), the vertical
 wind ``wind_up`` (m/s, ENU up: u and w are then the velocity of O relative to the air), and the sensor
 biases last: ``gyro_bias`` (rad/s), ``accel_bias_x``, ``accel_bias_z`` (m/s^2), the consider
 state ``gyro_scale`` (never updated: its std stays ``gyro.scale_error_std``), ``baro_bias`` (Pa).
@@ -27,7 +28,10 @@ class StateLayout:
     @classmethod
     def build(cls, *, imu: bool, baro: bool, drag_scale: bool, lag: bool,
               disturbance: bool = False, apparent_mass: bool = False,
-              gyro_scale: bool = False, wind_up: bool = False) -> StateLayout:
+              gyro_scale: bool = False, wind_up: bool = False, lag_order: int = 1) -> StateLayout:
+        """``lag_order``: order of the Pade lag (1 or 2; with ``lag``)."""
+        if lag_order not in (1, 2):
+            raise ValueError(f"lag_order: got {lag_order!r}; allowed: 1 or 2")
         names = list(KINEMATIC)
         if disturbance:
             names += ["dist_u", "dist_w", "dist_q"]
@@ -37,6 +41,8 @@ class StateLayout:
             names.append("log_drag_scale")
         if lag:
             names += ["lag_uc", "lag_w"]
+            if lag_order == 2:
+                names += ["lag_uc_rate", "lag_w_rate"]
         if wind_up:
             names.append("wind_up")
         # sensor biases last: see ``dynamic``
