@@ -13,6 +13,7 @@ first order with the exact Jacobians below (the state covariance carries the cor
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -91,28 +92,47 @@ def block_of(layout: StateLayout) -> list[int]:
     return [0, 1, 2, 3, 4] if i is None else [0, 1, 2, 3, 4, i]
 
 
+@functools.lru_cache(maxsize=64)
+def _indices(layout: StateLayout) -> tuple[NDArray[np.intp], tuple[tuple[str, int], ...]]:
+    """(:func:`block_of` as an index array, (name, index) of the :data:`PARAMETERS` present):
+    looked up once per layout, not per sample."""
+    params = tuple((n, i) for n in PARAMETERS if (i := layout.optional(n)) is not None)
+    return np.asarray(block_of(layout), dtype=np.intp), params
+
+
 def make_estimate(t: float, x: Array, P: Array, layout: StateLayout, z_c: float, *,
                   nis: Mapping[str, float], accepted: bool, source: str) -> Estimate:
+    """One state's :class:`Estimate` (the module docstring's formulas; scalar arithmetic: it runs
+    per sample in the live node, :func:`state_columns` is the many-states form)."""
     lo = layout
     th, u, w, q = (float(x[i]) for i in (lo.theta, lo.u, lo.w, lo.q))
-    sub = block_of(lo)
-    wind = float(x[sub[5]]) if len(sub) > 5 else 0.0
-    jac = _jacobian_rows(np.array([th]), np.array([u]), np.array([w]), np.array([q]), z_c, len(sub) > 5)
-    pb = P[np.ix_(sub, sub)]
-    j = np.array([[float(e[0]) for e in jac[k]] for k in ("alpha", "speed", "descent_rate", "lateral_velocity")])
+    sub, present = _indices(lo)
+    m = sub.size
+    wind = float(x[sub[5]]) if m > 5 else 0.0
+    uc = u + q * z_c
+    v2c = max(uc * uc + w * w, 1e-12)
+    speed = math.hypot(u, w)
+    vs = max(speed, 1e-9)
+    s, c = math.sin(th), math.cos(th)
+    # rows over (altitude, theta, u, w, q[, wind_up]) of alpha, speed, descent_rate, lateral_velocity
+    j = np.zeros((4, m))
+    j[0, 2], j[0, 3], j[0, 4] = w / v2c, -uc / v2c, z_c * w / v2c
+    j[1, 2], j[1, 3] = u / vs, w / vs
+    j[2, 1], j[2, 2], j[2, 3] = -u * c - w * s, -s, c
+    j[3, 1], j[3, 2], j[3, 3] = -u * s + w * c, c, s
+    if m > 5:
+        j[2, 5] = -1.0
+    pb = P[:5, :5] if m == 5 else P[sub[:, None], sub]
     pk = P[:5, :5]
     var = np.concatenate([np.diagonal(pk), np.einsum("ij,jk,ik->i", j, pb, j)])
     sd = np.sqrt(np.maximum(var, 0.0)).tolist()
     params: dict[str, float] = {}
-    for name in PARAMETERS:
-        i = lo.optional(name)
-        if i is not None:
-            params[name] = float(x[i])
-            params[f"{name}_std"] = math.sqrt(max(float(P[i, i]), 0.0))
-    s, c = math.sin(th), math.cos(th)
+    for name, i in present:
+        params[name] = float(x[i])
+        params[f"{name}_std"] = math.sqrt(max(float(P[i, i]), 0.0))
     return Estimate(t=t, altitude=float(x[lo.altitude]), altitude_std=sd[0], theta=th,
-                    theta_std=sd[1], alpha=math.atan2(u + q * z_c, w), alpha_std=sd[5], u=u,
-                    u_std=sd[2], w=w, w_std=sd[3], q=q, q_std=sd[4], speed=math.hypot(u, w),
+                    theta_std=sd[1], alpha=math.atan2(uc, w), alpha_std=sd[5], u=u,
+                    u_std=sd[2], w=w, w_std=sd[3], q=q, q_std=sd[4], speed=speed,
                     speed_std=sd[6], descent_rate=-u * s + w * c - wind, descent_rate_std=sd[7],
                     lateral_velocity=u * c + w * s, lateral_velocity_std=sd[8], nis=dict(nis),
                     accepted=accepted, source=source, covariance=tuple(pk.ravel().tolist()),
