@@ -11,7 +11,7 @@
 
 float64 SIGMA_NOT_ESTIMATED = -1.0
 
-uint8 MODEL_PITCH_PLANE = 0   # planar (pitch-plane) canopy-store model (Yavuz): no spin, no wind
+uint8 MODEL_PITCH_PLANE = 0   # planar (pitch-plane) canopy-store model (Yavuz): no spin; vertical wind only (wind.z)
 uint8 MODEL_SPATIAL = 1       # 3-D model: tilt, azimuth, spin and wind estimated
 
 # stamp: of the measurement that produced the estimate; frame_id: world frame (REP-105 odom, ENU, z up = altitude)
